@@ -1,0 +1,262 @@
+"""The bus: a Zenoh session with publishers, subscribers and services by registry name.
+
+Keys and attachments follow rmw_zenoh, payloads are CDR, so a ROS 2 node on rmw_zenoh can
+talk to any of our streams. A payload that does not decode is logged and dropped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import zenoh
+
+from iqa.settings import BusSettings
+from schemas import registry
+from schemas.keys import Attachment, entity_key, qualify
+from schemas.types import decode, encode
+
+log = logging.getLogger(__name__)
+
+
+class BusError(RuntimeError):
+    """A bus operation failed (no server, timeout, error reply)."""
+
+
+class ServiceUnavailable(BusError):
+    """No server answered a service call."""
+
+
+class ServiceFailed(BusError):
+    """The server answered a service call with an error."""
+
+
+def session_config(settings: BusSettings, *, router: bool = False) -> zenoh.Config:
+    """Zenoh config: client of the router (or the router itself), multicast scouting off."""
+    cfg = zenoh.Config()
+    cfg.insert_json5("mode", '"router"' if router else '"client"')
+    key = "listen/endpoints" if router else "connect/endpoints"
+    cfg.insert_json5(key, f'["{settings.endpoint}"]')
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    cfg.insert_json5("timestamping/enabled", "true")
+    cfg.insert_json5("transport/link/tx/lease", str(settings.lease_ms))
+    if not router:
+        # Wait for the router at start instead of failing when it is a moment late.
+        cfg.insert_json5("connect/timeout_ms", "10000")
+        cfg.insert_json5("connect/exit_on_failure", "true")
+    return cfg
+
+
+@dataclass
+class ReceivedSample:
+    """A decoded sample with its rmw_zenoh attachment (None if absent or malformed)."""
+
+    msg: Any
+    key: str
+    attachment: Attachment | None
+
+
+class Publisher:
+    """Publishes messages of one registry topic, with rmw_zenoh attachments."""
+
+    def __init__(self, bus: Bus, topic: registry.Topic) -> None:
+        self.topic = topic
+        self.key = bus.key(topic.name, topic.type)
+        self._gid = bus.new_gid(self.key)
+        self._seq = itertools.count(1)
+        qos = topic.qos
+        congestion = zenoh.CongestionControl.DROP if qos.drops_under_congestion else zenoh.CongestionControl.BLOCK
+        if qos.durability is registry.Durability.TRANSIENT_LOCAL:
+            self._pub: Any = zenoh.ext.declare_advanced_publisher(
+                bus.session,
+                self.key,
+                congestion_control=congestion,
+                cache=zenoh.ext.CacheConfig(max_samples=qos.depth),
+                publisher_detection=True,
+            )
+        else:
+            self._pub = bus.session.declare_publisher(
+                self.key, congestion_control=congestion, express=qos.drops_under_congestion
+            )
+
+    def publish(self, msg: Any) -> None:
+        """Serialize and send one message."""
+        self.publish_raw(encode(msg, self.topic.type))
+
+    def publish_raw(self, payload: bytes) -> None:
+        """Send an already serialized payload (also used by tests to send garbage)."""
+        att = Attachment(next(self._seq), time.time_ns(), self._gid).encode()
+        self._pub.put(payload, attachment=att)
+
+    def close(self) -> None:
+        """Undeclare the publisher."""
+        self._pub.undeclare()
+
+
+class Subscriber:
+    """Decodes samples of one topic and hands them to a callback; bad samples are counted and dropped."""
+
+    def __init__(self, bus: Bus, topic: registry.Topic, callback: Callable[[ReceivedSample], None]) -> None:
+        self.topic = topic
+        self.key = bus.key(topic.name, topic.type)
+        self.received = 0
+        self.dropped = 0
+        self._callback = callback
+        if topic.qos.durability is registry.Durability.TRANSIENT_LOCAL:
+            history = zenoh.ext.HistoryConfig(detect_late_publishers=True, max_samples=topic.qos.depth)
+            self._sub: Any = zenoh.ext.declare_advanced_subscriber(
+                bus.session, self.key, self._on_sample, history=history
+            )
+        else:
+            self._sub = bus.session.declare_subscriber(self.key, self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        try:
+            msg = decode(sample.payload.to_bytes(), self.topic.type)
+        except Exception as exc:  # noqa: BLE001 - any decoding failure means a bad payload
+            self.dropped += 1
+            log.warning("dropped undecodable sample on %s (%s: %s)", self.key, type(exc).__name__, exc)
+            return
+        self.received += 1
+        att = None
+        if sample.attachment is not None:
+            try:
+                att = Attachment.decode(sample.attachment.to_bytes())
+            except ValueError as exc:
+                log.debug("bad attachment on %s: %s", self.key, exc)
+        try:
+            self._callback(ReceivedSample(msg, str(sample.key_expr), att))
+        except Exception:
+            log.exception("subscriber callback failed on %s", self.key)
+
+    def close(self) -> None:
+        """Undeclare the subscriber."""
+        self._sub.undeclare()
+
+
+class ServiceServer:
+    """Serves one registry service: requests are handled one at a time in a worker thread."""
+
+    def __init__(self, bus: Bus, service: registry.Service, handler: Callable[[Any], Any]) -> None:
+        self.service = service
+        self.key = bus.key(service.name, service.type)
+        self._handler = handler
+        self._queryable = bus.session.declare_queryable(self.key)
+        self._thread = threading.Thread(target=self._serve, name=f"srv:{service.name}", daemon=True)
+        self._thread.start()
+
+    def _serve(self) -> None:
+        for query in self._queryable:
+            self._answer(query)
+
+    def _answer(self, query: zenoh.Query) -> None:
+        req_type, resp_type = f"{self.service.type}_Request", f"{self.service.type}_Response"
+        try:
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            request = decode(payload, req_type)
+        except Exception as exc:  # noqa: BLE001
+            log.warning("bad request on %s: %s", self.key, exc)
+            query.reply_err(f"bad request for {self.service.type}: {exc}")
+            return
+        try:
+            response = self._handler(request)
+            query.reply(self.key, encode(response, resp_type), attachment=query.attachment)
+        except Exception as exc:  # noqa: BLE001 - the error goes back to the caller
+            log.exception("service %s failed", self.service.name)
+            query.reply_err(f"{type(exc).__name__}: {exc}")
+
+    def close(self) -> None:
+        """Undeclare the queryable (ends the worker thread)."""
+        self._queryable.undeclare()
+
+
+class Bus:
+    """One process's connection to the bus; everything is named through `schemas.registry`."""
+
+    def __init__(self, settings: BusSettings, process: str) -> None:
+        self.settings = settings
+        self.process = process
+        self.session = zenoh.open(session_config(settings))
+        self._entity_ids = itertools.count()
+        self._closables: list[Any] = []
+        self._token: Any = None
+
+    def key(self, name: str, type_name: str) -> str:
+        """rmw_zenoh key of a name under this robot's namespace."""
+        return entity_key(self.settings.domain, qualify(name, self.settings.robot), type_name)
+
+    def new_gid(self, key: str) -> bytes:
+        """A 16-byte GID unique to one entity of this session."""
+        seed = f"{self.session.info.zid()}/{next(self._entity_ids)}/{key}".encode()
+        return hashlib.sha256(seed).digest()[:16]
+
+    def publisher(self, topic: str) -> Publisher:
+        """Declare a publisher on a registry topic."""
+        return self._keep(Publisher(self, registry.topic(topic)))
+
+    def subscribe(self, topic: str, callback: Callable[[ReceivedSample], None]) -> Subscriber:
+        """Declare a subscriber on a registry topic."""
+        return self._keep(Subscriber(self, registry.topic(topic), callback))
+
+    def serve(self, service: str, handler: Callable[[Any], Any]) -> ServiceServer:
+        """Serve a registry service with `handler(request) -> response`."""
+        return self._keep(ServiceServer(self, registry.service(service), handler))
+
+    def call(self, service: str, request: Any, timeout: float = 10.0) -> Any:
+        """Call a registry service and return its decoded response; raises BusError subclasses."""
+        spec = registry.service(service)
+        key = self.key(spec.name, spec.type)
+        payload = encode(request, f"{spec.type}_Request")
+        att = Attachment(0, time.time_ns(), self.new_gid(key)).encode()
+        replies = self.session.get(key, payload=payload, attachment=att, timeout=timeout)
+        for reply in replies:
+            if reply.ok is not None:
+                return decode(reply.ok.payload.to_bytes(), f"{spec.type}_Response")
+            message = reply.err.payload.to_string()
+            if "timeout" in message.lower():
+                raise ServiceUnavailable(f"{service}: no reply within {timeout:.1f} s")
+            raise ServiceFailed(f"{service}: {message}")
+        raise ServiceUnavailable(f"{service}: no server answered (is its process up?)")
+
+    def declare_alive(self) -> None:
+        """Declare this process's liveliness token (readiness and health)."""
+        key = registry.liveliness_key(self.settings.domain, self.settings.robot, self.process)
+        self._token = self.session.liveliness().declare_token(key)
+
+    def alive_processes(self, timeout: float = 2.0) -> set[str]:
+        """Names of the processes whose liveliness tokens are up now."""
+        prefix = registry.liveliness_prefix(self.settings.domain, self.settings.robot)
+        names = set()
+        for reply in self.session.liveliness().get(prefix, timeout=timeout):
+            if reply.ok is not None:
+                names.add(str(reply.ok.key_expr).rsplit("/", 1)[-1])
+        return names
+
+    def _keep(self, entity: Any) -> Any:
+        self._closables.append(entity)
+        return entity
+
+    def close(self) -> None:
+        """Undeclare everything and close the session."""
+        if self._token is not None:
+            self._token.undeclare()
+            self._token = None
+        for entity in reversed(self._closables):
+            try:
+                entity.close()
+            except Exception as exc:  # noqa: BLE001 - shutting down anyway
+                log.debug("close %s: %s", entity, exc)
+        self._closables.clear()
+        self.session.close()
+
+    def __enter__(self) -> Bus:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

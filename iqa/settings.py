@@ -1,0 +1,53 @@
+"""Settings shared by every process: where the bus is and which robot this is."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+from pydantic import BaseModel, Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+log = logging.getLogger(__name__)
+
+
+class BusSettings(BaseModel):
+    """How a process joins the Zenoh bus."""
+
+    endpoint: str = Field(DEFAULT_ENDPOINT, description="router endpoint to connect to (or listen on)")
+    domain: int = Field(0, ge=0, le=232, description="ROS domain id (first key chunk)")
+    robot: str = Field("robot0", pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", description="robot namespace")
+    lease_ms: int = Field(2000, ge=500, description="transport lease: a frozen peer is noticed after it")
+
+
+class ServiceSettings(BaseSettings):
+    """Base of each service's settings: env prefix per service, optional YAML file, bus settings."""
+
+    model_config = SettingsConfigDict(env_nested_delimiter="__", extra="forbid")
+    bus: BusSettings = BusSettings()
+
+
+S = TypeVar("S", bound=ServiceSettings)
+
+
+def load_settings(cls: type[S], yaml_path: Path | None = None, **overrides: Any) -> S:
+    """Resolve settings from (lowest to highest) defaults, a YAML file, the environment, overrides."""
+    data: dict[str, Any] = {}
+    if yaml_path is not None:
+        loaded = yaml.safe_load(Path(yaml_path).read_text()) or {}
+        if not isinstance(loaded, dict):
+            raise ValueError(f"settings file {yaml_path}: top level must be a mapping")
+        data.update(loaded)
+    env_values = cls().model_dump(exclude_defaults=True)
+    data.update(env_values)
+    data.update(overrides)
+    return cls(**data)
+
+
+def log_settings(settings: BaseSettings) -> None:
+    """Log the resolved configuration of a service at start."""
+    log.info("settings %s: %s", type(settings).__name__, settings.model_dump_json())

@@ -1,0 +1,112 @@
+"""The type store: ROS 2 Jazzy's standard messages plus our own `.msg`/`.srv` files, CDR and RIHS01."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+PACKAGE = "iqa_msgs"
+SCHEMA_DIR = Path(__file__).resolve().parent
+SERVICE_EVENT_INFO = "service_msgs/msg/ServiceEventInfo"
+
+# Jazzy's service_msgs/ServiceEventInfo carries `uint8[16] client_gid`; the copy bundled with rosbags
+# says `char[16]`, which changes every service type hash. This is the definition Jazzy ships.
+_SERVICE_EVENT_INFO_MSG = """\
+uint8 REQUEST_SENT=0
+uint8 REQUEST_RECEIVED=1
+uint8 RESPONSE_SENT=2
+uint8 RESPONSE_RECEIVED=3
+uint8 event_type
+builtin_interfaces/Time stamp
+uint8[16] client_gid
+int64 sequence_number
+"""
+
+
+class SchemaError(ValueError):
+    """A message or service definition that cannot be used."""
+
+
+def _fix_srv_names(obj: Any) -> Any:
+    """Undo rosbags' insertion of `/msg/` into service part names (`pkg/srv/msg/X` -> `pkg/srv/X`)."""
+    if isinstance(obj, str):
+        return obj.replace("/srv/msg/", "/srv/")
+    if isinstance(obj, tuple):
+        return tuple(_fix_srv_names(x) for x in obj)
+    if isinstance(obj, list):
+        return [_fix_srv_names(x) for x in obj]
+    return obj
+
+
+def service_part_definitions(srv_type: str, text: str) -> dict[str, Any]:
+    """Field definitions of a service's Request, Response, Event and service type itself (REP 2011)."""
+    if text.count("\n---") != 1 and not text.startswith("---"):
+        raise SchemaError(f"{srv_type}: a .srv file needs exactly one '---' separator")
+    request, response = (part.strip("\n") + "\n" for part in text.split("---", 1))
+    types: dict[str, Any] = {}
+    types.update(get_types_from_msg(request, f"{srv_type}_Request"))
+    types.update(get_types_from_msg(response, f"{srv_type}_Response"))
+    event = (
+        f"service_msgs/ServiceEventInfo info\n{srv_type}_Request[<=1] request\n"
+        f"{srv_type}_Response[<=1] response\n"
+    )
+    types.update(get_types_from_msg(event, f"{srv_type}_Event"))
+    whole = (
+        f"{srv_type}_Request request_message\n{srv_type}_Response response_message\n"
+        f"{srv_type}_Event event_message\n"
+    )
+    types.update(get_types_from_msg(whole, srv_type))
+    return {_fix_srv_names(k): _fix_srv_names(v) for k, v in types.items()}
+
+
+def own_definitions(schema_dir: Path = SCHEMA_DIR) -> dict[str, Any]:
+    """Field definitions of every `.msg` and `.srv` file of our package."""
+    types: dict[str, Any] = {}
+    for path in sorted((schema_dir / "msg").glob("*.msg")):
+        types.update(get_types_from_msg(path.read_text(), f"{PACKAGE}/msg/{path.stem}"))
+    for path in sorted((schema_dir / "srv").glob("*.srv")):
+        types.update(service_part_definitions(f"{PACKAGE}/srv/{path.stem}", path.read_text()))
+    return types
+
+
+def build_typestore(extra: dict[str, Any] | None = None) -> Typestore:
+    """A fresh type store: Jazzy standard types (with Jazzy's ServiceEventInfo), ours, and `extra`."""
+    jazzy = get_typestore(Stores.ROS2_JAZZY)
+    types = {k: v for k, v in jazzy.fielddefs.items() if k != SERVICE_EVENT_INFO}
+    types.update(get_types_from_msg(_SERVICE_EVENT_INFO_MSG, SERVICE_EVENT_INFO))
+    types.update(own_definitions())
+    types.update(extra or {})
+    store = get_typestore(Stores.EMPTY)
+    store.register(types)
+    return store
+
+
+@cache
+def typestore() -> Typestore:
+    """The process-wide type store."""
+    return build_typestore()
+
+
+def new(type_name: str, **fields: Any) -> Any:
+    """Construct a message object of a registered type."""
+    return typestore().types[type_name](**fields)
+
+
+def encode(msg: Any, type_name: str) -> bytes:
+    """Serialize a message object to CDR (with its 4-byte encapsulation header)."""
+    return bytes(typestore().serialize_cdr(msg, type_name))
+
+
+def decode(payload: bytes | memoryview, type_name: str) -> Any:
+    """Deserialize CDR bytes into a message object; raises on malformed input."""
+    return typestore().deserialize_cdr(bytes(payload), type_name)
+
+
+@cache
+def type_hash(type_name: str) -> str:
+    """RIHS01 hash of a message or service type, as rosidl computes it."""
+    return typestore().hash_rihs01(type_name)

@@ -1,0 +1,98 @@
+"""The bus layer over a real loopback router: pub/sub, garbage, services, liveliness, late joiners."""
+
+from __future__ import annotations
+
+import queue
+import threading
+
+import numpy as np
+import pytest
+
+from iqa.bus import Bus, ServiceFailed, ServiceUnavailable
+from schemas import registry
+from schemas.types import new
+
+
+def string_msg(text: str):
+    return new(registry.STRING, data=text)
+
+
+def wait_for(q: queue.Queue, timeout: float = 5.0):
+    return q.get(timeout=timeout)
+
+
+def test_publish_subscribe_with_attachment(bus_settings) -> None:
+    got: queue.Queue = queue.Queue()
+    with Bus(bus_settings, "a") as a, Bus(bus_settings, "b") as b:
+        b.subscribe("clock", got.put)
+        pub = a.publisher("clock")
+        clock = new(registry.CLOCK, clock=new("builtin_interfaces/msg/Time", sec=3, nanosec=5))
+        for _ in range(50):  # the subscription needs a moment to reach the router
+            pub.publish(clock)
+            try:
+                sample = got.get(timeout=0.1)
+                break
+            except queue.Empty:
+                continue
+        assert sample.msg.clock.sec == 3
+        assert sample.attachment is not None and len(sample.attachment.source_gid) == 16
+        assert sample.key.startswith("0/robot0/clock/rosgraph_msgs::msg::dds_::Clock_/RIHS01_")
+
+
+def test_garbage_payload_is_dropped_and_subscriber_lives(bus_settings) -> None:
+    got: queue.Queue = queue.Queue()
+    with Bus(bus_settings, "a") as a, Bus(bus_settings, "b") as b:
+        sub = b.subscribe("sim/truth", got.put)
+        pub = a.publisher("sim/truth")
+        good = new(registry.SIM_TRUTH, header=new("std_msgs/msg/Header", stamp=new(
+            "builtin_interfaces/msg/Time", sec=1, nanosec=0), frame_id="map"), scene_name="k",
+            arrangement_seed=1, robot_pose=new("geometry_msgs/msg/Pose", position=new(
+                "geometry_msgs/msg/Point", x=0.0, y=0.0, z=0.0), orientation=new(
+                "geometry_msgs/msg/Quaternion", x=0.0, y=0.0, z=0.0, w=1.0)),
+            objects=[], door_names=[], door_angles=np.zeros(0))
+        pub.publish(good)
+        wait_for(got)
+        for seed in range(20):
+            pub.publish_raw(np.random.default_rng(seed).bytes(37))
+        pub.publish(good)
+        assert wait_for(got).msg.scene_name == "k"
+        assert sub.dropped >= 19
+
+
+def test_service_call_reply_error_and_unavailable(bus_settings) -> None:
+    with Bus(bus_settings, "srv") as server, Bus(bus_settings, "cli") as client:
+        def handler(req):
+            if req.duration < 0:
+                raise ValueError("duration must be >= 0")
+            return new(f"{registry.STEP_SIM}_Response", success=True, message="ok",
+                       end_time=new("builtin_interfaces/msg/Time", sec=int(req.duration), nanosec=0))
+
+        server.serve("sim/step", handler)
+        resp = client.call("sim/step", new(f"{registry.STEP_SIM}_Request", duration=2.0))
+        assert resp.success and resp.end_time.sec == 2
+        with pytest.raises(ServiceFailed, match="duration must be"):
+            client.call("sim/step", new(f"{registry.STEP_SIM}_Request", duration=-1.0))
+        with pytest.raises(ServiceUnavailable):
+            client.call("sim/reset", new(f"{registry.RESET_SIM}_Request", scene_yaml="",
+                                         arrangement_json=""), timeout=1.0)
+
+
+def test_liveliness_tokens(bus_settings) -> None:
+    with Bus(bus_settings, "watcher") as watcher:
+        svc = Bus(bus_settings, "mapping")
+        svc.declare_alive()
+        assert "mapping" in watcher.alive_processes()
+        svc.close()
+        assert "mapping" not in watcher.alive_processes()
+
+
+def test_late_subscriber_gets_latched_sample(bus_settings) -> None:
+    got: queue.Queue = queue.Queue()
+    with Bus(bus_settings, "pub") as a:
+        pub = a.publisher("robot_description")
+        pub.publish(string_msg("<robot/>"))
+        done = threading.Event()
+        with Bus(bus_settings, "late") as b:
+            b.subscribe("robot_description", got.put)
+            assert wait_for(got).msg.data == "<robot/>"
+            done.set()
