@@ -147,13 +147,16 @@ class ServiceServer:
         self.service = service
         self.key = bus.key(service.name, service.type)
         self._handler = handler
-        self._queryable = bus.session.declare_queryable(self.key)
+        self._queryable = bus.session.declare_queryable(self.key, complete=True)
         self._thread = threading.Thread(target=self._serve, name=f"srv:{service.name}", daemon=True)
         self._thread.start()
 
     def _serve(self) -> None:
         for query in self._queryable:
-            self._answer(query)
+            try:
+                self._answer(query)
+            finally:
+                query.drop()  # sends the final reply marker at once
 
     def _answer(self, query: zenoh.Query) -> None:
         req_type, resp_type = f"{self.service.type}_Request", f"{self.service.type}_Response"
@@ -214,7 +217,10 @@ class Bus:
         key = self.key(spec.name, spec.type)
         payload = encode(request, f"{spec.type}_Request")
         att = Attachment(0, time.time_ns(), self.new_gid(key)).encode()
-        replies = self.session.get(key, payload=payload, attachment=att, timeout=timeout)
+        replies = self.session.get(
+            key, payload=payload, attachment=att, timeout=timeout,
+            consolidation=zenoh.ConsolidationMode.NONE, target=zenoh.QueryTarget.ALL_COMPLETE,
+        )
         for reply in replies:
             if reply.ok is not None:
                 return decode(reply.ok.payload.to_bytes(), f"{spec.type}_Response")

@@ -83,6 +83,9 @@ def test_liveliness_tokens(bus_settings) -> None:
         svc.declare_alive()
         assert "mapping" in watcher.alive_processes()
         svc.close()
+        for _ in range(100):  # the token's removal takes a moment to reach the watcher
+            if "mapping" not in watcher.alive_processes():
+                break
         assert "mapping" not in watcher.alive_processes()
 
 
