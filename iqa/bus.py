@@ -18,7 +18,7 @@ from typing import Any
 import zenoh
 
 from iqa.settings import BusSettings
-from schemas import registry
+from schemas import graph, registry
 from schemas.keys import Attachment, entity_key, qualify
 from schemas.types import decode, encode
 
@@ -70,6 +70,7 @@ class Publisher:
         self.key = bus.key(topic.name, topic.type)
         self._gid = bus.new_gid(self.key)
         self._seq = itertools.count(1)
+        self._token = bus.graph_token("MP", topic.name, topic.type, topic.qos)
         qos = topic.qos
         congestion = zenoh.CongestionControl.DROP if qos.drops_under_congestion else zenoh.CongestionControl.BLOCK
         if qos.durability is registry.Durability.TRANSIENT_LOCAL:
@@ -95,7 +96,8 @@ class Publisher:
         self._pub.put(payload, attachment=att)
 
     def close(self) -> None:
-        """Undeclare the publisher."""
+        """Undeclare the publisher and its graph token."""
+        self._token.undeclare()
         self._pub.undeclare()
 
 
@@ -108,6 +110,7 @@ class Subscriber:
         self.received = 0
         self.dropped = 0
         self._callback = callback
+        self._token = bus.graph_token("MS", topic.name, topic.type, topic.qos)
         if topic.qos.durability is registry.Durability.TRANSIENT_LOCAL:
             history = zenoh.ext.HistoryConfig(detect_late_publishers=True, max_samples=topic.qos.depth)
             self._sub: Any = zenoh.ext.declare_advanced_subscriber(
@@ -136,7 +139,8 @@ class Subscriber:
             log.exception("subscriber callback failed on %s", self.key)
 
     def close(self) -> None:
-        """Undeclare the subscriber."""
+        """Undeclare the subscriber and its graph token."""
+        self._token.undeclare()
         self._sub.undeclare()
 
 
@@ -147,6 +151,7 @@ class ServiceServer:
         self.service = service
         self.key = bus.key(service.name, service.type)
         self._handler = handler
+        self._token = bus.graph_token("SS", service.name, service.type, None)
         self._queryable = bus.session.declare_queryable(self.key, complete=True)
         self._thread = threading.Thread(target=self._serve, name=f"srv:{service.name}", daemon=True)
         self._thread.start()
@@ -175,7 +180,8 @@ class ServiceServer:
             query.reply_err(f"{type(exc).__name__}: {exc}")
 
     def close(self) -> None:
-        """Undeclare the queryable (ends the worker thread)."""
+        """Undeclare the queryable (ends the worker thread) and its graph token."""
+        self._token.undeclare()
         self._queryable.undeclare()
 
 
@@ -189,6 +195,7 @@ class Bus:
         self._entity_ids = itertools.count()
         self._closables: list[Any] = []
         self._token: Any = None
+        self._node_token = self.graph_token("NN")
 
     def key(self, name: str, type_name: str) -> str:
         """rmw_zenoh key of a name under this robot's namespace."""
@@ -198,6 +205,25 @@ class Bus:
         """A 16-byte GID unique to one entity of this session."""
         seed = f"{self.session.info.zid()}/{next(self._entity_ids)}/{key}".encode()
         return hashlib.sha256(seed).digest()[:16]
+
+    def graph_token(
+        self, kind: str, name: str = "", type_name: str = "", qos: registry.QoS | None = None
+    ) -> Any:
+        """Declare an rmw_zenoh graph liveliness token for this node or one of its entities."""
+        entity = graph.GraphEntity(
+            self.settings.domain, str(self.session.info.zid()), 0, next(self._entity_ids) if kind != "NN" else 0,
+            kind, "/" + self.settings.robot, self.process,
+            qualify(name, self.settings.robot) if name else "", type_name, qos,
+        )
+        return self.session.liveliness().declare_token(entity.token())
+
+    def graph(self, timeout: float = 2.0) -> list[graph.ParsedToken]:
+        """Every graph entity currently alive in this domain."""
+        found = []
+        for reply in self.session.liveliness().get(f"{graph.PREFIX}/{self.settings.domain}/**", timeout=timeout):
+            if reply.ok is not None and (parsed := graph.parse_token(str(reply.ok.key_expr))) is not None:
+                found.append(parsed)
+        return found
 
     def publisher(self, topic: str) -> Publisher:
         """Declare a publisher on a registry topic."""
@@ -259,6 +285,7 @@ class Bus:
             except Exception as exc:  # noqa: BLE001 - shutting down anyway
                 log.debug("close %s: %s", entity, exc)
         self._closables.clear()
+        self._node_token.undeclare()
         self.session.close()
 
     def __enter__(self) -> Bus:

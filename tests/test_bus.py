@@ -99,3 +99,26 @@ def test_late_subscriber_gets_latched_sample(bus_settings) -> None:
             b.subscribe("robot_description", got.put)
             assert wait_for(got).msg.data == "<robot/>"
             done.set()
+
+
+def test_graph_tokens_list_topics_and_services(bus_settings) -> None:
+    from schemas.graph import ros_type_name
+
+    with Bus(bus_settings, "sim_bridge") as a, Bus(bus_settings, "watcher") as w:
+        a.publisher("scan_front")
+        a.serve("sim/step", lambda req: None)
+        for _ in range(100):
+            entries = w.graph()
+            if any(e.kind == "SS" for e in entries):
+                break
+        pubs = {(e.name, ros_type_name(e.dds_type)) for e in entries if e.kind == "MP"}
+        assert ("/robot0/scan_front", registry.LASER_SCAN) in pubs
+        assert any(e.kind == "SS" and e.name == "/robot0/sim/step" for e in entries)
+        assert any(e.kind == "NN" and e.node == "sim_bridge" for e in entries)
+
+
+def test_graph_token_format_matches_rmw_zenoh_example() -> None:
+    from schemas.graph import GraphEntity
+
+    token = GraphEntity(2, "f9980ee0495eaafb3e38f0d19e2eae12", 0, 10, "NN", "", "add_two_ints_server").token()
+    assert token == "@ros2_lv/2/f9980ee0495eaafb3e38f0d19e2eae12/0/10/NN/%/%/add_two_ints_server"
