@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
-from pydantic import BaseModel, Field
+from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -15,8 +15,10 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 log = logging.getLogger(__name__)
 
 
-class BusSettings(BaseModel):
-    """How a process joins the Zenoh bus."""
+class BusSettings(BaseSettings):
+    """How a process joins the Zenoh bus (env prefix IQA_BUS_, shared by every process)."""
+
+    model_config = SettingsConfigDict(env_prefix="IQA_BUS_", extra="forbid")
 
     endpoint: str = Field(DEFAULT_ENDPOINT, description="router endpoint to connect to (or listen on)")
     domain: int = Field(0, ge=0, le=232, description="ROS domain id (first key chunk)")
@@ -28,22 +30,20 @@ class ServiceSettings(BaseSettings):
     """Base of each service's settings: env prefix per service, optional YAML file, bus settings."""
 
     model_config = SettingsConfigDict(env_nested_delimiter="__", extra="forbid")
-    bus: BusSettings = BusSettings()
+    bus: BusSettings = Field(default_factory=BusSettings)
 
 
 S = TypeVar("S", bound=ServiceSettings)
 
 
 def load_settings(cls: type[S], yaml_path: Path | None = None, **overrides: Any) -> S:
-    """Resolve settings from (lowest to highest) defaults, a YAML file, the environment, overrides."""
+    """Resolve settings: overrides, then a YAML file, then the environment, then defaults."""
     data: dict[str, Any] = {}
     if yaml_path is not None:
         loaded = yaml.safe_load(Path(yaml_path).read_text()) or {}
         if not isinstance(loaded, dict):
             raise ValueError(f"settings file {yaml_path}: top level must be a mapping")
         data.update(loaded)
-    env_values = cls().model_dump(exclude_defaults=True)
-    data.update(env_values)
     data.update(overrides)
     return cls(**data)
 
@@ -51,3 +51,9 @@ def load_settings(cls: type[S], yaml_path: Path | None = None, **overrides: Any)
 def log_settings(settings: BaseSettings) -> None:
     """Log the resolved configuration of a service at start."""
     log.info("settings %s: %s", type(settings).__name__, settings.model_dump_json())
+
+
+class RouterSettings(ServiceSettings):
+    """Settings of the router process (env prefix IQA_ROUTER_); `bus.endpoint` is where it listens."""
+
+    model_config = SettingsConfigDict(env_prefix="IQA_ROUTER_", env_nested_delimiter="__", extra="forbid")

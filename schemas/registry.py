@@ -103,7 +103,7 @@ TOPICS: dict[str, Topic] = {
         Topic("robot_description", STRING, LATCHED, "the robot's URDF"),
         Topic("sim/scene", STRING, LATCHED, "sim truth: the loaded scene file (YAML)"),
         Topic("sim/truth", SIM_TRUTH, RELIABLE, "sim truth: robot pose, objects, door angles"),
-        Topic("status", SERVICE_STATE, RELIABLE, "service states and what they do"),
+        Topic("status", SERVICE_STATE, LATCHED, "service states and what they do"),
     )
 }
 

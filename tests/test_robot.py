@@ -57,8 +57,12 @@ def placo_set_base(robot: placo.RobotWrapper, x: float, y: float, yaw: float) ->
 def rotation_error(Ra: np.ndarray, Rb: np.ndarray) -> float:
     """Angle between two rotations (accurate for small angles)."""
     D = Ra.T @ Rb
-    return float(math.atan2(np.linalg.norm([D[2, 1] - D[1, 2], D[0, 2] - D[2, 0], D[1, 0] - D[0, 1]]) / 2,
-                            (np.trace(D) - 1) / 2))
+    return float(
+        math.atan2(
+            np.linalg.norm([D[2, 1] - D[1, 2], D[0, 2] - D[2, 0], D[1, 0] - D[0, 1]]) / 2,
+            (np.trace(D) - 1) / 2,
+        )
+    )
 
 
 def unicycle(v: float, w: float, t: float) -> tuple[float, float, float]:
@@ -132,6 +136,11 @@ def test_arm_servo_reaches_target_against_gravity() -> None:
     assert np.max(np.abs(robot.finger_positions() - 0.03)) < 1e-3
     robot.step(500)  # and holds it
     assert np.max(np.abs(robot.arm_positions() - target)) < 1e-3
+    robot.command_arm_positions(np.array(ARM_HOME))  # back, at the velocity limits in the other direction
+    robot.command_finger_positions(np.array([0.0, 0.0]))
+    robot.step(1000)
+    assert np.max(np.abs(robot.arm_positions() - np.array(ARM_HOME))) < 1e-3
+    assert np.max(np.abs(robot.finger_positions())) < 1e-3
 
 
 def test_home_camera_looks_forward_and_sensor_frames() -> None:

@@ -1,0 +1,32 @@
+# The stack: every process, how it starts, and the edges between them (checked against
+# schemas/registry.py by the tests). `iqa up` turns this into a supervisord configuration.
+format: memorial-iqa/stack
+version: 1
+processes:
+  router:
+    module: iqa.router_main
+    priority: 10
+  sim_bridge:
+    module: services.sim_bridge
+    priority: 20
+    publishes: [scan_front, scan_rear, camera/color/image_raw, camera/depth/image_raw,
+                camera/labels/image_raw, camera/camera_info, joint_states, tf, tf_static, clock,
+                robot_description, sim/scene, sim/truth, status]
+    serves: [sim/reset, sim/step, base/follow_path, arm/follow_joint_trajectory, gripper/command,
+             gripper/door_grasp]
+  perception:
+    module: services.perception
+    priority: 30
+    publishes: [status]
+  mapping:
+    module: services.mapping
+    priority: 30
+    publishes: [status]
+  planner:
+    module: services.planner
+    priority: 40
+    publishes: [status]
+  manipulation:
+    module: services.manipulation
+    priority: 40
+    publishes: [status]

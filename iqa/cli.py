@@ -1,0 +1,163 @@
+"""The `iqa` command: launch and inspect the stack, record runs."""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from iqa.settings import DEFAULT_ENDPOINT, BusSettings
+
+app = typer.Typer(help="memorial-iqa: a home robot that answers questions, with a memory of the home.",
+                  no_args_is_help=True, add_completion=False)
+
+EndpointOpt = Annotated[str, typer.Option("--endpoint", "--connect", help="router endpoint")]
+RunDirOpt = Annotated[Path | None, typer.Option(help="folder of the stack's config, socket and logs")]
+RobotOpt = Annotated[str, typer.Option(help="robot namespace")]
+
+
+def bus_settings(endpoint: str, robot: str = "robot0") -> BusSettings:
+    """Bus settings from the command line (the environment fills the rest)."""
+    return BusSettings(endpoint=endpoint, robot=robot)
+
+
+def fail(message: str, code: int = 1) -> None:
+    """Print an error and exit non-zero."""
+    typer.secho(f"error: {message}", fg=typer.colors.RED, err=True)
+    raise typer.Exit(code)
+
+
+@app.command()
+def up(
+    endpoint: EndpointOpt = DEFAULT_ENDPOINT,
+    robot: RobotOpt = "robot0",
+    run_dir: RunDirOpt = None,
+    timeout: Annotated[float, typer.Option(help="seconds to wait for every liveliness token")] = 90.0,
+) -> None:
+    """Start the router and every service under supervisord; wait until each one's token is up."""
+    from iqa import launch
+    from iqa.bus import Bus
+
+    settings = bus_settings(endpoint, robot)
+    stack = launch.load_stack()
+    run_dir = run_dir or launch.default_run_dir(settings)
+    try:
+        launch.start(stack, settings, run_dir)
+    except launch.LaunchError as exc:
+        fail(str(exc))
+    with Bus(settings, "iqa-up") as bus:
+        watch = launch.TokenWatch(bus, stack.services)
+        missing = watch.wait_all(timeout)
+        watch.close()
+    if missing:
+        for name in sorted(missing):
+            typer.echo(f"--- {name} log ---\n{launch.log_tail(run_dir, name)}", err=True)
+        fail(f"not up after {timeout:.0f} s: {', '.join(sorted(missing))} (logs in {run_dir})")
+    typer.echo(f"stack up on {endpoint}: {', '.join(stack.services)} (logs in {run_dir})")
+
+
+@app.command()
+def down(endpoint: EndpointOpt = DEFAULT_ENDPOINT, run_dir: RunDirOpt = None) -> None:
+    """Stop every service and the router."""
+    from iqa import launch
+
+    sup = launch.Supervisor(run_dir or launch.default_run_dir(bus_settings(endpoint)))
+    if not sup.running():
+        fail(f"no stack is running from {sup.run_dir}")
+    sup.shutdown()
+    typer.echo("stack stopped")
+
+
+@app.command()
+def status(
+    endpoint: EndpointOpt = DEFAULT_ENDPOINT,
+    robot: RobotOpt = "robot0",
+    run_dir: RunDirOpt = None,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Each process's supervisor state and whether its liveliness token is up."""
+    from iqa import launch
+    from iqa.bus import Bus
+
+    settings = bus_settings(endpoint, robot)
+    sup = launch.Supervisor(run_dir or launch.default_run_dir(settings))
+    if not sup.running():
+        fail(f"no stack is running from {sup.run_dir}")
+    with Bus(settings, "iqa-status") as bus:
+        alive = bus.alive_processes()
+    rows = [
+        {"name": p["name"], "state": p["statename"], "pid": p["pid"], "detail": p["description"],
+         "token": p["name"] in alive if p["name"] != "router" else None}
+        for p in sup.processes()
+    ]
+    if as_json:
+        typer.echo(json.dumps(rows, indent=2))
+        return
+    for r in rows:
+        token = {True: "token up", False: "NO TOKEN", None: ""}[r["token"]]
+        typer.echo(f"{r['name']:<14}{r['state']:<10}{token:<10}{r['detail']}")
+
+
+@app.command()
+def topics(
+    endpoint: EndpointOpt = DEFAULT_ENDPOINT,
+    robot: RobotOpt = "robot0",
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Live topics and services with their types (from the ROS 2 graph tokens)."""
+    from iqa.bus import Bus
+    from schemas.graph import ros_type_name
+
+    with Bus(bus_settings(endpoint, robot), "iqa-topics") as bus:
+        entries = bus.graph()
+    kinds = {"MP": "topic", "SS": "service"}
+    rows = sorted({(kinds[e.kind], e.name, ros_type_name(e.dds_type)) for e in entries if e.kind in kinds})
+    if as_json:
+        typer.echo(json.dumps([{"kind": k, "name": n, "type": t} for k, n, t in rows], indent=2))
+        return
+    if not rows:
+        fail(f"nothing is published on {endpoint} (is the stack up?)")
+    for kind, name, type_name in rows:
+        typer.echo(f"{kind:<8}{name:<44}{type_name}")
+
+
+@app.command()
+def echo(
+    topic: Annotated[str, typer.Argument(help="topic name under the robot namespace, e.g. scan_front")],
+    endpoint: EndpointOpt = DEFAULT_ENDPOINT,
+    robot: RobotOpt = "robot0",
+    count: Annotated[int, typer.Option("-n", help="stop after this many messages (0 = forever)")] = 1,
+    timeout: Annotated[float, typer.Option(help="give up after this many seconds without a message")] = 10.0,
+) -> None:
+    """Print decoded messages of a topic."""
+    from iqa.bus import Bus
+    from iqa.msgfmt import message_summary
+    from schemas import registry
+
+    try:
+        registry.topic(topic)
+    except KeyError as exc:
+        fail(str(exc.args[0]))
+    got = threading.Semaphore(0)
+    seen = [0]
+
+    def on_sample(sample) -> None:
+        seen[0] += 1
+        typer.echo(json.dumps(message_summary(sample.msg), default=str))
+        got.release()
+
+    with Bus(bus_settings(endpoint, robot), "iqa-echo") as bus:
+        bus.subscribe(topic, on_sample)
+        while count == 0 or seen[0] < count:
+            if not got.acquire(timeout=timeout):
+                fail(f"no message on {topic} within {timeout:.0f} s")
+    sys.stdout.flush()
+
+
+def main() -> None:
+    """Console entry point."""
+    app()

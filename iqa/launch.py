@@ -1,0 +1,197 @@
+"""Launch the stack under supervisord from `compose/stack.yaml`: up, down, status."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+import time
+import xmlrpc.client
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from iqa.settings import BusSettings
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+STACK_FILE = PROJECT_ROOT / "compose" / "stack.yaml"
+
+
+class LaunchError(RuntimeError):
+    """The stack could not be started, reached or stopped."""
+
+
+class ProcessSpec(BaseModel):
+    """One process of the stack file."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    module: str
+    priority: int = 50
+    publishes: tuple[str, ...] = ()
+    subscribes: tuple[str, ...] = ()
+    serves: tuple[str, ...] = ()
+    calls: tuple[str, ...] = ()
+
+
+class StackSpec(BaseModel):
+    """The stack file: every process and its edges."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    format: str = Field(pattern=r"^memorial-iqa/stack$")
+    version: int = Field(ge=1, le=1)
+    processes: dict[str, ProcessSpec]
+
+    @property
+    def services(self) -> list[str]:
+        """Processes that hold a liveliness token (all but the router)."""
+        return [name for name in self.processes if name != "router"]
+
+
+def load_stack(path: Path = STACK_FILE) -> StackSpec:
+    """Read and validate a stack file."""
+    try:
+        return StackSpec.model_validate(yaml.safe_load(path.read_text()))
+    except (OSError, yaml.YAMLError, ValidationError) as exc:
+        raise LaunchError(f"stack file {path}: {exc}") from exc
+
+
+def default_run_dir(settings: BusSettings) -> Path:
+    """Where a stack's config, socket and logs live: one folder per router endpoint."""
+    base = Path(os.environ.get("XDG_STATE_HOME", Path.home() / ".local" / "state"))
+    return base / "memorial-iqa" / settings.endpoint.replace("/", "_").replace(":", "_")
+
+
+def supervisor_config(stack: StackSpec, settings: BusSettings, run_dir: Path) -> str:
+    """The supervisord configuration that runs every process and restarts any that dies."""
+    env = {
+        "IQA_BUS_ENDPOINT": settings.endpoint,
+        "IQA_BUS_DOMAIN": str(settings.domain),
+        "IQA_BUS_ROBOT": settings.robot,
+        "PYTHONUNBUFFERED": "1",
+        "PYTHONPATH": str(PROJECT_ROOT),
+    }
+    env_line = ",".join(f'{k}="{v}"' for k, v in env.items())
+    lines = [
+        "[unix_http_server]", f"file={run_dir / 'supervisor.sock'}", "",
+        "[supervisord]", f"logfile={run_dir / 'supervisord.log'}", f"pidfile={run_dir / 'supervisord.pid'}",
+        f"directory={PROJECT_ROOT}", "nodaemon=false", "", "[rpcinterface:supervisor]",
+        "supervisor.rpcinterface_factory = supervisor.rpcinterface:make_main_rpcinterface", "",
+        "[supervisorctl]", f"serverurl=unix://{run_dir / 'supervisor.sock'}", "",
+    ]
+    for name, proc in stack.processes.items():
+        lines += [
+            f"[program:{name}]",
+            f"command={sys.executable} -m {proc.module}",
+            f"directory={PROJECT_ROOT}",
+            f"priority={proc.priority}",
+            "autostart=true", "autorestart=true", "startsecs=1", "startretries=20",
+            "stopsignal=TERM", "stopwaitsecs=10", "stopasgroup=true", "killasgroup=true",
+            "redirect_stderr=true", f"stdout_logfile={run_dir / (name + '.log')}",
+            "stdout_logfile_maxbytes=20MB", "stdout_logfile_backups=2",
+            f"environment={env_line}", "",
+        ]
+    return "\n".join(lines)
+
+
+@dataclass
+class Supervisor:
+    """A handle on a running supervisord (XML-RPC over its unix socket)."""
+
+    run_dir: Path
+
+    @property
+    def socket(self) -> Path:
+        """The unix socket of this supervisord."""
+        return self.run_dir / "supervisor.sock"
+
+    def proxy(self) -> Any:
+        """An XML-RPC proxy to the supervisor interface."""
+        from supervisor.xmlrpc import SupervisorTransport
+
+        transport = SupervisorTransport(None, None, serverurl=f"unix://{self.socket}")
+        return xmlrpc.client.ServerProxy("http://127.0.0.1", transport=transport).supervisor
+
+    def running(self) -> bool:
+        """Whether a supervisord answers on the socket."""
+        if not self.socket.exists():
+            return False
+        try:
+            return self.proxy().getState()["statename"] == "RUNNING"
+        except (OSError, xmlrpc.client.Fault):
+            return False
+
+    def processes(self) -> list[dict[str, Any]]:
+        """Supervisor's view of every process (name, statename, pid, description)."""
+        return self.proxy().getAllProcessInfo()
+
+    def shutdown(self) -> None:
+        """Stop every process and supervisord itself."""
+        self.proxy().shutdown()
+
+
+def start(stack: StackSpec, settings: BusSettings, run_dir: Path) -> Supervisor:
+    """Write the configuration and start supervisord (it daemonizes)."""
+    sup = Supervisor(run_dir)
+    if sup.running():
+        raise LaunchError(f"a stack is already running from {run_dir} (stop it with `iqa down`)")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    conf = run_dir / "supervisord.conf"
+    conf.write_text(supervisor_config(stack, settings, run_dir))
+    result = subprocess.run(
+        [sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)],
+        capture_output=True, text=True, check=False,
+    )
+    if result.returncode != 0:
+        raise LaunchError(f"supervisord failed to start: {result.stderr.strip() or result.stdout.strip()}")
+    return sup
+
+
+class TokenWatch:
+    """Tracks which processes' liveliness tokens are up, from a liveliness subscriber with history."""
+
+    def __init__(self, bus: Any, expected: list[str]) -> None:
+        from schemas import registry
+
+        self.expected = set(expected)
+        self.alive: set[str] = set()
+        self.changed = threading.Condition()
+        prefix = registry.liveliness_prefix(bus.settings.domain, bus.settings.robot)
+        self._sub = bus.session.liveliness().declare_subscriber(prefix, self._on_token, history=True)
+
+    def _on_token(self, sample: Any) -> None:
+        import zenoh
+
+        name = str(sample.key_expr).rsplit("/", 1)[-1]
+        with self.changed:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self.alive.add(name)
+            else:
+                self.alive.discard(name)
+            self.changed.notify_all()
+
+    def wait_all(self, timeout: float) -> set[str]:
+        """Wait until every expected token is up; returns the ones still missing."""
+        deadline = time.monotonic() + timeout
+        with self.changed:
+            while not self.expected <= self.alive:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    break
+                self.changed.wait(left)
+            return self.expected - self.alive
+
+    def close(self) -> None:
+        """Undeclare the liveliness subscriber."""
+        self._sub.undeclare()
+
+
+def log_tail(run_dir: Path, name: str, lines: int = 15) -> str:
+    """The last lines of a process's log."""
+    path = run_dir / f"{name}.log"
+    if not path.exists():
+        return f"(no log at {path})"
+    return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])

@@ -1,0 +1,76 @@
+"""The thin process shell around a service core: settings, bus, liveliness token, clean shutdown."""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import threading
+from collections.abc import Callable
+from typing import Any
+
+from iqa.bus import Bus
+from iqa.settings import ServiceSettings, log_settings
+from schemas import registry
+from schemas.types import new
+
+log = logging.getLogger(__name__)
+
+Setup = Callable[[Bus, threading.Event], Callable[[], None] | None]
+
+
+def configure_logging() -> None:
+    """Log lines with time, process and level to stderr (level from IQA_LOG_LEVEL)."""
+    logging.basicConfig(
+        level=os.environ.get("IQA_LOG_LEVEL", "INFO").upper(),
+        format="%(asctime)s %(processName)s %(name)s %(levelname)s %(message)s",
+    )
+
+
+def stamp_now() -> Any:
+    """A builtin_interfaces/Time of the wall clock (for status messages only)."""
+    import time
+
+    ns = time.time_ns()
+    return new("builtin_interfaces/msg/Time", sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def publish_state(bus: Bus, state: str, detail: str) -> None:
+    """Publish this process's state on the status topic."""
+    header = new("std_msgs/msg/Header", stamp=stamp_now(), frame_id="")
+    msg = new(registry.SERVICE_STATE, header=header, service=bus.process, state=state, detail=detail)
+    bus.publisher("status").publish(msg)
+
+
+def run_node(process: str, settings: ServiceSettings, setup: Setup) -> None:
+    """Run one service process until SIGTERM/SIGINT: set up, declare alive, wait, tear down."""
+    configure_logging()
+    log_settings(settings)
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    bus = Bus(settings.bus, process)
+    teardown = None
+    try:
+        teardown = setup(bus, stop)
+        bus.declare_alive()
+        log.info("%s is up", process)
+        stop.wait()
+    finally:
+        log.info("%s stopping", process)
+        if teardown is not None:
+            teardown()
+        bus.close()
+    # zenoh's threads can keep a finished interpreter alive; leave at once.
+    os._exit(0)
+
+
+def idle_setup(role: str) -> Setup:
+    """Setup for a service whose job is not built yet: it holds its token and says so, nothing else."""
+
+    def setup(bus: Bus, stop: threading.Event) -> None:
+        detail = f"{role}: no job yet; holding the liveliness token, publishing no outputs"
+        log.warning(detail)
+        publish_state(bus, "idle", detail)
+
+    return setup

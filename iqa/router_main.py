@@ -1,0 +1,22 @@
+"""Entry point of the router process (`python -m iqa.router_main`)."""
+
+from __future__ import annotations
+
+import os
+
+from iqa.node import configure_logging
+from iqa.router import run_router
+from iqa.settings import BusSettings, load_settings
+from iqa.settings import RouterSettings
+
+
+def main() -> None:
+    """Run the Zenoh router with the bus settings from the environment (IQA_ROUTER_...)."""
+    configure_logging()
+    settings: BusSettings = load_settings(RouterSettings).bus
+    run_router(settings)
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    main()
