@@ -13,6 +13,7 @@ from services.sim_bridge.dart_robot import DartRobot, load_robot
 from services.sim_bridge.robot import (
     ARM_HOME,
     ARM_JOINTS,
+    ARM_SEEDS,
     BASE_JOINT,
     CAMERA_OPTICAL_FRAME,
     EE_LINK,
@@ -159,9 +160,10 @@ def test_home_camera_looks_forward_and_sensor_frames() -> None:
     assert 0.75 <= PARAMS.shoulder_height <= 0.85
 
 
-def test_placo_ik_reaches_target_in_front() -> None:
+def ik_solve(seed: tuple[float, ...], target: np.ndarray, steps: int = 50) -> placo.RobotWrapper:
+    """Arm-only placo IK for an ee_link world target from a seed configuration."""
     pw = make_placo()
-    for name, qi in zip(ARM_JOINTS, ARM_HOME, strict=True):
+    for name, qi in zip(ARM_JOINTS, seed, strict=True):
         pw.set_joint(name, qi)
     pw.update_kinematics()
     solver = placo.KinematicsSolver(pw)
@@ -169,15 +171,26 @@ def test_placo_ik_reaches_target_in_front() -> None:
     for name in (BASE_JOINT, *WHEEL_JOINTS, *FINGER_JOINTS):
         solver.mask_dof(name)
     solver.enable_joint_limits(True)
-    target = np.eye(4)
-    target[:3, :3] = R_FORWARD
-    target[:3, 3] = [0.6, 0.0, 1.0]
     task = solver.add_frame_task(EE_LINK, target)
     task.configure("ee", "soft", 1.0, 1.0)
     solver.add_regularization_task(1e-4)
-    for _ in range(50):
+    for _ in range(steps):
         solver.solve(True)
         pw.update_kinematics()
+    return pw
+
+
+def forward_target(x: float, y: float, z: float) -> np.ndarray:
+    """ee_link world target at (x, y, z) with the tool looking forward."""
+    target = np.eye(4)
+    target[:3, :3] = R_FORWARD
+    target[:3, 3] = [x, y, z]
+    return target
+
+
+def test_placo_ik_reaches_target_in_front() -> None:
+    target = forward_target(0.6, 0.0, 1.0)
+    pw = ik_solve(ARM_HOME, target)
     T = pw.get_T_world_frame(EE_LINK)
     assert np.linalg.norm(T[:3, 3] - target[:3, 3]) < 1e-4
     assert rotation_error(T[:3, :3], R_FORWARD) < 1e-3
@@ -186,3 +199,14 @@ def test_placo_ik_reaches_target_in_front() -> None:
     assert np.allclose(T @ np.linalg.inv(dh_forward(q)), T_base_arm(PARAMS), atol=1e-9)
     i = pw.get_joint_offset(BASE_JOINT)
     assert np.allclose(pw.state.q[i : i + 4], [0, 0, 1, 0])  # masked planar base stays put
+
+
+@pytest.mark.parametrize("z", [0.3, 0.9, 1.5])
+def test_handle_heights_reachable_from_seeds(z: float) -> None:
+    target = forward_target(0.65, 0.0, z)
+    errors = []
+    for seed in ARM_SEEDS:
+        assert np.allclose(dh_forward(np.array(seed))[:3, :3], R_FORWARD, atol=1e-12)
+        T = ik_solve(seed, target, steps=100).get_T_world_frame(EE_LINK)
+        errors.append(np.linalg.norm(T[:3, 3] - target[:3, 3]) + rotation_error(T[:3, :3], R_FORWARD))
+    assert min(errors) < 1e-4

@@ -42,7 +42,8 @@ MAX_ATTEMPTS = 200
 # Relative plausibility of each receptacle class per object class (absent = never there).
 HABIT_PRIORS: dict[str, dict[str, float]] = {
     "spoon": {"cabinet": 4, "sink": 3, "table top": 2, "garbage can": 0.3},
-    "potato": {"cabinet": 3, "fridge": 1.5, "stove burner": 1.5, "table top": 1, "sink": 1, "garbage can": 0.3},
+    "potato": {"cabinet": 3, "fridge": 1.5, "stove burner": 1.5, "table top": 1, "sink": 1,
+               "garbage can": 0.3},
     "fork": {"cabinet": 4, "sink": 3, "table top": 2, "garbage can": 0.3},
     "plate": {"cabinet": 4, "table top": 3, "sink": 2, "microwave": 1, "garbage can": 0.2},
     "egg": {"fridge": 5, "stove burner": 1.5, "table top": 1, "microwave": 0.3, "garbage can": 0.3},
@@ -61,6 +62,10 @@ GARBAGE_MAX = 0.05
 
 def _r(x: float) -> float:
     return round(float(x), 4)
+
+
+def _cm(x: float) -> float:
+    return round(float(x), 2)
 
 
 def _v(*xs: float) -> tuple[float, float, float]:
@@ -205,8 +210,9 @@ def _place_microwave(b: _Builder, wall: Wall, m: Module) -> None:
     """A microwave standing on a counter module, its door flush with the counter's front."""
     width, depth, height = 0.5, 0.35, 0.3
     slack = m.width - width - 0.1
-    s = m.s + 0.05 + b.rng.uniform(0.0, max(slack, 0.0))
-    c, size, yaw = _box_on_wall(wall, s, width, depth, COUNTER_HEIGHT, height, depth0=COUNTER_DEPTH - 0.03 - depth)
+    s = _cm(m.s + 0.05 + b.rng.uniform(0.0, max(slack, 0.0)))
+    depth0 = COUNTER_DEPTH - 0.03 - depth
+    c, size, yaw = _box_on_wall(wall, s, width, depth, COUNTER_HEIGHT, height, depth0=depth0)
     box = Container(name="microwave", kind="microwave", center=c, size=size, yaw=yaw, wall=0.02,
                     color=(0.22, 0.22, 0.24), door=Door(hinge="left", max_angle=DOOR_MAX_ANGLE, handle_z=0.0))
     b.containers.append(box)
@@ -226,9 +232,9 @@ def _place_cabinet(b: _Builder, wall: Wall, m: Module, color: tuple[float, float
 
 def _middle_modules(rng: np.random.Generator) -> list[Module]:
     """Sink, stove, microwave counter, 1–3 cabinets and 0–2 plain counters, shuffled."""
-    mods = [Module("sink", 0.8), Module("stove", 0.6), Module("microwave_counter", _r(rng.uniform(0.7, 1.0)))]
-    mods += [Module("cabinet", _r(rng.choice([0.5, 0.6, 0.7]))) for _ in range(int(rng.integers(1, 4)))]
-    mods += [Module("counter", _r(rng.uniform(0.4, 1.0))) for _ in range(int(rng.integers(0, 3)))]
+    mods = [Module("sink", 0.8), Module("stove", 0.6), Module("microwave_counter", _cm(rng.uniform(0.7, 1.0)))]
+    mods += [Module("cabinet", _cm(rng.choice([0.5, 0.6, 0.7]))) for _ in range(int(rng.integers(1, 4)))]
+    mods += [Module("counter", _cm(rng.uniform(0.4, 1.0))) for _ in range(int(rng.integers(0, 3)))]
     order = rng.permutation(len(mods))
     return [mods[i] for i in order]
 
@@ -265,7 +271,7 @@ def _lay_runs(b: _Builder, walls: list[Wall], k: int, two_runs: bool) -> list[tu
     wa, wb = walls[k], walls[(k + 1) % 4]
     split = int(rng.integers(1, len(mid)))
     a_mods = [fridge, *mid[:split], Module("counter", 1.0)]
-    b_mods = [Module("counter", _r(rng.uniform(0.4, 0.8))), *mid[split:], can]
+    b_mods = [Module("counter", _cm(rng.uniform(0.4, 0.8))), *mid[split:], can]
     _pack_to_end(a_mods, wa.length, rng)
     _pack(b_mods, wb.length - COUNTER_DEPTH, rng, gaps={len(b_mods) - 1}, start=COUNTER_DEPTH)
     return [(wa, a_mods), (wb, b_mods)]
@@ -282,9 +288,9 @@ def _pack(mods: list[Module], length: float, rng: np.random.Generator, gaps: Ite
     s = start + (0.05 if mods[0].kind == "fridge" else 0.0)
     for i, m in enumerate(mods):
         if i in gaps:
-            s += _r(rng.uniform(0.05, min(max(slack, 0.05), 0.6)))
-        m.s = _r(s)
-        s += m.width
+            s += _cm(rng.uniform(0.05, min(max(slack, 0.05), 0.6)))
+        m.s = _cm(s)
+        s = m.s + m.width
     if s > start + length + 1e-9:
         raise _LayoutFailed("modules overrun the wall")
 
@@ -295,12 +301,13 @@ def _pack_to_end(mods: list[Module], length: float, rng: np.random.Generator) ->
     slack = length - total - 0.05
     if slack < 0:
         raise _LayoutFailed("corner run too long")
-    start_gap = _r(rng.uniform(0.05, 0.05 + min(slack, 0.5)))
-    mods[-1].width = _r(mods[-1].width + slack - (start_gap - 0.05))
+    extra = _cm(min(slack, rng.uniform(0.0, 0.6)))
+    start_gap = _cm(0.05 + slack - extra)
+    mods[-1].width = _cm(length - start_gap - sum(m.width for m in mods[:-1]))
     s = start_gap
     for m in mods:
-        m.s = _r(s)
-        s += m.width
+        m.s = _cm(s)
+        s = m.s + m.width
 
 
 # -------------------------------------------------------------------------------------- table, dock
@@ -391,12 +398,12 @@ def door_boxes(c: Container, angle: float) -> list[tuple[tuple, tuple, float]]:
             (tuple(T_handle[:3, 3]), h.handle_size, _yaw_of(T_handle))]
 
 
-def door_clear(scene_room: Room, c: Container, others: list[tuple[tuple, tuple, float]], angle: float) -> bool:
+def door_clear(room: Room, c: Container, others: list[tuple[tuple, tuple, float]], angle: float) -> bool:
     """Whether a container's door at `angle` stays inside the room and clear of the `others` boxes."""
     for box in door_boxes(c, angle):
         pts = box_corners_xy(*box)
-        if (pts[:, 0].min() < -1e-3 or pts[:, 1].min() < -1e-3 or pts[:, 0].max() > scene_room.size_x + 1e-3
-                or pts[:, 1].max() > scene_room.size_y + 1e-3):
+        if (pts[:, 0].min() < -1e-3 or pts[:, 1].min() < -1e-3 or pts[:, 0].max() > room.size_x + 1e-3
+                or pts[:, 1].max() > room.size_y + 1e-3):
             return False
         if any(boxes_overlap(box, o) for o in others):
             return False
@@ -450,7 +457,8 @@ def free_grid(scene: Scene, radius: float, cell: float) -> tuple[np.ndarray, tup
     xs = (np.arange(nx) + 0.5) * cell
     ys = (np.arange(ny) + 0.5) * cell
     X, Y = np.meshgrid(xs, ys, indexing="ij")
-    free = (X >= radius) & (X <= scene.room.size_x - radius) & (Y >= radius) & (Y <= scene.room.size_y - radius)
+    sx, sy = scene.room.size_x, scene.room.size_y
+    free = (X >= radius) & (X <= sx - radius) & (Y >= radius) & (Y <= sy - radius)  # noqa: SIM300
     for p in [*scene.furniture, *scene.containers]:
         c, s = math.cos(p.yaw), math.sin(p.yaw)
         dx, dy = X - p.center[0], Y - p.center[1]
@@ -528,7 +536,7 @@ def _class_habit(rng: np.random.Generator, cls: str, recs: list[Receptacle]) -> 
 
 
 def _spread(weights: np.ndarray, total: float, garbage: list[bool]) -> np.ndarray:
-    """Split `total` in proportion to `weights`, capping garbage-can shares and giving the excess to the rest."""
+    """Split `total` in proportion to `weights`, capping garbage-can shares; the excess goes to the rest."""
     mass = total * weights / weights.sum()
     cap = np.array(garbage)
     if cap.any() and not cap.all():
@@ -544,7 +552,7 @@ def sample_habits(rng: np.random.Generator, receptacles: list[Receptacle]) -> Ha
 
 
 def soften_habits(habits: Mapping[str, Mapping[str, float]], firmness: float) -> Habits:
-    """Mix each class's distribution toward uniform over its listed receptacles (1 = unchanged, 0 = uniform)."""
+    """Mix each class toward uniform over its listed receptacles (firmness 1 = unchanged, 0 = uniform)."""
     if not 0.0 <= firmness <= 1.0:
         raise ValueError(f"firmness must be in 0..1 (got {firmness:g})")
     out: Habits = {}

@@ -61,7 +61,7 @@ ARM_DH: tuple[DHRow, ...] = (
 )
 
 ARM_LOWER: tuple[float, ...] = (-TWO_PI, -2.0, -2.8, -TWO_PI, -TWO_PI, -TWO_PI)
-ARM_UPPER: tuple[float, ...] = (TWO_PI, 2.0, 2.8, TWO_PI, TWO_PI, TWO_PI)
+ARM_UPPER: tuple[float, ...] = (TWO_PI, 2.8, 2.8, TWO_PI, TWO_PI, TWO_PI)
 ARM_EFFORT: tuple[float, ...] = (150.0, 150.0, 100.0, 28.0, 28.0, 28.0)
 ARM_VELOCITY: tuple[float, ...] = (2.0, 2.0, 2.5, 3.0, 3.0, 3.0)
 ARM_MASS: tuple[float, ...] = (2.5, 3.0, 2.0, 0.9, 0.9, 0.6)
@@ -69,9 +69,13 @@ ARM_RADIUS: tuple[float, ...] = (0.06, 0.05, 0.045, 0.04, 0.04, 0.035)
 
 # Bent home pose, elbow up: tool and camera look straight forward (+x), camera upright, fingers
 # opening left-right.
-# q2 + q3 + q4 = 0 keeps the tool axis horizontal; the tool point is 0.59 m ahead of and 0.12 m above
+# q2 + q3 + q4 = 0 keeps the tool axis horizontal; the tool point is 0.63 m ahead of and 0.11 m above
 # arm_base_link, with the manipulability well away from zero.
 ARM_HOME: tuple[float, ...] = (0.0, 1.2, -2.0, 0.8, -math.pi / 2, -math.pi / 2)
+# Elbow-down branch with the same forward-looking tool (q2 + q3 + q4 = pi, wrist flipped): the IK seed
+# for high targets (about 1.3-1.5 m) that the local solver does not reach from ARM_HOME.
+ARM_HIGH: tuple[float, ...] = (0.0, 0.5, 1.2, math.pi - 1.7, math.pi / 2, math.pi / 2)
+ARM_SEEDS: tuple[tuple[float, ...], ...] = (ARM_HOME, ARM_HIGH)
 
 
 @dataclass(frozen=True)

@@ -241,7 +241,7 @@
     <child link="arm_link_2"/>
     <origin xyz="0.0 0.0 0.0" rpy="1.5707963267948966 0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit lower="-2.0" upper="2.0" effort="150.0" velocity="2.0"/>
+    <limit lower="-2.0" upper="2.8" effort="150.0" velocity="2.0"/>
   </joint>
   <link name="arm_link_3">
     <inertial>

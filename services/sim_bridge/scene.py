@@ -287,7 +287,8 @@ def _habit_problems(scene: Scene) -> list[str]:
     return out
 
 
-def _distribution_problems(where: str, dist: Mapping[str, float], recs: Mapping[str, Receptacle]) -> list[str]:
+def _distribution_problems(where: str, dist: Mapping[str, float],
+                           recs: Mapping[str, Receptacle]) -> list[str]:
     out = [f"{where}.{r}: unknown receptacle" for r in dist if r not in recs]
     out += [f"{where}.{r}: probability must be >= 0 (got {p:g})" for r, p in dist.items() if p < 0]
     total = sum(dist.values())
@@ -436,7 +437,8 @@ def _panel_boxes(c: Container) -> list[tuple[str, Vec3, Vec3]]:
         ("top", (0.0, 0.0, sz / 2 - t / 2), (d, sy - 2 * t, t)),
         ("bottom", (0.0, 0.0, -sz / 2 + t / 2), (d, sy - 2 * t, t)),
     ]
-    panels += [(f"shelf_{i}", (0.0, 0.0, -sz / 2 + h - t / 2), (d, sy - 2 * t, t)) for i, h in enumerate(c.shelves)]
+    panels += [(f"shelf_{i}", (0.0, 0.0, -sz / 2 + h - t / 2), (d, sy - 2 * t, t))
+               for i, h in enumerate(c.shelves)]
     return panels
 
 

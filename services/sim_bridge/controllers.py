@@ -1,0 +1,167 @@
+"""Robot-driver controllers, pure numpy: base path following, arm trajectories, gripper.
+
+Each controller is fed the measured state every physics step and returns a command; it says
+when it is done and whether it succeeded, as a driver's action server would.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def wrap(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass
+class Outcome:
+    """How a controller ended."""
+
+    success: bool
+    message: str
+
+
+@dataclass
+class PathFollower:
+    """Drives a unicycle base through waypoints (x, y, yaw): turn toward each, drive, align at the end.
+
+    A waypoint is reached within `position_tolerance`; the final yaw within `yaw_tolerance`.
+    The controller gives up after `timeout` seconds of sim time.
+    """
+
+    waypoints: np.ndarray
+    max_linear: float = 0.5
+    max_angular: float = 1.5
+    position_tolerance: float = 0.02
+    yaw_tolerance: float = math.radians(1.5)
+    heading_gain: float = 3.0
+    turn_in_place_above: float = 0.35
+    timeout: float = 60.0
+    index: int = 0
+    elapsed: float = 0.0
+    distance: float = 0.0
+    turned: float = 0.0
+    outcome: Outcome | None = None
+    _last: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        self.waypoints = np.asarray(self.waypoints, dtype=float).reshape(-1, 3)
+        if len(self.waypoints) == 0:
+            raise ValueError("a path needs at least one pose")
+
+    def command(self, x: float, y: float, yaw: float, dt: float) -> tuple[float, float]:
+        """Body velocity command (v, w) for the measured pose; sets `outcome` when done."""
+        self._account(x, y, yaw)
+        self.elapsed += dt
+        if self.elapsed > self.timeout:
+            self.outcome = Outcome(False, f"timed out after {self.timeout:.1f} s at waypoint {self.index}")
+            return 0.0, 0.0
+        last = len(self.waypoints) - 1
+        while True:
+            tx, ty, tyaw = self.waypoints[self.index]
+            dist = math.hypot(tx - x, ty - y)
+            if dist > self.position_tolerance:
+                break
+            if self.index < last:
+                self.index += 1
+                continue
+            yaw_err = wrap(tyaw - yaw)
+            if abs(yaw_err) <= self.yaw_tolerance:
+                self.outcome = Outcome(True, "path completed")
+                return 0.0, 0.0
+            return 0.0, self._turn(yaw_err, dt)
+        heading_err = wrap(math.atan2(ty - y, tx - x) - yaw)
+        w = self._turn(heading_err, dt)
+        if abs(heading_err) > self.turn_in_place_above:
+            return 0.0, w
+        slow_down = dist if self.index == last else max(dist, 0.3)
+        v = min(self.max_linear, 1.5 * slow_down) * math.cos(heading_err)
+        return max(v, 0.0), w
+
+    def _turn(self, err: float, dt: float) -> float:
+        """Saturated proportional turn rate that does not overshoot within one step."""
+        w = float(np.clip(self.heading_gain * err, -self.max_angular, self.max_angular))
+        return float(np.clip(w, -abs(err) / dt, abs(err) / dt))
+
+    def _account(self, x: float, y: float, yaw: float) -> None:
+        if self._last is not None:
+            lx, ly, lyaw = self._last
+            self.distance += math.hypot(x - lx, y - ly)
+            self.turned += abs(wrap(yaw - lyaw))
+        self._last = (x, y, yaw)
+
+
+@dataclass
+class TrajectoryFollower:
+    """Follows a joint trajectory: positions interpolated linearly in time between points.
+
+    Done when the time of the last point has passed and every joint is within `tolerance`
+    of it; fails if that has not happened `settle_time` seconds after the last point.
+    """
+
+    times: np.ndarray
+    positions: np.ndarray
+    start: np.ndarray
+    tolerance: float = 0.01
+    settle_time: float = 2.0
+    elapsed: float = 0.0
+    outcome: Outcome | None = None
+
+    def __post_init__(self) -> None:
+        self.times = np.asarray(self.times, dtype=float)
+        self.positions = np.asarray(self.positions, dtype=float)
+        if self.positions.ndim != 2 or len(self.times) != len(self.positions) or len(self.times) == 0:
+            raise ValueError("a trajectory needs one or more points with a time and positions each")
+        if np.any(np.diff(self.times) <= 0) or self.times[0] < 0:
+            raise ValueError("trajectory times must be >= 0 and strictly increasing")
+        self._knots = np.concatenate([[0.0], self.times]) if self.times[0] > 0 else self.times
+        first = [self.start] if self.times[0] > 0 else []
+        self._values = np.vstack([*first, self.positions])
+
+    def setpoint(self, t: float) -> np.ndarray:
+        """Desired positions at time t after the start."""
+        return np.array([np.interp(t, self._knots, self._values[:, j]) for j in range(self._values.shape[1])])
+
+    def command(self, q: np.ndarray, dt: float) -> np.ndarray:
+        """Position setpoint for the measured positions; sets `outcome` when done."""
+        self.elapsed += dt
+        goal = self.positions[-1]
+        if self.elapsed >= self.times[-1]:
+            err = float(np.max(np.abs(np.asarray(q) - goal)))
+            if err <= self.tolerance:
+                self.outcome = Outcome(True, "trajectory completed")
+            elif self.elapsed > self.times[-1] + self.settle_time:
+                self.outcome = Outcome(False, f"goal not reached: max joint error {err:.4f} rad")
+        return self.setpoint(self.elapsed)
+
+
+@dataclass
+class GripperMover:
+    """Moves both fingers to an opening; done when reached, or when the fingers stop (an object)."""
+
+    target: float
+    tolerance: float = 0.001
+    stall_time: float = 0.3
+    timeout: float = 3.0
+    elapsed: float = 0.0
+    outcome: Outcome | None = None
+    _history: list[float] = field(default_factory=list)
+
+    def command(self, opening: float, dt: float) -> float:
+        """Finger setpoint for the measured opening; sets `outcome` when done."""
+        self.elapsed += dt
+        self._history.append(opening)
+        if abs(opening - self.target) <= self.tolerance:
+            self.outcome = Outcome(True, "opening reached")
+        else:
+            window = max(2, int(self.stall_time / dt))
+            recent = self._history[-window:]
+            if self.elapsed > self.stall_time and len(recent) == window and np.ptp(recent) < 1e-5:
+                self.outcome = Outcome(True, f"fingers stopped at {opening:.4f} m")
+            elif self.elapsed > self.timeout:
+                self.outcome = Outcome(False, f"opening {self.target:.3f} not reached in {self.timeout} s")
+        return self.target

@@ -1,0 +1,288 @@
+"""The simulation core: a DART world stepped at a fixed rate, its sensors and its controllers.
+
+Pure of I/O: commands come in as method calls, results go out through callbacks, sensor
+readings come out of `step()`. The node around it does the Zenoh side.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import dartpy as dart
+import numpy as np
+
+from services.sim_bridge.arrangement import Arrangement
+from services.sim_bridge.controllers import GripperMover, Outcome, PathFollower, TrajectoryFollower
+from services.sim_bridge.raycast import BatchRaycaster
+from services.sim_bridge.robot import (
+    ARM_HOME,
+    ARM_JOINTS,
+    BASE_JOINT,
+    CAMERA_OPTICAL_FRAME,
+    EE_LINK,
+    FINGER_JOINTS,
+    LASER_FRONT_LINK,
+    LASER_REAR_LINK,
+    ODOM_LINK,
+    WHEEL_JOINTS,
+)
+from services.sim_bridge.scene import Scene
+from services.sim_bridge.sensors import CameraFrame, render_rgbd, simulate_scan
+from services.sim_bridge.settings import SimBridgeSettings
+from services.sim_bridge.world import SimWorld, build_world
+
+log = logging.getLogger(__name__)
+
+LASERS = {"scan_front": LASER_FRONT_LINK, "scan_rear": LASER_REAR_LINK}
+DOOR_EPS = 1e-4  # rad: door motion below this does not rebuild the ray caster
+
+
+@dataclass
+class JobResult:
+    """How a command ended, at which sim time, with command-specific values."""
+
+    success: bool
+    message: str
+    end_time: float
+    values: dict[str, Any] = field(default_factory=dict)
+
+
+Done = Callable[[JobResult], None]
+
+
+@dataclass
+class Job:
+    """A running command on one channel (base, arm or gripper) and who to tell when it ends."""
+
+    controller: Any
+    done: Done
+
+
+@dataclass
+class Readings:
+    """What is due for publishing after a step (None: not due)."""
+
+    time: float
+    scans: dict[str, np.ndarray] | None = None
+    camera: CameraFrame | None = None
+    camera_pose: np.ndarray | None = None
+    joints: bool = False
+    clock: bool = False
+    truth: bool = False
+
+
+class Schedule:
+    """Fires at a fixed rate of sim time."""
+
+    def __init__(self, rate_hz: float) -> None:
+        self.period = 1.0 / rate_hz
+        self.next = 0.0
+
+    def due(self, t: float) -> bool:
+        """True once per period; call with the current sim time."""
+        if t + 1e-9 < self.next:
+            return False
+        self.next = (math.floor(t / self.period + 1e-9) + 1) * self.period
+        return True
+
+
+class SimCore:
+    """The simulated robot in its scene."""
+
+    def __init__(self, settings: SimBridgeSettings, scene: Scene, arrangement: Arrangement | None) -> None:
+        self.settings = settings
+        self.dt = 1.0 / settings.physics_hz
+        self.laser_spec = settings.laser.spec()
+        self.camera_spec = settings.camera.spec()
+        self.jobs: dict[str, Job] = {}
+        self.grasp: tuple[str, Any] | None = None
+        self.sim: SimWorld
+        self.reset(scene, arrangement)
+
+    # ------------------------------------------------------------------ world
+
+    @property
+    def time(self) -> float:
+        """Sim time in seconds."""
+        return float(self.sim.world.getTime())
+
+    def reset(self, scene: Scene, arrangement: Arrangement | None) -> None:
+        """Load a scene and an arrangement; robot at the dock, arm home, doors closed, time 0."""
+        for channel in list(self.jobs):
+            self._finish(channel, Outcome(False, "cancelled by a reset"))
+        self.grasp = None
+        self.sim = build_world(scene, arrangement, self.dt)
+        self.sim.robot.set_arm_positions(np.array(ARM_HOME))
+        self.sim.robot.set_finger_positions(np.full(len(FINGER_JOINTS), 0.04))
+        self.caster = BatchRaycaster(self.sim.solids())
+        self._door_angles = self.sim.door_angles()
+        self.rng = np.random.default_rng(self.settings.noise_seed)
+        s = self.settings
+        self.schedules = {
+            "laser": Schedule(s.laser.rate_hz), "camera": Schedule(s.camera.rate_hz),
+            "joints": Schedule(s.joint_state_hz), "clock": Schedule(s.clock_hz), "truth": Schedule(s.truth_hz),
+        }
+
+    @property
+    def busy(self) -> bool:
+        """Whether any command is running."""
+        return bool(self.jobs)
+
+    # ------------------------------------------------------------------ stepping
+
+    def step(self) -> Readings:
+        """One physics step with the controllers; returns the sensor readings now due."""
+        self._run_controllers()
+        self.sim.robot.apply_commands()
+        self.sim.world.step()
+        self._check_jobs()
+        return self._readings()
+
+    def _run_controllers(self) -> None:
+        robot, dt = self.sim.robot, self.dt
+        base = self.jobs.get("base")
+        if base is not None:
+            robot.set_base_velocity(*base.controller.command(*robot.base_pose(), dt))
+        else:
+            robot.set_base_velocity(0.0, 0.0)
+        arm = self.jobs.get("arm")
+        if arm is not None:
+            robot.command_arm_positions(arm.controller.command(robot.arm_positions(), dt))
+        grip = self.jobs.get("gripper")
+        if grip is not None:
+            target = grip.controller.command(float(np.mean(robot.finger_positions())), dt)
+            robot.command_finger_positions(np.full(len(FINGER_JOINTS), target))
+
+    def _check_jobs(self) -> None:
+        for channel, job in list(self.jobs.items()):
+            if job.controller.outcome is not None:
+                self._finish(channel, job.controller.outcome)
+
+    def _finish(self, channel: str, outcome: Outcome) -> None:
+        job = self.jobs.pop(channel)
+        values = self._job_values(channel, job)
+        if channel == "base":
+            self.sim.robot.set_base_velocity(0.0, 0.0)
+        job.done(JobResult(outcome.success, outcome.message, self.time, values))
+
+    def _job_values(self, channel: str, job: Job) -> dict[str, Any]:
+        robot = self.sim.robot
+        if channel == "base":
+            return {"distance": job.controller.distance, "turned": job.controller.turned}
+        if channel == "arm":
+            return {"positions": robot.arm_positions()}
+        return {"opening": float(np.mean(robot.finger_positions()))}
+
+    def _readings(self) -> Readings:
+        t, sch = self.time, self.schedules
+        out = Readings(t, joints=sch["joints"].due(t), clock=sch["clock"].due(t), truth=sch["truth"].due(t))
+        want_scan, want_camera = sch["laser"].due(t), sch["camera"].due(t)
+        if want_scan or want_camera:
+            self._refresh_caster()
+        if want_scan:
+            out.scans = {
+                topic: simulate_scan(self.caster, self.sim.robot.frame_pose(link), self.laser_spec, self.rng)
+                for topic, link in LASERS.items()
+            }
+        if want_camera:
+            out.camera_pose = self.sim.robot.frame_pose(CAMERA_OPTICAL_FRAME)
+            out.camera = render_rgbd(self.caster, None, out.camera_pose, self.camera_spec)
+        return out
+
+    def _refresh_caster(self) -> None:
+        angles = self.sim.door_angles()
+        if any(abs(angles[n] - self._door_angles[n]) > DOOR_EPS for n in angles):
+            self._door_angles = angles
+            self.caster.update(self.sim.solids())
+
+    # ------------------------------------------------------------------ commands
+
+    def _start(self, channel: str, controller: Any, done: Done) -> None:
+        if channel in self.jobs:
+            self._finish(channel, Outcome(False, "preempted by a new command"))
+        self.jobs[channel] = Job(controller, done)
+
+    def follow_path(self, waypoints: np.ndarray, max_linear: float, max_angular: float, done: Done) -> None:
+        """Drive the base through (x, y, yaw) waypoints in the odom frame (= map at the dock)."""
+        path = np.asarray(waypoints, dtype=float).reshape(-1, 3)
+        x, y, _ = self.sim.robot.base_pose()
+        pts = np.vstack([[x, y], path[:, :2]])
+        length = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+        vmax = max_linear if max_linear > 0 else 0.5
+        wmax = max_angular if max_angular > 0 else 1.5
+        timeout = 3.0 * length / vmax + 2.0 * math.pi * len(path) / wmax + 5.0
+        self._start("base", PathFollower(path, vmax, wmax, timeout=timeout), done)
+
+    def follow_trajectory(self, names: list[str], times: np.ndarray, positions: np.ndarray,
+                          tolerance: float, done: Done) -> None:
+        """Execute an arm trajectory given by joint names, times from start and positions."""
+        if sorted(names) != sorted(ARM_JOINTS):
+            raise ValueError(f"trajectory must name exactly the arm joints {list(ARM_JOINTS)}, got {names}")
+        order = [names.index(n) for n in ARM_JOINTS]
+        q = np.asarray(positions, dtype=float)[:, order]
+        follower = TrajectoryFollower(times, q, self.sim.robot.arm_positions(), tolerance or 0.01)
+        self._start("arm", follower, done)
+
+    def move_gripper(self, opening: float, done: Done) -> None:
+        """Move both fingers to an opening (m per finger)."""
+        lo, hi = 0.0, float(self.sim.robot.finger_joints[0].getPositionUpperLimit(0))
+        if not lo <= opening <= hi:
+            raise ValueError(f"opening {opening} outside {lo}..{hi} m")
+        self._start("gripper", GripperMover(opening), done)
+
+    def grasp_door(self, container: str) -> JobResult:
+        """Attach the gripper to a door's handle if the tool is within reach of it."""
+        if container not in self.sim.hinges:
+            raise ValueError(f"no container {container!r}; known: {', '.join(sorted(self.sim.hinges))}")
+        if self.grasp is not None:
+            return JobResult(False, f"already holding the {self.grasp[0]} door", self.time)
+        tool = self.sim.robot.frame_pose(EE_LINK)[:3, 3]
+        handle = self.sim.door_handle_pose(container)[:3, 3]
+        gap = float(np.linalg.norm(tool - handle))
+        angle = self.sim.door_angles()[container]
+        if gap > self.settings.grasp_radius:
+            return JobResult(False, f"handle of {container} out of reach: tool is {gap:.3f} m from it "
+                             f"(max {self.settings.grasp_radius:.3f})", self.time, {"door_angle": angle})
+        ee = self.sim.robot.skeleton.getBodyNode(EE_LINK)
+        door = self.sim.world.getSkeleton(f"door:{container}").getBodyNode(0)
+        constraint = dart.constraint.WeldJointConstraint(ee, door)
+        self.sim.world.getConstraintSolver().addConstraint(constraint)
+        self.grasp = (container, constraint)
+        return JobResult(True, f"holding the {container} door handle ({gap:.3f} m)", self.time,
+                         {"door_angle": angle})
+
+    def release_door(self) -> JobResult:
+        """Let go of the door handle being held."""
+        if self.grasp is None:
+            return JobResult(False, "not holding any door", self.time)
+        name, constraint = self.grasp
+        self.sim.world.getConstraintSolver().removeConstraint(constraint)
+        self.grasp = None
+        return JobResult(True, f"released the {name} door", self.time, {"door_angle": self.sim.door_angles()[name]})
+
+    # ------------------------------------------------------------------ state for messages
+
+    def joint_state(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """Names, positions and velocities of the arm, finger and wheel joints."""
+        skel = self.sim.robot.skeleton
+        names = [*ARM_JOINTS, *FINGER_JOINTS, *WHEEL_JOINTS]
+        joints = [skel.getJoint(n) for n in names]
+        return names, np.array([j.getPosition(0) for j in joints]), np.array([j.getVelocity(0) for j in joints])
+
+    def link_transforms(self, moving: bool) -> list[tuple[str, str, np.ndarray]]:
+        """(parent, child, T_parent_child) of the robot's links below base_link, moving or fixed ones."""
+        out = []
+        for node in self.sim.robot.skeleton.getBodyNodes():
+            joint = node.getParentJoint()
+            parent = node.getParentBodyNode()
+            if parent is None or joint.getName() == BASE_JOINT or parent.getName() == ODOM_LINK:
+                continue
+            if (joint.getNumDofs() > 0) != moving:
+                continue
+            T = np.linalg.inv(parent.getWorldTransform().matrix()) @ node.getWorldTransform().matrix()
+            out.append((parent.getName(), node.getName(), T))
+        return out

@@ -1,0 +1,67 @@
+"""Settings of the sim_bridge service."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+from pydantic_settings import SettingsConfigDict
+
+from iqa.settings import ServiceSettings
+from services.sim_bridge.sensors import CameraSpec, LaserSpec
+
+DEFAULT_SCENE = Path(__file__).resolve().parent / "scenes" / "default.yaml"
+
+
+class LaserSettings(BaseModel):
+    """One 2D laser scanner's resolution, field of view, range and noise."""
+
+    model_config = ConfigDict(extra="forbid")
+    num_rays: int = Field(1440, ge=16)
+    fov_deg: float = Field(270.0, gt=0, le=360)
+    range_min: float = Field(0.05, gt=0)
+    range_max: float = Field(10.0, gt=0)
+    noise_std: float = Field(0.005, ge=0)
+    rate_hz: float = Field(10.0, gt=0)
+
+    def spec(self) -> LaserSpec:
+        """The sensor model's spec."""
+        half = math.radians(self.fov_deg) / 2
+        return LaserSpec(self.num_rays, -half, half, self.range_min, self.range_max, self.noise_std, self.rate_hz)
+
+
+class CameraSettings(BaseModel):
+    """The wrist RGB-D camera's resolution, field of view, depth range and rate."""
+
+    model_config = ConfigDict(extra="forbid")
+    width: int = Field(160, ge=8)
+    height: int = Field(120, ge=8)
+    hfov_deg: float = Field(70.0, gt=1, lt=179)
+    near: float = Field(0.05, gt=0)
+    far: float = Field(8.0, gt=0)
+    rate_hz: float = Field(5.0, gt=0)
+
+    def spec(self) -> CameraSpec:
+        """The sensor model's spec."""
+        return CameraSpec(self.width, self.height, self.hfov_deg, self.near, self.far, self.rate_hz)
+
+
+class SimBridgeSettings(ServiceSettings):
+    """Typed settings of the sim_bridge service (env prefix IQA_SIM_BRIDGE_)."""
+
+    model_config = SettingsConfigDict(env_prefix="IQA_SIM_BRIDGE_", env_nested_delimiter="__", extra="forbid")
+    mode: Literal["realtime", "lockstep"] = Field(
+        "realtime", description="realtime: sim time follows the wall clock; lockstep: as fast as possible, "
+        "and only while a command runs")
+    physics_hz: float = Field(500.0, ge=100, le=5000)
+    scene_file: Path = DEFAULT_SCENE
+    arrangement_seed: int | None = Field(0, description="arrangement sampled at start (None: no objects)")
+    noise_seed: int = 0
+    laser: LaserSettings = Field(default_factory=LaserSettings)
+    camera: CameraSettings = Field(default_factory=CameraSettings)
+    joint_state_hz: float = Field(50.0, gt=0)
+    clock_hz: float = Field(100.0, gt=0)
+    truth_hz: float = Field(10.0, gt=0)
+    grasp_radius: float = Field(0.05, gt=0, description="max tool-to-handle distance for a door grasp (m)")
