@@ -6,8 +6,7 @@ import os
 
 from iqa.node import configure_logging
 from iqa.router import run_router
-from iqa.settings import BusSettings, load_settings
-from iqa.settings import RouterSettings
+from iqa.settings import BusSettings, RouterSettings, load_settings
 
 
 def main() -> None:

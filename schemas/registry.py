@@ -7,17 +7,17 @@ project spells a topic, a service or a type.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 
-class Reliability(str, Enum):
+class Reliability(StrEnum):
     """Whether a stream may lose samples."""
 
     RELIABLE = "reliable"
     BEST_EFFORT = "best_effort"
 
 
-class Durability(str, Enum):
+class Durability(StrEnum):
     """Whether a late subscriber gets the last samples (rmw_zenoh: an advanced publisher's cache)."""
 
     VOLATILE = "volatile"

@@ -108,7 +108,7 @@ def test_full_receptacles_fall_back_then_fail() -> None:
     fridge = next(r.name for r in scene.receptacles if r.kind == "fridge")
     table = next(r.name for r in scene.receptacles if r.kind == "table top")
     habits = {**scene.habits, "lettuce": {fridge: 0.99, table: 0.01}}
-    arr = sample_arrangement(scene, 0, habits=habits, counts={"lettuce": 20})
+    arr = sample_arrangement(scene, 0, habits=habits, counts={"lettuce": 10})
     assert {o.receptacle for o in arr.objects if o.cls == "lettuce"} == {fridge, table}
     with pytest.raises(ArrangementError, match="cannot place lettuce_"):
         sample_arrangement(scene, 0, habits=habits, counts={"lettuce": 200})

@@ -164,7 +164,8 @@ def test_habits_peaked_and_fitting(seed: int) -> None:
 
 def test_soften_and_uniform_habits() -> None:
     scene = kitchen(0)
-    assert soften_habits(scene.habits, 1.0) == pytest.approx(scene.habits)
+    same = soften_habits(scene.habits, 1.0)
+    assert all(same[c] == pytest.approx(scene.habits[c]) for c in OBJECT_CLASSES)
     flat = soften_habits(scene.habits, 0.0)
     for cls, dist in flat.items():
         assert set(dist) == set(scene.habits[cls])

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-from iqa.node import idle_setup, run_node
-from iqa.settings import ServiceSettings, load_settings
+from iqa.node import run_node
+from iqa.settings import load_settings
+from services.sim_bridge.node import setup
+from services.sim_bridge.settings import SimBridgeSettings
 
 
 def main() -> None:
-    """Run the sim_bridge node."""
-    run_node("sim_bridge", load_settings(ServiceSettings), idle_setup("sim"))
+    """Run the sim_bridge node (DART world, sensors, controllers)."""
+    settings = load_settings(SimBridgeSettings)
+    run_node("sim_bridge", settings, setup(settings))
 
 
 if __name__ == "__main__":

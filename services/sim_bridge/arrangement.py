@@ -18,7 +18,7 @@ from services.sim_bridge.scene import Receptacle, Scene, format_validation_error
 ARRANGEMENT_FORMAT = "memorial-iqa/arrangement"
 ARRANGEMENT_VERSION = 1
 MAX_COUNT = 3
-POSITION_TRIES = 40
+POSITION_TRIES = 200
 OBJECT_GAP = 0.01  # minimum free space between two objects' footprints
 
 

@@ -232,7 +232,8 @@ def _place_cabinet(b: _Builder, wall: Wall, m: Module, color: tuple[float, float
 
 def _middle_modules(rng: np.random.Generator) -> list[Module]:
     """Sink, stove, microwave counter, 1–3 cabinets and 0–2 plain counters, shuffled."""
-    mods = [Module("sink", 0.8), Module("stove", 0.6), Module("microwave_counter", _cm(rng.uniform(0.7, 1.0)))]
+    mods = [Module("sink", 0.8), Module("stove", 0.6)]
+    mods.append(Module("microwave_counter", _cm(rng.uniform(0.7, 1.0))))
     mods += [Module("cabinet", _cm(rng.choice([0.5, 0.6, 0.7]))) for _ in range(int(rng.integers(1, 4)))]
     mods += [Module("counter", _cm(rng.uniform(0.4, 1.0))) for _ in range(int(rng.integers(0, 3)))]
     order = rng.permutation(len(mods))
@@ -322,7 +323,7 @@ def _run_margins(walls: list[Wall], runs: list[tuple[Wall, list[Module]]]) -> li
 def _place_table(b: _Builder, room: Room, margins: list[float]) -> None:
     """A table in the open area, with corridors all around it."""
     rng = b.rng
-    length, width = _r(rng.uniform(1.0, 1.4)), _r(rng.uniform(0.7, 0.9))
+    length, width = _cm(rng.uniform(1.0, 1.4)), _cm(rng.uniform(0.7, 0.9))
     x0, x1 = margins[3], room.size_x - margins[1]
     y0, y1 = margins[0], room.size_y - margins[2]
     options = [(sx, sy, yaw) for sx, sy, yaw in ((length, width, 0.0), (width, length, math.pi / 2))
@@ -456,12 +457,12 @@ def free_grid(scene: Scene, radius: float, cell: float) -> tuple[np.ndarray, tup
     nx, ny = int(math.ceil(scene.room.size_x / cell)), int(math.ceil(scene.room.size_y / cell))
     xs = (np.arange(nx) + 0.5) * cell
     ys = (np.arange(ny) + 0.5) * cell
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
     sx, sy = scene.room.size_x, scene.room.size_y
-    free = (X >= radius) & (X <= sx - radius) & (Y >= radius) & (Y <= sy - radius)  # noqa: SIM300
+    free = (gx >= radius) & (gx <= sx - radius) & (gy >= radius) & (gy <= sy - radius)
     for p in [*scene.furniture, *scene.containers]:
         c, s = math.cos(p.yaw), math.sin(p.yaw)
-        dx, dy = X - p.center[0], Y - p.center[1]
+        dx, dy = gx - p.center[0], gy - p.center[1]
         lx, ly = np.abs(c * dx + s * dy) - p.size[0] / 2, np.abs(-s * dx + c * dy) - p.size[1] / 2
         dist = np.hypot(np.maximum(lx, 0), np.maximum(ly, 0))
         free &= dist > radius

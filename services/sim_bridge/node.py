@@ -1,0 +1,252 @@
+"""The sim_bridge node: runs the sim core in its own thread and speaks Zenoh for it."""
+
+from __future__ import annotations
+
+import json
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future
+from typing import Any
+
+import numpy as np
+
+from iqa.bus import Bus
+from iqa.node import publish_state
+from iqa.rosmsg import time_msg, to_seconds, yaw_of
+from schemas import registry
+from schemas.types import new
+from services.sim_bridge import messages
+from services.sim_bridge.arrangement import Arrangement, arrangement_from_dict, sample_arrangement
+from services.sim_bridge.core import LASERS, JobResult, Readings, SimCore
+from services.sim_bridge.robot import BASE_LINK, urdf_path
+from services.sim_bridge.scene import Scene, load_scene, scene_from_dict, scene_yaml
+from services.sim_bridge.settings import SimBridgeSettings
+
+log = logging.getLogger(__name__)
+
+SENSOR_TOPICS = (
+    "scan_front", "scan_rear", "camera/color/image_raw", "camera/depth/image_raw", "camera/labels/image_raw",
+    "camera/camera_info", "joint_states", "tf", "tf_static", "clock", "robot_description", "sim/scene", "sim/truth",
+)
+MAX_LAG = 0.5  # s: a realtime loop further behind than this stops trying to catch up
+
+
+def waypoints_of(path: Any) -> np.ndarray:
+    """(x, y, yaw) rows of a nav_msgs/Path."""
+    from iqa.rosmsg import rotation
+
+    rows = [(p.pose.position.x, p.pose.position.y, yaw_of(rotation(p.pose.orientation))) for p in path.poses]
+    if not rows:
+        raise ValueError("the path has no poses")
+    return np.array(rows)
+
+
+class SimBridgeNode:
+    """Owns the sim core; commands from service threads run in the sim thread between steps."""
+
+    def __init__(self, bus: Bus, settings: SimBridgeSettings, stop: threading.Event) -> None:
+        self.bus, self.settings, self.stop = bus, settings, stop
+        scene = load_scene(settings.scene_file)
+        seed = settings.arrangement_seed
+        arrangement = None if seed is None else sample_arrangement(scene, seed)
+        self.core = SimCore(settings, scene, arrangement)
+        self.pubs = {name: bus.publisher(name) for name in SENSOR_TOPICS}
+        self.inbox: queue.Queue[Callable[[], None]] = queue.Queue()
+        self.wake = threading.Event()
+        self.steps_wanted = 0
+        self.step_waiters: list[Future] = []
+        self._publish_static()
+        for name, handler in {
+            "sim/reset": self._on_reset, "sim/step": self._on_step, "base/follow_path": self._on_follow_path,
+            "arm/follow_joint_trajectory": self._on_trajectory, "gripper/command": self._on_gripper,
+            "gripper/door_grasp": self._on_door_grasp,
+        }.items():
+            bus.serve(name, handler)
+        self.thread = threading.Thread(target=self._loop, name="sim", daemon=True)
+        self.thread.start()
+
+    # ------------------------------------------------------------------ sim thread
+
+    def _loop(self) -> None:
+        lockstep = self.settings.mode == "lockstep"
+        anchor_wall, anchor_sim = time.monotonic(), self.core.time
+        while not self.stop.is_set():
+            self._drain_inbox()
+            if lockstep and not self.core.busy and self.steps_wanted <= 0:
+                self.wake.wait(0.5)
+                self.wake.clear()
+                continue
+            readings = self.core.step()
+            if self.steps_wanted > 0:
+                self.steps_wanted -= 1
+                if self.steps_wanted == 0:
+                    self._release_step_waiters()
+            self._publish(readings)
+            if not lockstep:
+                ahead = (self.core.time - anchor_sim) - (time.monotonic() - anchor_wall)
+                if ahead > 0:
+                    time.sleep(ahead)  # realtime pacing: sim time follows the wall clock
+                elif ahead < -MAX_LAG:
+                    anchor_wall, anchor_sim = time.monotonic(), self.core.time
+
+    def _drain_inbox(self) -> None:
+        while True:
+            try:
+                fn = self.inbox.get_nowait()
+            except queue.Empty:
+                return
+            fn()
+
+    def _release_step_waiters(self) -> None:
+        for fut in self.step_waiters:
+            fut.set_result(JobResult(True, "stepped", self.core.time))
+        self.step_waiters.clear()
+
+    def in_sim(self, fn: Callable[[SimCore, Future], None]) -> Future:
+        """Run fn(core, future) in the sim thread; the future resolves when the command ends."""
+        fut: Future = Future()
+
+        def run() -> None:
+            try:
+                fn(self.core, fut)
+            except Exception as exc:  # noqa: BLE001 - goes back to the service caller
+                fut.set_exception(exc)
+
+        self.inbox.put(run)
+        self.wake.set()
+        return fut
+
+    # ------------------------------------------------------------------ publishing
+
+    def _publish_static(self) -> None:
+        t = self.core.time
+        self.pubs["robot_description"].publish(new(registry.STRING, data=urdf_path().read_text()))
+        self.pubs["sim/scene"].publish(new(registry.STRING, data=scene_yaml(self.core.sim.scene)))
+        self.pubs["tf_static"].publish(messages.tf_message(t, self.core.link_transforms(moving=False)))
+
+    def _publish(self, r: Readings) -> None:
+        core, t = self.core, r.time
+        if r.clock:
+            self.pubs["clock"].publish(messages.clock(t))
+        if r.scans is not None:
+            for topic, ranges in r.scans.items():
+                self.pubs[topic].publish(messages.laser_scan(t, LASERS[topic], ranges, core.laser_spec))
+        if r.camera is not None:
+            for topic, msg in messages.camera_images(t, r.camera).items():
+                self.pubs[topic].publish(msg)
+            self.pubs["camera/camera_info"].publish(messages.camera_info(t, core.camera_spec))
+        if r.joints:
+            self.pubs["joint_states"].publish(messages.joint_state(t, *core.joint_state()))
+            self.pubs["tf"].publish(messages.tf_message(t, core.link_transforms(moving=True)))
+        if r.truth:
+            sim = core.sim
+            truth = messages.sim_truth(t, sim.scene.name, sim.arrangement, sim.robot.frame_pose(BASE_LINK),
+                                       sim.door_angles())
+            self.pubs["sim/truth"].publish(truth)
+
+    # ------------------------------------------------------------------ services
+
+    def _wait(self, fut: Future) -> JobResult:
+        while True:
+            try:
+                return fut.result(timeout=1.0)
+            except TimeoutError:
+                if self.stop.is_set():
+                    return JobResult(False, "sim_bridge is shutting down", self.core.time)
+
+    def _on_reset(self, req: Any) -> Any:
+        scene: Scene | None = scene_from_dict(_yaml(req.scene_yaml), "request") if req.scene_yaml else None
+        arrangement: Arrangement | None = (
+            arrangement_from_dict(json.loads(req.arrangement_json), "request") if req.arrangement_json else None
+        )
+
+        def reset(core: SimCore, fut: Future) -> None:
+            new_scene = scene or core.sim.scene
+            new_arr = arrangement if req.arrangement_json else core.sim.arrangement
+            if new_arr is not None and new_arr.scene_name != new_scene.name:
+                raise ValueError(f"arrangement is for scene {new_arr.scene_name!r}, not {new_scene.name!r}")
+            core.reset(new_scene, new_arr)
+            self._publish_static()
+            fut.set_result(JobResult(True, f"loaded {new_scene.name}", core.time))
+
+        result = self._wait(self.in_sim(reset))
+        publish_state(self.bus, "ready", result.message)
+        return new(f"{registry.RESET_SIM}_Response", success=result.success, message=result.message,
+                   end_time=time_msg(result.end_time))
+
+    def _on_step(self, req: Any) -> Any:
+        if self.settings.mode != "lockstep":
+            raise ValueError("sim/step works in lockstep mode only (set IQA_SIM_BRIDGE_MODE=lockstep)")
+        if req.duration < 0:
+            raise ValueError(f"duration must be >= 0, got {req.duration}")
+
+        def step(core: SimCore, fut: Future) -> None:
+            n = int(round(req.duration / core.dt))
+            if n == 0:
+                fut.set_result(JobResult(True, "stepped", core.time))
+                return
+            self.steps_wanted += n
+            self.step_waiters.append(fut)
+
+        result = self._wait(self.in_sim(step))
+        return new(f"{registry.STEP_SIM}_Response", success=result.success, message=result.message,
+                   end_time=time_msg(result.end_time))
+
+    def _on_follow_path(self, req: Any) -> Any:
+        waypoints = waypoints_of(req.path)
+        if req.path.header.frame_id not in ("", "odom", "map"):
+            raise ValueError(f"path frame must be odom or map, got {req.path.header.frame_id!r}")
+        fut_result = self._wait(self.in_sim(
+            lambda core, fut: core.follow_path(waypoints, req.max_linear_speed, req.max_angular_speed,
+                                               fut.set_result)))
+        v = fut_result.values
+        return new(f"{registry.FOLLOW_PATH}_Response", success=fut_result.success, message=fut_result.message,
+                   end_time=time_msg(fut_result.end_time), distance_travelled=float(v.get("distance", 0.0)),
+                   angle_turned=float(v.get("turned", 0.0)))
+
+    def _on_trajectory(self, req: Any) -> Any:
+        traj = req.trajectory
+        if not traj.points:
+            raise ValueError("the trajectory has no points")
+        times = np.array([to_seconds(p.time_from_start) for p in traj.points])
+        positions = np.array([np.asarray(p.positions, dtype=float) for p in traj.points])
+        if positions.shape[1] != len(traj.joint_names):
+            raise ValueError(f"each point needs {len(traj.joint_names)} positions")
+        result = self._wait(self.in_sim(
+            lambda core, fut: core.follow_trajectory(list(traj.joint_names), times, positions,
+                                                     req.goal_tolerance, fut.set_result)))
+        final = np.asarray(result.values.get("positions", np.zeros(0)), dtype=float)
+        return new(f"{registry.FOLLOW_JOINT_TRAJECTORY}_Response", success=result.success, message=result.message,
+                   end_time=time_msg(result.end_time), final_positions=final)
+
+    def _on_gripper(self, req: Any) -> Any:
+        result = self._wait(self.in_sim(lambda core, fut: core.move_gripper(req.opening, fut.set_result)))
+        return new(f"{registry.SET_GRIPPER}_Response", success=result.success, message=result.message,
+                   end_time=time_msg(result.end_time), final_opening=float(result.values.get("opening", 0.0)))
+
+    def _on_door_grasp(self, req: Any) -> Any:
+        def act(core: SimCore, fut: Future) -> None:
+            fut.set_result(core.grasp_door(req.container) if req.grasp else core.release_door())
+
+        result = self._wait(self.in_sim(act))
+        return new(f"{registry.DOOR_GRASP}_Response", success=result.success, message=result.message,
+                   end_time=time_msg(result.end_time), door_angle=float(result.values.get("door_angle", 0.0)))
+
+
+def _yaml(text: str) -> Any:
+    import yaml
+
+    return yaml.safe_load(text)
+
+
+def setup(settings: SimBridgeSettings) -> Callable[[Bus, threading.Event], None]:
+    """The node setup for `iqa.node.run_node`."""
+
+    def run(bus: Bus, stop: threading.Event) -> None:
+        node = SimBridgeNode(bus, settings, stop)
+        publish_state(bus, "ready", f"{settings.mode} mode, scene {node.core.sim.scene.name}")
+
+    return run
