@@ -158,6 +158,32 @@ def echo(
     sys.stdout.flush()
 
 
+@app.command()
+def record(
+    file: Annotated[Path, typer.Argument(help="the .rrd file to write")],
+    endpoint: EndpointOpt = DEFAULT_ENDPOINT,
+    robot: RobotOpt = "robot0",
+    duration: Annotated[float, typer.Option(help="seconds to record (wall time)")] = 10.0,
+) -> None:
+    """Record the robot model, scans, camera, poses and scene into a rerun file."""
+    import signal
+
+    from iqa.bus import Bus
+    from iqa.record import record as run_record
+
+    if file.suffix != ".rrd":
+        fail(f"the recording file must end in .rrd, got {file.name}")
+    file.parent.mkdir(parents=True, exist_ok=True)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    with Bus(bus_settings(endpoint, robot), "iqa-record") as bus:
+        counts = run_record(bus, file, duration, stop)
+    if not counts:
+        fail(f"nothing arrived on {endpoint} in {duration:.0f} s (is the stack up?); {file} is empty")
+    summary = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+    typer.echo(f"recorded {file}: {summary}")
+
+
 def main() -> None:
     """Console entry point."""
     app()

@@ -96,10 +96,10 @@ def test_given_counts_and_habits() -> None:
     arr = sample_arrangement(scene, 0, counts={"apple": 5, "egg": 0})
     counts = instance_counts(arr)
     assert counts["apple"] == 5 and counts["egg"] == 0
-    fridge = next(r.name for r in scene.receptacles if r.kind == "fridge")
-    habits = {cls: {fridge: 1.0} for cls in OBJECT_CLASSES}
+    table = next(r.name for r in scene.receptacles if r.kind == "table top")
+    habits = {cls: {table: 1.0} for cls in OBJECT_CLASSES}
     arr = sample_arrangement(scene, 1, habits=habits, counts=dict.fromkeys(OBJECT_CLASSES, 1))
-    assert len(objects_in(arr, "fridge")) == len(OBJECT_CLASSES)
+    assert len(objects_in(arr, "table top")) == len(OBJECT_CLASSES)
     assert objects_in(arr, "sink") == []
 
 

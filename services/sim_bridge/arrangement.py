@@ -167,6 +167,12 @@ def _place_instance(rng: np.random.Generator, scene: Scene, cls: str, instance: 
     raise ArrangementError(f"cannot place {cls}_{instance}: no free space in {sorted(weights)}")
 
 
+def _footprint_area(shape: ObjectShape) -> float:
+    """Area of an object's footprint."""
+    hx, hy = shape.half_xy
+    return math.pi * hx * hx if shape.round else 4.0 * hx * hy
+
+
 def _draw_counts(rng: np.random.Generator, counts: Mapping[str, int] | None) -> dict[str, int]:
     """Uniform 0..MAX_COUNT per class, overridden by `counts` where given."""
     drawn = dict(zip(OBJECT_CLASSES, (int(n) for n in rng.integers(0, MAX_COUNT + 1, len(OBJECT_CLASSES))),
@@ -186,14 +192,16 @@ def sample_arrangement(scene: Scene, seed: int, habits: Mapping[str, Mapping[str
     rng = np.random.default_rng(seed)
     habits = scene.habits if habits is None else habits
     n_of = _draw_counts(rng, counts)
+    weights = {cls: _class_weights(scene, habits, cls) for cls in OBJECT_CLASSES if n_of[cls] > 0}
+    # large footprints first: random sequential placement packs far better that way
+    order = sorted(weights, key=lambda c: -_footprint_area(OBJECT_SHAPES[c]))
     placed: list[ObjectInstance] = []
-    for cls in OBJECT_CLASSES:
-        if n_of[cls] == 0:
-            continue
-        weights = _class_weights(scene, habits, cls)
+    for cls in order:
         for i in range(n_of[cls]):
-            placed.append(_place_instance(rng, scene, cls, i, weights, placed))
-    return Arrangement(scene_name=scene.name, seed=seed, objects=tuple(placed))
+            placed.append(_place_instance(rng, scene, cls, i, weights[cls], placed))
+    rank = {c: k for k, c in enumerate(OBJECT_CLASSES)}
+    objects = sorted(placed, key=lambda o: (rank[o.cls], o.instance))
+    return Arrangement(scene_name=scene.name, seed=seed, objects=tuple(objects))
 
 
 # -------------------------------------------------------------------------------------- io and queries
