@@ -1,0 +1,115 @@
+"""The real stack under the process manager, watched from separate client processes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import free_endpoint
+from iqa.bus import Bus
+from iqa.launch import TokenWatch, load_stack
+from iqa.settings import BusSettings
+
+pytestmark = pytest.mark.integration
+ROOT = Path(__file__).resolve().parent.parent
+IQA = [sys.executable, "-m", "iqa.cli"]
+
+
+def iqa(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    """Run an `iqa` command in its own process."""
+    return subprocess.run([*IQA, *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT, check=False)
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
+    """The whole stack, up under supervisord on a private loopback port."""
+    endpoint = free_endpoint()
+    run_dir = tmp_path_factory.mktemp("stack")
+    up = iqa("up", "--endpoint", endpoint, "--run-dir", str(run_dir))
+    assert up.returncode == 0, up.stdout + up.stderr
+    try:
+        yield endpoint, run_dir
+    finally:
+        iqa("down", "--endpoint", endpoint, "--run-dir", str(run_dir))
+
+
+def status(endpoint: str, run_dir: Path) -> dict[str, dict]:
+    """`iqa status --json` by process name."""
+    out = iqa("status", "--endpoint", endpoint, "--run-dir", str(run_dir), "--json")
+    assert out.returncode == 0, out.stderr
+    return {row["name"]: row for row in json.loads(out.stdout)}
+
+
+def test_every_service_is_up_with_its_token(stack) -> None:
+    rows = status(*stack)
+    for name in load_stack().processes:
+        assert rows[name]["state"] == "RUNNING"
+    assert all(rows[n]["token"] for n in load_stack().services)
+
+
+def test_separate_client_receives_each_sensor_stream_decoded(stack) -> None:
+    endpoint, _ = stack
+    out = subprocess.run([sys.executable, str(ROOT / "tests" / "stack_client.py"), endpoint, "20"],
+                         capture_output=True, text=True, timeout=60, cwd=ROOT, check=False)
+    report = json.loads(out.stdout)
+    assert report["pid"] != os.getpid()
+    assert report["received"] == report["expected"]
+
+
+def test_topics_lists_live_streams_with_types(stack) -> None:
+    out = iqa("topics", "--endpoint", stack[0], "--json")
+    rows = {(r["kind"], r["name"]): r["type"] for r in json.loads(out.stdout)}
+    assert rows[("topic", "/robot0/scan_front")] == "sensor_msgs/msg/LaserScan"
+    assert rows[("service", "/robot0/base/follow_path")] == "iqa_msgs/srv/FollowPath"
+
+
+def test_echo_prints_a_decoded_scan(stack) -> None:
+    out = iqa("echo", "scan_front", "--endpoint", stack[0])
+    assert out.returncode == 0, out.stderr
+    msg = json.loads(out.stdout.splitlines()[0])
+    assert msg["ranges"]["len"] == 1440 and msg["header"]["frame_id"] == "laser_front_link"
+    bad = iqa("echo", "no_such_topic", "--endpoint", stack[0])
+    assert bad.returncode != 0 and "unknown topic" in bad.stderr
+
+
+def test_killed_sim_bridge_comes_back(stack) -> None:
+    endpoint, run_dir = stack
+    before = status(endpoint, run_dir)["sim_bridge"]["pid"]
+    with Bus(BusSettings(endpoint=endpoint), "test-watch") as bus:
+        watch = TokenWatch(bus, ["sim_bridge"])
+        assert not watch.wait_all(30)
+        os.kill(before, signal.SIGKILL)
+        with watch.changed:  # the token goes away when the process dies ...
+            assert watch.changed.wait_for(lambda: "sim_bridge" not in watch.alive, timeout=30)
+        assert not watch.wait_all(60)  # ... and comes back when supervisord restarts it
+        watch.close()
+    after = status(endpoint, run_dir)["sim_bridge"]
+    assert after["pid"] != before and after["state"] == "RUNNING"
+
+
+def test_record_survives_garbage_and_rerun_verifies(stack, tmp_path) -> None:
+    endpoint, _ = stack
+    rrd = tmp_path / "run.rrd"
+    proc = subprocess.Popen([*IQA, "record", str(rrd), "--endpoint", endpoint, "--duration", "4"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    with Bus(BusSettings(endpoint=endpoint), "test-garbage") as bus:
+        rng = np.random.default_rng(0)
+        pubs = [bus.publisher(t) for t in ("scan_front", "camera/color/image_raw", "sim/truth", "tf")]
+        for i in range(200):
+            pubs[i % len(pubs)].publish_raw(rng.bytes(int(rng.integers(0, 300))))
+        out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert "scan_front" in out and "camera/color/image_raw" in out
+    verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrd)],
+                            capture_output=True, text=True, timeout=60, check=False)
+    assert verify.returncode == 0, verify.stdout + verify.stderr
+    rows = status(*stack)
+    assert all(r["state"] == "RUNNING" for r in rows.values())
