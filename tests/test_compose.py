@@ -1,0 +1,51 @@
+"""The stack file is consistent with the registry: every edge exists and its type matches."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import pytest
+
+from iqa.launch import LaunchError, load_stack, supervisor_config
+from iqa.settings import BusSettings
+from schemas import registry
+
+
+def test_every_process_module_exists() -> None:
+    for name, proc in load_stack().processes.items():
+        assert importlib.util.find_spec(proc.module) is not None, f"{name}: no module {proc.module}"
+
+
+def test_every_edge_names_a_registry_entry_with_one_type() -> None:
+    stack = load_stack()
+    published: dict[str, str] = {}
+    served: set[str] = set()
+    for proc in stack.processes.values():
+        for t in proc.publishes:
+            published[t] = registry.topic(t).type
+        served |= {registry.service(s).name for s in proc.serves}
+    for name, proc in stack.processes.items():
+        for t in proc.subscribes:
+            assert t in published, f"{name} subscribes to {t}, which no process publishes"
+            assert published[t] == registry.topic(t).type
+        for s in proc.calls:
+            assert s in served, f"{name} calls {s}, which no process serves"
+
+
+def test_every_service_process_is_in_the_stack() -> None:
+    assert set(load_stack().services) == set(registry.SERVICE_PROCESSES)
+
+
+def test_supervisor_config_restarts_every_process(tmp_path) -> None:
+    conf = supervisor_config(load_stack(), BusSettings(endpoint="tcp/127.0.0.1:7999"), tmp_path)
+    for name in load_stack().processes:
+        assert f"[program:{name}]" in conf
+    assert conf.count("autorestart=true") == len(load_stack().processes)
+    assert 'IQA_BUS_ENDPOINT="tcp/127.0.0.1:7999"' in conf
+
+
+def test_bad_stack_file_is_refused(tmp_path) -> None:
+    bad = tmp_path / "stack.yaml"
+    bad.write_text("format: memorial-iqa/stack\nversion: 1\nprocesses:\n  x: {modul: a}\n")
+    with pytest.raises(LaunchError, match="modul"):
+        load_stack(bad)
