@@ -184,6 +184,33 @@ def record(
     typer.echo(f"recorded {file}: {summary}")
 
 
+@app.command()
+def demo(
+    endpoint: EndpointOpt = "tcp/127.0.0.1:7447",
+    out: Annotated[Path, typer.Option(help="folder for the run's outputs")] = Path("runs"),
+) -> None:
+    """The main job on the default home: start the stack, drive and record a short run, stop the stack."""
+    import time as _time
+
+    from iqa import launch
+    from iqa.demo import run_demo
+
+    settings = bus_settings(endpoint)
+    run_id = _time.strftime("%Y%m%d-%H%M%S")
+    out_dir = out / f"demo-{run_id}"
+    try:
+        report = run_demo(settings, out_dir, out_dir / "stack")
+    except (launch.LaunchError, RuntimeError) as exc:
+        fail(str(exc))
+    typer.echo(f"route: {'ok' if report.route_ok else 'FAILED'} ({report.route_message}), "
+               f"{report.distance:.2f} m in {report.sim_seconds:.1f} s sim / {report.wall_seconds:.1f} s wall")
+    typer.echo(f"recording: {report.recording} ({sum(report.counts.values())} messages)")
+    for topic, n in sorted(report.counts.items()):
+        typer.echo(f"  {topic:<28}{n}")
+    if not report.route_ok:
+        raise typer.Exit(1)
+
+
 def main() -> None:
     """Console entry point."""
     app()
