@@ -49,3 +49,15 @@ def test_bad_stack_file_is_refused(tmp_path) -> None:
     bad.write_text("format: memorial-iqa/stack\nversion: 1\nprocesses:\n  x: {modul: a}\n")
     with pytest.raises(LaunchError, match="modul"):
         load_stack(bad)
+
+
+def test_each_service_readme_lists_its_edges() -> None:
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    for name, proc in load_stack().processes.items():
+        if name == "router":
+            continue
+        text = (root / "services" / name / "README.md").read_text()
+        for edge in (*proc.publishes, *proc.subscribes, *proc.serves, *proc.calls):
+            assert f"`{edge}`" in text or f"`{edge}," in text or f", `{edge}`" in text, f"{name} README lacks {edge}"

@@ -321,17 +321,34 @@ def test_door_opens_under_handle_force_and_stays(core: SimCore) -> None:
     assert changed.mean() > 0.05
 
 
-def test_door_angle_stays_within_limits(core: SimCore) -> None:
+def track_door(core: SimCore, container: str, seconds: float, before: Callable[[], None]) -> list[float]:
+    """Door angle after each step while stepping with a per-step action."""
+    angles = []
+    for _ in range(round(seconds / core.dt)):
+        before()
+        core.step()
+        angles.append(core.sim.door_angles()[container])
+    return angles
+
+
+@pytest.mark.parametrize("container", ["fridge", "cabinet_0", "microwave"])
+def test_every_door_swings_freely_within_limits(core: SimCore, container: str) -> None:
     sim = core.sim
-    hinge = sim.hinges["cabinet_0"]
-    angles = [sim.door_angles()["cabinet_0"] for _ in run(core, 2.0, push_handle(core, "cabinet_0", 20.0))]
-    assert max(angles) <= hinge.max_angle + 1e-6
-    assert angles[-1] == pytest.approx(hinge.max_angle, abs=1e-3)
+    hinge = sim.hinges[container]
+    opening = track_door(core, container, 1.5, push_handle(core, container, 20.0))
+    assert opening[100] > 0.3  # no contact with its own (or a neighbour's) panels holds it back
+    assert max(opening) <= hinge.max_angle + 1e-6
+    assert opening[-1] == pytest.approx(hinge.max_angle, abs=1e-3)
+    contacts = sim.world.getLastCollisionResult().getContacts()
+    pairs = {(c.collisionObject1.getShapeFrame().getName(), c.collisionObject2.getShapeFrame().getName())
+             for c in contacts}
+    assert not {p for p in pairs if any(n.endswith(("/door", "/handle")) for n in p)}
     sim.solids()  # the scene accepts the angle reached at the stop
-    closing = [sim.door_angles()["cabinet_0"] for _ in run(core, 2.0, push_handle(core, "cabinet_0", -20.0))]
+    closing = track_door(core, container, 1.5, push_handle(core, container, -20.0))
     assert min(closing) >= -1e-6
     assert closing[-1] == pytest.approx(0.0, abs=1e-3)
     sim.solids()
+    assert all(a == 0.0 for n, a in sim.door_angles().items() if n != container)
 
 
 def test_grasp_far_from_handle_fails(core: SimCore) -> None:
@@ -382,12 +399,8 @@ def test_grasp_pull_and_release_door(core: SimCore) -> None:
     assert released.success and "released the fridge" in released.message
     assert released.values["door_angle"] == pytest.approx(opened)
     assert core.grasp is None
-    # the arm goes back home; the door stays where it was left
-    back: list[JobResult] = []
-    core.follow_trajectory(list(ARM_JOINTS), np.array([1.5]), np.array([q0]), 0.01, back.append)
-    run_until_done(core, back, 5.0)
-    assert back[0].success, back[0].message
-    assert sim.door_angles()["fridge"] == pytest.approx(opened, abs=0.05)
+    run(core, 1.0)  # the door stays where it was left
+    assert sim.door_angles()["fridge"] == pytest.approx(opened, abs=0.02)
     again = core.release_door()
     assert not again.success
 

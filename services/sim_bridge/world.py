@@ -129,7 +129,9 @@ def build_world(
     static_skel = static_skeleton("scene", static)
     world.addSkeleton(static_skel)
     # A closed door touches its container's panels: those contacts are not physics worth solving.
-    contacts = dart.collision.BodyNodeCollisionFilter()
+    # getCollisionOption() returns a copy, so assigning its collisionFilter would be lost: add the pairs
+    # to the solver's own (shared) body-node filter instead.
+    contacts = world.getConstraintSolver().getCollisionOption().collisionFilter
     door_joints = {}
     colors = {c.name: c.color for c in scene.containers}
     for name, hinge in hinges.items():
@@ -137,7 +139,6 @@ def build_world(
         world.addSkeleton(skel)
         door_joints[name] = skel.getJoint(0)
         contacts.addBodyNodePairToBlackList(skel.getBodyNode(0), static_skel.getBodyNode(0))
-    world.getConstraintSolver().getCollisionOption().collisionFilter = contacts
     robot = load_robot(world, urdf_path(), params)
     robot.skeleton.setSelfCollisionCheck(False)
     robot.set_base_pose(scene.dock.x, scene.dock.y, scene.dock.yaw)
