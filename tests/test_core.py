@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import dartpy as dart
 import numpy as np
 import placo
 import pytest
@@ -127,7 +128,7 @@ def stand_at_handle(core: SimCore, container: str) -> np.ndarray:
     return q
 
 
-def door_body(core: SimCore, container: str):  # noqa: ANN201 - a dartpy BodyNode
+def door_body(core: SimCore, container: str) -> dart.dynamics.BodyNode:
     """The door leaf's body node."""
     return core.sim.world.getSkeleton(f"door:{container}").getBodyNode(0)
 
