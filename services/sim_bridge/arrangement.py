@@ -7,13 +7,14 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from iqa.versioned import dump_versioned, parse_versioned
 from iqa.vocabulary import LABEL_STRIDE, OBJECT_CLASSES, RECEPTACLE_CLASSES, class_id, encode_label
 from services.sim_bridge.geometry import Solid, pose_xyz_yaw
 from services.sim_bridge.kitchen import boxes_overlap, point_box_distance
 from services.sim_bridge.objects import FIT_MARGIN, OBJECT_SHAPES, ObjectShape
-from services.sim_bridge.scene import Receptacle, Scene, format_validation_error
+from services.sim_bridge.scene import Receptacle, Scene
 
 ARRANGEMENT_FORMAT = "memorial-iqa/arrangement"
 ARRANGEMENT_VERSION = 1
@@ -209,24 +210,13 @@ def sample_arrangement(scene: Scene, seed: int, habits: Mapping[str, Mapping[str
 
 def arrangement_to_dict(arr: Arrangement) -> dict[str, Any]:
     """The plain (JSON-able) dictionary of an arrangement, including format and version."""
-    return {"format": ARRANGEMENT_FORMAT, "version": ARRANGEMENT_VERSION, **arr.model_dump(mode="json")}
+    return dump_versioned(arr, ARRANGEMENT_FORMAT, ARRANGEMENT_VERSION)
 
 
 def arrangement_from_dict(d: Any, source: str = "<dict>") -> Arrangement:
     """Validate an arrangement dictionary, raising ArrangementError naming the bad field."""
-    what = f"arrangement {source}"
-    if not isinstance(d, Mapping):
-        raise ArrangementError(f"{what}: top level must be a mapping (got {type(d).__name__})")
-    body = dict(d)
-    fmt, version = body.pop("format", ARRANGEMENT_FORMAT), body.pop("version", ARRANGEMENT_VERSION)
-    if fmt != ARRANGEMENT_FORMAT:
-        raise ArrangementError(f"{what}: format: must be {ARRANGEMENT_FORMAT!r} (got {fmt!r})")
-    if version != ARRANGEMENT_VERSION:
-        raise ArrangementError(f"{what}: version: must be {ARRANGEMENT_VERSION} (got {version!r})")
-    try:
-        return Arrangement.model_validate(body)
-    except ValidationError as e:
-        raise ArrangementError(format_validation_error(e, what)) from None
+    return parse_versioned(d, Arrangement, ARRANGEMENT_FORMAT, ARRANGEMENT_VERSION, f"arrangement {source}",
+                           ArrangementError, header_required=False)
 
 
 def object_label(obj: ObjectInstance) -> int:

@@ -16,8 +16,9 @@ from typing import Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from iqa.versioned import dump_versioned, parse_versioned
 from iqa.vocabulary import OBJECT_CLASSES, RECEPTACLE_CLASSES, class_id, encode_label
 from services.sim_bridge.geometry import Solid, pose_xyz_yaw
 from services.sim_bridge.objects import OBJECT_SHAPES, fits_region
@@ -297,44 +298,14 @@ def _distribution_problems(where: str, dist: Mapping[str, float],
     return out
 
 
-def _loc_str(loc: tuple[int | str, ...]) -> str:
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out
-
-
-def format_validation_error(err: ValidationError, what: str) -> str:
-    """Render a pydantic error as lines `<what>: <field path>: <message>`."""
-    lines = []
-    for e in err.errors():
-        msg = e["msg"].removeprefix("Value error, ")
-        loc = _loc_str(tuple(e["loc"]))
-        for part in msg.split("\n"):
-            lines.append(f"{what}: {loc}: {part}" if loc else f"{what}: {part}")
-    return "\n".join(lines)
-
-
 def scene_from_dict(d: Any, source: str = "<dict>") -> Scene:
     """Validate a scene dictionary (as read from a file) into a Scene, raising SceneError."""
-    what = f"scene file {source}"
-    if not isinstance(d, Mapping):
-        raise SceneError(f"{what}: top level must be a mapping (got {type(d).__name__})")
-    body = dict(d)
-    fmt, version = body.pop("format", None), body.pop("version", None)
-    if fmt != SCENE_FORMAT:
-        raise SceneError(f"{what}: format: must be {SCENE_FORMAT!r} (got {fmt!r})")
-    if version != SCENE_VERSION:
-        raise SceneError(f"{what}: version: must be {SCENE_VERSION} (got {version!r})")
-    try:
-        return Scene.model_validate(body)
-    except ValidationError as e:
-        raise SceneError(format_validation_error(e, what)) from None
+    return parse_versioned(d, Scene, SCENE_FORMAT, SCENE_VERSION, f"scene file {source}", SceneError)
 
 
 def scene_to_dict(scene: Scene) -> dict[str, Any]:
     """The plain (YAML/JSON-able) dictionary of a scene, including format and version."""
-    return {"format": SCENE_FORMAT, "version": SCENE_VERSION, **scene.model_dump(mode="json")}
+    return dump_versioned(scene, SCENE_FORMAT, SCENE_VERSION)
 
 
 def load_scene(path: str | Path) -> Scene:
