@@ -78,6 +78,12 @@ POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 JOINT_TRAJECTORY = "trajectory_msgs/msg/JointTrajectory"
 JOINT_TRAJECTORY_POINT = "trajectory_msgs/msg/JointTrajectoryPoint"
 TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
+ODOMETRY = "nav_msgs/msg/Odometry"
+OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
+DETECTION = "iqa_msgs/msg/Detection"
+DETECTIONS = "iqa_msgs/msg/Detections"
+SEMANTIC_MAP = "iqa_msgs/msg/SemanticMap"
+OBJECT_TRACK = "iqa_msgs/msg/ObjectTrack"
 
 # Service types.
 RESET_SIM = "iqa_msgs/srv/ResetSim"
@@ -86,6 +92,10 @@ FOLLOW_PATH = "iqa_msgs/srv/FollowPath"
 FOLLOW_JOINT_TRAJECTORY = "iqa_msgs/srv/FollowJointTrajectory"
 SET_GRIPPER = "iqa_msgs/srv/SetGripper"
 DOOR_GRASP = "iqa_msgs/srv/DoorGrasp"
+GET_MAP = "iqa_msgs/srv/GetMap"
+BEGIN_TASK = "iqa_msgs/srv/BeginTask"
+FINISH_TASK = "iqa_msgs/srv/FinishTask"
+WAIT_INTEGRATED = "iqa_msgs/srv/WaitIntegrated"
 
 TOPICS: dict[str, Topic] = {
     t.name: t
@@ -104,6 +114,11 @@ TOPICS: dict[str, Topic] = {
         Topic("sim/scene", STRING, LATCHED, "sim truth: the loaded scene file (YAML)"),
         Topic("sim/truth", SIM_TRUTH, RELIABLE, "sim truth: robot pose, objects, door angles"),
         Topic("status", SERVICE_STATE, LATCHED, "service states and what they do"),
+        Topic("odom", ODOMETRY, RELIABLE, "LiDAR odometry: base_link in odom (pose) and its velocity"),
+        Topic("perception/detections", DETECTIONS, RELIABLE, "detections of each camera frame in the map frame"),
+        Topic("map/occupancy", OCCUPANCY_GRID, LATCHED, "occupancy grid of this task (log-odds from the scans)"),
+        Topic("map/semantic", SEMANTIC_MAP, LATCHED, "live semantic map of this task"),
+        Topic("map/memorial", SEMANTIC_MAP, LATCHED, "memorial semantic map of the home"),
     )
 }
 
@@ -116,6 +131,10 @@ SERVICES: dict[str, Service] = {
         Service("arm/follow_joint_trajectory", FOLLOW_JOINT_TRAJECTORY, "execute an arm trajectory"),
         Service("gripper/command", SET_GRIPPER, "open or close the gripper"),
         Service("gripper/door_grasp", DOOR_GRASP, "grasp or release a door handle"),
+        Service("map/get", GET_MAP, "the latest occupancy, semantic or memorial map"),
+        Service("mapping/begin_task", BEGIN_TASK, "start a task at the dock: fresh odometry and live maps"),
+        Service("mapping/finish_task", FINISH_TASK, "store the task's semantic map in the home's memory"),
+        Service("mapping/wait_integrated", WAIT_INTEGRATED, "sim-time barrier: everything up to a stamp is mapped"),
     )
 }
 

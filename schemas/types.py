@@ -31,14 +31,19 @@ class SchemaError(ValueError):
     """A message or service definition that cannot be used."""
 
 
-def _fix_srv_names(obj: Any) -> Any:
-    """Undo rosbags' insertion of `/msg/` into service part names (`pkg/srv/msg/X` -> `pkg/srv/X`)."""
+def _fix_srv_names(obj: Any, srv_type: str) -> Any:
+    """Undo rosbags' names inside a service: its own parts are `pkg/srv/X_Request` etc., other bare
+    names are messages of the same package (`pkg/msg/X`)."""
     if isinstance(obj, str):
-        return obj.replace("/srv/msg/", "/srv/")
+        if "/srv/msg/" not in obj:
+            return obj
+        pkg, name = obj.split("/srv/msg/", 1)
+        own = obj.replace("/srv/msg/", "/srv/")
+        return own if own == srv_type or own.startswith(f"{srv_type}_") else f"{pkg}/msg/{name}"
     if isinstance(obj, tuple):
-        return tuple(_fix_srv_names(x) for x in obj)
+        return tuple(_fix_srv_names(x, srv_type) for x in obj)
     if isinstance(obj, list):
-        return [_fix_srv_names(x) for x in obj]
+        return [_fix_srv_names(x, srv_type) for x in obj]
     return obj
 
 
@@ -60,7 +65,7 @@ def service_part_definitions(srv_type: str, text: str) -> dict[str, Any]:
         f"{srv_type}_Event event_message\n"
     )
     types.update(get_types_from_msg(whole, srv_type))
-    return {_fix_srv_names(k): _fix_srv_names(v) for k, v in types.items()}
+    return {_fix_srv_names(k, srv_type): _fix_srv_names(v, srv_type) for k, v in types.items()}
 
 
 def own_definitions(schema_dir: Path = SCHEMA_DIR) -> dict[str, Any]:

@@ -1,0 +1,6 @@
+# An object instance of the semantic map, merged over frames (3D evidence for counting and containment).
+int32 class_id
+geometry_msgs/Point position
+geometry_msgs/Vector3 extent
+int32 observations
+float32 score
