@@ -184,6 +184,28 @@ def record(
     typer.echo(f"recorded {file}: {summary}")
 
 
+maps_app = typer.Typer(help="Maps: watch updates from the bus, picture the memorial map.", no_args_is_help=True)
+app.add_typer(maps_app, name="maps")
+
+
+@maps_app.command("watch")
+def maps_watch(
+    endpoint: EndpointOpt = DEFAULT_ENDPOINT,
+    robot: RobotOpt = "robot0",
+    count: Annotated[int, typer.Option("-n", help="stop after this many updates (0 = until --timeout)")] = 0,
+    timeout: Annotated[float, typer.Option(help="seconds to watch")] = 30.0,
+    png: Annotated[Path | None, typer.Option(help="folder for a PNG snapshot of every update")] = None,
+) -> None:
+    """Print occupancy, semantic and memorial map updates (size, age, classes seen) as they arrive."""
+    from iqa.bus import Bus
+    from iqa.mapwatch import watch
+
+    with Bus(bus_settings(endpoint, robot), "iqa-maps-watch") as bus:
+        got = watch(bus, lambda u: typer.echo(u.line()), count, timeout, png)
+    if not got:
+        fail(f"no map arrived from {endpoint} within {timeout:.0f} s (is mapping up?)")
+
+
 @app.command()
 def demo(
     endpoint: EndpointOpt = "tcp/127.0.0.1:7447",

@@ -1,0 +1,176 @@
+"""Planar LiDAR odometry: both 2D lasers merged in base_link and registered with kiss-icp.
+
+Frames: `map` is the home's fixed frame; `odom` is the map pose of the base when the odometry
+started (each task starts at the dock, a known map pose), so T_map_odom is fixed and the
+odometry publishes T_odom_base. The pose is kept in SE(2): x, y, yaw, with z = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from kiss_icp.config import load_config
+from kiss_icp.kiss_icp import KissICP
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class ScanAngles(Protocol):
+    """Anything with LaserScan-style angles (a LaserSpec or a LaserScan message)."""
+
+    angle_min: float
+    angle_increment: float
+
+
+Angles = np.ndarray | ScanAngles
+ScanInput = tuple[np.ndarray, Angles]
+
+
+class OdometrySettings(BaseModel):
+    """kiss-icp parameters for a dense 2D scan of a room."""
+
+    model_config = ConfigDict(extra="forbid")
+    voxel_size: float = Field(0.05, gt=0, description="kiss-icp voxel size (m)")
+    max_range: float = Field(10.0, gt=0, description="ranges beyond this are dropped (m, laser frame)")
+    min_range: float = Field(0.3, ge=0, description="ranges below this are dropped (m, laser frame)")
+    max_points_per_voxel: int = Field(20, ge=1)
+    initial_threshold: float = Field(2.0, gt=0, description="kiss-icp adaptive threshold start (m)")
+    min_motion_th: float = Field(0.1, ge=0, description="kiss-icp motion needed to adapt the threshold (m)")
+    max_iterations: int = Field(500, ge=1)
+    convergence: float = Field(1e-4, gt=0)
+    max_threads: int = Field(0, ge=0, description="0: automatic")
+
+
+@dataclass(frozen=True)
+class OdometryEstimate:
+    """One odometry output: poses at time t and the body velocity (vx m/s, wz rad/s)."""
+
+    t: float
+    T_map_base: np.ndarray
+    T_odom_base: np.ndarray
+    T_map_odom: np.ndarray
+    velocity: tuple[float, float]
+    num_points: int
+
+    @property
+    def pose2d(self) -> tuple[float, float, float]:
+        """(x, y, yaw) of the base in the map."""
+        return se2_of(self.T_map_base)
+
+
+def se2_of(T: np.ndarray) -> tuple[float, float, float]:
+    """(x, y, yaw) of a 4x4 transform, dropping z, roll and pitch."""
+    return float(T[0, 3]), float(T[1, 3]), math.atan2(T[1, 0], T[0, 0])
+
+
+def se2_matrix(x: float, y: float, yaw: float) -> np.ndarray:
+    """4x4 transform of a planar pose."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:2, 3] = (x, y)
+    return T
+
+
+def project_se2(T: np.ndarray) -> np.ndarray:
+    """The nearest planar transform (same x, y, yaw; z, roll, pitch zeroed)."""
+    return se2_matrix(*se2_of(np.asarray(T, dtype=float)))
+
+
+def beam_angles(angles: Angles, n: int) -> np.ndarray:
+    """Angles of n beams, from an array or from angle_min / angle_increment."""
+    if not hasattr(angles, "angle_min"):
+        a = np.asarray(angles, dtype=np.float64).reshape(-1)
+        if a.size != n:
+            raise ValueError(f"{a.size} angles for {n} ranges")
+        return a
+    return float(angles.angle_min) + np.arange(n) * float(angles.angle_increment)
+
+
+def scan_points_in_base(
+    ranges: np.ndarray, angles: Angles, T_base_laser: np.ndarray, min_range: float, max_range: float
+) -> np.ndarray:
+    """(M,3) points of the valid ranges in base_link, flattened to z = 0."""
+    r = np.asarray(ranges, dtype=np.float64).reshape(-1)
+    a = beam_angles(angles, r.size)
+    ok = np.isfinite(r) & (r >= min_range) & (r <= max_range)
+    r, a = r[ok], a[ok]
+    local = np.stack([r * np.cos(a), r * np.sin(a), np.zeros_like(r)], axis=1)
+    T = np.asarray(T_base_laser, dtype=np.float64)
+    pts = local @ T[:3, :3].T + T[:3, 3]
+    pts[:, 2] = 0.0
+    return pts
+
+
+def kiss_config(settings: OdometrySettings, mount_reach: float) -> Any:
+    """kiss-icp config; range limits widened by the mounts' reach since points are in base_link."""
+    cfg = load_config(None)
+    cfg.data.deskew = False
+    cfg.data.min_range = 0.0
+    cfg.data.max_range = settings.max_range + mount_reach
+    cfg.mapping.voxel_size = settings.voxel_size
+    cfg.mapping.max_points_per_voxel = settings.max_points_per_voxel
+    cfg.adaptive_threshold.initial_threshold = settings.initial_threshold
+    cfg.adaptive_threshold.min_motion_th = settings.min_motion_th
+    cfg.registration.max_num_iterations = settings.max_iterations
+    cfg.registration.convergence_criterion = settings.convergence
+    cfg.registration.max_num_threads = settings.max_threads
+    return cfg
+
+
+def body_velocity(T_prev: np.ndarray, T_cur: np.ndarray, dt: float) -> tuple[float, float]:
+    """Forward speed and yaw rate between two planar poses dt apart."""
+    if dt <= 0:
+        return 0.0, 0.0
+    dx, _, dyaw = se2_of(np.linalg.inv(T_prev) @ T_cur)
+    return dx / dt, dyaw / dt
+
+
+class LaserOdometry:
+    """kiss-icp on the merged planar cloud of several lasers fixed to base_link."""
+
+    def __init__(
+        self,
+        settings: OdometrySettings,
+        T_base_lasers: Mapping[str, np.ndarray],
+        initial_pose_map_base: np.ndarray,
+    ) -> None:
+        if not T_base_lasers:
+            raise ValueError("no laser mounts given")
+        self.settings = settings
+        self.T_base_lasers = {k: np.asarray(T, dtype=np.float64) for k, T in T_base_lasers.items()}
+        self.mount_reach = max(float(np.linalg.norm(T[:2, 3])) for T in self.T_base_lasers.values())
+        self.reset(initial_pose_map_base)
+
+    def reset(self, initial_pose_map_base: np.ndarray) -> None:
+        """Start afresh: odom = the map pose given (the base's pose now), no scans registered."""
+        self.T_map_odom = project_se2(initial_pose_map_base)
+        self.icp = KissICP(kiss_config(self.settings, self.mount_reach))
+        self.frames = 0
+        self.last: OdometryEstimate | None = None
+
+    def cloud(self, scans: Mapping[str, ScanInput]) -> np.ndarray:
+        """(N,3) merged points of the scans in base_link (z = 0)."""
+        unknown = set(scans) - set(self.T_base_lasers)
+        if unknown:
+            raise KeyError(f"scans from unknown lasers {sorted(unknown)}; known: {sorted(self.T_base_lasers)}")
+        s = self.settings
+        parts = [scan_points_in_base(r, a, self.T_base_lasers[k], s.min_range, s.max_range)
+                 for k, (r, a) in scans.items()]
+        return np.vstack(parts) if parts else np.zeros((0, 3))
+
+    def add_scans(self, t: float, scans: Mapping[str, ScanInput]) -> OdometryEstimate:
+        """Register the scans taken at time t (one per laser); with no valid point the pose is kept."""
+        pts = self.cloud(scans)
+        if len(pts) > 0:
+            self.icp.register_frame(np.ascontiguousarray(pts), np.array([]))
+            self.frames += 1
+        T_odom_base = project_se2(self.icp.last_pose)
+        velocity = (0.0, 0.0) if self.last is None else body_velocity(self.last.T_odom_base, T_odom_base,
+                                                                      t - self.last.t)
+        self.last = OdometryEstimate(t, self.T_map_odom @ T_odom_base, T_odom_base, self.T_map_odom.copy(),
+                                     velocity, len(pts))
+        return self.last

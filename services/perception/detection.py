@@ -1,0 +1,44 @@
+"""Detections: what a detector (the oracle or a learned one) reports about one camera frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One detected object or receptacle: class, score, pixel box and its 3D evidence in the map frame.
+
+    `position` is a robust point (median) of the detection's 3D points, `extent` the size of their
+    map-axis-aligned box (a percentile range per axis) centred on `center` (None: on `position`).
+    `instance_hint` is an instance identity only the oracle knows; the maps do not rely on it.
+    """
+
+    cls_id: int
+    score: float
+    box: tuple[int, int, int, int]  # u0, v0, u1, v1 in pixels, inclusive-exclusive
+    position: Vec3
+    extent: Vec3
+    n_points: int
+    instance_hint: int | None = None
+    center: Vec3 | None = None
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper corners of the 3D box (map frame)."""
+        c = np.asarray(self.position if self.center is None else self.center, dtype=float)
+        half = np.asarray(self.extent, dtype=float) / 2.0
+        return c - half, c + half
+
+
+@dataclass(frozen=True)
+class Detections:
+    """All detections of one camera frame, with its stamp and the camera pose T_map_optical."""
+
+    stamp: float
+    camera_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
+    items: tuple[Detection, ...] = ()
+    frame_id: str = "map"
