@@ -39,6 +39,6 @@ class Detections:
     """All detections of one camera frame, with its stamp and the camera pose T_map_optical."""
 
     stamp: float
+    frame_id: str = "map"
     camera_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
     items: tuple[Detection, ...] = ()
-    frame_id: str = "map"

@@ -1,0 +1,61 @@
+"""The oracle detector: perfect detections read from the simulator's label image (no learning, no noise).
+
+One detection per distinct label value of a known class (objects and receptacles), score 1.0, its
+pixel box from the label mask and its 3D evidence from the depth pixels under the mask.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from iqa.vocabulary import LABEL_STRIDE, decode_label
+from services.perception.detection import Detection
+from services.perception.geometry import pixel_points
+
+ORACLE_SCORE = 1.0
+MIN_PIXELS = 4
+EXTENT_PERCENTILES = (5.0, 95.0)
+
+
+def label_box(rows: np.ndarray, cols: np.ndarray) -> tuple[int, int, int, int]:
+    """Pixel box (u0, v0, u1, v1) of mask pixels, upper bounds exclusive."""
+    return int(cols.min()), int(rows.min()), int(cols.max()) + 1, int(rows.max()) + 1
+
+
+def point_stats(points: np.ndarray, percentiles: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Median, percentile-box centre and percentile-box size of (N,3) points."""
+    lo, hi = np.percentile(points, percentiles, axis=0)
+    return np.median(points, axis=0), (lo + hi) / 2.0, hi - lo
+
+
+def _vec(a: np.ndarray) -> tuple[float, float, float]:
+    return float(a[0]), float(a[1]), float(a[2])
+
+
+def oracle_detections(
+    labels: np.ndarray,
+    depth: np.ndarray,
+    K: np.ndarray,
+    T_map_optical: np.ndarray,
+    min_pixels: int = MIN_PIXELS,
+    percentiles: tuple[float, float] = EXTENT_PERCENTILES,
+) -> list[Detection]:
+    """Detections of every labelled class instance with at least `min_pixels` pixels of valid depth."""
+    labels = np.asarray(labels)
+    if labels.shape != np.shape(depth):
+        raise ValueError(f"labels {labels.shape} and depth {np.shape(depth)} differ in shape")
+    points = pixel_points(depth, K, T_map_optical)
+    valid = np.isfinite(points[..., 2])
+    out: list[Detection] = []
+    for value in np.unique(labels[labels >= LABEL_STRIDE]):
+        cls_id, instance = decode_label(int(value))
+        mask = labels == value
+        rows, cols = np.nonzero(mask & valid)
+        if rows.size < max(min_pixels, 1):
+            continue
+        median, center, size = point_stats(points[rows, cols], percentiles)
+        out.append(Detection(
+            cls_id=cls_id, score=ORACLE_SCORE, box=label_box(*np.nonzero(mask)), position=_vec(median),
+            extent=_vec(size), n_points=int(rows.size), instance_hint=instance, center=_vec(center),
+        ))
+    return out
