@@ -184,6 +184,24 @@ def record(
     typer.echo(f"recorded {file}: {summary}")
 
 
+@app.command()
+def parse(
+    question: Annotated[str, typer.Argument(help='e.g. "Is there a mug in the microwave?"')],
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Parse a question into its type, object and container; refuse clearly what is not supported."""
+    from services.planner.question import QuestionError, parse_question
+
+    try:
+        q = parse_question(question)
+    except QuestionError as exc:
+        fail(str(exc), code=2)
+    if as_json:
+        typer.echo(json.dumps(q.to_json()))
+    else:
+        typer.echo(f"type {q.type}, object {q.object}" + (f", container {q.container}" if q.container else ""))
+
+
 maps_app = typer.Typer(help="Maps: watch updates from the bus, picture the memorial map.", no_args_is_help=True)
 app.add_typer(maps_app, name="maps")
 

@@ -11,8 +11,9 @@ Tables
 ``tasks(home, seq, meta, probs, coverage, created)``: seq = 1..n in finishing order; ``meta`` free-form
 JSON (e.g. the arrangement seed); ``probs`` = zlib of the little-endian float32 bytes of the (H, W, C)
 map (lossless); ``coverage`` = zlib of ``np.packbits`` of the (H, W) bool coverage, row-major.
-``memory_state(home, lam, decay, n, S, W)``: running sums after the first n tasks (zlib of float64).
-zlib's adler32 checks every blob when it is decoded.
+``memory_state(home, lam, decay, n, S, W)``: running sums after the first n tasks, raw little-endian
+float64 (dense and rewritten on every insert, so not compressed). zlib's adler32 checks every task
+blob when it is decoded; every blob's length is checked against the home's shape.
 """
 
 from __future__ import annotations
@@ -142,14 +143,16 @@ def decode_coverage(blob: bytes, shape: tuple[int, int], what: str = "coverage")
 
 
 def _encode_f8(a: np.ndarray) -> bytes:
-    """zlib of little-endian float64 bytes."""
-    return zlib.compress(np.ascontiguousarray(a, dtype="<f8").tobytes(), ZLIB_LEVEL)
+    """Little-endian float64 bytes (uncompressed: running sums are dense and rewritten every task)."""
+    return np.ascontiguousarray(a, dtype="<f8").tobytes()
 
 
 def _decode_f8(blob: bytes, shape: tuple[int, ...], what: str) -> np.ndarray:
-    """Inverse of _encode_f8."""
-    raw = _inflate(blob, 8 * int(np.prod(shape, dtype=np.int64)), what)
-    return np.frombuffer(raw, dtype="<f8").astype(np.float64).reshape(shape)
+    """Inverse of _encode_f8, checking the length."""
+    nbytes = 8 * int(np.prod(shape, dtype=np.int64))
+    if len(blob) != nbytes:
+        raise MemoryStoreError(f"{what}: blob holds {len(blob)} bytes, expected {nbytes}")
+    return np.frombuffer(blob, dtype="<f8").astype(np.float64).reshape(shape)
 
 
 def validate_task(home: Home, probs: np.ndarray, coverage: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -208,7 +211,6 @@ class MemoryStore:
             with self._write():
                 db.execute(f"PRAGMA application_id={APPLICATION_ID}")
                 db.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
-                db.executescript(SCHEMA.replace("CREATE", "CREATE", -1)) if False else None
                 for stmt in SCHEMA.split(";"):
                     if stmt.strip():
                         db.execute(stmt)

@@ -32,3 +32,30 @@ def backproject(depth: np.ndarray, K: np.ndarray, T_map_optical: np.ndarray, str
     p = rays[ok] * d[ok, None]
     T = np.asarray(T_map_optical, dtype=np.float64)
     return p @ T[:3, :3].T + T[:3, 3]
+
+
+def object_center(points: np.ndarray, camera_xy: np.ndarray, percentile: float = 2.0) -> np.ndarray:
+    """Center of an object estimated from its visible surface points (N,3), seen from `camera_xy`.
+
+    The camera sees only the near side, so the points' median lies up to half the object's depth
+    short of its center. Assuming the depth along the horizontal viewing direction equals the width
+    across it (exact for spheres, cylinders and boxes seen on a diagonal), the center is the nearest
+    surface plus half the width, mid-width across; its height is the middle of the height range.
+    Percentiles (`percentile`, 100 - `percentile`) stand in for min and max.
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    cam = np.asarray(camera_xy, dtype=np.float64)[:2]
+    rel = p[:, :2] - cam
+    along = np.median(rel, axis=0)
+    dist = float(np.linalg.norm(along))
+    if dist < 1e-9:
+        return np.median(p, axis=0)
+    ahead = along / dist
+    across = np.array([-ahead[1], ahead[0]])
+    a, b = rel @ ahead, rel @ across
+    q = (percentile, 100.0 - percentile)
+    b_lo, b_hi = np.percentile(b, q)
+    z_lo, z_hi = np.percentile(p[:, 2], q)
+    front = float(np.percentile(a, percentile))
+    xy = cam + ahead * (front + (b_hi - b_lo) / 2.0) + across * (b_lo + b_hi) / 2.0
+    return np.array([xy[0], xy[1], (z_lo + z_hi) / 2.0])

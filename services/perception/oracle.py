@@ -1,7 +1,10 @@
 """The oracle detector: perfect detections read from the simulator's label image (no learning, no noise).
 
 One detection per distinct label value of a known class (objects and receptacles), score 1.0, its
-pixel box from the label mask and its 3D evidence from the depth pixels under the mask.
+pixel box from the label mask and its 3D evidence from the depth pixels under the mask: the position
+is the object center estimated from the visible surface (`object_center`), the extent the 5-95
+percentile box of the points. Receptacle pixels carry instance 0, so all visible receptacles of one
+class form one detection.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ import numpy as np
 
 from iqa.vocabulary import LABEL_STRIDE, decode_label
 from services.perception.detection import Detection
-from services.perception.geometry import pixel_points
+from services.perception.geometry import object_center, pixel_points
 
 ORACLE_SCORE = 1.0
 MIN_PIXELS = 4
@@ -22,10 +25,10 @@ def label_box(rows: np.ndarray, cols: np.ndarray) -> tuple[int, int, int, int]:
     return int(cols.min()), int(rows.min()), int(cols.max()) + 1, int(rows.max()) + 1
 
 
-def point_stats(points: np.ndarray, percentiles: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Median, percentile-box centre and percentile-box size of (N,3) points."""
+def percentile_box(points: np.ndarray, percentiles: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Centre and size of the map-axis-aligned percentile box of (N,3) points."""
     lo, hi = np.percentile(points, percentiles, axis=0)
-    return np.median(points, axis=0), (lo + hi) / 2.0, hi - lo
+    return (lo + hi) / 2.0, hi - lo
 
 
 def _vec(a: np.ndarray) -> tuple[float, float, float]:
@@ -46,6 +49,7 @@ def oracle_detections(
         raise ValueError(f"labels {labels.shape} and depth {np.shape(depth)} differ in shape")
     points = pixel_points(depth, K, T_map_optical)
     valid = np.isfinite(points[..., 2])
+    cam_xy = np.asarray(T_map_optical, dtype=np.float64)[:2, 3]
     out: list[Detection] = []
     for value in np.unique(labels[labels >= LABEL_STRIDE]):
         cls_id, instance = decode_label(int(value))
@@ -53,9 +57,11 @@ def oracle_detections(
         rows, cols = np.nonzero(mask & valid)
         if rows.size < max(min_pixels, 1):
             continue
-        median, center, size = point_stats(points[rows, cols], percentiles)
+        pts = points[rows, cols]
+        center, size = percentile_box(pts, percentiles)
+        position = object_center(pts, cam_xy)
         out.append(Detection(
-            cls_id=cls_id, score=ORACLE_SCORE, box=label_box(*np.nonzero(mask)), position=_vec(median),
+            cls_id=cls_id, score=ORACLE_SCORE, box=label_box(*np.nonzero(mask)), position=_vec(position),
             extent=_vec(size), n_points=int(rows.size), instance_hint=instance, center=_vec(center),
         ))
     return out

@@ -1,0 +1,338 @@
+"""The live semantic map of one task: per-cell class probabilities, coverage and 3D object tracks.
+
+Update rule (IQA's moving average of detection scores). For every camera frame, the frame's
+footprint F is the set of cells holding at least `min_points_seen` of the frame's valid depth points
+(back-projected to the map, any height) plus the cells under a detection's 3D box. For every cell in
+F and every class c:
+
+    probs[cell, c] <- (1 - alpha) * probs[cell, c] + alpha * s[cell, c]
+
+where s is the highest score of the frame's class-c detections whose 3D box covers the cell, and 0
+where the cell was seen but c was not detected there. Cells outside F keep their values. With
+alpha = 0.5 a cell seen with a detection in n consecutive frames reaches 1 - 0.5^n.
+
+Coverage: a cell is covered once it has been in a frame's footprint. Depth points are hits of the
+camera's rays, so a covered cell is one the camera had line of sight to (at some height).
+
+Tracks: detections become 3D instances (`ObjectTrack`) merged across frames. Objects of one class
+are assigned one-to-one per frame (two detections of one frame are two instances) to the nearest
+track within `object_merge_radius`; unmatched ones open new tracks. Receptacles are merged when their
+3D boxes touch (within `receptacle_merge_gap`); their box is the union of what was seen, since each
+view shows only part of them. Counting counts tracks with at least `min_observations` observations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from iqa.vocabulary import CLASS_IDS, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES
+from services.mapping.grid import GridSpec
+from services.perception.detection import Detection
+
+RECEPTACLE_IDS = frozenset(CLASS_IDS[n] for n in RECEPTACLE_CLASSES)
+OPENABLE_IDS = frozenset(CLASS_IDS[n] for n in OPENABLE_RECEPTACLES)
+
+
+@dataclass(frozen=True)
+class SemanticMapSettings:
+    """Update weight, coverage and track-merging parameters of the semantic map (metres)."""
+
+    alpha: float = 0.5  # moving-average weight of the newest frame, in (0, 1]
+    min_points_seen: int = 3  # depth points that make a cell seen in one frame
+    min_score: float = 0.3  # detections below this score do not open or update tracks
+    object_merge_radius: float = 0.12  # max 3D distance of a detection to its object track
+    receptacle_merge_gap: float = 0.05  # max gap between a receptacle detection's box and its track's
+    min_observations: int = 2  # observations before a track counts
+    xy_margin: float = 0.03  # slack on a receptacle box's footprint in containment tests
+    top_tolerance: float = 0.03  # an object bottom this far below a receptacle top still is on top
+    support_gap: float = 0.15  # max height of an object bottom above the receptacle top it stands on
+    interior_margin: float = 0.05  # a container's box shrunk by this much is its interior
+    min_interior_points: int = 20  # depth points in the interior before an openable container counts as looked into
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.alpha <= 1.0:
+            raise ValueError(f"alpha must be in (0, 1], got {self.alpha}")
+
+
+@dataclass(eq=False)
+class ObjectTrack:
+    """One 3D instance: class, center estimate, map-axis-aligned box (center, extent) and evidence."""
+
+    cls_id: int
+    position: np.ndarray  # (3,) center estimate
+    extent: np.ndarray  # (3,) box size along the map axes
+    observations: int = 1
+    score: float = 1.0  # mean detection score
+    center: np.ndarray | None = None  # box center (None: the position)
+    weight: float = 0.0  # sum of the merged detections' n_points * score
+    interior_points: int = 0  # depth points seen inside the box's interior (containers)
+    last_frame: int = -1
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper corners of the box."""
+        c = self.position if self.center is None else self.center
+        return c - self.extent / 2.0, c + self.extent / 2.0
+
+    @property
+    def is_receptacle(self) -> bool:
+        """Whether the track's class is a receptacle."""
+        return self.cls_id in RECEPTACLE_IDS
+
+
+def track_from(det: Detection, frame: int) -> ObjectTrack:
+    """A new track holding one detection."""
+    lo, hi = det.bounds()
+    center = (lo + hi) / 2.0
+    position = center.copy() if det.cls_id in RECEPTACLE_IDS else np.asarray(det.position, dtype=float)
+    return ObjectTrack(
+        cls_id=det.cls_id, position=position, extent=hi - lo,
+        observations=1, score=float(det.score), center=center,
+        weight=max(det.n_points, 1) * float(det.score), last_frame=frame,
+    )
+
+
+def merge_object(track: ObjectTrack, det: Detection, frame: int) -> None:
+    """Fold a detection into an object track: means weighted by n_points * score."""
+    w = max(det.n_points, 1) * float(det.score)
+    k = w / (track.weight + w)
+    lo, hi = det.bounds()
+    track.position = track.position + k * (np.asarray(det.position, dtype=float) - track.position)
+    center = track.position if track.center is None else track.center
+    track.center = center + k * ((lo + hi) / 2.0 - center)
+    track.extent = track.extent + k * ((hi - lo) - track.extent)
+    _count(track, det.score, w, frame)
+
+
+def merge_receptacle(track: ObjectTrack, lo: np.ndarray, hi: np.ndarray, score: float, weight: float,
+                     frame: int) -> None:
+    """Grow a receptacle track's box to the union with another box."""
+    t_lo, t_hi = track.bounds()
+    lo, hi = np.minimum(t_lo, lo), np.maximum(t_hi, hi)
+    track.center, track.extent = (lo + hi) / 2.0, hi - lo
+    track.position = track.center.copy()
+    _count(track, score, weight, frame)
+
+
+def _count(track: ObjectTrack, score: float, weight: float, frame: int) -> None:
+    track.score += (float(score) - track.score) / (track.observations + 1)
+    track.observations += 1
+    track.weight += weight
+    track.last_frame = frame
+
+
+def box_gap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
+    """Largest per-axis gap between two boxes (negative: they overlap on every axis)."""
+    return float(np.max(np.maximum(a[0] - b[1], b[0] - a[1])))
+
+
+def footprint_holds(obj: ObjectTrack, rec: ObjectTrack, margin: float) -> bool:
+    """Whether an object's center lies over a receptacle's box footprint (with margin)."""
+    lo, hi = rec.bounds()
+    p = obj.position[:2]
+    return bool(np.all(p >= lo[:2] - margin) and np.all(p <= hi[:2] + margin))
+
+
+def inside(obj: ObjectTrack, rec: ObjectTrack, settings: SemanticMapSettings = SemanticMapSettings()) -> bool:
+    """Whether an object lies within a receptacle's box: over its footprint, bottom below its top."""
+    lo, hi = rec.bounds()
+    bottom = obj.bounds()[0][2]
+    return (footprint_holds(obj, rec, settings.xy_margin) and bottom < hi[2] - settings.top_tolerance
+            and obj.position[2] > lo[2])
+
+
+def on_top(obj: ObjectTrack, rec: ObjectTrack, settings: SemanticMapSettings = SemanticMapSettings()) -> bool:
+    """Whether an object stands on a receptacle's top: over its footprint, bottom at its top."""
+    top = rec.bounds()[1][2]
+    bottom = obj.bounds()[0][2]
+    return (footprint_holds(obj, rec, settings.xy_margin)
+            and top - settings.top_tolerance <= bottom <= top + settings.support_gap)
+
+
+def held_by(obj: ObjectTrack, rec: ObjectTrack, settings: SemanticMapSettings = SemanticMapSettings()) -> bool:
+    """IQUAD's 'in': inside an openable container; inside or on top of an open receptacle (sink, table)."""
+    if rec.cls_id in OPENABLE_IDS:
+        return inside(obj, rec, settings)
+    return inside(obj, rec, settings) or on_top(obj, rec, settings)
+
+
+def greedy_pairs(dist: np.ndarray, limit: float) -> list[tuple[int, int]]:
+    """One-to-one (row, col) pairs by ascending distance, each at most `limit`."""
+    pairs: list[tuple[int, int]] = []
+    if dist.size == 0:
+        return pairs
+    used_r: set[int] = set()
+    used_c: set[int] = set()
+    for flat in np.argsort(dist, axis=None):
+        r, c = divmod(int(flat), dist.shape[1])
+        if dist[r, c] > limit:
+            break
+        if r not in used_r and c not in used_c:
+            pairs.append((r, c))
+            used_r.add(r)
+            used_c.add(c)
+    return pairs
+
+
+@dataclass
+class SemanticMap:
+    """Per-cell class probabilities, coverage and 3D tracks of the current task."""
+
+    spec: GridSpec
+    num_classes: int
+    settings: SemanticMapSettings = field(default_factory=SemanticMapSettings)
+
+    def __post_init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        """Empty map: zero probabilities, nothing covered, no tracks."""
+        self.probs = np.zeros((*self.spec.shape, self.num_classes), dtype=np.float32)
+        self.coverage = np.zeros(self.spec.shape, dtype=bool)
+        self._tracks: list[ObjectTrack] = []
+        self.frames = 0
+
+    def init_from(self, memorial_probs: np.ndarray) -> None:
+        """Start a task from a memorial map (the thesis's mode): its probabilities, no coverage or tracks."""
+        m = np.asarray(memorial_probs, dtype=np.float32)
+        if m.shape != self.probs.shape:
+            raise ValueError(f"memorial map of shape {m.shape}, expected {self.probs.shape}")
+        self.reset()
+        self.probs[:] = np.clip(np.nan_to_num(m), 0.0, 1.0)
+
+    def snapshot(self) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of (probs, coverage) for the memorial store."""
+        return self.probs.copy(), self.coverage.copy()
+
+    # ------------------------------------------------------------------ update
+
+    def update(self, detections: Sequence[Detection], depth_points_map: np.ndarray) -> np.ndarray:
+        """Integrate one frame; returns its footprint (H,W) bool."""
+        for d in detections:
+            if not 0 < d.cls_id < self.num_classes:
+                raise ValueError(f"detection class id {d.cls_id} outside 1..{self.num_classes - 1}")
+        points = np.asarray(depth_points_map, dtype=np.float64).reshape(-1, 3)
+        seen = self.seen_cells(points)
+        scores = np.zeros_like(self.probs)
+        for d in detections:
+            rows, cols = self.box_cells(d)
+            seen[rows, cols] = True
+            cell = scores[rows, cols, d.cls_id]
+            scores[rows, cols, d.cls_id] = np.maximum(cell, d.score)
+        a = np.float32(self.settings.alpha)
+        self.probs[seen] = (1 - a) * self.probs[seen] + a * scores[seen]
+        self.coverage |= seen
+        self._update_tracks([d for d in detections if d.score >= self.settings.min_score])
+        self._count_interior(points)
+        self.frames += 1
+        return seen
+
+    def seen_cells(self, points: np.ndarray) -> np.ndarray:
+        """(H,W) bool: cells holding at least `min_points_seen` of the points."""
+        rows, cols, ok = self.spec.cells_of(points[:, :2])
+        flat = rows[ok] * self.spec.width + cols[ok]
+        n = np.bincount(flat, minlength=self.spec.width * self.spec.height)
+        return (n >= self.settings.min_points_seen).reshape(self.spec.shape)
+
+    def box_cells(self, det: Detection) -> tuple[slice, slice]:
+        """Row and column slices of the cells under a detection's 3D box (empty if off the grid)."""
+        lo, hi = det.bounds()
+        r0, c0, _ = self.spec.cells_of(lo[:2])
+        r1, c1, _ = self.spec.cells_of(hi[:2])
+        s = self.spec
+        off = (hi[0] < s.origin_x or lo[0] >= s.origin_x + s.width * s.resolution
+               or hi[1] < s.origin_y or lo[1] >= s.origin_y + s.height * s.resolution)
+        if off:
+            return slice(0, 0), slice(0, 0)
+        return slice(int(r0[0]), int(r1[0]) + 1), slice(int(c0[0]), int(c1[0]) + 1)
+
+    def _update_tracks(self, detections: list[Detection]) -> None:
+        for cls_id in sorted({d.cls_id for d in detections}):
+            dets = [d for d in detections if d.cls_id == cls_id]
+            if cls_id in RECEPTACLE_IDS:
+                self._merge_receptacles(dets)
+            else:
+                self._merge_objects(cls_id, dets)
+
+    def _merge_objects(self, cls_id: int, dets: list[Detection]) -> None:
+        tracks = [t for t in self._tracks if t.cls_id == cls_id]
+        pos_d = np.array([d.position for d in dets], dtype=float).reshape(-1, 3)
+        pos_t = np.array([t.position for t in tracks], dtype=float).reshape(-1, 3)
+        dist = np.linalg.norm(pos_d[:, None, :] - pos_t[None, :, :], axis=-1)
+        matched = set()
+        for i, j in greedy_pairs(dist, self.settings.object_merge_radius):
+            merge_object(tracks[j], dets[i], self.frames)
+            matched.add(i)
+        self._tracks += [track_from(d, self.frames) for i, d in enumerate(dets) if i not in matched]
+
+    def _merge_receptacles(self, dets: list[Detection]) -> None:
+        for d in dets:
+            new = track_from(d, self.frames)
+            self._tracks.append(new)
+            self._fuse_receptacle(new)
+
+    def _fuse_receptacle(self, track: ObjectTrack) -> None:
+        """Fold every same-class receptacle track whose box touches `track` into the oldest of them."""
+        while True:
+            box = track.bounds()
+            other = next((t for t in self._tracks if t is not track and t.cls_id == track.cls_id
+                          and box_gap(t.bounds(), box) <= self.settings.receptacle_merge_gap), None)
+            if other is None:
+                return
+            lo, hi = box
+            observations = track.observations
+            merge_receptacle(other, lo, hi, track.score, track.weight, self.frames)
+            other.observations += observations - 1
+            other.interior_points += track.interior_points
+            self._tracks.remove(track)
+            track = other
+
+    def _count_interior(self, points: np.ndarray) -> None:
+        m = self.settings.interior_margin
+        for t in self._tracks:
+            if t.cls_id not in OPENABLE_IDS or points.size == 0:
+                continue
+            lo, hi = t.bounds()
+            if np.any(hi - lo <= 2 * m):
+                continue
+            inner = np.all((points > lo + m) & (points < hi - m), axis=1)
+            t.interior_points += int(inner.sum())
+
+    # ------------------------------------------------------------------ queries
+
+    def tracks(self, cls_id: int | None = None, confirmed: bool = True) -> list[ObjectTrack]:
+        """Tracks of a class (None: all); only those with `min_observations` unless `confirmed` is False."""
+        n = self.settings.min_observations if confirmed else 0
+        return [t for t in self._tracks if (cls_id is None or t.cls_id == cls_id) and t.observations >= n]
+
+    def count(self, cls_id: int) -> int:
+        """Number of distinct confirmed 3D instances of a class seen this task."""
+        return len(self.tracks(cls_id))
+
+    def contained_in(self, obj_cls: int, container_cls: int) -> bool | None:
+        """Whether a confirmed object of `obj_cls` lies in a receptacle of `container_cls`.
+
+        None when the evidence cannot tell: no receptacle of the class was seen, or (for fridge,
+        microwave, cabinet) none was looked into (`min_interior_points` depth points inside its box).
+        """
+        recs = self.tracks(container_cls, confirmed=False)
+        if not recs:
+            return None
+        objs = self.tracks(obj_cls)
+        if any(held_by(o, r, self.settings) for o in objs for r in recs):
+            return True
+        if container_cls in OPENABLE_IDS and all(
+                r.interior_points < self.settings.min_interior_points for r in recs):
+            return None
+        return False
+
+    def best_cells(self, cls_id: int, k: int | None = None, min_prob: float = 0.0) -> list[tuple[int, int, float]]:
+        """(row, col, probability) of the cells most likely to hold a class, best first, above `min_prob`."""
+        p = self.probs[..., cls_id]
+        rows, cols = np.nonzero(p > min_prob)
+        order = np.lexsort((cols, rows, -p[rows, cols]))
+        if k is not None:
+            order = order[:k]
+        return [(int(rows[i]), int(cols[i]), float(p[rows[i], cols[i]])) for i in order]
