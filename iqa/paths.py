@@ -11,7 +11,7 @@ from schemas.types import new
 from services.sim_bridge.geometry import pose_xyz_yaw
 
 
-def path_msg(points: Iterable[tuple[float, float, float]], frame_id: str = "odom") -> Any:
+def path_msg(points: Iterable[tuple[float, float, float]], frame_id: str = "map") -> Any:
     """nav_msgs/Path of (x, y, yaw) poses."""
     poses = [new(registry.POSE_STAMPED, header=header(0.0, frame_id), pose=pose_msg(pose_xyz_yaw(x, y, 0.0, yaw)))
              for x, y, yaw in points]

@@ -49,8 +49,8 @@ class SemanticMapSettings:
     xy_margin: float = 0.03  # slack on a receptacle box's footprint in containment tests
     top_tolerance: float = 0.03  # an object bottom this far below a receptacle top still is on top
     support_gap: float = 0.15  # max height of an object bottom above the receptacle top it stands on
-    interior_margin: float = 0.05  # a container's box shrunk by this much is its interior
-    min_interior_points: int = 20  # depth points in the interior before an openable container counts as looked into
+    inner_margin: float = 0.05  # a receptacle box shrunk by this much bounds its interior / top surface
+    min_inner_points: int = 20  # depth points seen there before a receptacle counts as looked into
 
     def __post_init__(self) -> None:
         if not 0.0 < self.alpha <= 1.0:
@@ -68,7 +68,7 @@ class ObjectTrack:
     score: float = 1.0  # mean detection score
     center: np.ndarray | None = None  # box center (None: the position)
     weight: float = 0.0  # sum of the merged detections' n_points * score
-    interior_points: int = 0  # depth points seen inside the box's interior (containers)
+    inner_points: int = 0  # depth points seen in its interior (openable) or on its top (open receptacles)
     last_frame: int = -1
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -158,6 +158,20 @@ def held_by(obj: ObjectTrack, rec: ObjectTrack, settings: SemanticMapSettings = 
     return inside(obj, rec, settings) or on_top(obj, rec, settings)
 
 
+def count_inner(rec: ObjectTrack, points: np.ndarray, settings: SemanticMapSettings = SemanticMapSettings()) -> int:
+    """How many points (N,3) lie in a receptacle's interior (openable) or just over its top (open ones)."""
+    m = settings.inner_margin
+    lo, hi = rec.bounds()
+    if np.any(hi[:2] - lo[:2] <= 2 * m):
+        return 0
+    over = np.all((points[:, :2] > lo[:2] + m) & (points[:, :2] < hi[:2] - m), axis=1)
+    if rec.cls_id in OPENABLE_IDS:
+        z_lo, z_hi = lo[2] + m, hi[2] - m
+    else:
+        z_lo, z_hi = hi[2] - m, hi[2] + settings.support_gap
+    return int(np.count_nonzero(over & (points[:, 2] > z_lo) & (points[:, 2] < z_hi)))
+
+
 def greedy_pairs(dist: np.ndarray, limit: float) -> list[tuple[int, int]]:
     """One-to-one (row, col) pairs by ascending distance, each at most `limit`."""
     pairs: list[tuple[int, int]] = []
@@ -225,7 +239,7 @@ class SemanticMap:
         self.probs[seen] = (1 - a) * self.probs[seen] + a * scores[seen]
         self.coverage |= seen
         self._update_tracks([d for d in detections if d.score >= self.settings.min_score])
-        self._count_interior(points)
+        self._count_inner(points)
         self.frames += 1
         return seen
 
@@ -285,20 +299,16 @@ class SemanticMap:
             observations = track.observations
             merge_receptacle(other, lo, hi, track.score, track.weight, self.frames)
             other.observations += observations - 1
-            other.interior_points += track.interior_points
+            other.inner_points += track.inner_points
             self._tracks.remove(track)
             track = other
 
-    def _count_interior(self, points: np.ndarray) -> None:
-        m = self.settings.interior_margin
+    def _count_inner(self, points: np.ndarray) -> None:
+        if points.size == 0:
+            return
         for t in self._tracks:
-            if t.cls_id not in OPENABLE_IDS or points.size == 0:
-                continue
-            lo, hi = t.bounds()
-            if np.any(hi - lo <= 2 * m):
-                continue
-            inner = np.all((points > lo + m) & (points < hi - m), axis=1)
-            t.interior_points += int(inner.sum())
+            if t.is_receptacle:
+                t.inner_points += count_inner(t, points, self.settings)
 
     # ------------------------------------------------------------------ queries
 
@@ -314,8 +324,8 @@ class SemanticMap:
     def contained_in(self, obj_cls: int, container_cls: int) -> bool | None:
         """Whether a confirmed object of `obj_cls` lies in a receptacle of `container_cls`.
 
-        None when the evidence cannot tell: no receptacle of the class was seen, or (for fridge,
-        microwave, cabinet) none was looked into (`min_interior_points` depth points inside its box).
+        None when the evidence cannot tell: no receptacle of the class was seen, or none was looked
+        into (`min_inner_points` depth points in its interior, or on its top for open receptacles).
         """
         recs = self.tracks(container_cls, confirmed=False)
         if not recs:
@@ -323,8 +333,7 @@ class SemanticMap:
         objs = self.tracks(obj_cls)
         if any(held_by(o, r, self.settings) for o in objs for r in recs):
             return True
-        if container_cls in OPENABLE_IDS and all(
-                r.interior_points < self.settings.min_interior_points for r in recs):
+        if all(r.inner_points < self.settings.min_inner_points for r in recs):
             return None
         return False
 

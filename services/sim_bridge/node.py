@@ -197,8 +197,8 @@ class SimBridgeNode:
 
     def _on_follow_path(self, req: Any) -> Any:
         waypoints = waypoints_of(req.path)
-        if req.path.header.frame_id not in ("", "odom", "map"):
-            raise ValueError(f"path frame must be odom or map, got {req.path.header.frame_id!r}")
+        if req.path.header.frame_id not in ("", "map"):
+            raise ValueError(f"path frame must be map (the home's fixed frame), got {req.path.header.frame_id!r}")
         fut_result = self._wait(self.in_sim(
             lambda core, fut: core.follow_path(waypoints, req.max_linear_speed, req.max_angular_speed,
                                                fut.set_result)))

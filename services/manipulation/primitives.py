@@ -1,0 +1,444 @@
+"""Arm motion primitives as pure planning: camera scan configurations, door approach poses and door plans.
+
+Numpy in, numpy out: the caller executes the trajectories (joint names, times, positions) and the
+grasp and release between them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from functools import cache
+from typing import Literal
+
+import numpy as np
+
+from services.manipulation.ik import ArmIK, BasePose
+from services.sim_bridge.robot import (
+    ARM_HOME,
+    ARM_JOINTS,
+    ARM_LINKS,
+    ARM_SEEDS,
+    CAMERA_OPTICAL_FRAME,
+    EE_LINK,
+    RobotParams,
+    T_world_base,
+    rot_z,
+    trans,
+)
+from services.sim_bridge.scene import DoorHinge, Scene, door_pose
+
+ScanDirection = Literal["forward", "up", "down", "left", "right"]
+FreeFn = Callable[[float, float], bool]
+
+# Camera directions of the scan configurations in the base frame: (yaw left of the heading, pitch up), rad.
+SCAN_ANGLES: dict[str, tuple[float, float]] = {
+    "forward": (0.0, 0.0),
+    "up": (0.0, math.radians(35.0)),
+    "down": (0.0, math.radians(-45.0)),
+    "left": (math.radians(60.0), 0.0),
+    "right": (math.radians(-60.0), 0.0),
+}
+MAX_JUMP = 0.5  # rad between consecutive trajectory points
+PRE_GRASP_DISTANCE = 0.12  # m in front of the handle, along the door normal
+RETREAT_DISTANCE = 0.12  # m backed off the handle after the release
+ARC_STEP = 0.05  # rad of door angle between arc waypoints
+DOOR_SPEED = 0.3  # rad/s of door angle while pulling or pushing
+JOINT_SPEED = 0.4  # fraction of each joint's velocity limit in free motion
+MIN_SEGMENT = 0.1  # s between trajectory points at least
+GRASP_TILTS = tuple(math.radians(a) for a in (0.0, -30.0, 30.0, -50.0, 50.0))  # tool yaw off the normal
+ARM_CLEARANCE = 0.015  # m between the arm's link cylinders and the door leaf or furniture
+BASE_CLEARANCE = 0.05  # m between the base footprint and the door's sweep or furniture
+APPROACH_FRONT = np.arange(0.45, 1.26, 0.1)  # m from the container's front to the base center
+APPROACH_SIDE = np.arange(-0.9, 0.91, 0.1)  # m sideways toward the handle side
+APPROACH_YAW = tuple(math.radians(a) for a in (0.0, 20.0, -20.0, 40.0, -40.0, 60.0, -60.0))
+
+
+class Unreachable(RuntimeError):
+    """A motion the arm cannot make from the given base pose (the message says what and where)."""
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """An arm trajectory: joint names, times from its start (s) and positions (N x 6)."""
+
+    names: list[str]
+    times: np.ndarray
+    positions: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        """Time of the last point."""
+        return float(self.times[-1])
+
+    @property
+    def end(self) -> np.ndarray:
+        """Positions at the last point."""
+        return self.positions[-1]
+
+
+@dataclass(frozen=True)
+class DoorPlan:
+    """Opening (or closing) one door: approach, grasp, move the handle along its arc, release, retreat."""
+
+    container: str
+    base_pose: BasePose
+    start_angle: float
+    target_angle: float
+    T_handle_tool: np.ndarray
+    pre_grasp: Trajectory
+    grasp: Trajectory
+    arc: Trajectory
+    arc_angles: np.ndarray
+    retreat: Trajectory
+
+    def trajectories(self) -> list[tuple[str, Trajectory]]:
+        """The trajectories in execution order; grasp the handle after `grasp`, release it after `arc`."""
+        return [("pre_grasp", self.pre_grasp), ("grasp", self.grasp), ("arc", self.arc), ("retreat", self.retreat)]
+
+
+@cache
+def arm_ik() -> ArmIK:
+    """The shared IK model of the packaged robot."""
+    return ArmIK()
+
+
+# ---------------------------------------------------------------------------------------------- scanning
+
+
+@cache
+def _scan_configuration(direction: str) -> tuple[float, ...]:
+    """Scan configuration, solved once per direction."""
+    if direction == "forward":
+        return tuple(ARM_HOME)
+    yaw, pitch = SCAN_ANGLES[direction]
+    ik = arm_ik()
+    home_camera = ik.forward(ARM_HOME, (0.0, 0.0, 0.0), CAMERA_OPTICAL_FRAME)
+    d = np.array([math.cos(pitch) * math.cos(yaw), math.cos(pitch) * math.sin(yaw), math.sin(pitch)])
+    res = ik.camera_pose_ik(home_camera[:3, 3], d, (0.0, 0.0, 0.0), seeds=[ARM_HOME])
+    if not res.success:
+        raise Unreachable(f"scan configuration {direction!r}: camera IK off by {res.position_error:.3f} m, "
+                          f"{res.orientation_error:.3f} rad")
+    return tuple(float(v) for v in res.q)
+
+
+def scan_configuration(direction: ScanDirection) -> np.ndarray:
+    """Arm angles aiming the wrist camera forward, ~35° up, ~45° down, ~60° left or right of the heading."""
+    if direction not in SCAN_ANGLES:
+        raise ValueError(f"unknown scan direction {direction!r}; known: {', '.join(SCAN_ANGLES)}")
+    return np.array(_scan_configuration(direction))
+
+
+def scan_direction(direction: ScanDirection) -> np.ndarray:
+    """Unit camera axis of a scan configuration in the base frame."""
+    yaw, pitch = SCAN_ANGLES[direction]
+    return np.array([math.cos(pitch) * math.cos(yaw), math.cos(pitch) * math.sin(yaw), math.sin(pitch)])
+
+
+# ---------------------------------------------------------------------------------------------- geometry
+
+
+def grasp_offset(hinge: DoorHinge, tilt: float = 0.0) -> np.ndarray:
+    """T_handle_tool: tool axis into the door (yawed by `tilt`), fingers across the bar, camera upright."""
+    T_handle = door_pose(hinge, 0.0)[1]
+    z = rot_z(tilt)[:3, :3] @ -T_handle[:3, 1]
+    x = np.array([0.0, 0.0, -1.0])
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    T[:3, 3] = T_handle[:3, 3]
+    return np.linalg.inv(T_handle) @ T
+
+
+def tool_target(hinge: DoorHinge, angle: float, T_handle_tool: np.ndarray, backoff: float = 0.0) -> np.ndarray:
+    """World tool pose on the handle of a door at `angle`, backed off along the tool axis."""
+    return door_pose(hinge, angle)[1] @ T_handle_tool @ trans(0.0, 0.0, -backoff)
+
+
+def box_distance(points: np.ndarray, T_world_box: np.ndarray, size: Sequence[float]) -> np.ndarray:
+    """Distance of each point (N x 3) to a box (0 inside)."""
+    local = (points - T_world_box[:3, 3]) @ T_world_box[:3, :3]
+    excess = np.maximum(np.abs(local) - np.asarray(size) / 2.0, 0.0)
+    return np.linalg.norm(excess, axis=1)
+
+
+def scene_boxes(scene: Scene) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
+    """World pose and size of every furniture and container body box."""
+    out = []
+    for b in (*scene.furniture, *scene.containers):
+        T = trans(*b.center) @ rot_z(b.yaw)
+        out.append((T, b.size))
+    return out
+
+
+def arm_samples(q: np.ndarray, base_pose: BasePose, params: RobotParams | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Points along the arm's links (N x 3, world) and the link radius at each."""
+    params = params or RobotParams()
+    ik = arm_ik()
+    ik.forward(q, base_pose)
+    frames = [np.array(ik.robot.get_T_world_frame(n)) for n in ARM_LINKS]
+    pts: list[np.ndarray] = []
+    radii: list[float] = []
+    for i, T in enumerate(frames):
+        r = params.arm_radius[i]
+        if i + 1 < len(frames):
+            elbow = T[:3, 3] + T[:3, 0] * params.dh[i + 1].a
+            path = [T[:3, 3], elbow, frames[i + 1][:3, 3]]
+        else:
+            r = 0.5 * math.hypot(*params.palm_size)
+            path = [T[:3, 3], T[:3, 3] + T[:3, 2] * params.palm_length]
+        for a, b in zip(path[:-1], path[1:], strict=True):
+            n = max(2, int(np.linalg.norm(b - a) / 0.03) + 1)
+            pts.extend(a + (b - a) * t for t in np.linspace(0.0, 1.0, n))
+            radii.extend([r] * n)
+    return np.array(pts), np.array(radii)
+
+
+def base_samples(base_pose: BasePose, params: RobotParams | None = None) -> np.ndarray:
+    """Points filling the base body and the mast (N x 3, world)."""
+    p = params or RobotParams()
+    gx, gy, gz = np.meshgrid(np.linspace(-0.5, 0.5, 12), np.linspace(-0.5, 0.5, 10), np.linspace(0, 1, 3))
+    body = np.column_stack([gx.ravel() * p.base_length, gy.ravel() * p.base_width,
+                            p.base_clearance + gz.ravel() * p.base_height])
+    top = p.base_clearance + p.base_height
+    mx, my, mz = np.meshgrid(np.linspace(-0.5, 0.5, 3), np.linspace(-0.5, 0.5, 3), np.linspace(0, 1, 4))
+    mast = np.column_stack([p.mast_x + mx.ravel() * p.mast_size, my.ravel() * p.mast_size,
+                            top + mz.ravel() * (p.mast_top - top)])
+    local = np.vstack([body, mast])
+    T = T_world_base(*base_pose)
+    return local @ T[:3, :3].T + T[:3, 3]
+
+
+def leaf_pose(hinge: DoorHinge, angle: float) -> np.ndarray:
+    """World pose of the door leaf at an angle."""
+    return door_pose(hinge, angle)[0]
+
+
+def arm_clear(q: np.ndarray, base_pose: BasePose, hinge: DoorHinge, angle: float,
+              obstacles: Sequence[tuple[np.ndarray, Sequence[float]]] = ()) -> bool:
+    """Whether the arm at q stays clear of the door leaf at `angle` and of the obstacle boxes."""
+    pts, radii = arm_samples(q, base_pose)
+    boxes = [(leaf_pose(hinge, angle), hinge.leaf_size), *obstacles]
+    return all(np.all(box_distance(pts, T, size) > radii + ARM_CLEARANCE) for T, size in boxes)
+
+
+def base_clear(base_pose: BasePose, hinge: DoorHinge, max_angle: float, scene: Scene | None = None,
+               free: FreeFn | None = None) -> bool:
+    """Whether the base stays clear of the door's sweep up to max_angle, the furniture and the room walls."""
+    pts = base_samples(base_pose)
+    for a in np.linspace(0.0, max_angle, max(2, int(max_angle / 0.1) + 1)):
+        T_leaf, T_handle = door_pose(hinge, float(a))
+        if np.any(box_distance(pts, T_leaf, hinge.leaf_size) < BASE_CLEARANCE):
+            return False
+        if np.any(box_distance(pts, T_handle, hinge.handle_size) < BASE_CLEARANCE):
+            return False
+    if scene is not None:
+        room = scene.room
+        xy = pts[:, :2]
+        if np.any(xy < BASE_CLEARANCE) or np.any(xy[:, 0] > room.size_x - BASE_CLEARANCE) \
+                or np.any(xy[:, 1] > room.size_y - BASE_CLEARANCE):
+            return False
+        if any(np.any(box_distance(pts, T, size) < BASE_CLEARANCE) for T, size in scene_boxes(scene)):
+            return False
+    return free is None or free(base_pose[0], base_pose[1])
+
+
+# ---------------------------------------------------------------------------------------------- trajectories
+
+
+def _segment_time(q0: np.ndarray, q1: np.ndarray, speed: float = JOINT_SPEED) -> float:
+    """Duration of a straight joint-space move at a fraction of the velocity limits."""
+    vmax = np.array(RobotParams().arm_velocity) * speed
+    return max(float(np.max(np.abs(q1 - q0) / vmax)), MIN_SEGMENT)
+
+
+def timed(points: Sequence[np.ndarray], q_start: np.ndarray, min_times: Sequence[float] | None = None) -> Trajectory:
+    """Trajectory through points from q_start, each segment timed by the joint speeds (or a minimum)."""
+    times, t, prev = [], 0.0, np.asarray(q_start, dtype=float)
+    for i, q in enumerate(points):
+        dt = _segment_time(prev, q)
+        if min_times is not None:
+            dt = max(dt, min_times[i])
+        t += dt
+        times.append(t)
+        prev = q
+    return Trajectory(list(ARM_JOINTS), np.array(times), np.array(points, dtype=float))
+
+
+def joint_path(q0: np.ndarray, q1: np.ndarray, max_jump: float = MAX_JUMP / 2) -> list[np.ndarray]:
+    """Points of a straight joint-space move (q0 excluded), no joint stepping more than max_jump."""
+    n = max(1, math.ceil(float(np.max(np.abs(q1 - q0))) / max_jump))
+    return [q0 + (q1 - q0) * k / n for k in range(1, n + 1)]
+
+
+def _check_jumps(q_start: np.ndarray, points: Sequence[np.ndarray], what: str) -> None:
+    """Raise Unreachable if consecutive points are more than MAX_JUMP apart in any joint."""
+    prev = q_start
+    for q in points:
+        jump = float(np.max(np.abs(q - prev)))
+        if jump > MAX_JUMP:
+            raise Unreachable(f"{what}: the IK branch jumps by {jump:.2f} rad between waypoints")
+        prev = q
+
+
+def _solve_chain(targets: Sequence[np.ndarray], base_pose: BasePose, seed: np.ndarray,
+                 what: str) -> list[np.ndarray]:
+    """IK of a Cartesian waypoint chain, each solved from the previous solution."""
+    ik, out, q = arm_ik(), [], seed
+    for i, T in enumerate(targets):
+        res = ik.solve(T, base_pose, seeds=[q])
+        if not res.success:
+            raise Unreachable(f"{what}: waypoint {i} not reachable (off by {res.position_error:.3f} m, "
+                              f"{res.orientation_error:.3f} rad)")
+        if float(np.max(np.abs(res.q - q))) > MAX_JUMP:
+            raise Unreachable(f"{what}: waypoint {i} needs a joint jump of {np.max(np.abs(res.q - q)):.2f} rad")
+        out.append(res.q)
+        q = res.q
+    return out
+
+
+def _arc(hinge: DoorHinge, base_pose: BasePose, q_grasp: np.ndarray, T_handle_tool: np.ndarray,
+         angles: np.ndarray, obstacles: Sequence[tuple[np.ndarray, Sequence[float]]]) -> list[np.ndarray]:
+    """Arm angles along the handle's arc, each seeded from the previous; Unreachable names the angle reached."""
+    ik, out, q = arm_ik(), [], q_grasp
+    reached = float(angles[0])
+    for a in angles[1:]:
+        res = ik.solve(tool_target(hinge, float(a), T_handle_tool), base_pose, seeds=[q])
+        problem = ""
+        if not res.success:
+            problem = f"the handle is out of reach (off by {res.position_error:.3f} m)"
+        elif float(np.max(np.abs(res.q - q))) > MAX_JUMP:
+            problem = "the arm would have to jump to another IK branch"
+        elif not arm_clear(res.q, base_pose, hinge, float(a), obstacles):
+            problem = "the arm would hit the door or the furniture"
+        if problem:
+            raise Unreachable(f"{hinge.container}: door reaches only {reached:.2f} rad of {angles[-1]:.2f} rad "
+                              f"from base pose {_fmt(base_pose)}: at {a:.2f} rad {problem}")
+        out.append(res.q)
+        q, reached = res.q, float(a)
+    return out
+
+
+def _fmt(base_pose: BasePose) -> str:
+    """Short text of a base pose."""
+    return f"({base_pose[0]:.2f}, {base_pose[1]:.2f}, {base_pose[2]:.2f})"
+
+
+def _plan_with_grasp(hinge: DoorHinge, base_pose: BasePose, q_start: np.ndarray, start: float, target: float,
+                     T_handle_tool: np.ndarray, obstacles: Sequence[tuple[np.ndarray, Sequence[float]]]) -> DoorPlan:
+    """A door plan for one grasp offset (Unreachable if any part fails)."""
+    name, ik = hinge.container, arm_ik()
+    pre = ik.solve(tool_target(hinge, start, T_handle_tool, PRE_GRASP_DISTANCE), base_pose,
+                   seeds=[q_start, *ARM_SEEDS])
+    if not pre.success:
+        raise Unreachable(f"{name}: the pre-grasp pose in front of the handle at {start:.2f} rad is out of reach "
+                          f"from base pose {_fmt(base_pose)} (off by {pre.position_error:.3f} m)")
+    if not arm_clear(pre.q, base_pose, hinge, start, obstacles):
+        raise Unreachable(f"{name}: the arm would hit the door or furniture at the pre-grasp pose")
+    approach = [tool_target(hinge, start, T_handle_tool, d) for d in np.linspace(PRE_GRASP_DISTANCE, 0.0, 5)[1:]]
+    grasp_q = _solve_chain(approach, base_pose, pre.q, f"{name}: approach to the handle")
+    steps = max(1, math.ceil(abs(target - start) / ARC_STEP))
+    angles = np.linspace(start, target, steps + 1)
+    arc_q = _arc(hinge, base_pose, grasp_q[-1], T_handle_tool, angles, obstacles)
+    back = [tool_target(hinge, target, T_handle_tool, d) for d in np.linspace(0.0, RETREAT_DISTANCE, 5)[1:]]
+    back_q = _solve_chain(back, base_pose, arc_q[-1] if arc_q else grasp_q[-1], f"{name}: retreat from the handle")
+    home = joint_path(back_q[-1], np.array(ARM_HOME))
+    if not all(arm_clear(q, base_pose, hinge, target, obstacles) for q in [*back_q, *home]):
+        raise Unreachable(f"{name}: the arm would hit the door on its way back home at {target:.2f} rad")
+    pre_points = joint_path(np.asarray(q_start, dtype=float), pre.q)
+    arc_times = [abs(a1 - a0) / DOOR_SPEED for a0, a1 in zip(angles[:-1], angles[1:], strict=True)]
+    plan = DoorPlan(
+        container=name, base_pose=tuple(base_pose), start_angle=float(start), target_angle=float(target),
+        T_handle_tool=T_handle_tool,
+        pre_grasp=timed(pre_points, q_start),
+        grasp=timed(grasp_q, pre.q, [0.4] * len(grasp_q)),
+        arc=timed(arc_q, grasp_q[-1], arc_times),
+        arc_angles=angles,
+        retreat=timed([*back_q, *home], arc_q[-1] if arc_q else grasp_q[-1], [0.3] * len(back_q) + [0.0] * len(home)),
+    )
+    for label, traj in plan.trajectories()[1:]:
+        _check_jumps(traj.positions[0], traj.positions, f"{name}: {label}")
+    return plan
+
+
+def door_open_plan(
+    hinge: DoorHinge,
+    base_pose: BasePose,
+    q_start: np.ndarray,
+    target_angle: float,
+    close: bool = False,
+    current_angle: float | None = None,
+    scene: Scene | None = None,
+) -> DoorPlan:
+    """Plan to open a door from current_angle (default 0) to target_angle, or, with close, from the open
+    current_angle (default target_angle) back to 0; raises Unreachable naming the container and the angle reached."""
+    target = float(np.clip(target_angle, 0.0, hinge.max_angle))
+    if close:
+        start, goal = (target if current_angle is None else float(current_angle)), 0.0
+    else:
+        start, goal = (0.0 if current_angle is None else float(current_angle)), target
+    obstacles = scene_boxes(scene) if scene is not None else []
+    failures: list[Unreachable] = []
+    for tilt in GRASP_TILTS:
+        try:
+            return _plan_with_grasp(hinge, base_pose, np.asarray(q_start, dtype=float), start, goal,
+                                    grasp_offset(hinge, tilt), obstacles)
+        except Unreachable as e:
+            failures.append(e)
+    raise Unreachable(_best_failure(failures))
+
+
+def _best_failure(failures: Sequence[Unreachable]) -> str:
+    """The most informative failure message: the one that got the door furthest."""
+    def reached(e: Unreachable) -> float:
+        text = str(e)
+        if "door reaches only" not in text:
+            return -1.0
+        return float(text.split("door reaches only ")[1].split(" rad")[0])
+    return str(max(failures, key=reached))
+
+
+# ---------------------------------------------------------------------------------------------- approach pose
+
+
+def _approach_candidates(hinge: DoorHinge, scene: Scene | None) -> Iterator[BasePose]:
+    """Base poses in front of the container, nearest to a nominal stance at the handle side first."""
+    T_h = door_pose(hinge, 0.0)[1]
+    normal = T_h[:3, 1]  # out of the container
+    front_yaw = math.atan2(-normal[1], -normal[0])  # facing the container
+    across = hinge.T_world_hinge[:3, 0]  # from the hinge toward the handle, along the closed door
+    face = hinge.T_world_hinge[:3, 3]
+    handle_side = float((T_h[:3, 3] - face) @ across)
+    cands = []
+    for f in APPROACH_FRONT:
+        for s in APPROACH_SIDE:
+            for dyaw in APPROACH_YAW:
+                p = face + normal * f + across * s
+                cost = abs(f - 0.75) + abs(s - handle_side) + 0.3 * abs(dyaw)
+                cands.append((cost, (float(p[0]), float(p[1]), math.remainder(front_yaw + dyaw, 2 * math.pi))))
+    for _, pose in sorted(cands, key=lambda c: c[0]):
+        yield pose
+
+
+def door_approach_pose(
+    hinge: DoorHinge,
+    target_angle: float,
+    scene: Scene | None = None,
+    free: FreeFn | None = None,
+    q_start: np.ndarray | None = None,
+) -> BasePose:
+    """Base pose in front of a container, clear of the door's sweep, from which the door plan succeeds."""
+    q0 = np.array(ARM_HOME) if q_start is None else np.asarray(q_start, dtype=float)
+    target = float(np.clip(target_angle, 0.0, hinge.max_angle))
+    tried, best = 0, ""
+    for pose in _approach_candidates(hinge, scene):
+        if not base_clear(pose, hinge, target, scene, free):
+            continue
+        tried += 1
+        try:
+            door_open_plan(hinge, pose, q0, target, scene=scene)
+            return pose
+        except Unreachable as e:
+            best = str(e)
+    raise Unreachable(f"{hinge.container}: no base pose in free space opens the door to {target:.2f} rad "
+                      f"({tried} clear poses tried; last: {best or 'none'})")
