@@ -207,7 +207,7 @@ class SimCore:
         self.jobs[channel] = Job(controller, done)
 
     def follow_path(self, waypoints: np.ndarray, max_linear: float, max_angular: float, done: Done) -> None:
-        """Drive the base through (x, y, yaw) waypoints in the odom frame (= map at the dock)."""
+        """Drive the base through (x, y, yaw) waypoints in the map frame (the world of the simulation)."""
         path = np.asarray(waypoints, dtype=float).reshape(-1, 3)
         x, y, _ = self.sim.robot.base_pose()
         pts = np.vstack([[x, y], path[:, :2]])
