@@ -57,14 +57,17 @@ def test_patch_on_a_wall_gives_class_box_and_position() -> None:
     # the patch spans pixels 70..89 x 40..59: in the map, y = -(u - cx) z / f, z = 1 - (v - cy) z / f
     f, cx, cy = K[0, 0], K[0, 2], K[1, 2]
     y_mid, z_mid = -(79.5 - cx) * 2.0 / f, 1.0 - (49.5 - cy) * 2.0 / f
-    lo, hi = d.bounds()
-    assert (lo + hi) / 2 == pytest.approx([2.0, y_mid, z_mid], abs=0.01)
-    assert d.extent[0] == pytest.approx(0.0, abs=1e-6)
-    assert d.extent[1] == pytest.approx(d.extent[2], rel=0.05) and d.extent[1] == pytest.approx(0.9 * 20 * 2 / f, rel=0.1)
-    # the position is the center behind the visible surface: depth assumed equal to the width
-    assert d.position[1:] == pytest.approx([y_mid, z_mid], abs=0.01)
-    assert d.position[0] == pytest.approx(2.0 + (hi[1] - lo[1]) / 2 / 0.9, abs=0.02)
-    assert dets[class_id("fridge")].instance_hint == 0
+    px = 2.0 / f  # metres per pixel on the wall
+    spread = np.ptp(np.percentile(np.arange(20), [5, 95]))  # of the 20 pixel centres across
+    assert d.extent == pytest.approx([0.0, spread * px, spread * px], abs=1e-6)
+    # an object's position is its center behind the visible surface: depth assumed equal to the width
+    width = np.ptp(np.percentile(np.arange(20), [2, 98])) * px
+    assert d.position == pytest.approx([2.0 + width / 2, y_mid, z_mid], abs=0.01)  # viewed off-axis
+    fridge = dets[class_id("fridge")]  # a receptacle: the box of what is seen
+    assert fridge.instance_hint == 0 and fridge.box == (0, 100, 160, 120)
+    lo, hi = fridge.bounds()
+    assert lo[0] == pytest.approx(2.0) and hi[0] == pytest.approx(2.0)
+    assert hi[2] == pytest.approx(1.0 - (100 + 0.05 * 19 - cy) * 2.0 / f, abs=0.01)
 
 
 def test_sphere_center_from_its_visible_surface() -> None:

@@ -46,12 +46,10 @@ def floor_points(x0: float, x1: float, y0: float, y1: float, step: float = 0.05)
     return np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], axis=1)
 
 
-def track(cls_id: int, lo: tuple[float, float, float], hi: tuple[float, float, float],
-          position: tuple[float, float, float] | None = None) -> ObjectTrack:
+def track(cls_id: int, lo: tuple[float, float, float], hi: tuple[float, float, float]) -> ObjectTrack:
     """A track with a given box."""
     lo_, hi_ = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-    c = (lo_ + hi_) / 2
-    return ObjectTrack(cls_id, c if position is None else np.asarray(position, dtype=float), hi_ - lo_, center=c)
+    return ObjectTrack(cls_id, (lo_ + hi_) / 2, hi_ - lo_)
 
 
 # ------------------------------------------------------------------------------------ update rule
@@ -77,12 +75,12 @@ def test_moving_average_in_the_footprint_only() -> None:
 
 def test_scores_and_box_footprints() -> None:
     m = SemanticMap(GRID, C, SemanticMapSettings(alpha=1.0))
-    table = Detection(TABLE, 0.9, (0, 0, 10, 10), (1.0, 0.75, 0.7), (0.6, 0.4, 0.1), 500)
+    table = Detection(TABLE, 0.9, (0, 0, 10, 10), (1.0, 0.75, 0.7), (0.4, 0.4, 0.1), 500)
     m.update([table, det(MUG, (0.9, 0.6, 0.8), score=0.6), det(MUG, (0.9, 0.6, 0.8), score=0.4)], np.zeros((0, 3)))
-    assert np.count_nonzero(m.probs[..., TABLE]) == 3 * 2  # x 0.7..1.3, y 0.55..0.95
+    assert np.count_nonzero(m.probs[..., TABLE]) == 2 * 2  # x 0.8..1.2, y 0.55..0.95
     assert m.probs[2, 3, TABLE] == pytest.approx(0.9)
     assert m.probs[2, 3, MUG] == pytest.approx(0.6)  # the best score of the cell
-    assert m.coverage.sum() == 6
+    assert m.coverage.sum() == 4  # no depth points: the detections' cells only
 
 
 def test_coverage_needs_enough_points() -> None:
@@ -129,6 +127,17 @@ def test_tracks_merge_across_frames_not_within_one() -> None:
     assert m.count(MUG) == 3 and m.count(APPLE) == 0
     m.update([det(APPLE, (1.0, 1.0, 0.8), score=0.1)] * 3, np.zeros((0, 3)))  # below min_score
     assert m.tracks(APPLE, confirmed=False) == []
+
+
+def test_a_track_opened_by_a_partial_view_is_fused_later() -> None:
+    m = SemanticMap(GRID, C, SemanticMapSettings(object_merge_radius=0.12, min_observations=1))
+    m.update([det(MUG, (0.5, 0.5, 0.8), size=0.02)], np.zeros((0, 3)))  # a sliver of it
+    m.update([det(MUG, (0.7, 0.5, 0.8), size=0.02)], np.zeros((0, 3)))  # the other end: 0.2 m away
+    assert m.count(MUG) == 2
+    for _ in range(4):
+        m.update([det(MUG, (0.6, 0.5, 0.8), size=0.02)], np.zeros((0, 3)))  # the whole mug
+    (t,) = m.tracks(MUG)
+    assert t.observations == 6 and t.position == pytest.approx([0.6, 0.5, 0.8], abs=0.03)
 
 
 def test_receptacle_boxes_grow_by_union() -> None:
@@ -197,7 +206,7 @@ def kitchen() -> tuple[SimCore, SemanticMap]:
     objects = (
         obj("apple", 0, "fridge", "fridge", 5.15, 1.0, 0.9),
         obj("apple", 1, "table_top", "table top", 2.45, 1.6, 0.75),
-        obj("mug", 0, "table_top", "table top", 2.5, 1.9, 0.75),
+        obj("mug", 0, "table_top", "table top", 2.62, 1.88, 0.75),
         obj("mug", 1, "table_top", "table top", 2.8, 1.7, 0.75),
         obj("egg", 0, "sink", "sink", 4.0, 4.0, 0.82),
     )
@@ -222,14 +231,14 @@ def observe(core: SimCore, m: SemanticMap, pose: tuple[float, float, float], fra
 def test_map_of_a_view_of_the_table(kitchen: tuple[SimCore, SemanticMap]) -> None:
     core, m = kitchen
     observe(core, m, (1.2, 1.75, 0.0))  # facing +x, the table 1 m ahead
-    rows, cols, _ = ROOM_GRID.cells_of(np.array([[2.5, 1.9], [2.45, 1.6]]))
+    rows, cols, _ = ROOM_GRID.cells_of(np.array([[2.62, 1.88], [2.45, 1.6]]))
     assert m.probs[rows[0], cols[0], MUG] > 0.8 and m.probs[rows[1], cols[1], APPLE] > 0.8
     assert m.probs[rows[0], cols[0], APPLE] < 0.2
     r, c, _ = ROOM_GRID.cells_of(np.array([[2.7, 1.75], [0.5, 1.75], [0.2, 1.0]]))
     assert m.coverage[r[0], c[0]]  # in front
     assert not m.coverage[r[1], c[1]] and not m.coverage[r[2], c[2]]  # behind the camera
     assert m.best_cells(MUG, k=2)[0][:2] in {(int(r), int(c)) for r, c in zip(*ROOM_GRID.cells_of(
-        np.array([[2.5, 1.9], [2.8, 1.7]]))[:2], strict=True)}
+        np.array([[2.62, 1.88], [2.8, 1.7]]))[:2], strict=True)}
 
 
 def test_counting_from_several_poses(kitchen: tuple[SimCore, SemanticMap]) -> None:
@@ -239,7 +248,7 @@ def test_counting_from_several_poses(kitchen: tuple[SimCore, SemanticMap]) -> No
     assert m.count(MUG) == 2
     assert m.count(APPLE) == 1  # the one in the fridge is behind a closed door
     assert m.count(class_id("bowl")) == 0
-    assert sorted(round(float(t.position[0]), 1) for t in m.tracks(MUG)) == [2.5, 2.8]
+    assert sorted(round(float(t.position[0]), 1) for t in m.tracks(MUG)) == [2.6, 2.8]
 
 
 def test_containment_in_the_fridge_and_the_sink(kitchen: tuple[SimCore, SemanticMap]) -> None:

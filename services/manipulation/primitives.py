@@ -40,9 +40,22 @@ SCAN_ANGLES: dict[str, tuple[float, float]] = {
     "left": (math.radians(60.0), 0.0),
     "right": (math.radians(-60.0), 0.0),
 }
+# Arm folded close to the mast (tool 0.32 m ahead of the shoulder), a waypoint for turning near an open door.
+ARM_TUCK = (0.0, 1.9, -2.75, 0.85, -math.pi / 2, -math.pi / 2)
+GRASP_OPENING = 0.02  # m per finger around the 0.02 m handle bar, set before the approach
+MIN_SINGULAR_SIN = 0.2  # |sin q5| and |sin q3| at least, away from the wrist and elbow singularities
 MAX_JUMP = 0.5  # rad between consecutive trajectory points
 PRE_GRASP_DISTANCE = 0.12  # m in front of the handle, along the door normal
-RETREAT_DISTANCE = 0.12  # m backed off the handle after the release
+RETREAT_MOVES: tuple[tuple[tuple[str, float], ...], ...] = (  # ways off the released handle (m)
+    (("back", 0.12),),
+    (("back", 0.06), ("edge", 0.2)),
+    (("back", 0.06), ("edge", 0.2), ("back", 0.15)),
+    (("down", 0.12), ("edge", 0.25)),
+    (("down", 0.12), ("edge", 0.25), ("back", 0.15)),
+    (("down", 0.12),),
+)
+RETREAT_ORIENTATION_WEIGHT = 0.1  # the released tool may turn a little while backing off
+LOOSE_ORIENTATION = 0.35  # rad
 ARC_STEP = 0.05  # rad of door angle between arc waypoints
 DOOR_SPEED = 0.3  # rad/s of door angle while pulling or pushing
 JOINT_SPEED = 0.4  # fraction of each joint's velocity limit in free motion
@@ -87,6 +100,7 @@ class DoorPlan:
     start_angle: float
     target_angle: float
     T_handle_tool: np.ndarray
+    grasp_opening: float
     pre_grasp: Trajectory
     grasp: Trajectory
     arc: Trajectory
@@ -94,7 +108,8 @@ class DoorPlan:
     retreat: Trajectory
 
     def trajectories(self) -> list[tuple[str, Trajectory]]:
-        """The trajectories in execution order; grasp the handle after `grasp`, release it after `arc`."""
+        """Trajectories in execution order: set the fingers to grasp_opening first, grasp the handle after
+        `grasp`, release it after `arc`."""
         return [("pre_grasp", self.pre_grasp), ("grasp", self.grasp), ("arc", self.arc), ("retreat", self.retreat)]
 
 
@@ -171,27 +186,36 @@ def scene_boxes(scene: Scene) -> list[tuple[np.ndarray, tuple[float, float, floa
     return out
 
 
-def arm_samples(q: np.ndarray, base_pose: BasePose, params: RobotParams | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Points along the arm's links (N x 3, world) and the link radius at each."""
+def _hand_points(params: RobotParams, opening: float) -> np.ndarray:
+    """Points filling the palm and the two fingers at an opening, in the last arm link (N x 3)."""
+    px, py = params.palm_size
+    g = np.stack(np.meshgrid(np.linspace(-0.5, 0.5, 3), np.linspace(-0.5, 0.5, 5), np.linspace(0.0, 1.0, 4)), -1)
+    palm = g.reshape(-1, 3) * (px, py, params.palm_length)
+    fx, fy = params.finger_size
+    f = np.stack(np.meshgrid(np.linspace(-0.5, 0.5, 2), [0.0], np.linspace(0.0, 1.0, 4)), -1).reshape(-1, 3)
+    fingers = [f * (fx, 0.0, params.finger_length) + (0.0, side * (opening + fy / 2), params.palm_length)
+               for side in (1.0, -1.0)]
+    return np.vstack([palm, *fingers])
+
+
+def arm_samples(q: np.ndarray, base_pose: BasePose, params: RobotParams | None = None,
+                opening: float = GRASP_OPENING) -> tuple[np.ndarray, np.ndarray]:
+    """Points along the arm's links and in the hand (N x 3, world) and the clearance radius of each."""
     params = params or RobotParams()
     ik = arm_ik()
     ik.forward(q, base_pose)
     frames = [np.array(ik.robot.get_T_world_frame(n)) for n in ARM_LINKS]
     pts: list[np.ndarray] = []
     radii: list[float] = []
-    for i, T in enumerate(frames):
-        r = params.arm_radius[i]
-        if i + 1 < len(frames):
-            elbow = T[:3, 3] + T[:3, 0] * params.dh[i + 1].a
-            path = [T[:3, 3], elbow, frames[i + 1][:3, 3]]
-        else:
-            r = 0.5 * math.hypot(*params.palm_size)
-            path = [T[:3, 3], T[:3, 3] + T[:3, 2] * params.palm_length]
+    for i, T in enumerate(frames[:-1]):
+        elbow = T[:3, 3] + T[:3, 0] * params.dh[i + 1].a
+        path = [T[:3, 3], elbow, frames[i + 1][:3, 3]]
         for a, b in zip(path[:-1], path[1:], strict=True):
             n = max(2, int(np.linalg.norm(b - a) / 0.03) + 1)
             pts.extend(a + (b - a) * t for t in np.linspace(0.0, 1.0, n))
-            radii.extend([r] * n)
-    return np.array(pts), np.array(radii)
+            radii.extend([params.arm_radius[i]] * n)
+    hand = _hand_points(params, opening) @ frames[-1][:3, :3].T + frames[-1][:3, 3]
+    return np.vstack([np.array(pts), hand]), np.concatenate([radii, np.full(len(hand), 0.005)])
 
 
 def base_samples(base_pose: BasePose, params: RobotParams | None = None) -> np.ndarray:
@@ -271,6 +295,11 @@ def joint_path(q0: np.ndarray, q1: np.ndarray, max_jump: float = MAX_JUMP / 2) -
     return [q0 + (q1 - q0) * k / n for k in range(1, n + 1)]
 
 
+def singular(q: np.ndarray) -> bool:
+    """Whether arm angles are near the wrist (q5 = 0 or pi) or elbow (q3 = 0) singularity."""
+    return abs(math.sin(float(q[4]))) < MIN_SINGULAR_SIN or abs(math.sin(float(q[2]))) < MIN_SINGULAR_SIN
+
+
 def _check_jumps(q_start: np.ndarray, points: Sequence[np.ndarray], what: str) -> None:
     """Raise Unreachable if consecutive points are more than MAX_JUMP apart in any joint."""
     prev = q_start
@@ -281,17 +310,22 @@ def _check_jumps(q_start: np.ndarray, points: Sequence[np.ndarray], what: str) -
         prev = q
 
 
-def _solve_chain(targets: Sequence[np.ndarray], base_pose: BasePose, seed: np.ndarray,
-                 what: str) -> list[np.ndarray]:
-    """IK of a Cartesian waypoint chain, each solved from the previous solution."""
+def _solve_chain(targets: Sequence[np.ndarray], base_pose: BasePose, seed: np.ndarray, what: str,
+                 orientation_weight: float = 1.0) -> list[np.ndarray]:
+    """IK of a Cartesian waypoint chain, each solved from the previous solution (orientation weight 0 < w < 1:
+    the tool may turn up to LOOSE_ORIENTATION)."""
     ik, out, q = arm_ik(), [], seed
     for i, T in enumerate(targets):
-        res = ik.solve(T, base_pose, seeds=[q])
-        if not res.success:
+        res = ik.solve(T, base_pose, seeds=[q], orientation_weight=orientation_weight)
+        loose = orientation_weight < 1.0 and res.position_error <= ik.position_tolerance \
+            and res.orientation_error <= LOOSE_ORIENTATION
+        if not (res.success or loose):
             raise Unreachable(f"{what}: waypoint {i} not reachable (off by {res.position_error:.3f} m, "
                               f"{res.orientation_error:.3f} rad)")
         if float(np.max(np.abs(res.q - q))) > MAX_JUMP:
             raise Unreachable(f"{what}: waypoint {i} needs a joint jump of {np.max(np.abs(res.q - q)):.2f} rad")
+        if singular(res.q):
+            raise Unreachable(f"{what}: waypoint {i} is near a singularity")
         out.append(res.q)
         q = res.q
     return out
@@ -309,6 +343,8 @@ def _arc(hinge: DoorHinge, base_pose: BasePose, q_grasp: np.ndarray, T_handle_to
             problem = f"the handle is out of reach (off by {res.position_error:.3f} m)"
         elif float(np.max(np.abs(res.q - q))) > MAX_JUMP:
             problem = "the arm would have to jump to another IK branch"
+        elif singular(res.q):
+            problem = "the arm would pass a singularity"
         elif not arm_clear(res.q, base_pose, hinge, float(a), obstacles):
             problem = "the arm would hit the door or the furniture"
         if problem:
@@ -324,41 +360,113 @@ def _fmt(base_pose: BasePose) -> str:
     return f"({base_pose[0]:.2f}, {base_pose[1]:.2f}, {base_pose[2]:.2f})"
 
 
-def _plan_with_grasp(hinge: DoorHinge, base_pose: BasePose, q_start: np.ndarray, start: float, target: float,
-                     T_handle_tool: np.ndarray, obstacles: Sequence[tuple[np.ndarray, Sequence[float]]]) -> DoorPlan:
-    """A door plan for one grasp offset (Unreachable if any part fails)."""
-    name, ik = hinge.container, arm_ik()
-    pre = ik.solve(tool_target(hinge, start, T_handle_tool, PRE_GRASP_DISTANCE), base_pose,
-                   seeds=[q_start, *ARM_SEEDS])
-    if not pre.success:
-        raise Unreachable(f"{name}: the pre-grasp pose in front of the handle at {start:.2f} rad is out of reach "
-                          f"from base pose {_fmt(base_pose)} (off by {pre.position_error:.3f} m)")
-    if not arm_clear(pre.q, base_pose, hinge, start, obstacles):
-        raise Unreachable(f"{name}: the arm would hit the door or furniture at the pre-grasp pose")
-    approach = [tool_target(hinge, start, T_handle_tool, d) for d in np.linspace(PRE_GRASP_DISTANCE, 0.0, 5)[1:]]
-    grasp_q = _solve_chain(approach, base_pose, pre.q, f"{name}: approach to the handle")
-    steps = max(1, math.ceil(abs(target - start) / ARC_STEP))
+def _retreat_targets(hinge: DoorHinge, angle: float, T_hold: np.ndarray,
+                     moves: Sequence[tuple[str, float]]) -> list[np.ndarray]:
+    """Tool poses of a piecewise straight retreat: 'back' along the tool axis, 'edge' past the door's free
+    edge, 'down' along the bar; 4 points per piece."""
+    leaf_x = door_pose(hinge, angle)[0][:3, 0]
+    dirs = {"back": -T_hold[:3, 2], "edge": leaf_x, "down": np.array([0.0, 0.0, -1.0])}
+    out, p = [], T_hold[:3, 3].copy()
+    for direction, distance in moves:
+        start = p.copy()
+        for d in np.linspace(0.0, distance, 5)[1:]:
+            T = T_hold.copy()
+            T[:3, 3] = start + dirs[direction] * d
+            out.append(T)
+        p = out[-1][:3, 3]
+    return out
+
+
+def _home_paths(q: np.ndarray) -> Iterator[list[np.ndarray]]:
+    """Joint-space ways home: straight, folding the arm before turning the shoulder, or turning first."""
+    home = np.array(ARM_HOME)
+    yield joint_path(q, home)
+    for fold in (home, np.array(ARM_TUCK)):
+        folded, turned = fold.copy(), fold.copy()
+        folded[0] = q[0]
+        turned[0] = home[0]
+        yield joint_path(q, folded) + joint_path(folded, turned) + joint_path(turned, home)
+    turned = q.copy()
+    turned[0] = home[0]
+    yield joint_path(q, turned) + joint_path(turned, home)
+
+
+def _retreat(hinge: DoorHinge, base_pose: BasePose, q_held: np.ndarray, angle: float, T_handle_tool: np.ndarray,
+             obstacles: Sequence[tuple[np.ndarray, Sequence[float]]]) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Back the tool off the released handle (and around the door's edge if needed), then go home."""
+    T_hold = tool_target(hinge, angle, T_handle_tool)
+    problems = []
+    for moves in RETREAT_MOVES:
+        targets = _retreat_targets(hinge, angle, T_hold, moves)
+        try:
+            back_q = _solve_chain(targets, base_pose, q_held, f"{hinge.container}: retreat from the handle",
+                                  RETREAT_ORIENTATION_WEIGHT)
+        except Unreachable as e:
+            problems.append(str(e))
+            continue
+        if not all(arm_clear(q, base_pose, hinge, angle, obstacles) for q in back_q):
+            problems.append(f"{hinge.container}: the arm would hit the door backing off the handle at {angle:.2f} rad")
+            continue
+        for home in _home_paths(back_q[-1]):
+            if all(arm_clear(q, base_pose, hinge, angle, obstacles) for q in home):
+                return back_q, home
+        problems.append(f"{hinge.container}: the arm would hit the door on its way back home at {angle:.2f} rad")
+    raise Unreachable("; ".join(dict.fromkeys(problems)))
+
+
+def _hold(hinge: DoorHinge, base_pose: BasePose, angle: float, T_handle_tool: np.ndarray,
+          seed: np.ndarray, obstacles: Sequence[tuple[np.ndarray, Sequence[float]]]) -> np.ndarray:
+    """Arm angles holding the handle of the door at an angle."""
+    res = arm_ik().solve(tool_target(hinge, angle, T_handle_tool), base_pose, seeds=[seed])
+    if not res.success:
+        raise Unreachable(f"{hinge.container}: the handle at {angle:.2f} rad is out of reach from base pose "
+                          f"{_fmt(base_pose)} (off by {res.position_error:.3f} m)")
+    if singular(res.q):
+        raise Unreachable(f"{hinge.container}: holding the handle at {angle:.2f} rad puts the arm near a singularity")
+    if not arm_clear(res.q, base_pose, hinge, angle, obstacles):
+        raise Unreachable(f"{hinge.container}: the arm would hit the door or furniture holding the handle "
+                          f"at {angle:.2f} rad")
+    return res.q
+
+
+def _trace_to(hinge: DoorHinge, base_pose: BasePose, seed: np.ndarray, angle: float, T_handle_tool: np.ndarray,
+              obstacles: Sequence[tuple[np.ndarray, Sequence[float]]]) -> np.ndarray:
+    """Arm angles holding the handle at `angle`, found along the arc from the closed door."""
+    q = _hold(hinge, base_pose, 0.0, T_handle_tool, seed, obstacles)
+    angles = np.linspace(0.0, angle, max(1, math.ceil(angle / ARC_STEP - 1e-9)) + 1)
+    return _arc(hinge, base_pose, q, T_handle_tool, angles, obstacles)[-1]
+
+
+def _plan_from_seed(hinge: DoorHinge, base_pose: BasePose, q_start: np.ndarray, seed: np.ndarray, start: float,
+                    target: float, T_handle_tool: np.ndarray,
+                    obstacles: Sequence[tuple[np.ndarray, Sequence[float]]]) -> DoorPlan:
+    """A door plan for one grasp offset and one IK seed at the handle (Unreachable if any part fails)."""
+    q_hold = _hold(hinge, base_pose, start, T_handle_tool, seed, obstacles)
+    # the approach is a way off the handle backwards: along the normal for a closed door
+    off_q, out_home = _retreat(hinge, base_pose, q_hold, start, T_handle_tool, obstacles)
+    home = np.array(ARM_HOME)
+    to_home = joint_path(np.asarray(q_start, dtype=float), home) if np.any(np.abs(q_start - home) > 1e-6) else []
+    pre_points = [*to_home, *out_home[::-1][1:], off_q[-1]]
+    grasp_points = [*off_q[::-1][1:], q_hold]
+    steps = max(1, math.ceil(abs(target - start) / ARC_STEP - 1e-9))
     angles = np.linspace(start, target, steps + 1)
-    arc_q = _arc(hinge, base_pose, grasp_q[-1], T_handle_tool, angles, obstacles)
-    back = [tool_target(hinge, target, T_handle_tool, d) for d in np.linspace(0.0, RETREAT_DISTANCE, 5)[1:]]
-    back_q = _solve_chain(back, base_pose, arc_q[-1] if arc_q else grasp_q[-1], f"{name}: retreat from the handle")
-    home = joint_path(back_q[-1], np.array(ARM_HOME))
-    if not all(arm_clear(q, base_pose, hinge, target, obstacles) for q in [*back_q, *home]):
-        raise Unreachable(f"{name}: the arm would hit the door on its way back home at {target:.2f} rad")
-    pre_points = joint_path(np.asarray(q_start, dtype=float), pre.q)
+    arc_q = _arc(hinge, base_pose, q_hold, T_handle_tool, angles, obstacles)
+    q_end = arc_q[-1] if arc_q else q_hold
+    back_q, back_home = _retreat(hinge, base_pose, q_end, target, T_handle_tool, obstacles)
     arc_times = [abs(a1 - a0) / DOOR_SPEED for a0, a1 in zip(angles[:-1], angles[1:], strict=True)]
-    plan = DoorPlan(
-        container=name, base_pose=tuple(base_pose), start_angle=float(start), target_angle=float(target),
-        T_handle_tool=T_handle_tool,
-        pre_grasp=timed(pre_points, q_start),
-        grasp=timed(grasp_q, pre.q, [0.4] * len(grasp_q)),
-        arc=timed(arc_q, grasp_q[-1], arc_times),
-        arc_angles=angles,
-        retreat=timed([*back_q, *home], arc_q[-1] if arc_q else grasp_q[-1], [0.3] * len(back_q) + [0.0] * len(home)),
+    pre_grasp = timed(pre_points, q_start)
+    grasp = timed(grasp_points, pre_grasp.end, [0.3] * len(grasp_points))
+    arc = timed(arc_q, q_hold, arc_times) if arc_q else timed([q_hold], q_hold)
+    retreat = timed([*back_q, *back_home], q_end, [0.3] * len(back_q) + [0.0] * len(back_home))
+    prev = np.asarray(q_start, dtype=float)
+    for label, traj in (("pre-grasp", pre_grasp), ("grasp", grasp), ("arc", arc), ("retreat", retreat)):
+        _check_jumps(prev, traj.positions, f"{hinge.container}: {label}")
+        prev = traj.end
+    return DoorPlan(
+        container=hinge.container, base_pose=tuple(base_pose), start_angle=float(start), target_angle=float(target),
+        T_handle_tool=T_handle_tool, grasp_opening=GRASP_OPENING, pre_grasp=pre_grasp, grasp=grasp, arc=arc,
+        arc_angles=angles, retreat=retreat,
     )
-    for label, traj in plan.trajectories()[1:]:
-        _check_jumps(traj.positions[0], traj.positions, f"{name}: {label}")
-    return plan
 
 
 def door_open_plan(
@@ -378,13 +486,17 @@ def door_open_plan(
     else:
         start, goal = (0.0 if current_angle is None else float(current_angle)), target
     obstacles = scene_boxes(scene) if scene is not None else []
+    q0 = np.asarray(q_start, dtype=float)
     failures: list[Unreachable] = []
     for tilt in GRASP_TILTS:
-        try:
-            return _plan_with_grasp(hinge, base_pose, np.asarray(q_start, dtype=float), start, goal,
-                                    grasp_offset(hinge, tilt), obstacles)
-        except Unreachable as e:
-            failures.append(e)
+        T_handle_tool = grasp_offset(hinge, tilt)
+        for seed in (q0, *(np.array(s) for s in ARM_SEEDS)):
+            try:
+                if start > 0.0:  # the same IK branch as opening from closed: trace the arc up to `start`
+                    seed = _trace_to(hinge, base_pose, seed, start, T_handle_tool, obstacles)
+                return _plan_from_seed(hinge, base_pose, q0, seed, start, goal, T_handle_tool, obstacles)
+            except Unreachable as e:
+                failures.append(e)
     raise Unreachable(_best_failure(failures))
 
 

@@ -16,9 +16,19 @@ camera's rays, so a covered cell is one the camera had line of sight to (at some
 
 Tracks: detections become 3D instances (`ObjectTrack`) merged across frames. Objects of one class
 are assigned one-to-one per frame (two detections of one frame are two instances) to the nearest
-track within `object_merge_radius`; unmatched ones open new tracks. Receptacles are merged when their
-3D boxes touch (within `receptacle_merge_gap`); their box is the union of what was seen, since each
-view shows only part of them. Counting counts tracks with at least `min_observations` observations.
+track within `object_merge_radius`, or whose footprint overlaps theirs by `object_merge_overlap` (a
+partial view's center lies off the whole's); unmatched ones open new tracks. Two tracks of a class
+that were never seen in one frame and drift within those limits are fused. Receptacles of one class
+are joined when their boxes come within `receptacle_merge_gap`; their box is the union of what was
+seen, since each view shows only part of them (a sink's front face from afar and a patch of its top
+from near need not touch). Counting counts tracks with at least `min_observations` observations.
+
+Containment (IQUAD's "in"): an object is in a fridge, microwave or cabinet when its center lies over
+the container's box and its bottom below the box's top (on top of it is not in it); it is in a sink,
+stove burner, table top or garbage can when it is inside that box or stands on its top. The answer
+is unknown (None) until a receptacle of the class has been looked into: enough depth points inside
+its box (openable) or just over its top (open ones). A closed door shows only its front face, whose
+box has no inside.
 """
 
 from __future__ import annotations
@@ -43,8 +53,9 @@ class SemanticMapSettings:
     alpha: float = 0.5  # moving-average weight of the newest frame, in (0, 1]
     min_points_seen: int = 3  # depth points that make a cell seen in one frame
     min_score: float = 0.3  # detections below this score do not open or update tracks
-    object_merge_radius: float = 0.12  # max 3D distance of a detection to its object track
-    receptacle_merge_gap: float = 0.05  # max gap between a receptacle detection's box and its track's
+    object_merge_radius: float = 0.15  # max 3D distance of a detection to its object track...
+    object_merge_overlap: float = 0.5  # ...or min footprint overlap (of the smaller box) to merge anyway
+    receptacle_merge_gap: float = 0.5  # max gap between same-class receptacle boxes that are joined
     min_observations: int = 2  # observations before a track counts
     xy_margin: float = 0.03  # slack on a receptacle box's footprint in containment tests
     top_tolerance: float = 0.03  # an object bottom this far below a receptacle top still is on top
@@ -59,22 +70,20 @@ class SemanticMapSettings:
 
 @dataclass(eq=False)
 class ObjectTrack:
-    """One 3D instance: class, center estimate, map-axis-aligned box (center, extent) and evidence."""
+    """One 3D instance: class, map-axis-aligned box (position +- extent / 2) and evidence."""
 
     cls_id: int
-    position: np.ndarray  # (3,) center estimate
+    position: np.ndarray  # (3,) center
     extent: np.ndarray  # (3,) box size along the map axes
     observations: int = 1
     score: float = 1.0  # mean detection score
-    center: np.ndarray | None = None  # box center (None: the position)
     weight: float = 0.0  # sum of the merged detections' n_points * score
     inner_points: int = 0  # depth points seen in its interior (openable) or on its top (open receptacles)
-    last_frame: int = -1
+    frames: set[int] = field(default_factory=set)  # frames it was observed in
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper corners of the box."""
-        c = self.position if self.center is None else self.center
-        return c - self.extent / 2.0, c + self.extent / 2.0
+        return self.position - self.extent / 2.0, self.position + self.extent / 2.0
 
     @property
     def is_receptacle(self) -> bool:
@@ -84,13 +93,10 @@ class ObjectTrack:
 
 def track_from(det: Detection, frame: int) -> ObjectTrack:
     """A new track holding one detection."""
-    lo, hi = det.bounds()
-    center = (lo + hi) / 2.0
-    position = center.copy() if det.cls_id in RECEPTACLE_IDS else np.asarray(det.position, dtype=float)
     return ObjectTrack(
-        cls_id=det.cls_id, position=position, extent=hi - lo,
-        observations=1, score=float(det.score), center=center,
-        weight=max(det.n_points, 1) * float(det.score), last_frame=frame,
+        cls_id=det.cls_id, position=np.asarray(det.position, dtype=float),
+        extent=np.asarray(det.extent, dtype=float), observations=1, score=float(det.score),
+        weight=max(det.n_points, 1) * float(det.score), frames={frame},
     )
 
 
@@ -98,11 +104,8 @@ def merge_object(track: ObjectTrack, det: Detection, frame: int) -> None:
     """Fold a detection into an object track: means weighted by n_points * score."""
     w = max(det.n_points, 1) * float(det.score)
     k = w / (track.weight + w)
-    lo, hi = det.bounds()
     track.position = track.position + k * (np.asarray(det.position, dtype=float) - track.position)
-    center = track.position if track.center is None else track.center
-    track.center = center + k * ((lo + hi) / 2.0 - center)
-    track.extent = track.extent + k * ((hi - lo) - track.extent)
+    track.extent = track.extent + k * (np.asarray(det.extent, dtype=float) - track.extent)
     _count(track, det.score, w, frame)
 
 
@@ -111,16 +114,28 @@ def merge_receptacle(track: ObjectTrack, lo: np.ndarray, hi: np.ndarray, score: 
     """Grow a receptacle track's box to the union with another box."""
     t_lo, t_hi = track.bounds()
     lo, hi = np.minimum(t_lo, lo), np.maximum(t_hi, hi)
-    track.center, track.extent = (lo + hi) / 2.0, hi - lo
-    track.position = track.center.copy()
+    track.position, track.extent = (lo + hi) / 2.0, hi - lo
     _count(track, score, weight, frame)
 
 
+def fuse_objects(keep: ObjectTrack, gone: ObjectTrack) -> None:
+    """Fold object track `gone` into `keep`: weighted means, summed evidence."""
+    k = gone.weight / max(keep.weight + gone.weight, 1e-12)
+    keep.position = keep.position + k * (gone.position - keep.position)
+    keep.extent = keep.extent + k * (gone.extent - keep.extent)
+    n = keep.observations + gone.observations
+    keep.score = (keep.score * keep.observations + gone.score * gone.observations) / n
+    keep.observations = n
+    keep.weight += gone.weight
+    keep.frames |= gone.frames
+
+
 def _count(track: ObjectTrack, score: float, weight: float, frame: int) -> None:
+    """Add one observation's score, weight and frame to a track."""
     track.score += (float(score) - track.score) / (track.observations + 1)
     track.observations += 1
     track.weight += weight
-    track.last_frame = frame
+    track.frames.add(frame)
 
 
 def box_gap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
@@ -164,16 +179,30 @@ def count_inner(rec: ObjectTrack, points: np.ndarray, settings: SemanticMapSetti
     lo, hi = rec.bounds()
     if np.any(hi[:2] - lo[:2] <= 2 * m):
         return 0
-    over = np.all((points[:, :2] > lo[:2] + m) & (points[:, :2] < hi[:2] - m), axis=1)
     if rec.cls_id in OPENABLE_IDS:
         z_lo, z_hi = lo[2] + m, hi[2] - m
     else:
         z_lo, z_hi = hi[2] - m, hi[2] + settings.support_gap
-    return int(np.count_nonzero(over & (points[:, 2] > z_lo) & (points[:, 2] < z_hi)))
+    x = points[:, 0]
+    cand = points[(x > lo[0] + m) & (x < hi[0] - m)]  # the cheap axis first: few points remain
+    y, z = cand[:, 1], cand[:, 2]
+    return int(np.count_nonzero((y > lo[1] + m) & (y < hi[1] - m) & (z > z_lo) & (z < z_hi)))
+
+
+def footprint_overlap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray],
+                      pad: float = 0.02) -> float:
+    """Shared xy area of two boxes (each padded by `pad`) over the smaller one's; 0 if their heights miss."""
+    lo_a, hi_a = a[0] - pad, a[1] + pad
+    lo_b, hi_b = b[0] - pad, b[1] + pad
+    side = np.clip(np.minimum(hi_a, hi_b) - np.maximum(lo_a, lo_b), 0.0, None)
+    if side[2] <= 0.0:
+        return 0.0
+    smaller = min(np.prod(hi_a[:2] - lo_a[:2]), np.prod(hi_b[:2] - lo_b[:2]))
+    return float(side[0] * side[1] / smaller)
 
 
 def greedy_pairs(dist: np.ndarray, limit: float) -> list[tuple[int, int]]:
-    """One-to-one (row, col) pairs by ascending distance, each at most `limit`."""
+    """One-to-one (row, col) pairs by ascending distance, each finite and at most `limit`."""
     pairs: list[tuple[int, int]] = []
     if dist.size == 0:
         return pairs
@@ -181,7 +210,7 @@ def greedy_pairs(dist: np.ndarray, limit: float) -> list[tuple[int, int]]:
     used_c: set[int] = set()
     for flat in np.argsort(dist, axis=None):
         r, c = divmod(int(flat), dist.shape[1])
-        if dist[r, c] > limit:
+        if not np.isfinite(dist[r, c]) or dist[r, c] > limit:
             break
         if r not in used_r and c not in used_c:
             pairs.append((r, c))
@@ -206,7 +235,7 @@ class SemanticMap:
         self.probs = np.zeros((*self.spec.shape, self.num_classes), dtype=np.float32)
         self.coverage = np.zeros(self.spec.shape, dtype=bool)
         self._tracks: list[ObjectTrack] = []
-        self.frames = 0
+        self.frame_count = 0
 
     def init_from(self, memorial_probs: np.ndarray) -> None:
         """Start a task from a memorial map (the thesis's mode): its probabilities, no coverage or tracks."""
@@ -240,7 +269,7 @@ class SemanticMap:
         self.coverage |= seen
         self._update_tracks([d for d in detections if d.score >= self.settings.min_score])
         self._count_inner(points)
-        self.frames += 1
+        self.frame_count += 1
         return seen
 
     def seen_cells(self, points: np.ndarray) -> np.ndarray:
@@ -263,6 +292,7 @@ class SemanticMap:
         return slice(int(r0[0]), int(r1[0]) + 1), slice(int(c0[0]), int(c1[0]) + 1)
 
     def _update_tracks(self, detections: list[Detection]) -> None:
+        """Merge a frame's detections into the tracks, class by class."""
         for cls_id in sorted({d.cls_id for d in detections}):
             dets = [d for d in detections if d.cls_id == cls_id]
             if cls_id in RECEPTACLE_IDS:
@@ -271,24 +301,53 @@ class SemanticMap:
                 self._merge_objects(cls_id, dets)
 
     def _merge_objects(self, cls_id: int, dets: list[Detection]) -> None:
+        """Assign one frame's detections of an object class one-to-one to tracks; open tracks for the rest."""
         tracks = [t for t in self._tracks if t.cls_id == cls_id]
         pos_d = np.array([d.position for d in dets], dtype=float).reshape(-1, 3)
         pos_t = np.array([t.position for t in tracks], dtype=float).reshape(-1, 3)
         dist = np.linalg.norm(pos_d[:, None, :] - pos_t[None, :, :], axis=-1)
+        s = self.settings
+        for i, d in enumerate(dets):
+            for j, t in enumerate(tracks):
+                far = dist[i, j] > s.object_merge_radius
+                if far and footprint_overlap(d.bounds(), t.bounds()) < s.object_merge_overlap:
+                    dist[i, j] = np.inf
         matched = set()
-        for i, j in greedy_pairs(dist, self.settings.object_merge_radius):
-            merge_object(tracks[j], dets[i], self.frames)
+        for i, j in greedy_pairs(dist, np.inf):
+            merge_object(tracks[j], dets[i], self.frame_count)
             matched.add(i)
-        self._tracks += [track_from(d, self.frames) for i, d in enumerate(dets) if i not in matched]
+        self._tracks += [track_from(d, self.frame_count) for i, d in enumerate(dets) if i not in matched]
+        self._fuse_objects(cls_id)
+
+    def _same_object(self, a: ObjectTrack, b: ObjectTrack) -> bool:
+        """Whether two tracks of one class are one object: never seen together, and close or overlapping."""
+        if a.frames & b.frames:
+            return False
+        s = self.settings
+        return (float(np.linalg.norm(a.position - b.position)) <= s.object_merge_radius
+                or footprint_overlap(a.bounds(), b.bounds()) >= s.object_merge_overlap)
+
+    def _fuse_objects(self, cls_id: int) -> None:
+        """Fuse tracks of one class that drifted together (a first partial view can open a second track)."""
+        while True:
+            tracks = [t for t in self._tracks if t.cls_id == cls_id]
+            pair = next(((a, b) for i, a in enumerate(tracks) for b in tracks[i + 1:] if self._same_object(a, b)),
+                        None)
+            if pair is None:
+                return
+            keep, gone = pair
+            fuse_objects(keep, gone)
+            self._tracks.remove(gone)
 
     def _merge_receptacles(self, dets: list[Detection]) -> None:
+        """Add receptacle detections as boxes, joined with the tracks they touch."""
         for d in dets:
-            new = track_from(d, self.frames)
+            new = track_from(d, self.frame_count)
             self._tracks.append(new)
             self._fuse_receptacle(new)
 
     def _fuse_receptacle(self, track: ObjectTrack) -> None:
-        """Fold every same-class receptacle track whose box touches `track` into the oldest of them."""
+        """Fold every same-class receptacle track within the merge gap of `track` into the oldest of them."""
         while True:
             box = track.bounds()
             other = next((t for t in self._tracks if t is not track and t.cls_id == track.cls_id
@@ -297,13 +356,15 @@ class SemanticMap:
                 return
             lo, hi = box
             observations = track.observations
-            merge_receptacle(other, lo, hi, track.score, track.weight, self.frames)
+            merge_receptacle(other, lo, hi, track.score, track.weight, self.frame_count)
             other.observations += observations - 1
             other.inner_points += track.inner_points
+            other.frames |= track.frames
             self._tracks.remove(track)
             track = other
 
     def _count_inner(self, points: np.ndarray) -> None:
+        """Credit each receptacle track with the frame's depth points in its interior or on its top."""
         if points.size == 0:
             return
         for t in self._tracks:

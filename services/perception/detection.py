@@ -13,9 +13,11 @@ Vec3 = tuple[float, float, float]
 class Detection:
     """One detected object or receptacle: class, score, pixel box and its 3D evidence in the map frame.
 
-    `position` is a robust point (median) of the detection's 3D points, `extent` the size of their
-    map-axis-aligned box (a percentile range per axis) centred on `center` (None: on `position`).
-    `instance_hint` is an instance identity only the oracle knows; the maps do not rely on it.
+    The 3D box is `position` +- `extent` / 2, map-axis-aligned. For an object, `position` is its
+    center estimated from the visible surface and `extent` the size of the visible points (a
+    percentile range per axis); for a receptacle, the box is that of the visible points (the map
+    joins partial views). `instance_hint` is an instance identity only the oracle knows; the maps do
+    not rely on it.
     """
 
     cls_id: int
@@ -25,11 +27,10 @@ class Detection:
     extent: Vec3
     n_points: int
     instance_hint: int | None = None
-    center: Vec3 | None = None
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper corners of the 3D box (map frame)."""
-        c = np.asarray(self.position if self.center is None else self.center, dtype=float)
+        c = np.asarray(self.position, dtype=float)
         half = np.asarray(self.extent, dtype=float) / 2.0
         return c - half, c + half
 

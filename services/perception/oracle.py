@@ -1,9 +1,10 @@
 """The oracle detector: perfect detections read from the simulator's label image (no learning, no noise).
 
 One detection per distinct label value of a known class (objects and receptacles), score 1.0, its
-pixel box from the label mask and its 3D evidence from the depth pixels under the mask: the position
-is the object center estimated from the visible surface (`object_center`), the extent the 5-95
-percentile box of the points. Receptacle pixels carry instance 0, so all visible receptacles of one
+pixel box from the label mask and its 3D evidence from the depth pixels under the mask: the extent is
+the size of the points' 5-95 percentile box; the position is the object's center estimated from its
+visible surface (`object_center`) for objects, the percentile box's center for receptacles (of which
+a view shows only a part). Receptacle pixels carry instance 0, so all visible receptacles of one
 class form one detection.
 """
 
@@ -11,13 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from iqa.vocabulary import LABEL_STRIDE, decode_label
+from iqa.vocabulary import CLASS_IDS, LABEL_STRIDE, RECEPTACLE_CLASSES, decode_label
 from services.perception.detection import Detection
 from services.perception.geometry import object_center, pixel_points
 
 ORACLE_SCORE = 1.0
 MIN_PIXELS = 4
 EXTENT_PERCENTILES = (5.0, 95.0)
+RECEPTACLE_IDS = frozenset(CLASS_IDS[n] for n in RECEPTACLE_CLASSES)
 
 
 def label_box(rows: np.ndarray, cols: np.ndarray) -> tuple[int, int, int, int]:
@@ -59,9 +61,9 @@ def oracle_detections(
             continue
         pts = points[rows, cols]
         center, size = percentile_box(pts, percentiles)
-        position = object_center(pts, cam_xy)
+        position = center if cls_id in RECEPTACLE_IDS else object_center(pts, cam_xy)
         out.append(Detection(
             cls_id=cls_id, score=ORACLE_SCORE, box=label_box(*np.nonzero(mask)), position=_vec(position),
-            extent=_vec(size), n_points=int(rows.size), instance_hint=instance, center=_vec(center),
+            extent=_vec(size), n_points=int(rows.size), instance_hint=instance,
         ))
     return out
