@@ -13,6 +13,7 @@ import time
 import numpy as np
 from common import command_line, machine, median_ms
 
+from iqa.rosmsg import tf_message
 from schemas.types import encode
 from services.sim_bridge import messages
 from services.sim_bridge.arrangement import sample_arrangement
@@ -59,7 +60,7 @@ def encode_costs(runs: int) -> dict[str, float]:
     out = {"scan": median_ms(lambda: encode(scan, "sensor_msgs/msg/LaserScan"), runs)}
     for topic, msg in messages.camera_images(t, r.camera).items():
         out[topic] = median_ms(lambda msg=msg: encode(msg, "sensor_msgs/msg/Image"), runs)
-    tf = messages.tf_message(t, core.link_transforms(moving=True))
+    tf = tf_message(t, core.link_transforms(moving=True))
     out["tf"] = median_ms(lambda: encode(tf, "tf2_msgs/msg/TFMessage"), runs)
     return {k: round(v, 4) for k, v in out.items()}
 

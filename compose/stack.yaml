@@ -17,11 +17,15 @@ processes:
   perception:
     module: services.perception
     priority: 30
-    publishes: [status]
+    publishes: [perception/detections, status]
+    subscribes: [camera/labels/image_raw, camera/depth/image_raw, camera/camera_info, odom, tf, tf_static]
   mapping:
     module: services.mapping
     priority: 30
-    publishes: [status]
+    publishes: [odom, tf, map/occupancy, map/semantic, map/memorial, status]
+    subscribes: [scan_front, scan_rear, tf_static, camera/depth/image_raw, camera/camera_info,
+                 perception/detections]
+    serves: [map/get, mapping/begin_task, mapping/finish_task, mapping/wait_integrated]
   planner:
     module: services.planner
     priority: 40

@@ -73,6 +73,8 @@ def supervisor_config(stack: StackSpec, settings: BusSettings, run_dir: Path) ->
         "IQA_BUS_ROBOT": settings.robot,
         "PYTHONUNBUFFERED": "1",
         "PYTHONPATH": str(PROJECT_ROOT),
+        # The home's memory lives with the stack unless the environment says where.
+        "IQA_MAPPING_MEMORY__STORE": os.environ.get("IQA_MAPPING_MEMORY__STORE", str(run_dir / "memory.sqlite")),
     }
     env_line = ",".join(f'{k}="{v}"' for k, v in env.items())
     lines = [

@@ -61,6 +61,11 @@ def transform_stamped(t: float, parent: str, child: str, T: np.ndarray) -> Any:
     return new(registry.TRANSFORM_STAMPED, header=header(t, parent), child_frame_id=child, transform=tf)
 
 
+def tf_message(t: float, transforms: list[tuple[str, str, np.ndarray]]) -> Any:
+    """tf2_msgs/TFMessage of (parent, child, T) triples."""
+    return new(registry.TF_MESSAGE, transforms=[transform_stamped(t, p, c, T) for p, c, T in transforms])
+
+
 def transform_matrix(ts: Any) -> np.ndarray:
     """4x4 transform of a geometry_msgs/TransformStamped."""
     T = np.eye(4)

@@ -21,7 +21,6 @@ from services.sim_bridge.robot import (
     ARM_LINKS,
     ARM_SEEDS,
     CAMERA_OPTICAL_FRAME,
-    EE_LINK,
     RobotParams,
     T_world_base,
     rot_z,
@@ -43,7 +42,8 @@ SCAN_ANGLES: dict[str, tuple[float, float]] = {
 # Arm folded close to the mast (tool 0.32 m ahead of the shoulder), a waypoint for turning near an open door.
 ARM_TUCK = (0.0, 1.9, -2.75, 0.85, -math.pi / 2, -math.pi / 2)
 GRASP_OPENING = 0.02  # m per finger around the 0.02 m handle bar, set before the approach
-MIN_SINGULAR_SIN = 0.2  # |sin q5| and |sin q3| at least, away from the wrist and elbow singularities
+MIN_WRIST_SIN = 0.1  # |sin q5|, off the wrist singularity (holding a door, the arm locks when crossing it)
+MIN_ELBOW_SIN = 0.2  # |sin q3|, off the stretched-arm singularity
 MAX_JUMP = 0.5  # rad between consecutive trajectory points
 PRE_GRASP_DISTANCE = 0.12  # m in front of the handle, along the door normal
 RETREAT_MOVES: tuple[tuple[tuple[str, float], ...], ...] = (  # ways off the released handle (m)
@@ -296,8 +296,8 @@ def joint_path(q0: np.ndarray, q1: np.ndarray, max_jump: float = MAX_JUMP / 2) -
 
 
 def singular(q: np.ndarray) -> bool:
-    """Whether arm angles are near the wrist (q5 = 0 or pi) or elbow (q3 = 0) singularity."""
-    return abs(math.sin(float(q[4]))) < MIN_SINGULAR_SIN or abs(math.sin(float(q[2]))) < MIN_SINGULAR_SIN
+    """Whether arm angles are at the wrist (q5 = 0 or pi) or near the elbow (q3 = 0) singularity."""
+    return abs(math.sin(float(q[4]))) < MIN_WRIST_SIN or abs(math.sin(float(q[2]))) < MIN_ELBOW_SIN
 
 
 def _check_jumps(q_start: np.ndarray, points: Sequence[np.ndarray], what: str) -> None:
@@ -343,8 +343,8 @@ def _arc(hinge: DoorHinge, base_pose: BasePose, q_grasp: np.ndarray, T_handle_to
             problem = f"the handle is out of reach (off by {res.position_error:.3f} m)"
         elif float(np.max(np.abs(res.q - q))) > MAX_JUMP:
             problem = "the arm would have to jump to another IK branch"
-        elif singular(res.q):
-            problem = "the arm would pass a singularity"
+        elif singular(res.q) or math.sin(float(res.q[4])) * math.sin(float(q[4])) <= 0.0:
+            problem = "the wrist would pass its singularity (the held door locks there)"
         elif not arm_clear(res.q, base_pose, hinge, float(a), obstacles):
             problem = "the arm would hit the door or the furniture"
         if problem:

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from iqa.node import idle_setup, run_node
+from iqa.node import run_node
 from iqa.settings import load_settings
+from services.mapping.node import setup
 from services.mapping.settings import MappingSettings
 
 
 def main() -> None:
-    """Run the mapping node (odometry, occupancy, semantic and memorial maps)."""
-    run_node("mapping", load_settings(MappingSettings), idle_setup("odometry, occupancy, semantic and memorial maps"))
+    """Run the mapping node."""
+    settings = load_settings(MappingSettings)
+    run_node("mapping", settings, setup(settings))
 
 
 if __name__ == "__main__":

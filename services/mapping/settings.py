@@ -2,12 +2,70 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
 from pydantic_settings import SettingsConfigDict
 
 from iqa.settings import ServiceSettings
+from services.mapping.occupancy import OccupancySettings
+from services.mapping.odometry import OdometrySettings
+from services.mapping.semantic import SemanticMapSettings
+from services.sim_bridge.settings import DEFAULT_SCENE
+
+MemoryMode = Literal["thesis", "prior", "none"]
+DecayMode = Literal["uniform", "observed"]
+
+
+class GridSettings(BaseModel):
+    """Cell sizes of the maps and the margin around the home's walls."""
+
+    model_config = ConfigDict(extra="forbid")
+    semantic_resolution: float = Field(0.25, gt=0, description="semantic map cell (IQA used 0.25 m)")
+    occupancy_resolution: float = Field(0.05, gt=0)
+    margin: float = Field(0.5, ge=0, description="grid margin beyond the room's walls (m)")
+
+
+class SemanticSettings(BaseModel):
+    """Parameters of the live semantic map (see services/mapping/semantic.py)."""
+
+    model_config = ConfigDict(extra="forbid")
+    alpha: float = Field(0.5, gt=0, le=1, description="moving-average weight of the newest frame")
+    min_points_seen: int = 3
+    object_merge_radius: float = 0.15
+    min_observations: int = 2
+
+    def core(self) -> SemanticMapSettings:
+        """The core's settings."""
+        return SemanticMapSettings(alpha=self.alpha, min_points_seen=self.min_points_seen,
+                                   object_merge_radius=self.object_merge_radius,
+                                   min_observations=self.min_observations)
+
+
+class MemorySettings(BaseModel):
+    """The home's memory: where it is kept, its decay, and how the live map uses it."""
+
+    model_config = ConfigDict(extra="forbid")
+    store: Path = Field(Path("var/memory.sqlite"), description="SQLite file of the memorial store")
+    decay_lambda: float = Field(0.5, gt=0, le=1, description="eq. 3.2's λ: share forgotten per task (1 = none kept)")
+    decay_mode: DecayMode = "uniform"
+    mode: MemoryMode = Field("thesis", description="thesis: live map starts as the memorial map; prior: kept "
+                             "apart for the planner; none: no memory")
+    tracked_lambdas: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25)
 
 
 class MappingSettings(ServiceSettings):
     """Typed settings of the mapping service (env prefix IQA_MAPPING_)."""
 
     model_config = SettingsConfigDict(env_prefix="IQA_MAPPING_", env_nested_delimiter="__", extra="forbid")
+    home: str = Field("default", description="name of the home in the memorial store")
+    home_file: Path = Field(DEFAULT_SCENE, description="the home's static layout (walls, dock, containers)")
+    grid: GridSettings = Field(default_factory=GridSettings)
+    odometry: OdometrySettings = Field(default_factory=OdometrySettings)
+    occupancy: OccupancySettings = Field(default_factory=OccupancySettings)
+    semantic: SemanticSettings = Field(default_factory=SemanticSettings)
+    memory: MemorySettings = Field(default_factory=MemorySettings)
+    laser_period: float = Field(0.1, gt=0, description="scan period of the lasers (s), for the sim-time barrier")
+    camera_period: float = Field(0.2, gt=0, description="frame period of the camera (s), for the barrier")
+    map_rate_hz: float = Field(2.0, gt=0, description="max rate of map publications (wall clock)")

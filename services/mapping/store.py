@@ -181,11 +181,16 @@ def validate_task(home: Home, probs: np.ndarray, coverage: np.ndarray) -> tuple[
 class MemoryStore:
     """SQLite store of the finished tasks of each home, and the memorial map computed from them."""
 
-    def __init__(self, path: str | Path, timeout: float = 30.0) -> None:
-        """Open (creating if absent) the store at path, raising MemoryStoreError naming it if unusable."""
+    def __init__(self, path: str | Path, timeout: float = 30.0, shared: bool = False) -> None:
+        """Open (creating if absent) the store at path, raising MemoryStoreError naming it if unusable.
+
+        `shared=True` lets several threads use the connection; the caller must then serialise the calls.
+        """
         self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
-            self._db = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)
+            self._db = sqlite3.connect(self.path, timeout=timeout, isolation_level=None,
+                                       check_same_thread=not shared)
         except sqlite3.Error as e:
             raise MemoryStoreError(f"cannot open memorial store {self.path}: {e}") from None
         try:

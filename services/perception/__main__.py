@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from iqa.node import idle_setup, run_node
+from iqa.node import run_node
 from iqa.settings import load_settings
+from services.perception.node import setup
 from services.perception.settings import PerceptionSettings
 
 
 def main() -> None:
-    """Run the perception node (detections from camera frames)."""
-    run_node("perception", load_settings(PerceptionSettings), idle_setup("detections from camera frames"))
+    """Run the perception node."""
+    settings = load_settings(PerceptionSettings)
+    run_node("perception", settings, setup(settings))
 
 
 if __name__ == "__main__":

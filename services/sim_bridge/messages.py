@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from iqa.rosmsg import header, image_msg, pose_msg, time_msg, transform_stamped
+from iqa.rosmsg import header, image_msg, pose_msg, time_msg
 from schemas import registry
 from schemas.types import new
 from services.sim_bridge.arrangement import Arrangement, object_label
@@ -51,11 +51,6 @@ def joint_state(t: float, names: list[str], positions: np.ndarray, velocities: n
     return new(registry.JOINT_STATE, header=header(t, ""), name=list(names),
                position=np.asarray(positions, dtype=float), velocity=np.asarray(velocities, dtype=float),
                effort=np.zeros(0))
-
-
-def tf_message(t: float, transforms: list[tuple[str, str, np.ndarray]]) -> Any:
-    """tf2_msgs/TFMessage of (parent, child, T) triples."""
-    return new(registry.TF_MESSAGE, transforms=[transform_stamped(t, p, c, T) for p, c, T in transforms])
 
 
 def clock(t: float) -> Any:

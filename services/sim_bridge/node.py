@@ -15,7 +15,7 @@ import numpy as np
 
 from iqa.bus import Bus
 from iqa.node import publish_state
-from iqa.rosmsg import time_msg, to_seconds, yaw_of
+from iqa.rosmsg import tf_message, time_msg, to_seconds, yaw_of
 from schemas import registry
 from schemas.types import new
 from services.sim_bridge import messages
@@ -125,7 +125,7 @@ class SimBridgeNode:
         t = self.core.time
         self.pubs["robot_description"].publish(new(registry.STRING, data=urdf_path().read_text()))
         self.pubs["sim/scene"].publish(new(registry.STRING, data=scene_yaml(self.core.sim.scene)))
-        self.pubs["tf_static"].publish(messages.tf_message(t, self.core.link_transforms(moving=False)))
+        self.pubs["tf_static"].publish(tf_message(t, self.core.link_transforms(moving=False)))
 
     def _publish(self, r: Readings) -> None:
         core, t = self.core, r.time
@@ -140,7 +140,7 @@ class SimBridgeNode:
             self.pubs["camera/camera_info"].publish(messages.camera_info(t, core.camera_spec))
         if r.joints:
             self.pubs["joint_states"].publish(messages.joint_state(t, *core.joint_state()))
-            self.pubs["tf"].publish(messages.tf_message(t, core.link_transforms(moving=True)))
+            self.pubs["tf"].publish(tf_message(t, core.link_transforms(moving=True)))
         if r.truth:
             sim = core.sim
             truth = messages.sim_truth(t, sim.scene.name, sim.arrangement, sim.robot.frame_pose(BASE_LINK),

@@ -1,0 +1,102 @@
+"""The mapping core: odometry, occupancy and the live semantic map of one task, with a sim-time barrier.
+
+Numpy in, numpy out; the memorial store and the bus live in the node.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from iqa.vocabulary import CLASS_NAMES
+from services.mapping.grid import GridSpec
+from services.mapping.occupancy import OccupancyGrid2D
+from services.mapping.odometry import LaserOdometry, OdometryEstimate
+from services.mapping.semantic import SemanticMap
+from services.mapping.settings import MappingSettings
+from services.perception.detection import Detection
+from services.perception.geometry import backproject
+
+HISTORY = 2000  # odometry poses kept for lookups by stamp
+EPS = 1e-6
+
+
+@dataclass(frozen=True)
+class Scan:
+    """One laser's scan in a form the cores use: ranges, beam angles, max range."""
+
+    ranges: np.ndarray
+    angles: np.ndarray
+    range_max: float
+
+
+def home_grids(settings: MappingSettings, room_x: float, room_y: float) -> tuple[GridSpec, GridSpec]:
+    """Semantic and occupancy grids covering the room plus a margin."""
+    m = settings.grid.margin
+    semantic = GridSpec.covering(-m, -m, room_x + m, room_y + m, settings.grid.semantic_resolution)
+    occupancy = GridSpec.covering(-m, -m, room_x + m, room_y + m, settings.grid.occupancy_resolution)
+    return semantic, occupancy
+
+
+class MappingCore:
+    """Everything mapping knows about the current task."""
+
+    def __init__(self, settings: MappingSettings, semantic_spec: GridSpec, occupancy_spec: GridSpec,
+                 T_base_lasers: Mapping[str, np.ndarray], T_map_dock: np.ndarray) -> None:
+        self.settings = settings
+        self.T_base_lasers = dict(T_base_lasers)
+        self.odometry = LaserOdometry(settings.odometry, self.T_base_lasers, T_map_dock)
+        self.occupancy = OccupancyGrid2D(occupancy_spec, settings.occupancy)
+        self.semantic = SemanticMap(semantic_spec, len(CLASS_NAMES), settings.semantic.core())
+        self.begin_task(T_map_dock, None)
+
+    def begin_task(self, T_map_dock: np.ndarray, initial_probs: np.ndarray | None) -> None:
+        """Fresh odometry from the dock, empty occupancy, live map empty or from `initial_probs`."""
+        self.odometry.reset(T_map_dock)
+        self.occupancy.reset()
+        if initial_probs is None:
+            self.semantic.reset()
+        else:
+            self.semantic.init_from(initial_probs)
+        self.poses: list[tuple[float, np.ndarray]] = [(-1.0, self.odometry.T_map_odom.copy())]
+        self.last_scan_t = -np.inf
+        self.last_frame_t = -np.inf
+        self.estimate: OdometryEstimate | None = None
+
+    def add_scans(self, t: float, scans: Mapping[str, Scan]) -> OdometryEstimate:
+        """Odometry from the scans of one instant, then the occupancy grid from the estimated laser poses."""
+        unknown = set(scans) - set(self.T_base_lasers)
+        if unknown:
+            raise ValueError(f"scans from unknown laser frames {sorted(unknown)}; known: {sorted(self.T_base_lasers)}")
+        est = self.odometry.add_scans(t, {f: (s.ranges, s.angles) for f, s in scans.items()})
+        for frame, s in scans.items():
+            self.occupancy.integrate(est.T_map_base @ self.T_base_lasers[frame], s.ranges, s.angles, s.range_max)
+        self.poses.append((t, est.T_map_base))
+        del self.poses[:-HISTORY]
+        self.last_scan_t = max(self.last_scan_t, t)
+        self.estimate = est
+        return est
+
+    def pose_at(self, t: float) -> np.ndarray | None:
+        """T_map_base at stamp t if odometry has reached it (the latest pose not after t)."""
+        if not self.poses or self.poses[-1][0] < t - EPS:
+            return None
+        for stamp, T in reversed(self.poses):
+            if stamp <= t + EPS:
+                return T
+        return self.poses[0][1]
+
+    def add_frame(self, t: float, detections: list[Detection], T_map_optical: np.ndarray, depth: np.ndarray,
+                  K: np.ndarray) -> np.ndarray:
+        """Integrate one camera frame's detections and its depth (for coverage); returns its footprint."""
+        points = backproject(depth, K, T_map_optical)
+        footprint = self.semantic.update(detections, points)
+        self.last_frame_t = max(self.last_frame_t, t)
+        return footprint
+
+    def integrated(self, t: float) -> bool:
+        """Whether everything stamped up to t has been integrated (the barrier of lockstep episodes)."""
+        s = self.settings
+        return self.last_scan_t > t - s.laser_period + EPS and self.last_frame_t > t - s.camera_period + EPS

@@ -1,0 +1,263 @@
+"""The mapping node: scans, detections and depth in; odometry, tf and maps out; the home's memory."""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from collections import OrderedDict
+from typing import Any
+
+import numpy as np
+
+from iqa.bus import Bus, ReceivedSample
+from iqa.node import publish_state
+from iqa.rosmsg import image_array, pose_matrix, tf_message, time_msg, to_seconds
+from iqa.tfbuffer import TfBuffer
+from iqa.vocabulary import CLASS_NAMES
+from schemas import registry
+from schemas.types import new
+from services.mapping import messages
+from services.mapping.core import MappingCore, Scan, home_grids
+from services.mapping.settings import MappingSettings
+from services.mapping.store import MemoryStore
+from services.perception.messages import detections_from_msg, track_msgs
+from services.sim_bridge.geometry import pose_xyz_yaw
+from services.sim_bridge.robot import BASE_LINK as BASE
+from services.sim_bridge.robot import LASER_FRONT_LINK, LASER_REAR_LINK
+from services.sim_bridge.scene import load_scene
+
+log = logging.getLogger(__name__)
+
+LASER_TOPICS = ("scan_front", "scan_rear")
+PENDING = 20  # camera stamps kept while waiting for their other half
+
+
+class MappingNode:
+    """Owns the mapping core and the memorial store; all core access is under one lock."""
+
+    def __init__(self, bus: Bus, settings: MappingSettings) -> None:
+        self.bus, self.settings = bus, settings
+        home = load_scene(settings.home_file)
+        self.dock = pose_xyz_yaw(home.dock.x, home.dock.y, 0.0, home.dock.yaw)
+        self.semantic_spec, self.occupancy_spec = home_grids(settings, home.room.size_x, home.room.size_y)
+        self.store = MemoryStore(settings.memory.store, shared=True)  # used under self.lock only
+        self.store.add_home(settings.home, self.semantic_spec, len(CLASS_NAMES))
+        for lam in settings.memory.tracked_lambdas:
+            self.store.track(settings.home, lam, settings.memory.decay_mode)
+        self.lock = threading.RLock()
+        self.integrated = threading.Condition(self.lock)
+        self.tf = TfBuffer()
+        self.core: MappingCore | None = None
+        self.scans: dict[float, dict[str, Scan]] = {}
+        self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()
+        self.camera_k: np.ndarray | None = None
+        self.task_id = ""
+        self.last_publish = 0.0
+        self.pubs = {t: bus.publisher(t) for t in ("odom", "tf", "map/occupancy", "map/semantic", "map/memorial")}
+        bus.subscribe("tf_static", self._on_tf_static)
+        for topic in LASER_TOPICS:
+            bus.subscribe(topic, self._on_scan)
+        bus.subscribe("camera/depth/image_raw", lambda s: self._on_frame_part(s, "depth"))
+        bus.subscribe("perception/detections", lambda s: self._on_frame_part(s, "detections"))
+        bus.subscribe("camera/camera_info", self._on_info)
+        bus.serve("map/get", self._on_get_map)
+        bus.serve("mapping/begin_task", self._on_begin)
+        bus.serve("mapping/finish_task", self._on_finish)
+        bus.serve("mapping/wait_integrated", self._on_wait)
+        self._publish_memorial(0.0)
+
+    # ------------------------------------------------------------------ inputs
+
+    def _on_tf_static(self, sample: ReceivedSample) -> None:
+        self.tf.add_message(sample.msg)
+        with self.lock:
+            if self.core is not None:
+                return
+            mounts = {}
+            for frame in (LASER_FRONT_LINK, LASER_REAR_LINK):
+                T = self.tf.lookup(BASE, frame)
+                if T is None:
+                    return
+                mounts[frame] = T
+            self.core = MappingCore(self.settings, self.semantic_spec, self.occupancy_spec, mounts, self.dock)
+            self._begin(self.dock, "startup")
+            log.info("laser mounts known; odometry starts at the dock %s", self.dock[:2, 3])
+
+    def _on_info(self, sample: ReceivedSample) -> None:
+        self.camera_k = np.asarray(sample.msg.k, dtype=float).reshape(3, 3)
+
+    def _on_scan(self, sample: ReceivedSample) -> None:
+        msg = sample.msg
+        t = to_seconds(msg.header.stamp)
+        angles = msg.angle_min + msg.angle_increment * np.arange(len(msg.ranges))
+        scan = Scan(np.asarray(msg.ranges, dtype=np.float32), angles, float(msg.range_max))
+        with self.lock:
+            if self.core is None:
+                return
+            parts = self.scans.setdefault(t, {})
+            parts[msg.header.frame_id] = scan
+            if len(parts) < len(LASER_TOPICS):
+                return
+            del self.scans[t]
+            for old in [s for s in self.scans if s < t]:  # a lost partner: use what came alone
+                self._integrate_scans(old, self.scans.pop(old))
+            self._integrate_scans(t, parts)
+
+    def _integrate_scans(self, t: float, parts: dict[str, Scan]) -> None:
+        est = self.core.add_scans(t, parts)
+        stamp_tf = [("map", "odom", est.T_map_odom), ("odom", BASE, est.T_odom_base)]
+        self.pubs["tf"].publish(tf_message(t, stamp_tf))
+        self.pubs["odom"].publish(messages.odometry_msg(t, est.T_odom_base, *est.velocity))
+        self._drain_frames()
+        self.integrated.notify_all()
+        self._maybe_publish_maps(t)
+
+    def _on_frame_part(self, sample: ReceivedSample, part: str) -> None:
+        msg = sample.msg
+        t = to_seconds(msg.header.stamp)
+        with self.lock:
+            self.frames.setdefault(t, {})[part] = msg
+            while len(self.frames) > PENDING:
+                dropped, _ = self.frames.popitem(last=False)
+                log.warning("camera frame %.3f dropped: its detections or depth never came", dropped)
+            self._drain_frames()
+
+    def _drain_frames(self) -> None:
+        """Integrate every complete camera frame, oldest first."""
+        if self.core is None or self.camera_k is None:
+            return
+        for t in list(self.frames):
+            parts = self.frames[t]
+            if "depth" not in parts or "detections" not in parts:
+                continue
+            del self.frames[t]
+            det_msg = parts["detections"]
+            try:
+                depth = image_array(parts["depth"])
+            except ValueError as exc:
+                log.warning("bad depth image at %.3f: %s", t, exc)
+                continue
+            self.core.add_frame(t, detections_from_msg(det_msg), pose_matrix(det_msg.camera_pose), depth,
+                                self.camera_k)
+            self.integrated.notify_all()
+
+    # ------------------------------------------------------------------ outputs
+
+    def _maybe_publish_maps(self, t: float, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and now - self.last_publish < 1.0 / self.settings.map_rate_hz:
+            return
+        self.last_publish = now
+        self.pubs["map/occupancy"].publish(self._occupancy_msg(t))
+        self.pubs["map/semantic"].publish(self._semantic_msg(t))
+
+    def _occupancy_msg(self, t: float) -> Any:
+        return messages.occupancy_msg(t, self.occupancy_spec, self.core.occupancy.to_msg_data())
+
+    def _semantic_msg(self, t: float) -> Any:
+        sem = self.core.semantic
+        return messages.semantic_msg(messages.SemanticLayers(
+            self.semantic_spec, sem.probs, sem.coverage, "live", self.settings.home,
+            self.store.count(self.settings.home), stamp=t, tracks=tuple(track_msgs(sem.tracks())),
+        ))
+
+    def memorial(self, lam: float | None = None) -> np.ndarray:
+        """The home's memorial map for a λ (default: the configured one)."""
+        mem = self.settings.memory
+        return self.store.memorial(self.settings.home, lam or mem.decay_lambda, mem.decay_mode)
+
+    def _memorial_msg(self, t: float, lam: float | None = None) -> Any:
+        mem = self.settings.memory
+        lam = lam or mem.decay_lambda
+        probs = self.memorial(lam)
+        n = self.store.count(self.settings.home)
+        coverage = self.store.task(self.settings.home, n).coverage if n else np.zeros(self.semantic_spec.shape, bool)
+        return messages.semantic_msg(messages.SemanticLayers(
+            self.semantic_spec, probs, coverage, "memorial", self.settings.home, n, lam, mem.decay_mode, stamp=t))
+
+    def _publish_memorial(self, t: float) -> None:
+        self.pubs["map/memorial"].publish(self._memorial_msg(t))
+
+    # ------------------------------------------------------------------ services
+
+    def _begin(self, T_map_dock: np.ndarray, task_id: str) -> None:
+        mem = self.settings.memory
+        initial = self.memorial() if mem.mode == "thesis" and mem.decay_lambda < 1.0 else None
+        self.core.begin_task(T_map_dock, initial)
+        self.scans.clear()
+        self.frames.clear()
+        self.task_id = task_id
+
+    def _on_begin(self, req: Any) -> Any:
+        with self.lock:
+            if self.core is None:
+                raise RuntimeError("mapping has no laser mounts yet (is sim_bridge publishing tf_static?)")
+            if req.home and req.home != self.settings.home:
+                raise ValueError(f"this mapping serves home {self.settings.home!r}, not {req.home!r}")
+            self._begin(pose_matrix(req.dock_pose), req.task_id)
+            n = self.store.count(self.settings.home)
+        publish_state(self.bus, "mapping", f"task {req.task_id!r} started; {n} finished tasks in memory")
+        return new(f"{registry.BEGIN_TASK}_Response", success=True, message=f"task {req.task_id!r} started",
+                   finished_tasks=n)
+
+    def _on_finish(self, req: Any) -> Any:
+        meta = json.loads(req.meta_json) if req.meta_json else {}
+        if not isinstance(meta, dict):
+            raise ValueError("meta_json must be a JSON object")
+        with self.lock:
+            if self.core is None:
+                raise RuntimeError("no task is running")
+            probs, coverage = self.core.semantic.snapshot()
+            meta.setdefault("task_id", self.task_id)
+            seq = self.store.add_task(self.settings.home, probs, coverage, meta)
+            t = max(self.core.last_scan_t, 0.0)
+            self._publish_memorial(t)
+        return new(f"{registry.FINISH_TASK}_Response", success=True, message=f"stored as task {seq}", task_seq=seq)
+
+    def _on_get_map(self, req: Any) -> Any:
+        empty_occ = messages.occupancy_msg(0.0, self.occupancy_spec, np.full(self.occupancy_spec.shape, -1))
+        empty_sem = messages.semantic_msg(messages.SemanticLayers(
+            self.semantic_spec, np.zeros((*self.semantic_spec.shape, len(CLASS_NAMES))),
+            np.zeros(self.semantic_spec.shape, dtype=bool), "empty"))
+        with self.lock:
+            if req.kind == "memorial":
+                if not 0.0 < (req.decay_lambda or self.settings.memory.decay_lambda) <= 1.0:
+                    raise ValueError(f"decay_lambda must be in (0, 1], got {req.decay_lambda}")
+                return new(f"{registry.GET_MAP}_Response", success=True, message="memorial map",
+                           occupancy=empty_occ, semantic=self._memorial_msg(0.0, req.decay_lambda or None))
+            if req.kind not in ("occupancy", "semantic"):
+                raise ValueError(f"unknown map kind {req.kind!r}; known: occupancy, semantic, memorial")
+            if self.core is None:
+                raise RuntimeError("no map yet: mapping is waiting for the laser mounts (tf_static)")
+            t = max(self.core.last_scan_t, 0.0)
+            occ = self._occupancy_msg(t) if req.kind == "occupancy" else empty_occ
+            sem = self._semantic_msg(t) if req.kind == "semantic" else empty_sem
+        return new(f"{registry.GET_MAP}_Response", success=True, message=f"{req.kind} map at {t:.2f} s",
+                   occupancy=occ, semantic=sem)
+
+    def _on_wait(self, req: Any) -> Any:
+        t = to_seconds(req.stamp)
+        timeout = req.timeout if req.timeout > 0 else 30.0
+        with self.integrated:
+            ok = self.integrated.wait_for(lambda: self.core is not None and self.core.integrated(t), timeout)
+            until = min(self.core.last_scan_t, self.core.last_frame_t) if self.core is not None else 0.0
+            if ok:
+                self._maybe_publish_maps(t, force=True)
+        message = "integrated" if ok else (f"not integrated up to {t:.3f} s within {timeout:.1f} s "
+                                           f"(scans until {self.core.last_scan_t if self.core else -1:.3f}, "
+                                           f"frames until {self.core.last_frame_t if self.core else -1:.3f})")
+        return new(f"{registry.WAIT_INTEGRATED}_Response", success=ok, message=message,
+                   integrated_until=time_msg(max(until, 0.0)))
+
+
+def setup(settings: MappingSettings):
+    """The node setup for `iqa.node.run_node`."""
+
+    def run(bus: Bus, stop: threading.Event) -> None:
+        MappingNode(bus, settings)
+        publish_state(bus, "ready", f"home {settings.home}, memory {settings.memory.mode} "
+                      f"(λ {settings.memory.decay_lambda}, {settings.memory.decay_mode}) in {settings.memory.store}")
+
+    return run

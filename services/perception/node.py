@@ -1,0 +1,106 @@
+"""The perception node: camera frames plus the robot's pose in, detections in the map frame out."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import OrderedDict
+from typing import Any
+
+import numpy as np
+
+from iqa.bus import Bus, ReceivedSample
+from iqa.node import publish_state
+from iqa.rosmsg import image_array, pose_matrix, to_seconds
+from iqa.tfbuffer import TfBuffer
+from services.perception.messages import detections_msg
+from services.perception.oracle import oracle_detections
+from services.perception.settings import PerceptionSettings
+from services.sim_bridge.robot import BASE_LINK, CAMERA_OPTICAL_FRAME
+
+log = logging.getLogger(__name__)
+EPS = 1e-6
+
+
+class PerceptionNode:
+    """Pairs each camera frame with the odometry pose of its stamp, detects, publishes."""
+
+    def __init__(self, bus: Bus, settings: PerceptionSettings) -> None:
+        self.bus, self.settings = bus, settings
+        self.lock = threading.Lock()
+        self.tf = TfBuffer()
+        self.poses: list[tuple[float, np.ndarray]] = []  # (stamp, T_odom_base)
+        self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()
+        self.camera_k: np.ndarray | None = None
+        self.published = 0
+        self.pub = bus.publisher("perception/detections")
+        bus.subscribe("tf_static", lambda s: self.tf.add_message(s.msg))
+        bus.subscribe("tf", lambda s: self.tf.add_message(s.msg))
+        bus.subscribe("odom", self._on_odom)
+        bus.subscribe("camera/camera_info", self._on_info)
+        bus.subscribe("camera/labels/image_raw", lambda s: self._on_image(s, "labels"))
+        bus.subscribe("camera/depth/image_raw", lambda s: self._on_image(s, "depth"))
+
+    def _on_info(self, sample: ReceivedSample) -> None:
+        self.camera_k = np.asarray(sample.msg.k, dtype=float).reshape(3, 3)
+
+    def _on_odom(self, sample: ReceivedSample) -> None:
+        t = to_seconds(sample.msg.header.stamp)
+        with self.lock:
+            if self.poses and t < self.poses[-1][0] - EPS:  # a new task: odometry restarted
+                self.poses.clear()
+            self.poses.append((t, pose_matrix(sample.msg.pose.pose)))
+            del self.poses[:-500]
+            self._drain()
+
+    def _on_image(self, sample: ReceivedSample, part: str) -> None:
+        t = to_seconds(sample.msg.header.stamp)
+        with self.lock:
+            self.frames.setdefault(t, {})[part] = sample.msg
+            while len(self.frames) > self.settings.pending_frames:
+                old, _ = self.frames.popitem(last=False)
+                log.warning("camera frame %.3f dropped: no odometry for it", old)
+            self._drain()
+
+    def _pose_at(self, t: float) -> np.ndarray | None:
+        """T_map_base at t: odometry's pose of that stamp (or the last before it) and map->odom."""
+        if not self.poses or self.poses[-1][0] < t - EPS:
+            return None
+        T_odom_base = next((T for s, T in reversed(self.poses) if s <= t + EPS), self.poses[0][1])
+        T_map_odom = self.tf.lookup("map", "odom")
+        return None if T_map_odom is None else T_map_odom @ T_odom_base
+
+    def _drain(self) -> None:
+        if self.camera_k is None:
+            return
+        for t in list(self.frames):
+            parts = self.frames[t]
+            if len(parts) < 2:
+                continue
+            T_map_base = self._pose_at(t)
+            T_base_cam = self.tf.lookup(BASE_LINK, CAMERA_OPTICAL_FRAME)
+            if T_map_base is None or T_base_cam is None:
+                return  # frames wait in stamp order
+            del self.frames[t]
+            self._detect(t, parts, T_map_base @ T_base_cam)
+
+    def _detect(self, t: float, parts: dict[str, Any], T_map_optical: np.ndarray) -> None:
+        try:
+            labels, depth = image_array(parts["labels"]), image_array(parts["depth"])
+            dets = oracle_detections(labels, depth, self.camera_k, T_map_optical, self.settings.min_pixels)
+        except ValueError as exc:
+            log.warning("frame %.3f skipped: %s", t, exc)
+            return
+        self.pub.publish(detections_msg(t, "oracle", T_map_optical, dets))
+        self.published += 1
+
+
+def setup(settings: PerceptionSettings):
+    """The node setup for `iqa.node.run_node`."""
+
+    def run(bus: Bus, stop: threading.Event) -> None:
+        PerceptionNode(bus, settings)
+        publish_state(bus, "ready", f"detector {settings.detector} (named the oracle: it reads the camera's "
+                      "instance labels)")
+
+    return run
