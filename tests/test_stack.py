@@ -17,35 +17,16 @@ from conftest import free_endpoint
 from iqa.bus import Bus
 from iqa.launch import TokenWatch, load_stack
 from iqa.settings import BusSettings
+from stack import IQA, ROOT, iqa, running_stack, status
 
 pytestmark = pytest.mark.integration
-ROOT = Path(__file__).resolve().parent.parent
-IQA = [sys.executable, "-m", "iqa.cli"]
-
-
-def iqa(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    """Run an `iqa` command in its own process."""
-    return subprocess.run([*IQA, *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT, check=False)
 
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
     """The whole stack, up under supervisord on a private loopback port."""
-    endpoint = free_endpoint()
-    run_dir = tmp_path_factory.mktemp("stack")
-    up = iqa("up", "--endpoint", endpoint, "--run-dir", str(run_dir))
-    assert up.returncode == 0, up.stdout + up.stderr
-    try:
-        yield endpoint, run_dir
-    finally:
-        iqa("down", "--endpoint", endpoint, "--run-dir", str(run_dir))
-
-
-def status(endpoint: str, run_dir: Path) -> dict[str, dict]:
-    """`iqa status --json` by process name."""
-    out = iqa("status", "--endpoint", endpoint, "--run-dir", str(run_dir), "--json")
-    assert out.returncode == 0, out.stderr
-    return {row["name"]: row for row in json.loads(out.stdout)}
+    with running_stack(free_endpoint(), tmp_path_factory.mktemp("stack")) as s:
+        yield s
 
 
 def test_every_service_is_up_with_its_token(stack) -> None:

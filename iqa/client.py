@@ -1,0 +1,83 @@
+"""Typed calls to the stack's services (sim, base, mapping, manipulation) for clients of the bus."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from iqa.bus import Bus, ServiceFailed
+from iqa.paths import path_msg
+from iqa.rosmsg import pose_msg, time_msg, to_seconds
+from schemas import registry
+from schemas.types import new
+
+
+@dataclass(frozen=True)
+class Motion:
+    """How a base or arm command ended."""
+
+    success: bool
+    message: str
+    end_time: float
+    distance: float = 0.0
+    turned: float = 0.0
+
+
+def _req(service_type: str, **fields: Any) -> Any:
+    return new(f"{service_type}_Request", **fields)
+
+
+class StackClient:
+    """One process's handle on the stack's services."""
+
+    def __init__(self, bus: Bus, timeout: float = 300.0) -> None:
+        self.bus = bus
+        self.timeout = timeout
+
+    def reset(self, scene_yaml: str = "", arrangement: dict | None = None) -> float:
+        """Load a scene (YAML text, empty = keep) and an arrangement (dict, None = keep); returns sim time."""
+        arr = json.dumps(arrangement) if arrangement is not None else ""
+        resp = self.bus.call("sim/reset", _req(registry.RESET_SIM, scene_yaml=scene_yaml, arrangement_json=arr),
+                             self.timeout)
+        return to_seconds(resp.end_time)
+
+    def follow_path(self, points: Iterable[tuple[float, float, float]], vmax: float = 0.5,
+                    wmax: float = 1.5) -> Motion:
+        """Drive the base through (x, y, yaw) poses in the map frame."""
+        resp = self.bus.call("base/follow_path", _req(registry.FOLLOW_PATH, path=path_msg(list(points)),
+                             max_linear_speed=vmax, max_angular_speed=wmax), self.timeout)
+        return Motion(resp.success, resp.message, to_seconds(resp.end_time), resp.distance_travelled,
+                      resp.angle_turned)
+
+    def arm_primitive(self, primitive: str, container: str = "") -> Motion:
+        """Run an arm primitive (scan_*, home, open, close) through the manipulation service."""
+        resp = self.bus.call("manipulation/primitive", _req(registry.ARM_PRIMITIVE, primitive=primitive,
+                             container=container), self.timeout)
+        return Motion(resp.success, resp.message, to_seconds(resp.end_time))
+
+    def begin_task(self, home: str, task_id: str, T_map_dock: np.ndarray) -> int:
+        """Start a task at the dock; returns the number of finished tasks in the home's memory."""
+        resp = self.bus.call("mapping/begin_task", _req(registry.BEGIN_TASK, home=home, task_id=task_id,
+                             dock_pose=pose_msg(T_map_dock)), self.timeout)
+        return int(resp.finished_tasks)
+
+    def finish_task(self, meta: dict | None = None) -> int:
+        """Store the task's semantic map in memory; returns its sequence number."""
+        resp = self.bus.call("mapping/finish_task", _req(registry.FINISH_TASK, meta_json=json.dumps(meta or {})),
+                             self.timeout)
+        return int(resp.task_seq)
+
+    def wait_integrated(self, t: float, timeout: float = 30.0) -> None:
+        """Block until mapping has integrated everything stamped up to t (the sim-time barrier)."""
+        resp = self.bus.call("mapping/wait_integrated", _req(registry.WAIT_INTEGRATED, stamp=time_msg(t),
+                             timeout=timeout), timeout + 5.0)
+        if not resp.success:
+            raise ServiceFailed(f"mapping/wait_integrated: {resp.message}")
+
+    def get_map(self, kind: str, decay_lambda: float = 0.0) -> Any:
+        """The latest map response of a kind (occupancy, semantic, memorial)."""
+        return self.bus.call("map/get", _req(registry.GET_MAP, kind=kind, decay_lambda=decay_lambda), self.timeout)
