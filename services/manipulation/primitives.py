@@ -41,7 +41,8 @@ SCAN_ANGLES: dict[str, tuple[float, float]] = {
 }
 # Arm folded close to the mast (tool 0.32 m ahead of the shoulder), a waypoint for turning near an open door.
 ARM_TUCK = (0.0, 1.9, -2.75, 0.85, -math.pi / 2, -math.pi / 2)
-GRASP_OPENING = 0.02  # m per finger around the 0.02 m handle bar, set before the approach
+OPEN_OPENING = 0.035  # m per finger while approaching and leaving the handle
+GRASP_OPENING = 0.02  # m per finger closed around the 0.02 m handle bar
 MIN_WRIST_SIN = 0.1  # |sin q5|, off the wrist singularity (holding a door, the arm locks when crossing it)
 MIN_ELBOW_SIN = 0.2  # |sin q3|, off the stretched-arm singularity
 MAX_JUMP = 0.5  # rad between consecutive trajectory points
@@ -54,8 +55,6 @@ RETREAT_MOVES: tuple[tuple[tuple[str, float], ...], ...] = (  # ways off the rel
     (("down", 0.12), ("edge", 0.25), ("back", 0.15)),
     (("down", 0.12),),
 )
-RETREAT_ORIENTATION_WEIGHT = 0.1  # the released tool may turn a little while backing off
-LOOSE_ORIENTATION = 0.35  # rad
 ARC_STEP = 0.05  # rad of door angle between arc waypoints
 DOOR_SPEED = 0.3  # rad/s of door angle while pulling or pushing
 JOINT_SPEED = 0.4  # fraction of each joint's velocity limit in free motion
@@ -65,7 +64,7 @@ ARM_CLEARANCE = 0.015  # m between the arm's link cylinders and the door leaf or
 BASE_CLEARANCE = 0.05  # m between the base footprint and the door's sweep or furniture
 APPROACH_FRONT = np.arange(0.45, 1.26, 0.1)  # m from the container's front to the base center
 APPROACH_SIDE = np.arange(-0.9, 0.91, 0.1)  # m sideways toward the handle side
-APPROACH_YAW = tuple(math.radians(a) for a in (0.0, 20.0, -20.0, 40.0, -40.0, 60.0, -60.0))
+APPROACH_YAW = tuple(math.radians(a) for a in range(-90, 91, 15))  # off facing the container
 
 
 class Unreachable(RuntimeError):
@@ -100,6 +99,7 @@ class DoorPlan:
     start_angle: float
     target_angle: float
     T_handle_tool: np.ndarray
+    open_opening: float
     grasp_opening: float
     pre_grasp: Trajectory
     grasp: Trajectory
@@ -108,8 +108,8 @@ class DoorPlan:
     retreat: Trajectory
 
     def trajectories(self) -> list[tuple[str, Trajectory]]:
-        """Trajectories in execution order: set the fingers to grasp_opening first, grasp the handle after
-        `grasp`, release it after `arc`."""
+        """Trajectories in execution order. Fingers to open_opening first; after `grasp` close them to
+        grasp_opening and grasp the handle; after `arc` release it and open them to open_opening again."""
         return [("pre_grasp", self.pre_grasp), ("grasp", self.grasp), ("arc", self.arc), ("retreat", self.retreat)]
 
 
@@ -199,7 +199,7 @@ def _hand_points(params: RobotParams, opening: float) -> np.ndarray:
 
 
 def arm_samples(q: np.ndarray, base_pose: BasePose, params: RobotParams | None = None,
-                opening: float = GRASP_OPENING) -> tuple[np.ndarray, np.ndarray]:
+                opening: float = OPEN_OPENING) -> tuple[np.ndarray, np.ndarray]:
     """Points along the arm's links and in the hand (N x 3, world) and the clearance radius of each."""
     params = params or RobotParams()
     ik = arm_ik()
@@ -215,7 +215,7 @@ def arm_samples(q: np.ndarray, base_pose: BasePose, params: RobotParams | None =
             pts.extend(a + (b - a) * t for t in np.linspace(0.0, 1.0, n))
             radii.extend([params.arm_radius[i]] * n)
     hand = _hand_points(params, opening) @ frames[-1][:3, :3].T + frames[-1][:3, 3]
-    return np.vstack([np.array(pts), hand]), np.concatenate([radii, np.full(len(hand), 0.005)])
+    return np.vstack([np.array(pts), hand]), np.concatenate([radii, np.zeros(len(hand))])
 
 
 def base_samples(base_pose: BasePose, params: RobotParams | None = None) -> np.ndarray:
@@ -310,16 +310,12 @@ def _check_jumps(q_start: np.ndarray, points: Sequence[np.ndarray], what: str) -
         prev = q
 
 
-def _solve_chain(targets: Sequence[np.ndarray], base_pose: BasePose, seed: np.ndarray, what: str,
-                 orientation_weight: float = 1.0) -> list[np.ndarray]:
-    """IK of a Cartesian waypoint chain, each solved from the previous solution (orientation weight 0 < w < 1:
-    the tool may turn up to LOOSE_ORIENTATION)."""
+def _solve_chain(targets: Sequence[np.ndarray], base_pose: BasePose, seed: np.ndarray, what: str) -> list[np.ndarray]:
+    """IK of a Cartesian waypoint chain, each solved from the previous solution."""
     ik, out, q = arm_ik(), [], seed
     for i, T in enumerate(targets):
-        res = ik.solve(T, base_pose, seeds=[q], orientation_weight=orientation_weight)
-        loose = orientation_weight < 1.0 and res.position_error <= ik.position_tolerance \
-            and res.orientation_error <= LOOSE_ORIENTATION
-        if not (res.success or loose):
+        res = ik.solve(T, base_pose, seeds=[q])
+        if not res.success:
             raise Unreachable(f"{what}: waypoint {i} not reachable (off by {res.position_error:.3f} m, "
                               f"{res.orientation_error:.3f} rad)")
         if float(np.max(np.abs(res.q - q))) > MAX_JUMP:
@@ -399,8 +395,7 @@ def _retreat(hinge: DoorHinge, base_pose: BasePose, q_held: np.ndarray, angle: f
     for moves in RETREAT_MOVES:
         targets = _retreat_targets(hinge, angle, T_hold, moves)
         try:
-            back_q = _solve_chain(targets, base_pose, q_held, f"{hinge.container}: retreat from the handle",
-                                  RETREAT_ORIENTATION_WEIGHT)
+            back_q = _solve_chain(targets, base_pose, q_held, f"{hinge.container}: retreat from the handle")
         except Unreachable as e:
             problems.append(str(e))
             continue
@@ -464,7 +459,8 @@ def _plan_from_seed(hinge: DoorHinge, base_pose: BasePose, q_start: np.ndarray, 
         prev = traj.end
     return DoorPlan(
         container=hinge.container, base_pose=tuple(base_pose), start_angle=float(start), target_angle=float(target),
-        T_handle_tool=T_handle_tool, grasp_opening=GRASP_OPENING, pre_grasp=pre_grasp, grasp=grasp, arc=arc,
+        T_handle_tool=T_handle_tool, open_opening=OPEN_OPENING,
+        grasp_opening=GRASP_OPENING, pre_grasp=pre_grasp, grasp=grasp, arc=arc,
         arc_angles=angles, retreat=retreat,
     )
 
@@ -490,7 +486,7 @@ def door_open_plan(
     failures: list[Unreachable] = []
     for tilt in GRASP_TILTS:
         T_handle_tool = grasp_offset(hinge, tilt)
-        for seed in (q0, *(np.array(s) for s in ARM_SEEDS)):
+        for seed in _seeds(q0):
             try:
                 if start > 0.0:  # the same IK branch as opening from closed: trace the arc up to `start`
                     seed = _trace_to(hinge, base_pose, seed, start, T_handle_tool, obstacles)
@@ -498,6 +494,15 @@ def door_open_plan(
             except Unreachable as e:
                 failures.append(e)
     raise Unreachable(_best_failure(failures))
+
+
+def _seeds(q0: np.ndarray) -> list[np.ndarray]:
+    """q0 and the standard seeds, without repeats."""
+    out = [q0]
+    for s in ARM_SEEDS:
+        if all(np.max(np.abs(np.array(s) - o)) > 1e-6 for o in out):
+            out.append(np.array(s))
+    return out
 
 
 def _best_failure(failures: Sequence[Unreachable]) -> str:
@@ -542,15 +547,15 @@ def door_approach_pose(
     """Base pose in front of a container, clear of the door's sweep, from which the door plan succeeds."""
     q0 = np.array(ARM_HOME) if q_start is None else np.asarray(q_start, dtype=float)
     target = float(np.clip(target_angle, 0.0, hinge.max_angle))
-    tried, best = 0, ""
+    failures: list[Unreachable] = []
     for pose in _approach_candidates(hinge, scene):
         if not base_clear(pose, hinge, target, scene, free):
             continue
-        tried += 1
         try:
             door_open_plan(hinge, pose, q0, target, scene=scene)
             return pose
         except Unreachable as e:
-            best = str(e)
+            failures.append(e)
+    best = _best_failure(failures) if failures else "no base pose clear of the door's sweep"
     raise Unreachable(f"{hinge.container}: no base pose in free space opens the door to {target:.2f} rad "
-                      f"({tried} clear poses tried; last: {best or 'none'})")
+                      f"({len(failures)} clear poses tried; best: {best})")

@@ -54,7 +54,7 @@ class MappingNode:
         self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()
         self.camera_k: np.ndarray | None = None
         self.task_id = ""
-        self.last_publish = 0.0
+        self.last_publish: dict[str, float] = {}
         self.pubs = {t: bus.publisher(t) for t in ("odom", "tf", "map/occupancy", "map/semantic", "map/memorial")}
         bus.subscribe("tf_static", self._on_tf_static)
         for topic in LASER_TOPICS:
@@ -112,7 +112,7 @@ class MappingNode:
         self.pubs["odom"].publish(messages.odometry_msg(t, est.T_odom_base, *est.velocity))
         self._drain_frames()
         self.integrated.notify_all()
-        self._maybe_publish_maps(t)
+        self._maybe_publish("map/occupancy")
 
     def _on_frame_part(self, sample: ReceivedSample, part: str) -> None:
         msg = sample.msg
@@ -142,16 +142,24 @@ class MappingNode:
             self.core.add_frame(t, detections_from_msg(det_msg), pose_matrix(det_msg.camera_pose), depth,
                                 self.camera_k)
             self.integrated.notify_all()
+            self._maybe_publish("map/semantic")
 
     # ------------------------------------------------------------------ outputs
 
-    def _maybe_publish_maps(self, t: float, force: bool = False) -> None:
+    def _maybe_publish(self, kind: str, force: bool = False) -> None:
+        """Publish one map (occupancy after scans, semantic after frames), at most map_rate_hz each."""
         now = time.monotonic()
-        if not force and now - self.last_publish < 1.0 / self.settings.map_rate_hz:
+        if not force and now - self.last_publish.get(kind, 0.0) < 1.0 / self.settings.map_rate_hz:
             return
-        self.last_publish = now
-        self.pubs["map/occupancy"].publish(self._occupancy_msg(t))
-        self.pubs["map/semantic"].publish(self._semantic_msg(t))
+        self.last_publish[kind] = now
+        if kind == "map/occupancy":
+            self.pubs[kind].publish(self._occupancy_msg(max(self.core.last_scan_t, 0.0)))
+        else:
+            self.pubs[kind].publish(self._semantic_msg(self._semantic_stamp()))
+
+    def _semantic_stamp(self) -> float:
+        """The semantic map is as new as the last camera frame it integrated."""
+        return max(self.core.last_frame_t, 0.0)
 
     def _occupancy_msg(self, t: float) -> Any:
         return messages.occupancy_msg(t, self.occupancy_spec, self.core.occupancy.to_msg_data())
@@ -233,7 +241,7 @@ class MappingNode:
                 raise RuntimeError("no map yet: mapping is waiting for the laser mounts (tf_static)")
             t = max(self.core.last_scan_t, 0.0)
             occ = self._occupancy_msg(t) if req.kind == "occupancy" else empty_occ
-            sem = self._semantic_msg(t) if req.kind == "semantic" else empty_sem
+            sem = self._semantic_msg(self._semantic_stamp()) if req.kind == "semantic" else empty_sem
         return new(f"{registry.GET_MAP}_Response", success=True, message=f"{req.kind} map at {t:.2f} s",
                    occupancy=occ, semantic=sem)
 
@@ -244,7 +252,8 @@ class MappingNode:
             ok = self.integrated.wait_for(lambda: self.core is not None and self.core.integrated(t), timeout)
             until = min(self.core.last_scan_t, self.core.last_frame_t) if self.core is not None else 0.0
             if ok:
-                self._maybe_publish_maps(t, force=True)
+                self._maybe_publish("map/occupancy", force=True)
+                self._maybe_publish("map/semantic", force=True)
         message = "integrated" if ok else (f"not integrated up to {t:.3f} s within {timeout:.1f} s "
                                            f"(scans until {self.core.last_scan_t if self.core else -1:.3f}, "
                                            f"frames until {self.core.last_frame_t if self.core else -1:.3f})")

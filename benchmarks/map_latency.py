@@ -1,0 +1,160 @@
+"""Camera-frame-to-map latency on the bus, map message sizes and odometry error, on the real stack.
+
+Starts the stack (realtime mode) under the process manager, drives a route, and for every camera
+frame measures the wall time from the frame's publication (its rmw_zenoh source timestamp) to
+(a) its detections arriving and (b) the first semantic map that includes it arriving, in a separate
+client process (this one). Reports p50/p95, message sizes, and odometry error against sim truth.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from common import command_line, machine
+
+from iqa.bus import Bus
+from iqa.client import StackClient
+from iqa.rosmsg import pose_matrix, to_seconds
+from iqa.settings import BusSettings
+from schemas import registry
+from schemas.types import encode
+from services.sim_bridge.geometry import pose_xyz_yaw
+from services.sim_bridge.scene import load_scene
+from services.sim_bridge.settings import DEFAULT_SCENE
+
+ROOT = Path(__file__).resolve().parents[1]
+ROUTE = [(1.6, 3.03, 0.16), (1.6, 3.03, -1.4), (1.6, 2.5, -1.57), (1.6, 2.5, 1.57), (1.1, 2.95, 0.16)]
+
+
+def free_endpoint() -> str:
+    """A loopback endpoint with a free port."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+def iqa(*args: str, env: dict[str, str]) -> None:
+    """Run an iqa command, failing loudly."""
+    out = subprocess.run([sys.executable, "-m", "iqa.cli", *args], cwd=ROOT, capture_output=True, text=True,
+                         env={**os.environ, **env}, check=False)
+    if out.returncode != 0:
+        raise SystemExit(out.stdout + out.stderr)
+
+
+def percentiles(values: list[float]) -> dict[str, float]:
+    """p50 and p95 in ms."""
+    if not values:
+        return {"n": 0}
+    a = 1e3 * np.asarray(values)
+    return {"n": len(values), "p50_ms": round(float(np.percentile(a, 50)), 1),
+            "p95_ms": round(float(np.percentile(a, 95)), 1)}
+
+
+class Timings:
+    """Receive times of frames, detections and maps by stamp."""
+
+    def __init__(self, bus: Bus) -> None:
+        self.lock = threading.Lock()
+        self.frame_sent: dict[float, float] = {}
+        self.det_recv: dict[float, float] = {}
+        self.maps: list[tuple[float, float]] = []  # (map stamp, receive time)
+        self.sizes: dict[str, int] = {}
+        self.odom: dict[float, np.ndarray] = {}
+        self.truth: dict[float, np.ndarray] = {}
+        bus.subscribe("camera/depth/image_raw", self._frame)
+        bus.subscribe("perception/detections", self._det)
+        bus.subscribe("map/semantic", lambda s: self._map(s, "map/semantic"))
+        bus.subscribe("map/occupancy", lambda s: self._size(s, "map/occupancy"))
+        bus.subscribe("odom", self._odom)
+        bus.subscribe("sim/truth", self._truth)
+
+    def _stamp(self, s) -> float:
+        return round(to_seconds(s.msg.header.stamp), 3)
+
+    def _frame(self, s) -> None:
+        with self.lock:
+            self.frame_sent[self._stamp(s)] = s.attachment.source_timestamp * 1e-9
+
+    def _det(self, s) -> None:
+        with self.lock:
+            self.det_recv[self._stamp(s)] = time.time()
+
+    def _size(self, s, topic: str) -> None:
+        with self.lock:
+            self.sizes[topic] = len(encode(s.msg, registry.topic(topic).type))
+
+    def _map(self, s, topic: str) -> None:
+        self._size(s, topic)
+        with self.lock:
+            self.maps.append((self._stamp(s), time.time()))
+
+    def _odom(self, s) -> None:
+        with self.lock:
+            self.odom[self._stamp(s)] = pose_matrix(s.msg.pose.pose)
+
+    def _truth(self, s) -> None:
+        with self.lock:
+            self.truth[self._stamp(s)] = pose_matrix(s.msg.robot_pose)
+
+    def latencies(self) -> tuple[list[float], list[float]]:
+        """Frame -> detections and frame -> first map including it, in seconds."""
+        with self.lock:
+            det = [self.det_recv[t] - sent for t, sent in self.frame_sent.items() if t in self.det_recv]
+            maps = sorted(self.maps)
+            to_map = []
+            for t, sent in self.frame_sent.items():
+                later = [recv for stamp, recv in maps if stamp >= t]
+                if later:
+                    to_map.append(min(later) - sent)
+            return det, to_map
+
+
+def main() -> None:
+    """Measure and print."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--map-rate", type=float, default=2.0, help="mapping's max map publication rate (Hz)")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    endpoint = free_endpoint()
+    run_dir = Path(f"/tmp/iqa-bench-{os.getpid()}")
+    env = {"IQA_MAPPING_MAP_RATE_HZ": str(args.map_rate)}
+    iqa("up", "--endpoint", endpoint, "--run-dir", str(run_dir), env=env)
+    try:
+        with Bus(BusSettings(endpoint=endpoint), "bench") as bus:
+            timings = Timings(bus)
+            client = StackClient(bus)
+            scene = load_scene(DEFAULT_SCENE)
+            client.reset()
+            client.begin_task("default", "bench", pose_xyz_yaw(scene.dock.x, scene.dock.y, 0.0, scene.dock.yaw))
+            motion = client.follow_path(ROUTE, vmax=0.3)
+            client.wait_integrated(motion.end_time)
+            time.sleep(1.0)  # the last maps in flight
+            det, to_map = timings.latencies()
+            dock = pose_xyz_yaw(scene.dock.x, scene.dock.y, 0.0, scene.dock.yaw)
+            errs = [np.linalg.norm((dock @ T)[:2, 3] - timings.truth[t][:2, 3])
+                    for t, T in timings.odom.items() if t in timings.truth and t > 0.05]
+            report = {
+                "command": command_line(), "machine": machine(), "map_rate_hz": args.map_rate,
+                "route": {"sim_s": round(motion.end_time, 2), "distance_m": round(motion.distance, 2)},
+                "frame_to_detections": percentiles(det), "frame_to_semantic_map": percentiles(to_map),
+                "message_bytes": timings.sizes,
+                "odometry_error_m": {"final": round(float(errs[-1]), 4), "max": round(float(max(errs)), 4),
+                                     "rms": round(float(np.sqrt(np.mean(np.square(errs)))), 4), "n": len(errs)},
+            }
+    finally:
+        iqa("down", "--endpoint", endpoint, "--run-dir", str(run_dir), env={})
+    print(json.dumps(report, indent=2 if args.json else None))
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    main()
