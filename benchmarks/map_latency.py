@@ -121,12 +121,12 @@ class Timings:
 def main() -> None:
     """Measure and print."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--map-rate", type=float, default=2.0, help="mapping's max map publication rate (Hz)")
+    parser.add_argument("--map-rate", type=float, default=None, help="mapping's max map rate (Hz; default: its setting)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     endpoint = free_endpoint()
     run_dir = Path(f"/tmp/iqa-bench-{os.getpid()}")
-    env = {"IQA_MAPPING_MAP_RATE_HZ": str(args.map_rate)}
+    env = {"IQA_MAPPING_MAP_RATE_HZ": str(args.map_rate)} if args.map_rate else {}
     iqa("up", "--endpoint", endpoint, "--run-dir", str(run_dir), env=env)
     try:
         with Bus(BusSettings(endpoint=endpoint), "bench") as bus:

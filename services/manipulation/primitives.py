@@ -41,7 +41,7 @@ SCAN_ANGLES: dict[str, tuple[float, float]] = {
 }
 # Arm folded close to the mast (tool 0.32 m ahead of the shoulder), a waypoint for turning near an open door.
 ARM_TUCK = (0.0, 1.9, -2.75, 0.85, -math.pi / 2, -math.pi / 2)
-OPEN_OPENING = 0.035  # m per finger while approaching and leaving the handle
+OPEN_OPENING = 0.03  # m per finger while approaching and leaving the handle
 GRASP_OPENING = 0.02  # m per finger closed around the 0.02 m handle bar
 MIN_WRIST_SIN = 0.1  # |sin q5|, off the wrist singularity (holding a door, the arm locks when crossing it)
 MIN_ELBOW_SIN = 0.2  # |sin q3|, off the stretched-arm singularity
@@ -199,7 +199,7 @@ def _hand_points(params: RobotParams, opening: float) -> np.ndarray:
 
 
 def arm_samples(q: np.ndarray, base_pose: BasePose, params: RobotParams | None = None,
-                opening: float = OPEN_OPENING) -> tuple[np.ndarray, np.ndarray]:
+                opening: float = GRASP_OPENING) -> tuple[np.ndarray, np.ndarray]:
     """Points along the arm's links and in the hand (N x 3, world) and the clearance radius of each."""
     params = params or RobotParams()
     ik = arm_ik()
@@ -537,6 +537,16 @@ def _approach_candidates(hinge: DoorHinge, scene: Scene | None) -> Iterator[Base
         yield pose
 
 
+def _handle_in_reach(hinge: DoorHinge, base_pose: BasePose, target: float) -> bool:
+    """Quick necessary test: the tool point reaches the handle (any orientation) closed, half and fully open."""
+    ik = arm_ik()
+    for a in (0.0, target / 2.0, target):
+        T = door_pose(hinge, a)[1]
+        if not ik.solve(T, base_pose, orientation_weight=0.0).success:
+            return False
+    return True
+
+
 def door_approach_pose(
     hinge: DoorHinge,
     target_angle: float,
@@ -549,7 +559,7 @@ def door_approach_pose(
     target = float(np.clip(target_angle, 0.0, hinge.max_angle))
     failures: list[Unreachable] = []
     for pose in _approach_candidates(hinge, scene):
-        if not base_clear(pose, hinge, target, scene, free):
+        if not base_clear(pose, hinge, target, scene, free) or not _handle_in_reach(hinge, pose, target):
             continue
         try:
             door_open_plan(hinge, pose, q0, target, scene=scene)
