@@ -224,6 +224,32 @@ def maps_watch(
         fail(f"no map arrived from {endpoint} within {timeout:.0f} s (is mapping up?)")
 
 
+@maps_app.command("show")
+def maps_show(
+    cls: Annotated[str, typer.Argument(help='object class, e.g. "apple"')],
+    store: Annotated[Path, typer.Option(help="the memorial store (SQLite) of the stack")],
+    home: Annotated[str, typer.Option(help="home name in the store")] = "default",
+    lam: Annotated[float, typer.Option("--lambda", help="decay λ of eq. 3.2 (1 = no memory)")] = 0.5,
+    decay: Annotated[str, typer.Option(help="uniform or observed")] = "uniform",
+    out: Annotated[Path, typer.Option(help="PNG file to write")] = Path("runs/memorial.png"),
+) -> None:
+    """Render a class's memorial map after each task as pseudocolor pictures."""
+    from iqa.memoryviz import memorial_sequence_png
+    from services.mapping.store import MemoryStoreError
+
+    if not 0.0 < lam <= 1.0:
+        fail(f"--lambda must be in (0, 1], got {lam}")
+    if decay not in ("uniform", "observed"):
+        fail(f"--decay must be uniform or observed, got {decay!r}")
+    if not store.exists():
+        fail(f"no memorial store at {store}")
+    try:
+        path = memorial_sequence_png(store, home, cls, lam, out, decay)
+    except (KeyError, ValueError, MemoryStoreError) as exc:
+        fail(str(exc.args[0] if exc.args else exc))
+    typer.echo(f"wrote {path}")
+
+
 @app.command()
 def demo(
     endpoint: EndpointOpt = "tcp/127.0.0.1:7447",
