@@ -3,4 +3,5 @@ int32 class_id
 geometry_msgs/Point position
 geometry_msgs/Vector3 extent
 int32 observations
+int32 inner_points
 float32 score

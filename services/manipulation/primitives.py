@@ -186,8 +186,10 @@ def scene_boxes(scene: Scene) -> list[tuple[np.ndarray, tuple[float, float, floa
     return out
 
 
-def _hand_points(params: RobotParams, opening: float) -> np.ndarray:
+@cache
+def _hand_points(opening: float) -> np.ndarray:
     """Points filling the palm and the two fingers at an opening, in the last arm link (N x 3)."""
+    params = RobotParams()
     px, py = params.palm_size
     g = np.stack(np.meshgrid(np.linspace(-0.5, 0.5, 3), np.linspace(-0.5, 0.5, 5), np.linspace(0.0, 1.0, 4)), -1)
     palm = g.reshape(-1, 3) * (px, py, params.palm_length)
@@ -198,24 +200,34 @@ def _hand_points(params: RobotParams, opening: float) -> np.ndarray:
     return np.vstack([palm, *fingers])
 
 
-def arm_samples(q: np.ndarray, base_pose: BasePose, params: RobotParams | None = None,
-                opening: float = GRASP_OPENING) -> tuple[np.ndarray, np.ndarray]:
+@cache
+def _link_fractions() -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """Sample fractions along each link's two DH segments (along x by a, then to the next joint)."""
+    params = RobotParams()
+    out = []
+    for row in params.dh[1:]:
+        out.append((np.linspace(0.0, 1.0, max(2, int(row.a / 0.03) + 1)),
+                    np.linspace(0.0, 1.0, max(2, int(row.d / 0.03) + 1))))
+    return tuple(out)
+
+
+def arm_samples(q: np.ndarray, base_pose: BasePose, opening: float = GRASP_OPENING) -> tuple[np.ndarray, np.ndarray]:
     """Points along the arm's links and in the hand (N x 3, world) and the clearance radius of each."""
-    params = params or RobotParams()
+    params = RobotParams()
     ik = arm_ik()
     ik.forward(q, base_pose)
-    frames = [np.array(ik.robot.get_T_world_frame(n)) for n in ARM_LINKS]
+    frames = [ik.robot.get_T_world_frame(n) for n in ARM_LINKS]
     pts: list[np.ndarray] = []
-    radii: list[float] = []
-    for i, T in enumerate(frames[:-1]):
-        elbow = T[:3, 3] + T[:3, 0] * params.dh[i + 1].a
-        path = [T[:3, 3], elbow, frames[i + 1][:3, 3]]
-        for a, b in zip(path[:-1], path[1:], strict=True):
-            n = max(2, int(np.linalg.norm(b - a) / 0.03) + 1)
-            pts.extend(a + (b - a) * t for t in np.linspace(0.0, 1.0, n))
-            radii.extend([params.arm_radius[i]] * n)
-    hand = _hand_points(params, opening) @ frames[-1][:3, :3].T + frames[-1][:3, 3]
-    return np.vstack([np.array(pts), hand]), np.concatenate([radii, np.zeros(len(hand))])
+    radii: list[np.ndarray] = []
+    for i, (T, (ta, td)) in enumerate(zip(frames[:-1], _link_fractions(), strict=True)):
+        p0, p2 = T[:3, 3], frames[i + 1][:3, 3]
+        p1 = p0 + T[:3, 0] * params.dh[i + 1].a
+        seg = np.vstack([p0 + np.outer(ta, p1 - p0), p1 + np.outer(td, p2 - p1)])
+        pts.append(seg)
+        radii.append(np.full(len(seg), params.arm_radius[i]))
+    last = frames[-1]
+    hand = _hand_points(opening) @ last[:3, :3].T + last[:3, 3]
+    return np.vstack([*pts, hand]), np.concatenate([*radii, np.zeros(len(hand))])
 
 
 def base_samples(base_pose: BasePose, params: RobotParams | None = None) -> np.ndarray:
@@ -236,6 +248,14 @@ def base_samples(base_pose: BasePose, params: RobotParams | None = None) -> np.n
 def leaf_pose(hinge: DoorHinge, angle: float) -> np.ndarray:
     """World pose of the door leaf at an angle."""
     return door_pose(hinge, angle)[0]
+
+
+def _near(boxes: Sequence[tuple[np.ndarray, Sequence[float]]], base_pose: BasePose,
+          reach: float = 1.4) -> list[tuple[np.ndarray, Sequence[float]]]:
+    """The boxes that come within the arm's reach of a base pose."""
+    center = np.array([base_pose[0], base_pose[1], 0.8])
+    return [(T, size) for T, size in boxes
+            if float(box_distance(center[None, :], T, size)[0]) < reach]
 
 
 def arm_clear(q: np.ndarray, base_pose: BasePose, hinge: DoorHinge, angle: float,
@@ -481,7 +501,7 @@ def door_open_plan(
         start, goal = (target if current_angle is None else float(current_angle)), 0.0
     else:
         start, goal = (0.0 if current_angle is None else float(current_angle)), target
-    obstacles = scene_boxes(scene) if scene is not None else []
+    obstacles = _near(scene_boxes(scene), base_pose) if scene is not None else []
     q0 = np.asarray(q_start, dtype=float)
     failures: list[Unreachable] = []
     for tilt in GRASP_TILTS:

@@ -189,6 +189,18 @@ def count_inner(rec: ObjectTrack, points: np.ndarray, settings: SemanticMapSetti
     return int(np.count_nonzero((y > lo[1] + m) & (y < hi[1] - m) & (z > z_lo) & (z < z_hi)))
 
 
+def contained_in(objects: Sequence[ObjectTrack], receptacles: Sequence[ObjectTrack],
+                 settings: SemanticMapSettings = SemanticMapSettings()) -> bool | None:
+    """Whether one of the objects lies in one of the receptacles; None if none was seen or looked into."""
+    if not receptacles:
+        return None
+    if any(held_by(o, r, settings) for o in objects for r in receptacles):
+        return True
+    if all(r.inner_points < settings.min_inner_points for r in receptacles):
+        return None
+    return False
+
+
 def footprint_overlap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray],
                       pad: float = 0.02) -> float:
     """Shared xy area of two boxes (each padded by `pad`) over the smaller one's; 0 if their heights miss."""
@@ -388,15 +400,7 @@ class SemanticMap:
         None when the evidence cannot tell: no receptacle of the class was seen, or none was looked
         into (`min_inner_points` depth points in its interior, or on its top for open receptacles).
         """
-        recs = self.tracks(container_cls, confirmed=False)
-        if not recs:
-            return None
-        objs = self.tracks(obj_cls)
-        if any(held_by(o, r, self.settings) for o in objs for r in recs):
-            return True
-        if all(r.inner_points < self.settings.min_inner_points for r in recs):
-            return None
-        return False
+        return contained_in(self.tracks(obj_cls), self.tracks(container_cls, confirmed=False), self.settings)
 
     def best_cells(self, cls_id: int, k: int | None = None, min_prob: float = 0.0) -> list[tuple[int, int, float]]:
         """(row, col, probability) of the cells most likely to hold a class, best first, above `min_prob`."""

@@ -57,4 +57,14 @@ def detections_stamp(msg: Any) -> float:
 def track_msgs(tracks: Iterable[Any]) -> list[Any]:
     """iqa_msgs/ObjectTrack messages of semantic-map tracks."""
     return [new(registry.OBJECT_TRACK, class_id=int(t.cls_id), position=_point(t.position), extent=_vector(t.extent),
-                observations=int(t.observations), score=float(t.score)) for t in tracks]
+                observations=int(t.observations), inner_points=int(t.inner_points), score=float(t.score))
+            for t in tracks]
+
+
+def tracks_from_msgs(msgs: Iterable[Any]) -> list[Any]:
+    """Semantic-map tracks of iqa_msgs/ObjectTrack messages (for evidence queries on a client)."""
+    from services.mapping.semantic import ObjectTrack
+
+    return [ObjectTrack(int(m.class_id), np.array([m.position.x, m.position.y, m.position.z]),
+                        np.array([m.extent.x, m.extent.y, m.extent.z]), observations=int(m.observations),
+                        score=float(m.score), inner_points=int(m.inner_points)) for m in msgs]
