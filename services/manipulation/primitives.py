@@ -26,7 +26,7 @@ from services.sim_bridge.robot import (
     rot_z,
     trans,
 )
-from services.sim_bridge.scene import DoorHinge, Scene, door_pose
+from services.sim_bridge.scene import DoorHinge, Scene, door_pose, room_solids
 
 ScanDirection = Literal["forward", "up", "down", "left", "right"]
 FreeFn = Callable[[float, float], bool]
@@ -59,7 +59,7 @@ ARC_STEP = 0.05  # rad of door angle between arc waypoints
 DOOR_SPEED = 0.3  # rad/s of door angle while pulling or pushing
 JOINT_SPEED = 0.4  # fraction of each joint's velocity limit in free motion
 MIN_SEGMENT = 0.1  # s between trajectory points at least
-GRASP_TILTS = tuple(math.radians(a) for a in (0.0, -30.0, 30.0, -50.0, 50.0))  # tool yaw off the normal
+GRASP_TILTS = tuple(math.radians(a) for a in (0.0, -25.0, 25.0))  # tool yaw off the normal
 ARM_CLEARANCE = 0.015  # m between the arm's link cylinders and the door leaf or furniture
 BASE_CLEARANCE = 0.05  # m between the base footprint and the door's sweep or furniture
 APPROACH_FRONT = np.arange(0.45, 1.26, 0.1)  # m from the container's front to the base center
@@ -178,8 +178,8 @@ def box_distance(points: np.ndarray, T_world_box: np.ndarray, size: Sequence[flo
 
 
 def scene_boxes(scene: Scene) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
-    """World pose and size of every furniture and container body box."""
-    out = []
+    """World pose and size of the room's walls and every furniture and container body box."""
+    out = [(s.pose, s.size) for s in room_solids(scene.room) if s.name.startswith("wall")]
     for b in (*scene.furniture, *scene.containers):
         T = trans(*b.center) @ rot_z(b.yaw)
         out.append((T, b.size))
@@ -259,9 +259,9 @@ def _near(boxes: Sequence[tuple[np.ndarray, Sequence[float]]], base_pose: BasePo
 
 
 def arm_clear(q: np.ndarray, base_pose: BasePose, hinge: DoorHinge, angle: float,
-              obstacles: Sequence[tuple[np.ndarray, Sequence[float]]] = ()) -> bool:
-    """Whether the arm at q stays clear of the door leaf at `angle` and of the obstacle boxes."""
-    pts, radii = arm_samples(q, base_pose)
+              obstacles: Sequence[tuple[np.ndarray, Sequence[float]]] = (), opening: float = GRASP_OPENING) -> bool:
+    """Whether the arm at q (fingers at an opening) stays clear of the door leaf at `angle` and the obstacles."""
+    pts, radii = arm_samples(q, base_pose, opening)
     boxes = [(leaf_pose(hinge, angle), hinge.leaf_size), *obstacles]
     return all(np.all(box_distance(pts, T, size) > radii + ARM_CLEARANCE) for T, size in boxes)
 
@@ -419,11 +419,11 @@ def _retreat(hinge: DoorHinge, base_pose: BasePose, q_held: np.ndarray, angle: f
         except Unreachable as e:
             problems.append(str(e))
             continue
-        if not all(arm_clear(q, base_pose, hinge, angle, obstacles) for q in back_q):
+        if not all(arm_clear(q, base_pose, hinge, angle, obstacles, OPEN_OPENING) for q in back_q):
             problems.append(f"{hinge.container}: the arm would hit the door backing off the handle at {angle:.2f} rad")
             continue
         for home in _home_paths(back_q[-1]):
-            if all(arm_clear(q, base_pose, hinge, angle, obstacles) for q in home):
+            if all(arm_clear(q, base_pose, hinge, angle, obstacles, OPEN_OPENING) for q in home):
                 return back_q, home
         problems.append(f"{hinge.container}: the arm would hit the door on its way back home at {angle:.2f} rad")
     raise Unreachable("; ".join(dict.fromkeys(problems)))

@@ -2,12 +2,36 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field
 from pydantic_settings import SettingsConfigDict
 
 from iqa.settings import ServiceSettings
+from services.planner.steps import MAX_STEPS
+from services.sim_bridge.settings import DEFAULT_SCENE
+
+
+class PlannerCoreSettings(BaseModel):
+    """The episode policy: memory use, early stop (eq. 3.4) and limits."""
+
+    model_config = ConfigDict(extra="forbid")
+    use_memory: bool = Field(True, description="steer the search by the home's memorial map")
+    decay_lambda: float = Field(0.5, gt=0, le=1, description="λ of the memorial map (1 = no memory)")
+    early_stop: bool = True
+    theta: float = Field(0.95, gt=0, le=1, description="share of the critical region that must be seen")
+    k: float = Field(3.0, gt=0, description="duration constant: the region is M* > λ^k")
+    exploration: float = Field(0.05, ge=0, description="uniform prior mixed into the memory prior")
+    max_steps: int = Field(MAX_STEPS, ge=1, le=MAX_STEPS)
+    max_count: int = Field(3, ge=1, description="largest count asked (IQUAD: 0..3)")
+    close_doors: bool = Field(True, description="close a container after looking inside")
 
 
 class PlannerSettings(ServiceSettings):
     """Typed settings of the planner service (env prefix IQA_PLANNER_)."""
 
     model_config = SettingsConfigDict(env_prefix="IQA_PLANNER_", env_nested_delimiter="__", extra="forbid")
+    home: str = "default"
+    home_file: Path = DEFAULT_SCENE
+    policy: PlannerCoreSettings = Field(default_factory=PlannerCoreSettings)
+    barrier_timeout: float = Field(30.0, gt=0, description="max wait for mapping after a primitive (s)")

@@ -1,0 +1,232 @@
+"""One episode: a question, primitives executed one at a time in lockstep, an answer from evidence.
+
+The planner decides the next primitive only after mapping has integrated everything up to the end
+of the previous one (the executor's barrier), so an episode is the same whether the services run as
+separate processes or in one.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from iqa.vocabulary import class_id
+from services.mapping.memory import critical_region, observed_share
+from services.planner.evidence import Observation
+from services.planner.layout import HomeLayout, Viewpoint
+from services.planner.navigator import NoPath, plan_path, traversable
+from services.planner.question import Question
+from services.planner.settings import PlannerCoreSettings
+from services.planner.steps import MAX_STEPS, navigation_steps
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Motion:
+    """How an executed primitive ended (sim time in seconds)."""
+
+    success: bool
+    message: str
+    end_time: float
+    distance: float = 0.0
+    turned: float = 0.0
+
+
+class Executor(Protocol):
+    """Runs primitives on the robot (through the bus or in process) and reports the maps."""
+
+    def begin(self, task_id: str) -> float: ...
+    def base_pose(self) -> tuple[float, float, float]: ...
+    def occupancy(self) -> tuple[object, np.ndarray]: ...
+    def navigate(self, waypoints: list[tuple[float, float, float]]) -> Motion: ...
+    def arm(self, primitive: str, container: str = "") -> Motion: ...
+    def observe(self) -> Observation: ...
+    def memorial(self) -> np.ndarray | None: ...
+    def approach_pose(self, container: str) -> tuple[float, float, float]: ...
+
+
+@dataclass
+class EpisodeResult:
+    """The answer and what it cost."""
+
+    question: str
+    type: str
+    object: str
+    container: str | None
+    answer: str
+    steps: int
+    path_length: float
+    sim_time: float
+    early_stop: bool
+    visited: list[str] = field(default_factory=list)
+    primitives: list[str] = field(default_factory=list)
+    capped: bool = False
+
+    def to_json(self) -> dict:
+        """A JSON-able record."""
+        return asdict(self)
+
+
+@dataclass
+class Candidate:
+    """A receptacle still to be looked at, with its prior and estimated cost in steps."""
+
+    viewpoint: Viewpoint
+    prior: float
+    cost: float
+
+
+class EpisodeRunner:
+    """The default policy: deterministic semantic search with early stop (DESIGN section 6)."""
+
+    def __init__(self, layout: HomeLayout, executor: Executor, settings: PlannerCoreSettings) -> None:
+        self.layout, self.x, self.settings = layout, executor, settings
+
+    # ------------------------------------------------------------------ the episode
+
+    def run(self, question: Question, text: str, task_id: str) -> EpisodeResult:
+        """Explore until the evidence settles the question, early stop fires, or the step cap."""
+        start = self.x.begin(task_id)
+        self.steps, self.path, self.t_end = 0, 0.0, start
+        self.primitives: list[str] = []
+        obj = class_id(question.object)
+        memory = self.x.memorial() if self.settings.use_memory else None
+        targets = self._targets(question)
+        region = self._critical_region(question, memory, targets)
+        visited: list[str] = []
+        early = False
+        obs = self.x.observe()
+        while True:
+            if self._settled(question, obs, visited, targets) or self.steps >= self.settings.max_steps:
+                break
+            if region is not None and region.any() and observed_share(region, obs.coverage) >= self.settings.theta:
+                early = True
+                break
+            nxt = self._choose(targets, visited, memory, obj)
+            if nxt is None:
+                break
+            visited.append(nxt.viewpoint.receptacle)
+            self._visit(nxt.viewpoint)
+            obs = self.x.observe()
+        answer = self._answer(question, obs)
+        self._count("answer", 1)
+        result = EpisodeResult(text, question.type, question.object, question.container, answer,
+                               min(self.steps, MAX_STEPS), round(self.path, 3), round(self.t_end - start, 3), early,
+                               visited, self.primitives, self.steps >= self.settings.max_steps)
+        log.info("episode %s: %s -> %s in %d steps (early stop %s)", task_id, text, answer, result.steps, early)
+        return result
+
+    def _targets(self, q: Question) -> list[Viewpoint]:
+        """Receptacles that could settle the question: the container's (contains) or all of them."""
+        vps = self.layout.viewpoints
+        if q.type == "contains":
+            return [vps[n] for n in self.layout.receptacles_of(q.container)]
+        return list(vps.values())
+
+    def _critical_region(self, q: Question, memory: np.ndarray | None, targets: list[Viewpoint]) -> np.ndarray | None:
+        """Eq. 3.4's region for the target (restricted to the container for contains), or None."""
+        if memory is None or not self.settings.early_stop:
+            return None
+        region = critical_region(memory, class_id(q.object), self.settings.decay_lambda, self.settings.k)
+        if q.type == "contains":
+            spec = self.x.observe().spec
+            inside = np.zeros_like(region)
+            for vp in targets:
+                inside |= self.layout.receptacle_cells(vp.receptacle, spec)
+            region &= inside
+        return region
+
+    def _settled(self, q: Question, obs: Observation, visited: list[str], targets: list[Viewpoint]) -> bool:
+        """Whether this task's evidence answers the question already."""
+        obj = class_id(q.object)
+        all_seen = len(visited) >= len(targets)
+        if q.type == "existence":
+            return obs.count(obj) >= 1 or all_seen
+        if q.type == "counting":
+            return obs.count(obj) >= self.settings.max_count or all_seen
+        return obs.contained_in(obj, class_id(q.container)) is True or all_seen
+
+    def _answer(self, q: Question, obs: Observation) -> str:
+        obj = class_id(q.object)
+        if q.type == "existence":
+            return "yes" if obs.count(obj) >= 1 else "no"
+        if q.type == "counting":
+            return str(min(obs.count(obj), self.settings.max_count))
+        return "yes" if obs.contained_in(obj, class_id(q.container)) is True else "no"
+
+    # ------------------------------------------------------------------ choosing where to look
+
+    def _prior(self, vp: Viewpoint, memory: np.ndarray | None, obj: int) -> float:
+        """How likely the target is at a receptacle: memory there (if any) plus a small uniform share."""
+        base = 1.0 / max(len(self.layout.viewpoints), 1)
+        if memory is None:
+            return base
+        spec = self.x.observe().spec
+        cells = self.layout.receptacle_cells(vp.receptacle, spec)
+        return float(memory[..., obj][cells].max(initial=0.0)) + self.settings.exploration * base
+
+    def _choose(self, targets: list[Viewpoint], visited: list[str], memory: np.ndarray | None,
+                obj: int) -> Candidate | None:
+        """The unvisited receptacle with the most prior per estimated step (ties: by name)."""
+        x, y, yaw = self.x.base_pose()
+        best = None
+        for vp in sorted(targets, key=lambda v: v.receptacle):
+            if vp.receptacle in visited:
+                continue
+            gx, gy, gyaw = vp.pose
+            travel = math.hypot(gx - x, gy - y) / 0.25 + 2.0
+            actions = 1.0 + (4.0 + travel * 0.5 if vp.openable else 0.0)
+            cand = Candidate(vp, self._prior(vp, memory, obj), travel + actions)
+            if best is None or cand.prior / cand.cost > best.prior / best.cost + 1e-12:
+                best = cand
+        return best
+
+    # ------------------------------------------------------------------ primitives
+
+    def _count(self, name: str, steps: int) -> None:
+        self.steps += steps
+        self.primitives.append(name)
+
+    def _navigate(self, goal: tuple[float, float, float]) -> bool:
+        """Drive to a pose along an A* path on the live occupancy grid; replan once if blocked."""
+        for attempt in range(2):
+            spec, occupied = self.x.occupancy()
+            free = traversable(occupied, spec.resolution, self.layout.clearance - 0.05)
+            try:
+                path = plan_path(spec, free, self.x.base_pose(), goal)
+            except NoPath as exc:
+                log.warning("no path to %s: %s", goal, exc)
+                return False
+            m = self.x.navigate(path)
+            self.path += m.distance
+            self.t_end = max(self.t_end, m.end_time)
+            self._count(f"navigate({goal[0]:.2f},{goal[1]:.2f})", navigation_steps(m.distance, m.turned))
+            if m.success:
+                return True
+            log.warning("navigation attempt %d failed: %s", attempt + 1, m.message)
+        return False
+
+    def _arm(self, primitive: str, container: str = "") -> bool:
+        m = self.x.arm(primitive, container)
+        self.t_end = max(self.t_end, m.end_time)
+        self._count(f"{primitive}({container})" if container else primitive, 1)
+        if not m.success:
+            log.warning("%s %s failed: %s", primitive, container, m.message)
+        return m.success
+
+    def _visit(self, vp: Viewpoint) -> None:
+        """Go and look: drive there, open the door if it has one, look, close it."""
+        opened = False
+        if vp.openable and vp.container and self._navigate(self.x.approach_pose(vp.container)):
+            opened = self._arm("open", vp.container)
+        if not self._navigate(vp.pose):
+            return
+        self._arm(f"scan_{vp.scan}")
+        self._arm("home")
+        if opened and self.settings.close_doors and self._navigate(self.x.approach_pose(vp.container)):
+            self._arm("close", vp.container)

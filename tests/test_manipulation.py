@@ -1,0 +1,248 @@
+"""Tests of the arm primitives: IK, camera scan configurations and opening and closing doors in DART."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from services.manipulation.ik import ArmIK, look_rotation, rotation_angle
+from services.manipulation.primitives import (
+    MAX_JUMP,
+    SCAN_ANGLES,
+    DoorPlan,
+    Trajectory,
+    Unreachable,
+    base_clear,
+    door_approach_pose,
+    door_open_plan,
+    scan_configuration,
+    scan_direction,
+)
+from services.sim_bridge.arrangement import sample_arrangement
+from services.sim_bridge.core import JobResult, SimCore
+from services.sim_bridge.robot import (
+    ARM_HOME,
+    ARM_JOINTS,
+    CAMERA_OPTICAL_FRAME,
+    EE_LINK,
+    T_CAMERA_OPTICAL,
+    RobotParams,
+    T_base_arm,
+    T_link6_camera,
+    T_tool,
+    T_world_base,
+    dh_forward,
+)
+from services.sim_bridge.scene import Scene, load_scene
+from services.sim_bridge.settings import SimBridgeSettings
+
+PARAMS = RobotParams()
+TARGET = 1.0  # rad of door opening asked for
+R_FORWARD = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # tool along +x, camera upright
+
+
+@pytest.fixture(scope="module")
+def settings() -> SimBridgeSettings:
+    """Default settings of the bridge."""
+    return SimBridgeSettings()
+
+
+@pytest.fixture(scope="module")
+def scene(settings: SimBridgeSettings) -> Scene:
+    """The default scene."""
+    return load_scene(settings.scene_file)
+
+
+@pytest.fixture
+def core(settings: SimBridgeSettings, scene: Scene) -> SimCore:
+    """A fresh core: robot at the dock, doors closed, time 0."""
+    return SimCore(settings, scene, sample_arrangement(scene, 0))
+
+
+@pytest.fixture(scope="module")
+def ik() -> ArmIK:
+    """An IK model of the packaged robot."""
+    return ArmIK()
+
+
+def camera_in_arm(q: np.ndarray) -> np.ndarray:
+    """Optical camera frame in arm_base_link from the DH table."""
+    return dh_forward(q, PARAMS) @ np.linalg.inv(T_tool(PARAMS)) @ T_link6_camera(PARAMS) @ T_CAMERA_OPTICAL
+
+
+# ---------------------------------------------------------------------------------------------- IK
+
+
+def test_ik_reaches_targets_and_respects_limits(ik: ArmIK) -> None:
+    base = (1.0, 2.0, 0.7)
+    T_base = T_world_base(*base)
+    lower, upper = np.array(PARAMS.arm_lower), np.array(PARAMS.arm_upper)
+    for x, y, z in [(0.6, 0.0, 0.3), (0.7, 0.2, 0.9), (0.65, -0.1, 1.5)]:
+        target = T_base @ np.eye(4)
+        target[:3, :3] = T_base[:3, :3] @ R_FORWARD
+        target[:3, 3] = (T_base @ np.array([x, y, z, 1.0]))[:3]
+        res = ik.solve(target, base)
+        assert res.success, (x, y, z, res)
+        assert res.position_error < 1e-3 and res.orientation_error < 1e-2
+        assert np.all(res.q >= lower - 1e-9) and np.all(res.q <= upper + 1e-9)
+        T_dh = T_base @ T_base_arm(PARAMS) @ dh_forward(res.q, PARAMS)
+        assert np.linalg.norm(T_dh[:3, 3] - target[:3, 3]) < 1e-3
+        assert rotation_angle(T_dh[:3, :3], target[:3, :3]) < 1e-2
+
+
+def test_ik_reports_unreachable_targets(ik: ArmIK) -> None:
+    base = (1.0, 2.0, 0.0)
+    far = np.eye(4)
+    far[:3, :3] = R_FORWARD
+    far[:3, 3] = (3.0, 2.0, 1.0)  # 2 m ahead
+    res = ik.solve(far, base)
+    assert not res.success
+    assert res.position_error > 0.5
+    behind_floor = far.copy()
+    behind_floor[:3, 3] = (0.2, 2.0, -0.5)  # under the floor, behind the base
+    assert not ik.solve(behind_floor, base).success
+
+
+def test_camera_pose_ik_aims_the_camera(ik: ArmIK) -> None:
+    base = (0.5, 0.5, -0.4)
+    position = (T_world_base(*base) @ np.array([0.75, 0.1, 1.0, 1.0]))[:3]
+    direction = np.array([0.3, -0.8, -0.5])
+    res = ik.camera_pose_ik(position, direction, base)
+    assert res.success, res
+    T = ik.forward(res.q, base, CAMERA_OPTICAL_FRAME)
+    np.testing.assert_allclose(T[:3, 3], position, atol=1e-3)
+    np.testing.assert_allclose(T[:3, 2], direction / np.linalg.norm(direction), atol=1e-2)
+    assert abs(T[2, 0]) < 1e-2  # image x stays horizontal: upright
+    np.testing.assert_allclose(look_rotation(np.array([1.0, 0, 0]))[:, 0], [0, -1, 0], atol=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------- scanning
+
+
+@pytest.mark.parametrize("direction", list(SCAN_ANGLES))
+def test_scan_configuration_camera_directions(direction: str) -> None:
+    q = scan_configuration(direction)  # type: ignore[arg-type]
+    assert q.shape == (6,)
+    T = camera_in_arm(q)
+    axis = T[:3, 2]
+    np.testing.assert_allclose(axis, scan_direction(direction), atol=1e-2)  # type: ignore[arg-type]
+    yaw, pitch = math.atan2(axis[1], axis[0]), math.asin(np.clip(axis[2], -1, 1))
+    expected = {"forward": (0, 0), "up": (0, 35), "down": (0, -45), "left": (60, 0), "right": (-60, 0)}[direction]
+    assert math.degrees(yaw) == pytest.approx(expected[0], abs=1.0)
+    assert math.degrees(pitch) == pytest.approx(expected[1], abs=1.0)
+    assert abs(T[2, 0]) < 1e-2  # upright image
+    assert float(np.max(np.abs(q - np.array(ARM_HOME)))) < math.pi  # a short move from home
+    if direction == "forward":
+        np.testing.assert_allclose(q, ARM_HOME)
+
+
+def test_scan_configuration_rejects_unknown() -> None:
+    with pytest.raises(ValueError, match="unknown scan direction"):
+        scan_configuration("behind")  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------------------------------------- doors in DART
+
+
+def run_job(core: SimCore, start: Callable[[Callable[[JobResult], None]], None], max_seconds: float) -> JobResult:
+    """Start a core command and step until it reports."""
+    results: list[JobResult] = []
+    start(results.append)
+    for _ in range(round(max_seconds / core.dt)):
+        core.step()
+        if results:
+            return results[0]
+    raise AssertionError(f"no result after {max_seconds} s of sim time")
+
+
+def follow(core: SimCore, traj: Trajectory) -> None:
+    """Execute one arm trajectory to its end."""
+    res = run_job(core, lambda done: core.follow_trajectory(traj.names, traj.times, traj.positions, 0.01, done),
+                  traj.duration + 5.0)
+    assert res.success, res.message
+
+
+def grip(core: SimCore, opening: float) -> None:
+    """Move the fingers to an opening."""
+    run_job(core, lambda done: core.move_gripper(opening, done), 5.0)
+
+
+def execute(core: SimCore, plan: DoorPlan) -> float:
+    """Run a door plan through the core; returns the door angle at the release."""
+    grip(core, plan.open_opening)
+    follow(core, plan.pre_grasp)
+    follow(core, plan.grasp)
+    grip(core, plan.grasp_opening)
+    held = core.grasp_door(plan.container)
+    assert held.success, held.message
+    follow(core, plan.arc)
+    released = core.release_door()
+    assert released.success, released.message
+    grip(core, plan.open_opening)
+    follow(core, plan.retreat)
+    return float(released.values["door_angle"])
+
+
+def check_plan(plan: DoorPlan, q_start: np.ndarray) -> None:
+    """Trajectories name the arm joints, run forward in time and never jump."""
+    prev = q_start
+    for _, traj in plan.trajectories():
+        assert traj.names == list(ARM_JOINTS)
+        assert traj.positions.shape == (len(traj.times), 6)
+        assert np.all(np.diff(traj.times) > 0) and traj.times[0] > 0
+        steps = np.abs(np.diff(np.vstack([prev, traj.positions]), axis=0))
+        assert float(steps.max()) <= MAX_JUMP + 1e-9
+        prev = traj.end
+    np.testing.assert_allclose(plan.retreat.end, ARM_HOME, atol=1e-9)
+
+
+@pytest.mark.parametrize("container", ["fridge", "microwave", "cabinet_0"])
+def test_open_and_close_door(core: SimCore, scene: Scene, container: str) -> None:
+    sim = core.sim
+    assert container in sim.hinges
+    hinge = sim.hinges[container]
+    target = min(TARGET, hinge.max_angle)
+    try:
+        pose = door_approach_pose(hinge, target, scene=scene)
+    except Unreachable as e:
+        assert container not in ("fridge", "microwave"), str(e)
+        assert container in str(e) and "rad" in str(e)
+        return
+    assert base_clear(pose, hinge, target, scene)
+    sim.robot.set_base_pose(*pose)
+    q0 = sim.robot.arm_positions()
+    plan = door_open_plan(hinge, pose, q0, target, scene=scene)
+    check_plan(plan, q0)
+    assert plan.arc_angles[0] == 0.0 and plan.arc_angles[-1] == pytest.approx(target)
+
+    released = execute(core, plan)
+    assert released >= 0.8 * target
+    after = sim.door_angles()[container]
+    assert after == pytest.approx(released, abs=0.05)  # it stays open after the release and the retreat
+    np.testing.assert_allclose(sim.robot.arm_positions(), ARM_HOME, atol=0.01)
+    assert sim.robot.base_pose() == pytest.approx(pose, abs=1e-3)
+    assert all(a < 1e-3 for n, a in sim.door_angles().items() if n != container)
+
+    q1 = sim.robot.arm_positions()
+    closing = door_open_plan(hinge, pose, q1, target, close=True, current_angle=after, scene=scene)
+    check_plan(closing, q1)
+    assert closing.arc_angles[0] == pytest.approx(after) and closing.arc_angles[-1] == 0.0
+    execute(core, closing)
+    assert sim.door_angles()[container] < 0.1
+
+
+def test_unreachable_door_is_reported(scene: Scene) -> None:
+    core_hinges = {c.name for c in scene.containers}
+    assert {"fridge", "microwave"} <= core_hinges
+    from services.sim_bridge.scene import door_hinge
+
+    hinge = door_hinge(scene.container("fridge"))
+    far = (1.0, 3.0, 0.0)  # across the room
+    with pytest.raises(Unreachable, match=r"fridge: .*out of reach"):
+        door_open_plan(hinge, far, np.array(ARM_HOME), TARGET)
+    with pytest.raises(Unreachable, match=r"fridge: door reaches only [0-9.]+ rad of 1\.90 rad"):
+        door_open_plan(hinge, door_approach_pose(hinge, TARGET, scene=scene), np.array(ARM_HOME), 1.9,
+                       scene=scene)
