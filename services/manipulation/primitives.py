@@ -60,7 +60,8 @@ DOOR_SPEED = 0.3  # rad/s of door angle while pulling or pushing
 JOINT_SPEED = 0.4  # fraction of each joint's velocity limit in free motion
 MIN_SEGMENT = 0.1  # s between trajectory points at least
 GRASP_TILTS = tuple(math.radians(a) for a in (0.0, -25.0, 25.0))  # tool yaw off the normal
-ARM_CLEARANCE = 0.015  # m between the arm's link cylinders and the door leaf or furniture
+ARM_CLEARANCE = 0.015  # m between the arm's link cylinders and the door leaf or furniture, holding the door
+FREE_CLEARANCE = 0.03  # m, the same off the handle, where the arm moves faster and lags its setpoints more
 BASE_CLEARANCE = 0.05  # m between the base footprint and the door's sweep or furniture
 APPROACH_FRONT = np.arange(0.45, 1.26, 0.1)  # m from the container's front to the base center
 APPROACH_SIDE = np.arange(-0.9, 0.91, 0.1)  # m sideways toward the handle side
@@ -259,11 +260,12 @@ def _near(boxes: Sequence[tuple[np.ndarray, Sequence[float]]], base_pose: BasePo
 
 
 def arm_clear(q: np.ndarray, base_pose: BasePose, hinge: DoorHinge, angle: float,
-              obstacles: Sequence[tuple[np.ndarray, Sequence[float]]] = (), opening: float = GRASP_OPENING) -> bool:
+              obstacles: Sequence[tuple[np.ndarray, Sequence[float]]] = (), opening: float = GRASP_OPENING,
+              clearance: float = ARM_CLEARANCE) -> bool:
     """Whether the arm at q (fingers at an opening) stays clear of the door leaf at `angle` and the obstacles."""
     pts, radii = arm_samples(q, base_pose, opening)
     boxes = [(leaf_pose(hinge, angle), hinge.leaf_size), *obstacles]
-    return all(np.all(box_distance(pts, T, size) > radii + ARM_CLEARANCE) for T, size in boxes)
+    return all(np.all(box_distance(pts, T, size) > radii + clearance) for T, size in boxes)
 
 
 def base_clear(base_pose: BasePose, hinge: DoorHinge, max_angle: float, scene: Scene | None = None,
@@ -419,11 +421,11 @@ def _retreat(hinge: DoorHinge, base_pose: BasePose, q_held: np.ndarray, angle: f
         except Unreachable as e:
             problems.append(str(e))
             continue
-        if not all(arm_clear(q, base_pose, hinge, angle, obstacles, OPEN_OPENING) for q in back_q):
+        if not all(arm_clear(q, base_pose, hinge, angle, obstacles, OPEN_OPENING, FREE_CLEARANCE) for q in back_q):
             problems.append(f"{hinge.container}: the arm would hit the door backing off the handle at {angle:.2f} rad")
             continue
         for home in _home_paths(back_q[-1]):
-            if all(arm_clear(q, base_pose, hinge, angle, obstacles, OPEN_OPENING) for q in home):
+            if all(arm_clear(q, base_pose, hinge, angle, obstacles, OPEN_OPENING, FREE_CLEARANCE) for q in home):
                 return back_q, home
         problems.append(f"{hinge.container}: the arm would hit the door on its way back home at {angle:.2f} rad")
     raise Unreachable("; ".join(dict.fromkeys(problems)))

@@ -47,7 +47,7 @@ class Executor(Protocol):
     def arm(self, primitive: str, container: str = "") -> Motion: ...
     def observe(self) -> Observation: ...
     def memorial(self) -> np.ndarray | None: ...
-    def approach_pose(self, container: str) -> tuple[float, float, float]: ...
+    def approach_pose(self, container: str) -> tuple[float, float, float] | None: ...
 
 
 @dataclass
@@ -222,11 +222,14 @@ class EpisodeRunner:
     def _visit(self, vp: Viewpoint) -> None:
         """Go and look: drive there, open the door if it has one, look, close it."""
         opened = False
-        if vp.openable and vp.container and self._navigate(self.x.approach_pose(vp.container)):
+        approach = self.x.approach_pose(vp.container) if vp.openable and vp.container else None
+        if vp.openable and approach is None:
+            log.warning("the %s door cannot be opened from any base pose; looking from outside", vp.container)
+        if approach is not None and self._navigate(approach):
             opened = self._arm("open", vp.container)
         if not self._navigate(vp.pose):
             return
         self._arm(f"scan_{vp.scan}")
         self._arm("home")
-        if opened and self.settings.close_doors and self._navigate(self.x.approach_pose(vp.container)):
+        if opened and self.settings.close_doors and self._navigate(approach):
             self._arm("close", vp.container)

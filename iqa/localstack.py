@@ -1,0 +1,215 @@
+"""The fast evaluation path: the same service cores composed in one process, lockstep.
+
+Sim (DART), perception (the oracle), mapping (kiss-icp odometry, occupancy, semantic map) and
+manipulation run here exactly as in their nodes, without the bus; the planner drives them through
+the same `Executor` interface as over the bus. No algorithm exists twice.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from iqa.vocabulary import CLASS_NAMES
+from services.manipulation.primitives import Trajectory, Unreachable, door_approach_pose, door_open_plan
+from services.manipulation.sequence import ArmDriver, Step, run_door, run_scan
+from services.mapping.core import MappingCore, Scan, home_grids
+from services.mapping.memory import MemorialMap
+from services.mapping.settings import MappingSettings
+from services.perception.oracle import oracle_detections
+from services.planner.episode import Motion
+from services.planner.evidence import Observation
+from services.planner.layout import HomeLayout
+from services.sim_bridge.arrangement import Arrangement
+from services.sim_bridge.core import LASERS, JobResult, Readings, SimCore
+from services.sim_bridge.geometry import pose_xyz_yaw
+from services.sim_bridge.robot import BASE_LINK
+from services.sim_bridge.scene import Scene
+from services.sim_bridge.sensors import intrinsics, laser_angles
+from services.sim_bridge.settings import SimBridgeSettings
+
+DOOR_OPEN_ANGLE = 1.1  # rad a door is opened to before looking inside
+SETTLE_SECONDS = 0.3  # sim time run at the start of a task so that the first scans and frames exist
+
+
+class LocalStack:
+    """Sim, perception, mapping and manipulation cores in one process; implements the planner's Executor."""
+
+    def __init__(self, scene: Scene, sim_settings: SimBridgeSettings | None = None,
+                 mapping_settings: MappingSettings | None = None) -> None:
+        self.scene = scene
+        self.sim = SimCore(sim_settings or SimBridgeSettings(mode="lockstep"), scene, None)
+        self.mapping_settings = mapping_settings or MappingSettings()
+        robot = self.sim.sim.robot
+        T_base_inv = np.linalg.inv(robot.frame_pose(BASE_LINK))
+        mounts = {link: T_base_inv @ robot.frame_pose(link) for link in LASERS.values()}
+        sem_spec, occ_spec = home_grids(self.mapping_settings, scene.room.size_x, scene.room.size_y)
+        self.dock = pose_xyz_yaw(scene.dock.x, scene.dock.y, 0.0, scene.dock.yaw)
+        self.mapping = MappingCore(self.mapping_settings, sem_spec, occ_spec, mounts, self.dock)
+        self.layout = HomeLayout(scene)
+        self.K = intrinsics(self.sim.camera_spec)
+        self.angles = laser_angles(self.sim.laser_spec)
+        self.memory: MemorialMap | None = None
+        self.doors: dict[str, float] = {}
+        self._approach: dict[str, tuple[float, float, float] | None] = {}
+        self.unreachable: dict[str, str] = {}
+
+    # ------------------------------------------------------------------ tasks
+
+    def load(self, arrangement: Arrangement | None) -> None:
+        """Reset the world with an arrangement: robot at the dock, doors closed, time 0."""
+        self.sim.reset(self.scene, arrangement)
+        self.doors.clear()
+
+    def use_memory(self, memory: MemorialMap | None) -> None:
+        """The home's memory the next tasks start from (None: no memory)."""
+        self.memory = memory
+
+    def begin(self, task_id: str) -> float:
+        """Fresh odometry and live maps at the dock, then a short settle so the first sensor data exists."""
+        thesis = self.mapping_settings.memory.mode == "thesis"
+        initial = self.memorial() if thesis else None
+        self.mapping.begin_task(self.dock, initial)
+        t0 = self.sim.time
+        self._run_until(lambda: self.sim.time >= t0 + SETTLE_SECONDS)
+        return t0
+
+    def finish(self) -> tuple[np.ndarray, np.ndarray]:
+        """The task's semantic map and coverage, folded into the memory if there is one."""
+        probs, coverage = self.mapping.semantic.snapshot()
+        if self.memory is not None:
+            self.memory.add(probs, coverage)
+        return probs, coverage
+
+    # ------------------------------------------------------------------ stepping
+
+    def _feed(self, r: Readings) -> None:
+        """What the nodes do with each reading: odometry and occupancy from scans, detections into the map."""
+        if r.scans is not None:
+            scans = {LASERS[topic]: Scan(ranges, self.angles, self.sim.laser_spec.range_max)
+                     for topic, ranges in r.scans.items()}
+            self.mapping.add_scans(r.time, scans)
+        if r.camera is not None:
+            T_map_base = self.mapping.pose_at(r.time)
+            if T_map_base is None:
+                return
+            robot = self.sim.sim.robot
+            T_base_opt = np.linalg.inv(robot.frame_pose(BASE_LINK)) @ r.camera_pose
+            T_map_opt = T_map_base @ T_base_opt
+            dets = oracle_detections(r.camera.labels, r.camera.depth, self.K, T_map_opt)
+            self.mapping.add_frame(r.time, dets, T_map_opt, r.camera.depth, self.K)
+
+    def _run_until(self, done: Callable[[], bool], limit: float = 600.0) -> None:
+        t_end = self.sim.time + limit
+        while not done() and self.sim.time < t_end:
+            self._feed(self.sim.step())
+
+    def _command(self, start: Callable[[Callable[[JobResult], None]], None]) -> JobResult:
+        """Start a controller command and step the world until it reports."""
+        out: list[JobResult] = []
+        start(out.append)
+        self._run_until(lambda: bool(out))
+        return out[0] if out else JobResult(False, "timed out", self.sim.time)
+
+    # ------------------------------------------------------------------ the planner's Executor
+
+    def base_pose(self) -> tuple[float, float, float]:
+        """The base pose the robot believes (odometry)."""
+        est = self.mapping.estimate
+        if est is None:
+            return self.scene.dock.x, self.scene.dock.y, self.scene.dock.yaw
+        return est.pose2d
+
+    def occupancy(self) -> tuple[object, np.ndarray]:
+        """The live occupancy grid: spec and occupied cells."""
+        occ = self.mapping.occupancy
+        return occ.spec, occ.occupied(self.mapping_settings.occupancy.occupied_threshold)
+
+    def navigate(self, waypoints: list[tuple[float, float, float]]) -> Motion:
+        """Follow a path with the base controller."""
+        r = self._command(lambda done: self.sim.follow_path(np.array(waypoints), 0.5, 1.5, done))
+        return Motion(r.success, r.message, r.end_time, r.values.get("distance", 0.0), r.values.get("turned", 0.0))
+
+    def arm(self, primitive: str, container: str = "") -> Motion:
+        """Scan, home, open or close, through the manipulation sequences."""
+        driver = _SimDriver(self)
+        if primitive in ("open", "close"):
+            res = self._door(driver, primitive, container)
+        else:
+            res = run_scan(driver, primitive.removeprefix("scan_"))
+        return Motion(res.success, res.message, res.end_time)
+
+    def _door(self, driver: ArmDriver, primitive: str, container: str):
+        from services.manipulation.sequence import PrimitiveResult
+
+        hinge = self.sim.sim.hinges[container]
+        x, y, yaw = self.base_pose()
+        try:
+            plan = door_open_plan(hinge, (x, y, yaw), self.sim.sim.robot.arm_positions(), DOOR_OPEN_ANGLE,
+                                  close=primitive == "close", current_angle=self.doors.get(container),
+                                  scene=self.scene)
+        except Unreachable as exc:
+            return PrimitiveResult(False, str(exc), self.sim.time)
+        res = run_door(driver, plan)
+        if res.success:
+            self.doors[container] = plan.target_angle if primitive == "open" else 0.0
+        return res
+
+    def observe(self) -> Observation:
+        """This task's evidence."""
+        sem = self.mapping.semantic
+        return Observation(sem.spec, sem.coverage.copy(), sem.probs, tuple(sem.tracks(confirmed=False)),
+                           sem.settings)
+
+    def memorial(self) -> np.ndarray | None:
+        """The memorial map the task starts from (None without memory, with λ = 1, or before any task)."""
+        m = self.memory
+        if m is None or m.n == 0 or m.lam >= 1.0:
+            return None
+        return m.value()
+
+    def approach_pose(self, container: str) -> tuple[float, float, float] | None:
+        """Where the base stands to open a container's door (None: no pose opens it)."""
+        if container not in self._approach:
+            try:
+                self._approach[container] = door_approach_pose(self.sim.sim.hinges[container], DOOR_OPEN_ANGLE,
+                                                               self.scene, free=self.layout.is_free)
+            except Unreachable as exc:
+                self._approach[container] = None
+                self.unreachable[container] = str(exc)
+        return self._approach[container]
+
+
+class _SimDriver:
+    """The manipulation driver on the in-process sim core."""
+
+    def __init__(self, stack: LocalStack) -> None:
+        self.s = stack
+
+    def _step(self, r: JobResult) -> Step:
+        return Step(r.success, r.message, r.end_time)
+
+    def trajectory(self, traj: Trajectory) -> Step:
+        return self._step(self.s._command(
+            lambda done: self.s.sim.follow_trajectory(traj.names, traj.times, traj.positions, 0.02, done)))
+
+    def gripper(self, opening: float) -> Step:
+        return self._step(self.s._command(lambda done: self.s.sim.move_gripper(opening, done)))
+
+    def grasp(self, container: str) -> Step:
+        return self._step(self.s.sim.grasp_door(container))
+
+    def release(self) -> Step:
+        return self._step(self.s.sim.release_door())
+
+
+def class_names() -> tuple[str, ...]:
+    """The vocabulary (for reports)."""
+    return CLASS_NAMES
+
+
+def yaw_error(a: float, b: float) -> float:
+    """Absolute angle difference."""
+    return abs((a - b + math.pi) % (2 * math.pi) - math.pi)
