@@ -121,7 +121,7 @@ class Timings:
 def main() -> None:
     """Measure and print."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--map-rate", type=float, default=None, help="mapping's max map rate (Hz; default: its setting)")
+    parser.add_argument("--map-rate", type=float, default=None, help="max map rate (Hz)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     endpoint = free_endpoint()

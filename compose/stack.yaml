@@ -30,7 +30,14 @@ processes:
     module: services.planner
     priority: 40
     publishes: [status]
+    subscribes: [odom, tf, clock]
+    serves: [qa/ask]
+    calls: [mapping/begin_task, mapping/finish_task, mapping/wait_integrated, map/get, sim/step,
+            base/follow_path, manipulation/primitive]
   manipulation:
     module: services.manipulation
     priority: 40
     publishes: [status]
+    subscribes: [odom, tf, joint_states]
+    serves: [manipulation/primitive]
+    calls: [arm/follow_joint_trajectory, gripper/command, gripper/door_grasp]

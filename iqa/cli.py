@@ -202,6 +202,36 @@ def parse(
         typer.echo(f"type {q.type}, object {q.object}" + (f", container {q.container}" if q.container else ""))
 
 
+@app.command()
+def ask(
+    question: Annotated[str, typer.Argument(help='e.g. "Is there an apple in the room?"')],
+    endpoint: EndpointOpt = DEFAULT_ENDPOINT,
+    robot: RobotOpt = "robot0",
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+    timeout: Annotated[float, typer.Option(help="seconds to wait for the answer")] = 900.0,
+) -> None:
+    """Ask the robot a question: it explores, answers, and remembers."""
+    from iqa.bus import Bus, BusError
+    from schemas import registry
+    from schemas.types import new
+
+    with Bus(bus_settings(endpoint, robot), "iqa-ask") as bus:
+        try:
+            r = bus.call("qa/ask", new(f"{registry.ASK_QUESTION}_Request", question=question, task_id=""), timeout)
+        except BusError as exc:
+            fail(str(exc))
+    if not r.success:
+        fail(r.message, code=2)
+    record = {"question": question, "type": r.type, "object": r.object, "container": r.container or None,
+              "answer": r.answer, "steps": r.steps, "path_length": round(r.path_length, 3),
+              "sim_time": round(r.sim_time, 3), "early_stop": r.early_stop, "visited": list(r.visited)}
+    if as_json:
+        typer.echo(json.dumps(record))
+        return
+    typer.echo(f"{r.answer}  ({r.steps} steps, {r.path_length:.2f} m, {r.sim_time:.1f} s sim, "
+               f"early stop {'yes' if r.early_stop else 'no'}; looked at {', '.join(r.visited) or 'nothing'})")
+
+
 maps_app = typer.Typer(help="Maps: watch updates from the bus, picture the memorial map.", no_args_is_help=True)
 app.add_typer(maps_app, name="maps")
 

@@ -13,8 +13,8 @@ from collections.abc import Callable
 import numpy as np
 
 from iqa.vocabulary import CLASS_NAMES
-from services.manipulation.primitives import Trajectory, Unreachable, door_approach_pose, door_open_plan
-from services.manipulation.sequence import ArmDriver, Step, run_door, run_scan
+from services.manipulation.primitives import Trajectory
+from services.manipulation.sequence import DOOR_OPEN_ANGLE, Step, door_primitive, run_scan
 from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.memory import MemorialMap
 from services.mapping.settings import MappingSettings
@@ -30,7 +30,6 @@ from services.sim_bridge.scene import Scene
 from services.sim_bridge.sensors import intrinsics, laser_angles
 from services.sim_bridge.settings import SimBridgeSettings
 
-DOOR_OPEN_ANGLE = 1.1  # rad a door is opened to before looking inside
 SETTLE_SECONDS = 0.3  # sim time run at the start of a task so that the first scans and frames exist
 
 
@@ -53,8 +52,6 @@ class LocalStack:
         self.angles = laser_angles(self.sim.laser_spec)
         self.memory: MemorialMap | None = None
         self.doors: dict[str, float] = {}
-        self._approach: dict[str, tuple[float, float, float] | None] = {}
-        self.unreachable: dict[str, str] = {}
 
     # ------------------------------------------------------------------ tasks
 
@@ -136,26 +133,11 @@ class LocalStack:
         """Scan, home, open or close, through the manipulation sequences."""
         driver = _SimDriver(self)
         if primitive in ("open", "close"):
-            res = self._door(driver, primitive, container)
+            res = door_primitive(driver, self.scene, container, primitive == "close", self.base_pose(),
+                                 self.sim.sim.robot.arm_positions(), self.doors, self.sim.time)
         else:
             res = run_scan(driver, primitive.removeprefix("scan_"))
         return Motion(res.success, res.message, res.end_time)
-
-    def _door(self, driver: ArmDriver, primitive: str, container: str):
-        from services.manipulation.sequence import PrimitiveResult
-
-        hinge = self.sim.sim.hinges[container]
-        x, y, yaw = self.base_pose()
-        try:
-            plan = door_open_plan(hinge, (x, y, yaw), self.sim.sim.robot.arm_positions(), DOOR_OPEN_ANGLE,
-                                  close=primitive == "close", current_angle=self.doors.get(container),
-                                  scene=self.scene)
-        except Unreachable as exc:
-            return PrimitiveResult(False, str(exc), self.sim.time)
-        res = run_door(driver, plan)
-        if res.success:
-            self.doors[container] = plan.target_angle if primitive == "open" else 0.0
-        return res
 
     def observe(self) -> Observation:
         """This task's evidence."""
@@ -172,14 +154,7 @@ class LocalStack:
 
     def approach_pose(self, container: str) -> tuple[float, float, float] | None:
         """Where the base stands to open a container's door (None: no pose opens it)."""
-        if container not in self._approach:
-            try:
-                self._approach[container] = door_approach_pose(self.sim.sim.hinges[container], DOOR_OPEN_ANGLE,
-                                                               self.scene, free=self.layout.is_free)
-            except Unreachable as exc:
-                self._approach[container] = None
-                self.unreachable[container] = str(exc)
-        return self._approach[container]
+        return self.layout.approach_pose(container, DOOR_OPEN_ANGLE)
 
 
 class _SimDriver:

@@ -63,14 +63,3 @@ def run_node(process: str, settings: ServiceSettings, setup: Setup) -> None:
         bus.close()
     # zenoh's threads can keep a finished interpreter alive; leave at once.
     os._exit(0)
-
-
-def idle_setup(role: str) -> Setup:
-    """Setup for a service whose job is not built yet: it holds its token and says so, nothing else."""
-
-    def setup(bus: Bus, stop: threading.Event) -> None:
-        detail = f"{role}: no job yet; holding the liveliness token, publishing no outputs"
-        log.warning(detail)
-        publish_state(bus, "idle", detail)
-
-    return setup

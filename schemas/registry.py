@@ -97,6 +97,7 @@ BEGIN_TASK = "iqa_msgs/srv/BeginTask"
 FINISH_TASK = "iqa_msgs/srv/FinishTask"
 WAIT_INTEGRATED = "iqa_msgs/srv/WaitIntegrated"
 ARM_PRIMITIVE = "iqa_msgs/srv/ArmPrimitive"
+ASK_QUESTION = "iqa_msgs/srv/AskQuestion"
 
 TOPICS: dict[str, Topic] = {
     t.name: t
@@ -135,6 +136,7 @@ SERVICES: dict[str, Service] = {
         Service("map/get", GET_MAP, "the latest occupancy, semantic or memorial map"),
         Service("mapping/begin_task", BEGIN_TASK, "start a task at the dock: fresh odometry and live maps"),
         Service("mapping/finish_task", FINISH_TASK, "store the task's semantic map in the home's memory"),
+        Service("qa/ask", ASK_QUESTION, "answer a question about the room (one episode)"),
         Service("manipulation/primitive", ARM_PRIMITIVE, "scan poses, home, open or close a container door"),
         Service("mapping/wait_integrated", WAIT_INTEGRATED, "sim-time barrier: everything up to a stamp is mapped"),
     )

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 
 import numpy as np
 import pytest
 
-from services.manipulation.ik import ArmIK, look_rotation, rotation_angle
+from services.manipulation.ik import ArmIK, BasePose, look_rotation, rotation_angle
 from services.manipulation.primitives import (
     MAX_JUMP,
     SCAN_ANGLES,
@@ -27,7 +28,6 @@ from services.sim_bridge.robot import (
     ARM_HOME,
     ARM_JOINTS,
     CAMERA_OPTICAL_FRAME,
-    EE_LINK,
     T_CAMERA_OPTICAL,
     RobotParams,
     T_base_arm,
@@ -36,11 +36,11 @@ from services.sim_bridge.robot import (
     T_world_base,
     dh_forward,
 )
-from services.sim_bridge.scene import Scene, load_scene
+from services.sim_bridge.scene import Scene, door_hinge, load_scene
 from services.sim_bridge.settings import SimBridgeSettings
 
 PARAMS = RobotParams()
-TARGET = 1.0  # rad of door opening asked for
+TARGET = 0.9  # rad of door opening asked for (the approach pose leaves 0.1 rad to spare)
 R_FORWARD = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # tool along +x, camera upright
 
 
@@ -60,6 +60,18 @@ def scene(settings: SimBridgeSettings) -> Scene:
 def core(settings: SimBridgeSettings, scene: Scene) -> SimCore:
     """A fresh core: robot at the dock, doors closed, time 0."""
     return SimCore(settings, scene, sample_arrangement(scene, 0))
+
+
+@pytest.fixture(scope="module")
+def approach(scene: Scene) -> dict[str, BasePose | str]:
+    """Approach pose of each container's door (or the Unreachable message), found once."""
+    out: dict[str, BasePose | str] = {}
+    for c in scene.containers:
+        try:
+            out[c.name] = door_approach_pose(door_hinge(c), min(TARGET, c.door.max_angle), scene=scene)
+        except Unreachable as e:
+            out[c.name] = str(e)
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -200,16 +212,17 @@ def check_plan(plan: DoorPlan, q_start: np.ndarray) -> None:
 
 
 @pytest.mark.parametrize("container", ["fridge", "microwave", "cabinet_0"])
-def test_open_and_close_door(core: SimCore, scene: Scene, container: str) -> None:
+def test_open_and_close_door(core: SimCore, scene: Scene, approach: dict[str, BasePose | str],
+                             container: str) -> None:
     sim = core.sim
-    assert container in sim.hinges
+    assert set(approach) == set(sim.hinges)
     hinge = sim.hinges[container]
     target = min(TARGET, hinge.max_angle)
-    try:
-        pose = door_approach_pose(hinge, target, scene=scene)
-    except Unreachable as e:
-        assert container not in ("fridge", "microwave"), str(e)
-        assert container in str(e) and "rad" in str(e)
+    pose = approach[container]
+    if isinstance(pose, str):  # reported, not faked: which door, how far it would get and why not further
+        assert container not in ("fridge", "microwave"), pose
+        assert pose.startswith(f"{container}: no base pose in free space opens the door to {target:.2f} rad")
+        assert re.search(rf"best: {container}: door reaches only [0-9.]+ rad of [0-9.]+ rad from base pose", pose), pose
         return
     assert base_clear(pose, hinge, target, scene)
     sim.robot.set_base_pose(*pose)
@@ -227,22 +240,20 @@ def test_open_and_close_door(core: SimCore, scene: Scene, container: str) -> Non
     assert all(a < 1e-3 for n, a in sim.door_angles().items() if n != container)
 
     q1 = sim.robot.arm_positions()
-    closing = door_open_plan(hinge, pose, q1, target, close=True, current_angle=after, scene=scene)
+    closing = door_open_plan(hinge, pose, q1, target, close=True, current_angle=after, scene=scene,
+                             grasp=plan.T_handle_tool)
     check_plan(closing, q1)
     assert closing.arc_angles[0] == pytest.approx(after) and closing.arc_angles[-1] == 0.0
     execute(core, closing)
     assert sim.door_angles()[container] < 0.1
 
 
-def test_unreachable_door_is_reported(scene: Scene) -> None:
-    core_hinges = {c.name for c in scene.containers}
-    assert {"fridge", "microwave"} <= core_hinges
-    from services.sim_bridge.scene import door_hinge
-
+def test_unreachable_door_is_reported(scene: Scene, approach: dict[str, BasePose | str]) -> None:
     hinge = door_hinge(scene.container("fridge"))
     far = (1.0, 3.0, 0.0)  # across the room
-    with pytest.raises(Unreachable, match=r"fridge: .*out of reach"):
+    with pytest.raises(Unreachable, match=r"fridge: the handle at 0\.00 rad is out of reach from base pose"):
         door_open_plan(hinge, far, np.array(ARM_HOME), TARGET)
-    with pytest.raises(Unreachable, match=r"fridge: door reaches only [0-9.]+ rad of 1\.90 rad"):
-        door_open_plan(hinge, door_approach_pose(hinge, TARGET, scene=scene), np.array(ARM_HOME), 1.9,
-                       scene=scene)
+    pose = approach["fridge"]
+    assert not isinstance(pose, str)
+    with pytest.raises(Unreachable, match=r"fridge: door reaches only [0-9.]+ rad of 1\.90 rad from base pose"):
+        door_open_plan(hinge, pose, np.array(ARM_HOME), 1.9, scene=scene)

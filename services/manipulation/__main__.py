@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from iqa.node import idle_setup, run_node
+from iqa.node import run_node
 from iqa.settings import load_settings
+from services.manipulation.node import setup
 from services.manipulation.settings import ManipulationSettings
 
 
 def main() -> None:
-    """Run the manipulation node (arm primitives with placo IK)."""
-    run_node("manipulation", load_settings(ManipulationSettings), idle_setup("arm primitives with placo IK"))
+    """Run the manipulation node."""
+    settings = load_settings(ManipulationSettings)
+    run_node("manipulation", settings, setup(settings))
 
 
 if __name__ == "__main__":

@@ -46,7 +46,6 @@ GRASP_OPENING = 0.02  # m per finger closed around the 0.02 m handle bar
 MIN_WRIST_SIN = 0.1  # |sin q5|, off the wrist singularity (holding a door, the arm locks when crossing it)
 MIN_ELBOW_SIN = 0.2  # |sin q3|, off the stretched-arm singularity
 MAX_JUMP = 0.5  # rad between consecutive trajectory points
-PRE_GRASP_DISTANCE = 0.12  # m in front of the handle, along the door normal
 RETREAT_MOVES: tuple[tuple[tuple[str, float], ...], ...] = (  # ways off the released handle (m)
     (("back", 0.12),),
     (("back", 0.06), ("edge", 0.2)),
@@ -63,6 +62,7 @@ GRASP_TILTS = tuple(math.radians(a) for a in (0.0, -25.0, 25.0))  # tool yaw off
 ARM_CLEARANCE = 0.015  # m between the arm's link cylinders and the door leaf or furniture, holding the door
 FREE_CLEARANCE = 0.03  # m, the same off the handle, where the arm moves faster and lags its setpoints more
 BASE_CLEARANCE = 0.05  # m between the base footprint and the door's sweep or furniture
+APPROACH_MARGIN = 0.1  # rad of door opening a chosen approach pose can do beyond the target
 APPROACH_FRONT = np.arange(0.45, 1.26, 0.1)  # m from the container's front to the base center
 APPROACH_SIDE = np.arange(-0.9, 0.91, 0.1)  # m sideways toward the handle side
 APPROACH_YAW = tuple(math.radians(a) for a in range(-90, 91, 15))  # off facing the container
@@ -459,17 +459,17 @@ def _plan_from_seed(hinge: DoorHinge, base_pose: BasePose, q_start: np.ndarray, 
                     obstacles: Sequence[tuple[np.ndarray, Sequence[float]]]) -> DoorPlan:
     """A door plan for one grasp offset and one IK seed at the handle (Unreachable if any part fails)."""
     q_hold = _hold(hinge, base_pose, start, T_handle_tool, seed, obstacles)
+    steps = max(1, math.ceil(abs(target - start) / ARC_STEP - 1e-9))
+    angles = np.linspace(start, target, steps + 1)
+    arc_q = _arc(hinge, base_pose, q_hold, T_handle_tool, angles, obstacles)
+    q_end = arc_q[-1] if arc_q else q_hold
+    back_q, back_home = _retreat(hinge, base_pose, q_end, target, T_handle_tool, obstacles)
     # the approach is a way off the handle backwards: along the normal for a closed door
     off_q, out_home = _retreat(hinge, base_pose, q_hold, start, T_handle_tool, obstacles)
     home = np.array(ARM_HOME)
     to_home = joint_path(np.asarray(q_start, dtype=float), home) if np.any(np.abs(q_start - home) > 1e-6) else []
     pre_points = [*to_home, *out_home[::-1][1:], off_q[-1]]
     grasp_points = [*off_q[::-1][1:], q_hold]
-    steps = max(1, math.ceil(abs(target - start) / ARC_STEP - 1e-9))
-    angles = np.linspace(start, target, steps + 1)
-    arc_q = _arc(hinge, base_pose, q_hold, T_handle_tool, angles, obstacles)
-    q_end = arc_q[-1] if arc_q else q_hold
-    back_q, back_home = _retreat(hinge, base_pose, q_end, target, T_handle_tool, obstacles)
     arc_times = [abs(a1 - a0) / DOOR_SPEED for a0, a1 in zip(angles[:-1], angles[1:], strict=True)]
     pre_grasp = timed(pre_points, q_start)
     grasp = timed(grasp_points, pre_grasp.end, [0.3] * len(grasp_points))
@@ -495,9 +495,11 @@ def door_open_plan(
     close: bool = False,
     current_angle: float | None = None,
     scene: Scene | None = None,
+    grasp: np.ndarray | None = None,
 ) -> DoorPlan:
     """Plan to open a door from current_angle (default 0) to target_angle, or, with close, from the open
-    current_angle (default target_angle) back to 0; raises Unreachable naming the container and the angle reached."""
+    current_angle (default target_angle) back to 0; `grasp` (T_handle_tool) fixes the hand on the handle, e.g.
+    to close with an opening plan's grasp. Raises Unreachable naming the container and the angle reached."""
     target = float(np.clip(target_angle, 0.0, hinge.max_angle))
     if close:
         start, goal = (target if current_angle is None else float(current_angle)), 0.0
@@ -506,8 +508,8 @@ def door_open_plan(
     obstacles = _near(scene_boxes(scene), base_pose) if scene is not None else []
     q0 = np.asarray(q_start, dtype=float)
     failures: list[Unreachable] = []
-    for tilt in GRASP_TILTS:
-        T_handle_tool = grasp_offset(hinge, tilt)
+    offsets = [grasp_offset(hinge, tilt) for tilt in GRASP_TILTS] if grasp is None else [np.asarray(grasp)]
+    for T_handle_tool in offsets:
         for seed in _seeds(q0):
             try:
                 if start > 0.0:  # the same IK branch as opening from closed: trace the arc up to `start`
@@ -560,13 +562,36 @@ def _approach_candidates(hinge: DoorHinge, scene: Scene | None) -> Iterator[Base
 
 
 def _handle_in_reach(hinge: DoorHinge, base_pose: BasePose, target: float) -> bool:
-    """Quick necessary test: the tool point reaches the handle (any orientation) closed, half and fully open."""
+    """Quick test without collisions: some grasp follows a coarse arc to the target off the wrist singularity."""
     ik = arm_ik()
-    for a in (0.0, target / 2.0, target):
-        T = door_pose(hinge, a)[1]
-        if not ik.solve(T, base_pose, orientation_weight=0.0).success:
-            return False
-    return True
+    if not ik.solve(door_pose(hinge, 0.0)[1], base_pose, orientation_weight=0.0).success:
+        return False
+    for tilt in GRASP_TILTS:
+        T_handle_tool = grasp_offset(hinge, tilt)
+        for seed in ARM_SEEDS:
+            q: np.ndarray = np.array(seed)
+            for i, a in enumerate(np.linspace(0.0, target, max(2, math.ceil(target / 0.1)) + 1)):
+                res = ik.solve(tool_target(hinge, float(a), T_handle_tool), base_pose, seeds=[q])
+                if not res.success or singular(res.q) or (i > 0 and math.sin(res.q[4]) * math.sin(q[4]) <= 0.0):
+                    break
+                q = res.q
+            else:
+                return True
+    return False
+
+
+def _search_approach(hinge: DoorHinge, reach: float, scene: Scene | None, free: FreeFn | None,
+                     q0: np.ndarray, failures: list[Unreachable]) -> BasePose | None:
+    """First candidate base pose from which the door plan to `reach` succeeds (failures collected)."""
+    for pose in _approach_candidates(hinge, scene):
+        if not base_clear(pose, hinge, reach, scene, free) or not _handle_in_reach(hinge, pose, reach):
+            continue
+        try:
+            door_open_plan(hinge, pose, q0, reach, scene=scene)
+            return pose
+        except Unreachable as e:
+            failures.append(e)
+    return None
 
 
 def door_approach_pose(
@@ -575,19 +600,17 @@ def door_approach_pose(
     scene: Scene | None = None,
     free: FreeFn | None = None,
     q_start: np.ndarray | None = None,
+    margin: float = APPROACH_MARGIN,
 ) -> BasePose:
-    """Base pose in front of a container, clear of the door's sweep, from which the door plan succeeds."""
+    """Base pose in front of a container, clear of the door's sweep, from which the door plan succeeds up to
+    target_angle + margin (slack for closing a door left a little further open than asked)."""
     q0 = np.array(ARM_HOME) if q_start is None else np.asarray(q_start, dtype=float)
     target = float(np.clip(target_angle, 0.0, hinge.max_angle))
+    reach = float(min(target + margin, hinge.max_angle))
     failures: list[Unreachable] = []
-    for pose in _approach_candidates(hinge, scene):
-        if not base_clear(pose, hinge, target, scene, free) or not _handle_in_reach(hinge, pose, target):
-            continue
-        try:
-            door_open_plan(hinge, pose, q0, target, scene=scene)
-            return pose
-        except Unreachable as e:
-            failures.append(e)
-    best = _best_failure(failures) if failures else "no base pose clear of the door's sweep"
+    pose = _search_approach(hinge, reach, scene, free, q0, failures)
+    if pose is not None:
+        return pose
+    best = _best_failure(failures) if failures else "none within reach of the handle and clear of the door's sweep"
     raise Unreachable(f"{hinge.container}: no base pose in free space opens the door to {target:.2f} rad "
-                      f"({len(failures)} clear poses tried; best: {best})")
+                      f"(+{reach - target:.2f} rad to spare; {len(failures)} poses tried; best: {best})")

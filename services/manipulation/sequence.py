@@ -7,10 +7,12 @@ from typing import Protocol
 
 import numpy as np
 
-from services.manipulation.primitives import DoorPlan, Trajectory, scan_configuration
+from services.manipulation.primitives import DoorPlan, Trajectory, Unreachable, door_open_plan, scan_configuration
 from services.sim_bridge.robot import ARM_HOME, ARM_JOINTS
+from services.sim_bridge.scene import Scene, door_hinge
 
 SCAN_SECONDS = 1.5  # time of a move to a scan configuration
+DOOR_OPEN_ANGLE = 1.1  # rad a door is opened to before looking inside
 
 
 @dataclass(frozen=True)
@@ -77,3 +79,19 @@ def run_door(driver: ArmDriver, plan: DoorPlan) -> PrimitiveResult:
                 driver.release()
             return PrimitiveResult(False, f"{plan.container}: {name} failed: {s.message}", end)
     return PrimitiveResult(True, f"{plan.container} door moved to {plan.target_angle:.2f} rad", end)
+
+
+def door_primitive(driver: ArmDriver, scene: Scene, container: str, close: bool, base_pose: tuple[float, float, float],
+                   q_arm: np.ndarray, doors: dict[str, float], now: float) -> PrimitiveResult:
+    """Plan and run "open" or "close" for a container from the base pose the robot believes it has;
+    `doors` remembers the angle each door was left at."""
+    try:
+        hinge = door_hinge(scene.container(container))
+        plan = door_open_plan(hinge, base_pose, q_arm, DOOR_OPEN_ANGLE, close=close,
+                              current_angle=doors.get(container), scene=scene)
+    except (Unreachable, KeyError, ValueError) as exc:
+        return PrimitiveResult(False, str(exc), now)
+    result = run_door(driver, plan)
+    if result.success:
+        doors[container] = 0.0 if close else plan.target_angle
+    return result

@@ -11,15 +11,14 @@ import numpy as np
 
 from iqa.bus import Bus, ReceivedSample
 from iqa.node import publish_state
-from iqa.rosmsg import image_array, pose_matrix, to_seconds
-from iqa.tfbuffer import TfBuffer
+from iqa.posetrack import PoseTracker
+from iqa.rosmsg import image_array, to_seconds
 from services.perception.messages import detections_msg
 from services.perception.oracle import oracle_detections
 from services.perception.settings import PerceptionSettings
 from services.sim_bridge.robot import BASE_LINK, CAMERA_OPTICAL_FRAME
 
 log = logging.getLogger(__name__)
-EPS = 1e-6
 
 
 class PerceptionNode:
@@ -28,14 +27,13 @@ class PerceptionNode:
     def __init__(self, bus: Bus, settings: PerceptionSettings) -> None:
         self.bus, self.settings = bus, settings
         self.lock = threading.Lock()
-        self.tf = TfBuffer()
-        self.poses: list[tuple[float, np.ndarray]] = []  # (stamp, T_odom_base)
+        self.poses = PoseTracker()
         self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()
         self.camera_k: np.ndarray | None = None
         self.published = 0
         self.pub = bus.publisher("perception/detections")
-        bus.subscribe("tf_static", lambda s: self.tf.add_message(s.msg))
-        bus.subscribe("tf", lambda s: self.tf.add_message(s.msg))
+        bus.subscribe("tf_static", lambda s: self.poses.on_tf(s.msg))
+        bus.subscribe("tf", lambda s: self.poses.on_tf(s.msg))
         bus.subscribe("odom", self._on_odom)
         bus.subscribe("camera/camera_info", self._on_info)
         bus.subscribe("camera/labels/image_raw", lambda s: self._on_image(s, "labels"))
@@ -45,12 +43,8 @@ class PerceptionNode:
         self.camera_k = np.asarray(sample.msg.k, dtype=float).reshape(3, 3)
 
     def _on_odom(self, sample: ReceivedSample) -> None:
-        t = to_seconds(sample.msg.header.stamp)
+        self.poses.on_odom(sample.msg)
         with self.lock:
-            if self.poses and t < self.poses[-1][0] - EPS:  # a new task: odometry restarted
-                self.poses.clear()
-            self.poses.append((t, pose_matrix(sample.msg.pose.pose)))
-            del self.poses[:-500]
             self._drain()
 
     def _on_image(self, sample: ReceivedSample, part: str) -> None:
@@ -62,14 +56,6 @@ class PerceptionNode:
                 log.warning("camera frame %.3f dropped: no odometry for it", old)
             self._drain()
 
-    def _pose_at(self, t: float) -> np.ndarray | None:
-        """T_map_base at t: odometry's pose of that stamp (or the last before it) and map->odom."""
-        if not self.poses or self.poses[-1][0] < t - EPS:
-            return None
-        T_odom_base = next((T for s, T in reversed(self.poses) if s <= t + EPS), self.poses[0][1])
-        T_map_odom = self.tf.lookup("map", "odom")
-        return None if T_map_odom is None else T_map_odom @ T_odom_base
-
     def _drain(self) -> None:
         if self.camera_k is None:
             return
@@ -77,8 +63,8 @@ class PerceptionNode:
             parts = self.frames[t]
             if len(parts) < 2:
                 continue
-            T_map_base = self._pose_at(t)
-            T_base_cam = self.tf.lookup(BASE_LINK, CAMERA_OPTICAL_FRAME)
+            T_map_base = self.poses.pose_at(t)
+            T_base_cam = self.poses.tf.lookup(BASE_LINK, CAMERA_OPTICAL_FRAME)
             if T_map_base is None or T_base_cam is None:
                 return  # frames wait in stamp order
             del self.frames[t]

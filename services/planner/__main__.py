@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from iqa.node import idle_setup, run_node
+from iqa.node import run_node
 from iqa.settings import load_settings
+from services.planner.node import setup
 from services.planner.settings import PlannerSettings
 
 
 def main() -> None:
-    """Run the planner node (the question service)."""
-    run_node("planner", load_settings(PlannerSettings), idle_setup("the question service"))
+    """Run the planner node."""
+    settings = load_settings(PlannerSettings)
+    run_node("planner", settings, setup(settings))
 
 
 if __name__ == "__main__":

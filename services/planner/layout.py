@@ -49,6 +49,8 @@ class HomeLayout:
         self.clearance = clearance
         r = scene.room
         self.spec = GridSpec.covering(0.0, 0.0, r.size_x, r.size_y, FREE_RESOLUTION)
+        self._approach: dict[tuple[str, float], tuple[float, float, float] | None] = {}
+        self.unreachable: dict[str, str] = {}
 
     @cached_property
     def obstacles(self) -> np.ndarray:
@@ -105,6 +107,21 @@ class HomeLayout:
         if inside[0]:
             cells[r[0], c[0]] = True
         return cells
+
+    def approach_pose(self, container: str, angle: float) -> tuple[float, float, float] | None:
+        """Where the base stands to open a container's door to `angle` (None: no free pose opens it)."""
+        from services.manipulation.primitives import Unreachable, door_approach_pose
+        from services.sim_bridge.scene import door_hinge
+
+        key = (container, round(angle, 4))
+        if key not in self._approach:
+            try:
+                hinge = door_hinge(self.scene.container(container))
+                self._approach[key] = door_approach_pose(hinge, angle, self.scene, free=self.is_free)
+            except Unreachable as exc:
+                self._approach[key] = None
+                self.unreachable[container] = str(exc)
+        return self._approach[key]
 
     def receptacles_of(self, kind: str) -> list[str]:
         """Names of the receptacles of one kind (e.g. several cabinets)."""

@@ -1,0 +1,56 @@
+"""The robot's pose in the map as its services see it: odometry by stamp composed with map->odom from tf."""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+import numpy as np
+
+from iqa.rosmsg import pose_matrix, to_seconds, yaw_of
+from iqa.tfbuffer import TfBuffer
+
+EPS = 1e-6
+HISTORY = 500
+
+
+class PoseTracker:
+    """Keeps odometry poses by stamp and the latest transforms; answers T_map_base at a stamp."""
+
+    def __init__(self) -> None:
+        self.tf = TfBuffer()
+        self._poses: list[tuple[float, np.ndarray]] = []
+        self._lock = threading.Lock()
+
+    def on_odom(self, msg: Any) -> None:
+        """Store one nav_msgs/Odometry (a pose older than the last one means odometry restarted)."""
+        t = to_seconds(msg.header.stamp)
+        with self._lock:
+            if self._poses and t < self._poses[-1][0] - EPS:
+                self._poses.clear()
+            self._poses.append((t, pose_matrix(msg.pose.pose)))
+            del self._poses[:-HISTORY]
+
+    def on_tf(self, msg: Any) -> None:
+        """Store the transforms of a tf2_msgs/TFMessage."""
+        self.tf.add_message(msg)
+
+    def pose_at(self, t: float) -> np.ndarray | None:
+        """T_map_base at stamp t once odometry has reached it (the last pose not after t)."""
+        with self._lock:
+            if not self._poses or self._poses[-1][0] < t - EPS:
+                return None
+            T_odom_base = next((T for s, T in reversed(self._poses) if s <= t + EPS), self._poses[0][1])
+        T_map_odom = self.tf.lookup("map", "odom")
+        return None if T_map_odom is None else T_map_odom @ T_odom_base
+
+    def latest(self) -> np.ndarray | None:
+        """The newest T_map_base."""
+        with self._lock:
+            t = self._poses[-1][0] if self._poses else None
+        return None if t is None else self.pose_at(t)
+
+    def latest_planar(self) -> tuple[float, float, float] | None:
+        """The newest (x, y, yaw) in the map."""
+        T = self.latest()
+        return None if T is None else (float(T[0, 3]), float(T[1, 3]), yaw_of(T))

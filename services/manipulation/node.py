@@ -1,0 +1,117 @@
+"""The manipulation node: arm primitives (scan poses, home, open and close doors) on the bridge's controllers."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from typing import Any
+
+import numpy as np
+
+from iqa.bus import Bus, BusError
+from iqa.node import publish_state
+from iqa.posetrack import PoseTracker
+from iqa.rosmsg import header, time_msg, to_seconds
+from schemas import registry
+from schemas.types import new
+from services.manipulation.primitives import Trajectory
+from services.manipulation.sequence import PrimitiveResult, Step, door_primitive, run_scan
+from services.manipulation.settings import ManipulationSettings
+from services.sim_bridge.robot import ARM_JOINTS
+from services.sim_bridge.scene import load_scene
+
+log = logging.getLogger(__name__)
+SCANS = ("scan_forward", "scan_up", "scan_down", "scan_left", "scan_right", "home")
+
+
+def trajectory_msg(traj: Trajectory) -> Any:
+    """trajectory_msgs/JointTrajectory of a planned trajectory."""
+    points = []
+    for t, q in zip(traj.times, traj.positions, strict=True):
+        sec = int(t)
+        points.append(new(registry.JOINT_TRAJECTORY_POINT, positions=np.asarray(q, dtype=float),
+                          velocities=np.zeros(0), accelerations=np.zeros(0), effort=np.zeros(0),
+                          time_from_start=new("builtin_interfaces/msg/Duration", sec=sec,
+                                              nanosec=int(round((t - sec) * 1e9)))))
+    return new(registry.JOINT_TRAJECTORY, header=header(0.0, ""), joint_names=list(traj.names), points=points)
+
+
+class BusDriver:
+    """The ArmDriver on the bridge's services."""
+
+    def __init__(self, bus: Bus, timeout: float) -> None:
+        self.bus, self.timeout = bus, timeout
+
+    def _call(self, service: str, req: Any) -> Step:
+        try:
+            r = self.bus.call(service, req, self.timeout)
+        except BusError as exc:
+            return Step(False, str(exc), 0.0)
+        return Step(bool(r.success), r.message, to_seconds(r.end_time))
+
+    def trajectory(self, traj: Trajectory) -> Step:
+        req = new(f"{registry.FOLLOW_JOINT_TRAJECTORY}_Request", trajectory=trajectory_msg(traj), goal_tolerance=0.02)
+        return self._call("arm/follow_joint_trajectory", req)
+
+    def gripper(self, opening: float) -> Step:
+        return self._call("gripper/command", new(f"{registry.SET_GRIPPER}_Request", opening=float(opening)))
+
+    def grasp(self, container: str) -> Step:
+        return self._call("gripper/door_grasp", new(f"{registry.DOOR_GRASP}_Request", container=container, grasp=True))
+
+    def release(self) -> Step:
+        return self._call("gripper/door_grasp", new(f"{registry.DOOR_GRASP}_Request", container="", grasp=False))
+
+
+class ManipulationNode:
+    """Serves manipulation/primitive; knows the base pose from odometry and the arm from joint states."""
+
+    def __init__(self, bus: Bus, settings: ManipulationSettings) -> None:
+        self.bus, self.settings = bus, settings
+        self.scene = load_scene(settings.home_file)
+        self.poses = PoseTracker()
+        self.arm_q: np.ndarray | None = None
+        self.doors: dict[str, float] = {}
+        self.driver = BusDriver(bus, settings.command_timeout)
+        bus.subscribe("odom", lambda s: self.poses.on_odom(s.msg))
+        bus.subscribe("tf", lambda s: self.poses.on_tf(s.msg))
+        bus.subscribe("joint_states", self._on_joints)
+        bus.serve("manipulation/primitive", self._on_primitive)
+
+    def _on_joints(self, sample: Any) -> None:
+        names = list(sample.msg.name)
+        if all(n in names for n in ARM_JOINTS):
+            pos = np.asarray(sample.msg.position, dtype=float)
+            self.arm_q = np.array([pos[names.index(n)] for n in ARM_JOINTS])
+
+    def _on_primitive(self, req: Any) -> Any:
+        if req.primitive in SCANS:
+            res = run_scan(self.driver, req.primitive.removeprefix("scan_"))
+        elif req.primitive in ("open", "close"):
+            res = self._door(req.primitive, req.container)
+        else:
+            raise ValueError(f"unknown primitive {req.primitive!r}; known: {', '.join((*SCANS, 'open', 'close'))}")
+        if not res.success:
+            log.warning("%s %s: %s", req.primitive, req.container, res.message)
+        return new(f"{registry.ARM_PRIMITIVE}_Response", success=res.success, message=res.message,
+                   end_time=time_msg(res.end_time), door_angle=float(self.doors.get(req.container, 0.0)))
+
+    def _door(self, primitive: str, container: str) -> PrimitiveResult:
+        base = self.poses.latest_planar()
+        if base is None or self.arm_q is None:
+            return PrimitiveResult(False, "no odometry or joint states yet", 0.0)
+        if container not in {c.name for c in self.scene.containers}:
+            names = ", ".join(c.name for c in self.scene.containers)
+            raise ValueError(f"no container {container!r} with a door; known: {names}")
+        return door_primitive(self.driver, self.scene, container, primitive == "close", base, self.arm_q,
+                              self.doors, 0.0)
+
+
+def setup(settings: ManipulationSettings):
+    """The node setup for `iqa.node.run_node`."""
+
+    def run(bus: Bus, stop: threading.Event) -> None:
+        ManipulationNode(bus, settings)
+        publish_state(bus, "ready", "arm primitives: " + ", ".join((*SCANS, "open", "close")))
+
+    return run

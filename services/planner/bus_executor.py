@@ -1,0 +1,107 @@
+"""The planner's Executor over the bus: the bridge's base controller, manipulation, mapping's maps and barrier."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from iqa.bus import Bus, ServiceFailed
+from iqa.client import StackClient
+from iqa.posetrack import PoseTracker
+from iqa.rosmsg import to_seconds
+from schemas import registry
+from schemas.types import new
+from services.manipulation.sequence import DOOR_OPEN_ANGLE
+from services.mapping.messages import grid_spec, semantic_layers
+from services.perception.messages import tracks_from_msgs
+from services.planner.episode import Motion
+from services.planner.evidence import Observation
+from services.planner.layout import HomeLayout
+from services.planner.settings import PlannerSettings
+from services.sim_bridge.geometry import pose_xyz_yaw
+
+SETTLE_SECONDS = 0.3
+OCCUPIED = 65
+
+
+class BusExecutor:
+    """Runs an episode's primitives on the distributed stack, waiting on mapping's barrier after each."""
+
+    def __init__(self, bus: Bus, settings: PlannerSettings, layout: HomeLayout) -> None:
+        self.bus, self.settings, self.layout = bus, settings, layout
+        self.client = StackClient(bus)
+        self.poses = PoseTracker()
+        self.clock = 0.0
+        self._lock = threading.Lock()
+        bus.subscribe("odom", lambda s: self.poses.on_odom(s.msg))
+        bus.subscribe("tf", lambda s: self.poses.on_tf(s.msg))
+        bus.subscribe("clock", self._on_clock)
+        dock = layout.scene.dock
+        self.dock = pose_xyz_yaw(dock.x, dock.y, 0.0, dock.yaw)
+
+    def _on_clock(self, sample) -> None:
+        with self._lock:
+            self.clock = max(self.clock, to_seconds(sample.msg.clock))
+
+    def _barrier(self, t: float) -> None:
+        self.client.wait_integrated(t, self.settings.barrier_timeout)
+
+    def begin(self, task_id: str) -> float:
+        """Start mapping's task at the dock and let a little sim time pass (lockstep: a step)."""
+        self.client.begin_task(self.settings.home, task_id, self.dock)
+        try:
+            resp = self.bus.call("sim/step", new(f"{registry.STEP_SIM}_Request", duration=SETTLE_SECONDS), 60)
+            t = to_seconds(resp.end_time)
+        except ServiceFailed:  # realtime mode: time runs by itself
+            with self._lock:
+                t = self.clock + SETTLE_SECONDS
+        self._barrier(t)
+        return t - SETTLE_SECONDS
+
+    def base_pose(self) -> tuple[float, float, float]:
+        """Odometry's latest pose in the map (the dock before the first scan)."""
+        pose = self.poses.latest_planar()
+        if pose is None:
+            d = self.layout.scene.dock
+            return d.x, d.y, d.yaw
+        return pose
+
+    def occupancy(self) -> tuple[object, np.ndarray]:
+        """The live occupancy grid from mapping."""
+        occ = self.client.get_map("occupancy").occupancy
+        spec = grid_spec(occ.info)
+        return spec, np.asarray(occ.data).reshape(spec.shape) >= OCCUPIED
+
+    def _motion(self, m) -> Motion:
+        self._barrier(m.end_time)
+        return Motion(m.success, m.message, m.end_time, m.distance, m.turned)
+
+    def navigate(self, waypoints: list[tuple[float, float, float]]) -> Motion:
+        """The bridge's base controller along a path."""
+        return self._motion(self.client.follow_path(waypoints))
+
+    def arm(self, primitive: str, container: str = "") -> Motion:
+        """The manipulation service."""
+        return self._motion(self.client.arm_primitive(primitive, container))
+
+    def observe(self) -> Observation:
+        """The live semantic map's evidence."""
+        layers = semantic_layers(self.client.get_map("semantic").semantic)
+        return Observation(layers.spec, layers.coverage, layers.probs, tuple(tracks_from_msgs(layers.tracks)))
+
+    def memorial(self) -> np.ndarray | None:
+        """The home's memorial map for the policy's λ (None without memory)."""
+        lam = self.settings.policy.decay_lambda
+        if lam >= 1.0:
+            return None
+        layers = semantic_layers(self.client.get_map("memorial", lam).semantic)
+        return layers.probs if layers.tasks > 0 else None
+
+    def approach_pose(self, container: str) -> tuple[float, float, float] | None:
+        """Where the base stands to open a door."""
+        return self.layout.approach_pose(container, DOOR_OPEN_ANGLE)
+
+    def finish(self, meta: dict) -> int:
+        """Store the task in the home's memory."""
+        return self.client.finish_task(meta)
