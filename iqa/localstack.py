@@ -14,7 +14,14 @@ import numpy as np
 
 from iqa.vocabulary import CLASS_NAMES
 from services.manipulation.primitives import Trajectory
-from services.manipulation.sequence import DOOR_OPEN_ANGLE, Step, door_primitive, run_scan
+from services.manipulation.sequence import (
+    DOOR_OPEN_ANGLE,
+    TRAJECTORY_TOLERANCE,
+    DoorState,
+    Step,
+    door_primitive,
+    run_scan,
+)
 from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.memory import MemorialMap
 from services.mapping.settings import MappingSettings
@@ -51,7 +58,7 @@ class LocalStack:
         self.K = intrinsics(self.sim.camera_spec)
         self.angles = laser_angles(self.sim.laser_spec)
         self.memory: MemorialMap | None = None
-        self.doors: dict[str, float] = {}
+        self.doors: dict[str, DoorState] = {}
 
     # ------------------------------------------------------------------ tasks
 
@@ -164,11 +171,12 @@ class _SimDriver:
         self.s = stack
 
     def _step(self, r: JobResult) -> Step:
-        return Step(r.success, r.message, r.end_time)
+        return Step(r.success, r.message, r.end_time, r.values.get("door_angle"))
 
     def trajectory(self, traj: Trajectory) -> Step:
         return self._step(self.s._command(
-            lambda done: self.s.sim.follow_trajectory(traj.names, traj.times, traj.positions, 0.02, done)))
+            lambda done: self.s.sim.follow_trajectory(traj.names, traj.times, traj.positions,
+                                                      TRAJECTORY_TOLERANCE, done)))
 
     def gripper(self, opening: float) -> Step:
         return self._step(self.s._command(lambda done: self.s.sim.move_gripper(opening, done)))

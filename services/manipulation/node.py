@@ -15,7 +15,14 @@ from iqa.rosmsg import header, time_msg, to_seconds
 from schemas import registry
 from schemas.types import new
 from services.manipulation.primitives import Trajectory
-from services.manipulation.sequence import PrimitiveResult, Step, door_primitive, run_scan
+from services.manipulation.sequence import (
+    TRAJECTORY_TOLERANCE,
+    DoorState,
+    PrimitiveResult,
+    Step,
+    door_primitive,
+    run_scan,
+)
 from services.manipulation.settings import ManipulationSettings
 from services.sim_bridge.robot import ARM_JOINTS
 from services.sim_bridge.scene import load_scene
@@ -47,10 +54,11 @@ class BusDriver:
             r = self.bus.call(service, req, self.timeout)
         except BusError as exc:
             return Step(False, str(exc), 0.0)
-        return Step(bool(r.success), r.message, to_seconds(r.end_time))
+        return Step(bool(r.success), r.message, to_seconds(r.end_time), getattr(r, "door_angle", None))
 
     def trajectory(self, traj: Trajectory) -> Step:
-        req = new(f"{registry.FOLLOW_JOINT_TRAJECTORY}_Request", trajectory=trajectory_msg(traj), goal_tolerance=0.02)
+        req = new(f"{registry.FOLLOW_JOINT_TRAJECTORY}_Request", trajectory=trajectory_msg(traj),
+                  goal_tolerance=TRAJECTORY_TOLERANCE)
         return self._call("arm/follow_joint_trajectory", req)
 
     def gripper(self, opening: float) -> Step:
@@ -71,7 +79,7 @@ class ManipulationNode:
         self.scene = load_scene(settings.home_file)
         self.poses = PoseTracker()
         self.arm_q: np.ndarray | None = None
-        self.doors: dict[str, float] = {}
+        self.doors: dict[str, DoorState] = {}
         self.driver = BusDriver(bus, settings.command_timeout)
         bus.subscribe("odom", lambda s: self.poses.on_odom(s.msg))
         bus.subscribe("tf", lambda s: self.poses.on_tf(s.msg))
@@ -94,7 +102,7 @@ class ManipulationNode:
         if not res.success:
             log.warning("%s %s: %s", req.primitive, req.container, res.message)
         return new(f"{registry.ARM_PRIMITIVE}_Response", success=res.success, message=res.message,
-                   end_time=time_msg(res.end_time), door_angle=float(self.doors.get(req.container, 0.0)))
+                   end_time=time_msg(res.end_time), door_angle=float(res.door_angle or 0.0))
 
     def _door(self, primitive: str, container: str) -> PrimitiveResult:
         base = self.poses.latest_planar()

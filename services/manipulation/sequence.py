@@ -12,16 +12,27 @@ from services.sim_bridge.robot import ARM_HOME, ARM_JOINTS
 from services.sim_bridge.scene import Scene, door_hinge
 
 SCAN_SECONDS = 1.5  # time of a move to a scan configuration
-DOOR_OPEN_ANGLE = 1.1  # rad a door is opened to before looking inside
+TRAJECTORY_TOLERANCE = 0.05  # rad: a trajectory is done when every joint is this close to its last point
+DOOR_OPEN_ANGLE = 0.9  # rad a door is opened to before looking inside (see docs: wrist singularity)
+FALLBACK_ANGLES = (0.75, 0.6)  # tried in turn when the base stands where the full opening is out of reach
 
 
 @dataclass(frozen=True)
 class Step:
-    """How one driver command ended."""
+    """How one driver command ended (`door_angle`: the door's angle when a grasp or release ended)."""
 
     success: bool
     message: str
     end_time: float
+    door_angle: float | None = None
+
+
+@dataclass(frozen=True)
+class DoorState:
+    """What the robot remembers of a door it moved: the angle it left it at and how it held the handle."""
+
+    angle: float
+    T_handle_tool: np.ndarray
 
 
 class ArmDriver(Protocol):
@@ -35,11 +46,12 @@ class ArmDriver(Protocol):
 
 @dataclass(frozen=True)
 class PrimitiveResult:
-    """How an arm primitive ended."""
+    """How an arm primitive ended (`door_angle`: where a moved door was left)."""
 
     success: bool
     message: str
     end_time: float
+    door_angle: float | None = None
 
 
 def move_to(driver: ArmDriver, q: np.ndarray, seconds: float = SCAN_SECONDS) -> Step:
@@ -55,43 +67,75 @@ def run_scan(driver: ArmDriver, direction: str) -> PrimitiveResult:
 
 
 def run_door(driver: ArmDriver, plan: DoorPlan) -> PrimitiveResult:
-    """Open or close a door: pre-grasp, grasp, follow the hinge arc, release, retreat. Stops at the first failure
-    (letting go of the handle first), so a door that cannot be moved is reported, not faked."""
-    steps: list[tuple[str, callable]] = [
+    """Open or close a door: pre-grasp, grasp, follow the hinge arc, release, retreat. A failure before the
+    grasp stops there; one while holding lets go and retreats first, so a door that cannot be moved is
+    reported (with where it was left), never faked."""
+    approach = [
         ("open fingers", lambda: driver.gripper(plan.open_opening)),
         ("pre-grasp", lambda: driver.trajectory(plan.pre_grasp)),
         ("reach the handle", lambda: driver.trajectory(plan.grasp)),
         ("close fingers", lambda: driver.gripper(plan.grasp_opening)),
         ("grasp the handle", lambda: driver.grasp(plan.container)),
-        ("move along the arc", lambda: driver.trajectory(plan.arc)),
+    ]
+    leave = [
         ("release the handle", driver.release),
         ("open fingers", lambda: driver.gripper(plan.open_opening)),
         ("retreat", lambda: driver.trajectory(plan.retreat)),
     ]
-    end = 0.0
-    holding = False
-    for name, act in steps:
-        s = act()
-        end = max(end, s.end_time)
-        holding = (holding or name == "grasp the handle" and s.success) and name != "release the handle"
-        if not s.success:
-            if holding:
-                driver.release()
-            return PrimitiveResult(False, f"{plan.container}: {name} failed: {s.message}", end)
-    return PrimitiveResult(True, f"{plan.container} door moved to {plan.target_angle:.2f} rad", end)
+    end, angle, failure = 0.0, None, None
+    for stage in (approach, [("move along the arc", lambda: driver.trajectory(plan.arc))], leave):
+        if failure is not None and stage is not leave:
+            continue
+        for name, act in stage:
+            s = act()
+            end = max(end, s.end_time)
+            angle = s.door_angle if s.door_angle is not None else angle
+            if not s.success and failure is None:
+                failure = f"{plan.container}: {name} failed: {s.message}"
+                if stage is approach:
+                    driver.gripper(plan.open_opening)
+                    return PrimitiveResult(False, failure, end, angle)
+    if failure is not None:
+        return PrimitiveResult(False, failure, end, angle)
+    return PrimitiveResult(True, f"{plan.container} door moved to {plan.target_angle:.2f} rad", end, angle)
 
 
 def door_primitive(driver: ArmDriver, scene: Scene, container: str, close: bool, base_pose: tuple[float, float, float],
-                   q_arm: np.ndarray, doors: dict[str, float], now: float) -> PrimitiveResult:
+                   q_arm: np.ndarray, doors: dict[str, DoorState], now: float) -> PrimitiveResult:
     """Plan and run "open" or "close" for a container from the base pose the robot believes it has;
-    `doors` remembers the angle each door was left at."""
+    `doors` remembers each moved door (closing uses the grasp and the angle that opening left)."""
+    state = doors.get(container)
+    if close and state is None:
+        return PrimitiveResult(False, f"{container}: not opened by this robot, nothing to close", now)
     try:
-        hinge = door_hinge(scene.container(container))
-        plan = door_open_plan(hinge, base_pose, q_arm, DOOR_OPEN_ANGLE, close=close,
-                              current_angle=doors.get(container), scene=scene)
+        plan = _door_plan(scene, container, close, base_pose, q_arm, state)
     except (Unreachable, KeyError, ValueError) as exc:
         return PrimitiveResult(False, str(exc), now)
     result = run_door(driver, plan)
-    if result.success:
-        doors[container] = 0.0 if close else plan.target_angle
+    left = result.door_angle if result.door_angle is not None else (
+        (0.0 if close else plan.target_angle) if result.success else None)
+    if left is not None and left > 0.02:
+        doors[container] = DoorState(left, plan.T_handle_tool)
+    elif left is not None:
+        doors.pop(container, None)
     return result
+
+
+def _door_plan(scene: Scene, container: str, close: bool, base_pose: tuple[float, float, float], q_arm: np.ndarray,
+               state: DoorState | None) -> DoorPlan:
+    """The widest opening (or the closing) plannable from this base pose; raises Unreachable."""
+    hinge = door_hinge(scene.container(container))
+    if close:
+        return door_open_plan(hinge, base_pose, q_arm, state.angle, close=True, current_angle=state.angle,
+                              scene=scene, grasp=state.T_handle_tool)
+    start = state.angle if state is not None else None
+    failure: Unreachable | None = None
+    for target in (DOOR_OPEN_ANGLE, *FALLBACK_ANGLES):
+        if start is not None and target <= start:
+            break
+        try:
+            return door_open_plan(hinge, base_pose, q_arm, target, current_angle=start, scene=scene,
+                                  grasp=state.T_handle_tool if state is not None else None)
+        except Unreachable as exc:
+            failure = failure or exc
+    raise failure or Unreachable(f"{container}: already open to {start:.2f} rad")

@@ -24,7 +24,7 @@ class PlannerCoreSettings(BaseModel):
     exploration: float = Field(0.05, ge=0, description="uniform prior mixed into the memory prior")
     max_steps: int = Field(MAX_STEPS, ge=1, le=MAX_STEPS)
     max_count: int = Field(3, ge=1, description="largest count asked (IQUAD: 0..3)")
-    close_doors: bool = Field(True, description="close a container after looking inside")
+    close_doors: bool = Field(False, description="close a container after looking inside (see README)")
 
 
 class PlannerSettings(ServiceSettings):

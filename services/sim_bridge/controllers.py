@@ -36,8 +36,8 @@ class PathFollower:
     waypoints: np.ndarray
     max_linear: float = 0.5
     max_angular: float = 1.5
-    position_tolerance: float = 0.02
-    yaw_tolerance: float = math.radians(1.5)
+    position_tolerance: float = 0.01
+    yaw_tolerance: float = math.radians(0.5)
     heading_gain: float = 3.0
     turn_in_place_above: float = 0.35
     timeout: float = 60.0

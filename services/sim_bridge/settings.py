@@ -64,4 +64,4 @@ class SimBridgeSettings(ServiceSettings):
     joint_state_hz: float = Field(50.0, gt=0)
     clock_hz: float = Field(100.0, gt=0)
     truth_hz: float = Field(10.0, gt=0)
-    grasp_radius: float = Field(0.05, gt=0, description="max tool-to-handle distance for a door grasp (m)")
+    grasp_radius: float = Field(0.07, gt=0, description="max tool-to-handle distance for a door grasp (m)")
