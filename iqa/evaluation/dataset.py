@@ -307,7 +307,7 @@ def _target_count(rng: np.random.Generator, qtype: str, answer: str) -> int:
     return 0 if qtype == "existence" else int(rng.integers(0, MAX_COUNT + 1))
 
 
-def plan_home(rng: np.random.Generator, scene: Scene, n_tasks: int) -> list[_Plan]:
+def _plan_home(rng: np.random.Generator, scene: Scene, n_tasks: int) -> list[_Plan]:
     """Balanced questions for one home: types round robin, answers balanced, some complementary pairs."""
     order = [TYPES[i] for i in rng.permutation(len(TYPES))]
     objects = _object_cycle(rng)
@@ -426,7 +426,7 @@ def generate_dataset(seed: int = 0, train_homes: int = 25, test_homes: int = 5, 
     splits: dict[str, list[Task]] = {s: [] for s in SPLITS}
     for i, entry in enumerate(homes):
         scene = home_scene(entry)
-        plans = plan_home(np.random.default_rng([seed, PLAN_STREAM, i]), scene, tasks_per_home)
+        plans = _plan_home(np.random.default_rng([seed, PLAN_STREAM, i]), scene, tasks_per_home)
         for split in (("train",) if entry.split == "train" else ("reordered", "static")):
             splits[split] += _home_tasks(seed, i, scene, split, plans, split_habits(scene, split, firmness))
     return Dataset(seed=seed, firmness=firmness, homes=homes, splits={k: tuple(v) for k, v in splits.items()})

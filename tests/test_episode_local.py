@@ -1,0 +1,62 @@
+"""Question answering on the fast path (the service cores in one process) in a fixed arrangement."""
+
+from __future__ import annotations
+
+import pytest
+
+from episodes import fixed_arrangement
+from iqa.localstack import LocalStack
+from services.mapping.memory import MemorialMap
+from services.planner.episode import EpisodeRunner
+from services.planner.question import parse_question
+from services.planner.settings import PlannerCoreSettings
+from services.sim_bridge.scene import load_scene
+from services.sim_bridge.settings import DEFAULT_SCENE
+
+SCENE = load_scene(DEFAULT_SCENE)
+
+
+@pytest.fixture(scope="module")
+def stack() -> LocalStack:
+    """One in-process stack for the module (its layout caches the door approach poses)."""
+    return LocalStack(SCENE)
+
+
+def ask(stack: LocalStack, text: str, settings: PlannerCoreSettings | None = None):
+    """Run one episode in the fixed arrangement."""
+    stack.load(fixed_arrangement(SCENE))
+    runner = EpisodeRunner(stack.layout, stack, settings or PlannerCoreSettings(use_memory=False))
+    return runner.run(parse_question(text), text, "test")
+
+
+@pytest.mark.parametrize(("question", "answer"), [
+    ("Is there an apple in the room?", "yes"),
+    ("Is there a tomato in the room?", "no"),
+    ("How many spoons are there in the room?", "2"),
+    ("Is there a mug in the microwave?", "yes"),
+    ("Is there a bowl in the microwave?", "no"),
+])
+def test_questions_in_a_fixed_arrangement(stack, question: str, answer: str) -> None:
+    result = ask(stack, question)
+    assert result.answer == answer, result.primitives
+    assert 0 < result.steps <= 1000 and result.sim_time > 0
+    if result.type == "contains":
+        assert "open(microwave)" in result.primitives
+
+
+def test_the_arm_opens_the_microwave_door_in_dart(stack) -> None:
+    ask(stack, "Is there a mug in the microwave?")
+    assert stack.sim.sim.door_angles()["microwave"] > 0.5
+
+
+def test_memory_shortens_the_second_task_and_early_stop_fires(stack) -> None:
+    memory = MemorialMap.empty(stack.mapping.semantic.probs.shape, 0.5)
+    stack.use_memory(memory)
+    settings = PlannerCoreSettings(use_memory=True, decay_lambda=0.5)
+    first = ask(stack, "How many spoons are there in the room?", settings)
+    stack.finish()
+    second = ask(stack, "How many spoons are there in the room?", settings)
+    stack.use_memory(None)
+    assert first.answer == second.answer == "2"
+    assert not first.early_stop and second.early_stop
+    assert second.steps < first.steps
