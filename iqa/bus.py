@@ -65,14 +65,15 @@ class ReceivedSample:
 class Publisher:
     """Publishes messages of one registry topic, with rmw_zenoh attachments."""
 
-    def __init__(self, bus: Bus, topic: registry.Topic) -> None:
+    def __init__(self, bus: Bus, topic: registry.Topic, lossless: bool = False) -> None:
         self.topic = topic
         self.key = bus.key(topic.name, topic.type)
         self._gid = bus.new_gid(self.key)
         self._seq = itertools.count(1)
         self._token = bus.graph_token("MP", topic.name, topic.type, topic.qos)
         qos = topic.qos
-        congestion = zenoh.CongestionControl.DROP if qos.drops_under_congestion else zenoh.CongestionControl.BLOCK
+        drop = qos.drops_under_congestion and not lossless
+        congestion = zenoh.CongestionControl.DROP if drop else zenoh.CongestionControl.BLOCK
         if qos.durability is registry.Durability.TRANSIENT_LOCAL:
             self._pub: Any = zenoh.ext.declare_advanced_publisher(
                 bus.session,
@@ -82,9 +83,7 @@ class Publisher:
                 publisher_detection=True,
             )
         else:
-            self._pub = bus.session.declare_publisher(
-                self.key, congestion_control=congestion, express=qos.drops_under_congestion
-            )
+            self._pub = bus.session.declare_publisher(self.key, congestion_control=congestion, express=drop)
 
     def publish(self, msg: Any) -> None:
         """Serialize and send one message."""
@@ -225,9 +224,10 @@ class Bus:
                 found.append(parsed)
         return found
 
-    def publisher(self, topic: str) -> Publisher:
-        """Declare a publisher on a registry topic."""
-        return self._keep(Publisher(self, registry.topic(topic)))
+    def publisher(self, topic: str, lossless: bool = False) -> Publisher:
+        """Declare a publisher on a registry topic; `lossless` blocks instead of dropping under congestion
+        (lockstep runs, where every sample must reach mapping before the sim-time barrier opens)."""
+        return self._keep(Publisher(self, registry.topic(topic), lossless))
 
     def subscribe(self, topic: str, callback: Callable[[ReceivedSample], None]) -> Subscriber:
         """Declare a subscriber on a registry topic."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -17,19 +18,24 @@ HISTORY = 500
 class PoseTracker:
     """Keeps odometry poses by stamp and the latest transforms; answers T_map_base at a stamp."""
 
-    def __init__(self) -> None:
+    def __init__(self, on_restart: Callable[[], None] | None = None) -> None:
         self.tf = TfBuffer()
         self._poses: list[tuple[float, np.ndarray]] = []
         self._lock = threading.Lock()
+        self._on_restart = on_restart
 
     def on_odom(self, msg: Any) -> None:
         """Store one nav_msgs/Odometry (a pose older than the last one means odometry restarted)."""
         t = to_seconds(msg.header.stamp)
+        restarted = False
         with self._lock:
             if self._poses and t < self._poses[-1][0] - EPS:
                 self._poses.clear()
+                restarted = True
             self._poses.append((t, pose_matrix(msg.pose.pose)))
             del self._poses[:-HISTORY]
+        if restarted and self._on_restart is not None:
+            self._on_restart()
 
     def on_tf(self, msg: Any) -> None:
         """Store the transforms of a tf2_msgs/TFMessage."""

@@ -77,7 +77,7 @@ class ManipulationNode:
     def __init__(self, bus: Bus, settings: ManipulationSettings) -> None:
         self.bus, self.settings = bus, settings
         self.scene = load_scene(settings.home_file)
-        self.poses = PoseTracker()
+        self.poses = PoseTracker(on_restart=self._new_task)
         self.arm_q: np.ndarray | None = None
         self.doors: dict[str, DoorState] = {}
         self.driver = BusDriver(bus, settings.command_timeout)
@@ -85,6 +85,10 @@ class ManipulationNode:
         bus.subscribe("tf", lambda s: self.poses.on_tf(s.msg))
         bus.subscribe("joint_states", self._on_joints)
         bus.serve("manipulation/primitive", self._on_primitive)
+
+    def _new_task(self) -> None:
+        """A task starts at the dock with every door closed: forget the doors of the last one."""
+        self.doors.clear()
 
     def _on_joints(self, sample: Any) -> None:
         names = list(sample.msg.name)

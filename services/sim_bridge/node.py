@@ -53,7 +53,8 @@ class SimBridgeNode:
         seed = settings.arrangement_seed
         arrangement = None if seed is None else sample_arrangement(scene, seed)
         self.core = SimCore(settings, scene, arrangement)
-        self.pubs = {name: bus.publisher(name) for name in SENSOR_TOPICS}
+        lossless = settings.mode == "lockstep"  # the planner's barrier waits for every sample
+        self.pubs = {name: bus.publisher(name, lossless) for name in SENSOR_TOPICS}
         self.inbox: queue.Queue[Callable[[], None]] = queue.Queue()
         self.wake = threading.Event()
         self.steps_wanted = 0

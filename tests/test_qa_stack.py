@@ -1,0 +1,96 @@
+"""Question answering on the real distributed stack (lockstep) in a fixed arrangement of the default home."""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from conftest import free_endpoint
+from episodes import fixed_arrangement
+from iqa.bus import Bus
+from iqa.client import StackClient
+from iqa.launch import TokenWatch
+from iqa.settings import BusSettings
+from services.sim_bridge.arrangement import arrangement_to_dict
+from services.sim_bridge.scene import load_scene
+from services.sim_bridge.settings import DEFAULT_SCENE
+from stack import IQA, ROOT, iqa, running_stack, status
+
+pytestmark = pytest.mark.integration
+SCENE = load_scene(DEFAULT_SCENE)
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
+    """The stack in lockstep mode, its world reset to the fixed arrangement."""
+    with running_stack(free_endpoint(), tmp_path_factory.mktemp("qa"), {"IQA_SIM_BRIDGE_MODE": "lockstep"}) as s:
+        with Bus(BusSettings(endpoint=s[0]), "test-reset") as bus:
+            StackClient(bus).reset(arrangement=arrangement_to_dict(fixed_arrangement(SCENE)))
+        yield s
+
+
+def reset(endpoint: str) -> None:
+    with Bus(BusSettings(endpoint=endpoint), "test-reset") as bus:
+        StackClient(bus).reset(arrangement=arrangement_to_dict(fixed_arrangement(SCENE)))
+
+
+def ask(endpoint: str, question: str) -> dict:
+    """`iqa ask --json` in its own process, on a freshly reset world."""
+    reset(endpoint)
+    out = iqa("ask", question, "--endpoint", endpoint, "--json", timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr
+    return json.loads(out.stdout)
+
+
+def test_memory_makes_the_second_task_shorter_with_early_stop(stack) -> None:
+    first = ask(stack[0], "How many spoons are there in the room?")
+    second = ask(stack[0], "How many spoons are there in the room?")
+    assert first["answer"] == second["answer"] == "2"
+    assert not first["early_stop"] and second["early_stop"]
+    assert second["steps"] < first["steps"]
+
+
+@pytest.mark.parametrize(("question", "answer"), [
+    ("Is there an apple in the room?", "yes"),
+    ("Is there a tomato in the room?", "no"),
+])
+def test_existence(stack, question: str, answer: str) -> None:
+    assert ask(stack[0], question)["answer"] == answer
+
+
+def test_containment_opens_the_microwave_with_the_arm(stack) -> None:
+    result = ask(stack[0], "Is there a mug in the microwave?")
+    assert result["answer"] == "yes" and result["type"] == "contains"
+    got: queue.Queue = queue.Queue()
+    with Bus(BusSettings(endpoint=stack[0]), "test-truth") as bus:
+        bus.subscribe("sim/truth", got.put)
+        bus.call("sim/step", __import__("schemas.types", fromlist=["new"]).new(
+            "iqa_msgs/srv/StepSim_Request", duration=0.2), 30)
+        truth = got.get(timeout=10).msg
+    angles = dict(zip(truth.door_names, truth.door_angles, strict=True))
+    assert angles["microwave"] > 0.5  # the hinge moved in DART
+
+
+def test_a_killed_planner_gives_a_clear_error_and_comes_back(stack) -> None:
+    endpoint, run_dir = stack
+    reset(endpoint)
+    pid = status(endpoint, run_dir)["planner"]["pid"]
+    proc = subprocess.Popen([*IQA, "ask", "How many plates are there in the room?", "--endpoint", endpoint],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(3.0)  # mid-episode
+    os.kill(pid, signal.SIGKILL)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode != 0 and "qa/ask" in err
+    with Bus(BusSettings(endpoint=endpoint), "test-watch") as bus:
+        watch = TokenWatch(bus, ["planner"])
+        assert not watch.wait_all(60)
+        watch.close()
+    assert ask(endpoint, "Is there an apple in the room?")["answer"] == "yes"
