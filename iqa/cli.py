@@ -284,27 +284,21 @@ def maps_show(
 def demo(
     endpoint: EndpointOpt = "tcp/127.0.0.1:7447",
     out: Annotated[Path, typer.Option(help="folder for the run's outputs")] = Path("runs"),
+    arrangements: Annotated[int, typer.Option(min=1, help="arrangements of the default home")] = 3,
 ) -> None:
-    """The main job on the default home: start the stack, drive and record a short run, stop the stack."""
+    """The main job on the default home: the thesis's three questions over several arrangements, with memory."""
     import time as _time
 
     from iqa import launch
-    from iqa.demo import run_demo
+    from iqa.demo import run_demo, table
 
-    settings = bus_settings(endpoint)
-    run_id = _time.strftime("%Y%m%d-%H%M%S")
-    out_dir = out / f"demo-{run_id}"
+    out_dir = out / f"demo-{_time.strftime('%Y%m%d-%H%M%S')}"
     try:
-        report = run_demo(settings, out_dir, out_dir / "stack")
+        rows = run_demo(bus_settings(endpoint), out_dir, out_dir / "stack", arrangements, typer.echo)
     except (launch.LaunchError, RuntimeError) as exc:
         fail(str(exc))
-    typer.echo(f"route: {'ok' if report.route_ok else 'FAILED'} ({report.route_message}), "
-               f"{report.distance:.2f} m in {report.sim_seconds:.1f} s sim / {report.wall_seconds:.1f} s wall")
-    typer.echo(f"recording: {report.recording} ({sum(report.counts.values())} messages)")
-    for topic, n in sorted(report.counts.items()):
-        typer.echo(f"  {topic:<28}{n}")
-    if not report.route_ok:
-        raise typer.Exit(1)
+    typer.echo(table(rows))
+    typer.echo(f"outputs in {out_dir}: demo.rrd, memorial_*.png, answers.json, stack/ (logs, memory)")
 
 
 def main() -> None:

@@ -1,69 +1,66 @@
-"""`iqa demo`: start the stack, drive the robot a short route while recording, stop the stack.
+"""`iqa demo`: the main job on the default home.
 
-This is the foundation's demo: it shows the simulated robot streaming over the bus under the
-process manager. Question answering replaces the route once the planner has its job.
+Starts the stack (lockstep) under the process manager, then for several arrangements drawn from the
+home's habits asks the thesis's three questions, prints each answer beside the truth with its steps
+and whether early stop fired, records everything to a rerun file, draws the memorial maps of the
+asked classes over the tasks, and stops the stack.
 """
 
 from __future__ import annotations
 
-import math
-import threading
+import json
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from iqa import launch
 from iqa.bus import Bus
-from iqa.paths import path_msg
+from iqa.client import StackClient
+from iqa.evaluation.truth import true_answer
+from iqa.memoryviz import memorial_sequence_png
 from iqa.record import Recorder
-from iqa.rosmsg import pose_matrix, to_seconds, yaw_of
 from iqa.settings import BusSettings
 from schemas import registry
 from schemas.types import new
+from services.planner.question import parse_question
+from services.sim_bridge.arrangement import arrangement_to_dict, sample_arrangement
+from services.sim_bridge.scene import load_scene
+from services.sim_bridge.settings import DEFAULT_SCENE
+
+QUESTIONS = ("Is there an apple in the room?", "How many spoons are there in the room?",
+             "Is there a mug in the microwave?")
 
 
-@dataclass
-class DemoReport:
-    """What the demo did."""
+@dataclass(frozen=True)
+class DemoRow:
+    """One answered question."""
 
-    recording: Path
-    counts: dict[str, int]
-    route_ok: bool
-    route_message: str
-    distance: float
-    sim_seconds: float
-    wall_seconds: float
-
-
-def dock_pose(bus: Bus, timeout: float = 10.0) -> tuple[float, float, float]:
-    """The robot's pose from sim truth (evaluation-side knowledge, used only to pick a route)."""
-    got: list = []
-    ready = threading.Event()
-
-    def on_truth(sample) -> None:
-        got.append(sample.msg)
-        ready.set()
-
-    sub = bus.subscribe("sim/truth", on_truth)
-    if not ready.wait(timeout):
-        raise RuntimeError("no sim/truth message: is sim_bridge up?")
-    sub.close()
-    T = pose_matrix(got[0].robot_pose)
-    return float(T[0, 3]), float(T[1, 3]), yaw_of(T)
+    task: int
+    arrangement: int
+    question: str
+    answer: str
+    truth: str
+    steps: int
+    early_stop: bool
+    sim_time: float
 
 
-def route_from(x: float, y: float, yaw: float, reach: float = 0.8) -> list[tuple[float, float, float]]:
-    """Forward, turn, come back and face the original heading."""
-    fx, fy = x + reach * math.cos(yaw), y + reach * math.sin(yaw)
-    return [(fx, fy, yaw + math.pi / 2), (fx, fy, yaw + math.pi), (x, y, yaw)]
+def ask(bus: Bus, question: str, task_id: str) -> object:
+    """One question through the planner's service."""
+    return bus.call("qa/ask", new(f"{registry.ASK_QUESTION}_Request", question=question, task_id=task_id), 900)
 
 
-def run_demo(settings: BusSettings, out_dir: Path, run_dir: Path) -> DemoReport:
-    """Bring the stack up, drive and record, bring it down (also on failure)."""
+def run_demo(settings: BusSettings, out_dir: Path, run_dir: Path, arrangements: int = 3,
+             progress=print) -> list[DemoRow]:
+    """Bring the stack up, answer the questions over the arrangements while recording, bring it down."""
     stack = launch.load_stack()
     out_dir.mkdir(parents=True, exist_ok=True)
+    scene = load_scene(DEFAULT_SCENE)
+    os.environ["IQA_SIM_BRIDGE_MODE"] = "lockstep"
     launch.start(stack, settings, run_dir)
     sup = launch.Supervisor(run_dir)
+    rows: list[DemoRow] = []
     try:
         with Bus(settings, "iqa-demo") as bus:
             watch = launch.TokenWatch(bus, stack.services)
@@ -71,16 +68,42 @@ def run_demo(settings: BusSettings, out_dir: Path, run_dir: Path) -> DemoReport:
             watch.close()
             if missing:
                 raise launch.LaunchError(f"not up: {', '.join(sorted(missing))} (logs in {run_dir})")
-            recording = out_dir / "demo.rrd"
-            recorder = Recorder(bus, recording)
-            x, y, yaw = dock_pose(bus)
-            req = new(f"{registry.FOLLOW_PATH}_Request", path=path_msg(route_from(x, y, yaw)),
-                      max_linear_speed=0.4, max_angular_speed=1.2)
-            t0 = time.perf_counter()
-            resp = bus.call("base/follow_path", req, timeout=120)
-            wall = time.perf_counter() - t0
-            counts = recorder.close()
+            client = StackClient(bus)
+            recorder = Recorder(bus, out_dir / "demo.rrd")
+            task = 0
+            for seed in range(arrangements):
+                arrangement = sample_arrangement(scene, seed)
+                for question in QUESTIONS:
+                    task += 1
+                    client.reset(arrangement=arrangement_to_dict(arrangement))
+                    t0 = time.perf_counter()
+                    r = ask(bus, question, f"demo-{task}")
+                    if not r.success:
+                        raise RuntimeError(f"{question}: {r.message}")
+                    truth = true_answer(parse_question(question), arrangement)
+                    row = DemoRow(task, seed, question, r.answer, truth, r.steps, r.early_stop, r.sim_time)
+                    rows.append(row)
+                    progress(f"task {task}: {question} -> {r.answer} (truth {truth}, {r.steps} steps, "
+                             f"{time.perf_counter() - t0:.0f} s)")
+            recorder.close()
     finally:
         sup.shutdown()
-    return DemoReport(recording, counts, resp.success, resp.message, resp.distance_travelled,
-                      to_seconds(resp.end_time), wall)
+    store = run_dir / "memory.sqlite"
+    for cls in ("apple", "spoon", "mug"):
+        memorial_sequence_png(store, "default", cls, 0.5, out_dir / f"memorial_{cls}.png")
+    (out_dir / "answers.json").write_text(json.dumps([r.__dict__ for r in rows], indent=2))
+    return rows
+
+
+def table(rows: list[DemoRow]) -> str:
+    """The answers as a Markdown table with accuracy and mean steps."""
+    lines = ["| task | arrangement | question | answer | truth | steps | early stop |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        ok = "" if r.answer == r.truth else " ✗"
+        lines.append(f"| {r.task} | {r.arrangement} | {r.question} | {r.answer}{ok} | {r.truth} | {r.steps} | "
+                     f"{'yes' if r.early_stop else 'no'} |")
+    right = sum(r.answer == r.truth for r in rows)
+    mean = sum(r.steps for r in rows) / max(len(rows), 1)
+    lines.append(f"\naccuracy {right}/{len(rows)}, mean episode length {mean:.1f} steps")
+    return "\n".join(lines)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import queue
 import threading
 import time
@@ -72,6 +73,14 @@ class SimBridgeNode:
     # ------------------------------------------------------------------ sim thread
 
     def _loop(self) -> None:
+        try:
+            self._run()
+        except Exception:
+            # A broken simulation must not leave callers waiting: die, and the process manager restarts us.
+            log.exception("the simulation loop failed; exiting")
+            os._exit(1)
+
+    def _run(self) -> None:
         lockstep = self.settings.mode == "lockstep"
         anchor_wall, anchor_sim = time.monotonic(), self.core.time
         while not self.stop.is_set():

@@ -93,8 +93,9 @@ class SimWorld:
     object_solids: list[Solid] = field(default_factory=list)
 
     def door_angles(self) -> dict[str, float]:
-        """Current angle of every door (rad, 0 closed)."""
-        return {name: float(j.getPosition(0)) for name, j in self.door_joints.items()}
+        """Current angle of every door (rad, 0 closed; the solver's tiny limit overshoots clipped)."""
+        return {name: float(np.clip(j.getPosition(0), 0.0, self.hinges[name].max_angle))
+                for name, j in self.door_joints.items()}
 
     def set_door_angle(self, name: str, angle: float) -> None:
         """Teleport a door (resets and tests)."""

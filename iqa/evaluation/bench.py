@@ -1,0 +1,230 @@
+"""`iqa bench`: the evaluation suite on the fast path (the service cores in one process, lockstep).
+
+Episodes of one home run in order (memory is sequential); homes run in parallel worker processes.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import statistics
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from iqa.evaluation.dataset import Dataset, Task, home_scene, task_arrangement
+
+log = logging.getLogger(__name__)
+LAMBDAS = (1.0, 0.75, 0.5, 0.25)
+
+
+@dataclass(frozen=True)
+class Config:
+    """One benchmark configuration (λ = 1 is the memoryless baseline; "oracle" is the floor)."""
+
+    decay_lambda: float
+    early_stop: bool
+    memory_mode: str = "thesis"
+    decay_mode: str = "uniform"
+    perception: str = "oracle"
+    agent: str = "semantic"
+
+    @property
+    def name(self) -> str:
+        """A short label."""
+        if self.agent == "oracle":
+            return "oracle floor"
+        return f"λ={self.decay_lambda:g} ES={'on' if self.early_stop else 'off'} {self.memory_mode}"
+
+
+def default_configs(lambdas: Iterable[float] = LAMBDAS, memory_mode: str = "thesis") -> list[Config]:
+    """Every λ with and without early stop (once for λ = 1, where early stop never fires) and the oracle."""
+    out = []
+    for lam in lambdas:
+        for es in ((False,) if lam >= 1.0 else (False, True)):
+            out.append(Config(lam, es, memory_mode))
+    out.append(Config(1.0, False, memory_mode, agent="oracle"))
+    return out
+
+
+@dataclass
+class Episode:
+    """One answered task."""
+
+    config: str
+    split: str
+    home: str
+    index: int
+    type: str
+    answer: str
+    truth: str
+    steps: int
+    path_length: float
+    sim_time: float
+    early_stop: bool
+
+
+def run_home(ds: Dataset, split: str, home: str, configs: list[Config]) -> list[Episode]:
+    """Every configuration's episodes of one home, tasks in order (a worker's job)."""
+    from iqa.localstack import LocalStack
+    from services.mapping.memory import MemorialMap
+    from services.mapping.settings import MappingSettings, MemorySettings
+    from services.planner.episode import EpisodeRunner
+    from services.planner.oracle import OracleRunner
+    from services.planner.question import parse_question
+    from services.planner.settings import PlannerCoreSettings
+
+    logging.getLogger("services").setLevel(logging.ERROR)
+    entry = ds.home(home)
+    scene = home_scene(entry)
+    tasks = [t for t in ds.splits[split] if t.home == home]
+    out: list[Episode] = []
+    for cfg in configs:
+        mapping = MappingSettings(memory=MemorySettings(mode=cfg.memory_mode, decay_lambda=cfg.decay_lambda,
+                                                        decay_mode=cfg.decay_mode))
+        stack = LocalStack(scene, mapping_settings=mapping)
+        use_memory = cfg.decay_lambda < 1.0 and cfg.memory_mode != "none"
+        stack.use_memory(MemorialMap.empty(stack.mapping.semantic.probs.shape, cfg.decay_lambda, cfg.decay_mode)
+                         if use_memory else None)
+        core = PlannerCoreSettings(use_memory=use_memory, decay_lambda=cfg.decay_lambda, early_stop=cfg.early_stop)
+        for task in tasks:
+            arrangement = task_arrangement(ds, split, task, scene)
+            stack.load(arrangement)
+            question = parse_question(task.question)
+            runner_cls = OracleRunner if cfg.agent == "oracle" else EpisodeRunner
+            runner = runner_cls(stack.layout, stack, core)
+            if cfg.agent == "oracle":
+                runner.arrangement = arrangement
+            r = runner.run(question, task.question, f"{home}-{task.index}")
+            stack.finish()
+            out.append(Episode(cfg.name, split, home, task.index, task.type, r.answer, task.answer, r.steps,
+                               r.path_length, r.sim_time, r.early_stop))
+    return out
+
+
+@dataclass
+class Summary:
+    """One configuration's record in results.json."""
+
+    config: str
+    split: str
+    decay_lambda: float
+    early_stop: bool
+    memory_mode: str
+    perception: str
+    episodes: int
+    accuracy: float
+    accuracy_by_type: dict[str, float]
+    mean_steps: float
+    median_steps: float
+    mean_path_length: float
+    early_stop_rate: float
+    early_stop_accuracy: float | None
+    seconds: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+
+def summarise(cfg: Config, split: str, eps: list[Episode], seconds: float) -> Summary:
+    """Accuracy per type and overall, episode lengths, early-stop activation and its accuracy."""
+    def acc(items: list[Episode]) -> float:
+        return round(sum(e.answer == e.truth for e in items) / len(items), 4) if items else float("nan")
+
+    fired = [e for e in eps if e.early_stop]
+    by_type = {t: acc([e for e in eps if e.type == t]) for t in ("existence", "counting", "contains")}
+    steps = [e.steps for e in eps]
+    return Summary(cfg.name, split, cfg.decay_lambda, cfg.early_stop, cfg.memory_mode, cfg.perception, len(eps),
+                   acc(eps), by_type, round(statistics.fmean(steps), 2), float(statistics.median(steps)),
+                   round(statistics.fmean(e.path_length for e in eps), 3), round(len(fired) / len(eps), 4),
+                   acc(fired) if fired else None, round(seconds, 1))
+
+
+def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: list[str], workers: int,
+              on_done: Callable[[int, int], None] | None = None) -> tuple[list[Summary], list[Episode], float]:
+    """Run every (split, home) job over the workers; returns summaries, episodes and wall seconds."""
+    jobs = [(split, home) for split in splits for home in homes]
+    t0 = time.perf_counter()
+    episodes: list[Episode] = []
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(run_home, ds, split, home, configs) for split, home in jobs]
+        for i, fut in enumerate(as_completed(futures), 1):
+            episodes.extend(fut.result())
+            if on_done:
+                on_done(i, len(jobs))
+    wall = time.perf_counter() - t0
+    summaries = []
+    for split in splits:
+        for cfg in configs:
+            eps = [e for e in episodes if e.split == split and e.config == cfg.name]
+            if eps:
+                summaries.append(summarise(cfg, split, eps, wall))
+    return summaries, episodes, wall
+
+
+def write_outputs(out: Path, summaries: list[Summary], episodes: list[Episode], meta: dict) -> None:
+    """results.json, episodes.json and tables.md under `out`, plus the plots."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps({"meta": meta, "configurations": [asdict(s) for s in summaries]},
+                                                 indent=2))
+    (out / "episodes.json").write_text(json.dumps([asdict(e) for e in episodes]))
+    (out / "tables.md").write_text(tables(summaries, meta))
+    plot(out, summaries)
+
+
+def tables(summaries: list[Summary], meta: dict) -> str:
+    """Markdown tables shaped like the thesis's Tables 5-2 to 5-5 (one per split)."""
+    lines = [f"# Benchmark results\n\n{meta.get('command', '')}\n"]
+    for split in dict.fromkeys(s.split for s in summaries):
+        lines += [f"\n## {split} split\n",
+                  "| configuration | existence | counting | contains | overall | mean steps | median steps | "
+                  "path (m) | early stop rate | accuracy when fired | episodes |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for s in (x for x in summaries if x.split == split):
+            a = s.accuracy_by_type
+            fired = "–" if s.early_stop_accuracy is None else f"{s.early_stop_accuracy:.3f}"
+            lines.append(f"| {s.config} | {a['existence']:.3f} | {a['counting']:.3f} | {a['contains']:.3f} | "
+                         f"{s.accuracy:.3f} | {s.mean_steps:.1f} | {s.median_steps:.0f} | {s.mean_path_length:.2f} | "
+                         f"{s.early_stop_rate:.2f} | {fired} | {s.episodes} |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(out: Path, summaries: list[Summary]) -> None:
+    """Accuracy and mean episode length against λ, with and without early stop, per split."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for split in dict.fromkeys(s.split for s in summaries):
+        for es in (False, True):
+            rows = sorted((s for s in summaries if s.split == split and "oracle" not in s.config
+                           and (s.early_stop == es or s.decay_lambda >= 1.0)), key=lambda s: s.decay_lambda)
+            if not rows:
+                continue
+            lam = [s.decay_lambda for s in rows]
+            label = f"{split}, early stop {'on' if es else 'off'}"
+            axes[0].plot(lam, [s.accuracy for s in rows], marker="o", label=label)
+            axes[1].plot(lam, [s.mean_steps for s in rows], marker="o", label=label)
+    for ax, title in zip(axes, ("accuracy", "mean episode length (steps)"), strict=True):
+        ax.set_xlabel("λ (1 = no memory)")
+        ax.set_title(title)
+        ax.invert_xaxis()
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "accuracy_steps_vs_lambda.png", dpi=110)
+    plt.close(fig)
+
+
+def select_tasks(ds: Dataset, tasks_per_home: int | None) -> Dataset:
+    """A dataset whose test splits keep the first `tasks_per_home` tasks of each home."""
+    if tasks_per_home is None:
+        return ds
+    splits = {k: tuple(t for t in v if t.index < tasks_per_home) for k, v in ds.splits.items()}
+    return ds.model_copy(update={"splits": splits})
+
+
+def tasks_of(ds: Dataset, split: str) -> list[Task]:
+    """A split's tasks."""
+    return list(ds.splits[split])
