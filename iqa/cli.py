@@ -281,6 +281,62 @@ def maps_show(
 
 
 @app.command()
+def bench(
+    suite: Annotated[str, typer.Option(help="smoke (2 homes, 2 tasks each) or default (5 test homes)")] = "default",
+    out: Annotated[Path, typer.Option(help="folder for results.json, tables.md and plots")] = Path("runs/bench"),
+    dataset: Annotated[Path | None, typer.Option(help="a dataset file (default: generated from --seed)")] = None,
+    seed: Annotated[int, typer.Option(help="dataset seed")] = 0,
+    tasks_per_home: Annotated[int | None, typer.Option(help="first N tasks of each test home")] = None,
+    workers: Annotated[int, typer.Option(min=1, help="worker processes (homes run in parallel)")] = 2,
+    memory_mode: Annotated[str, typer.Option(help="thesis, prior or none")] = "thesis",
+) -> None:
+    """Run the evaluation suite on the fast path: accuracy and episode length per configuration."""
+    import platform
+    import sys
+    import time as _time
+
+    from rich.progress import Progress
+
+    from iqa.evaluation.bench import Config, default_configs, run_bench, select_tasks, write_outputs
+    from iqa.evaluation.dataset import DatasetError, generate_dataset, load_dataset
+
+    if suite not in ("smoke", "default"):
+        fail(f"--suite must be smoke or default, got {suite!r}")
+    if memory_mode not in ("thesis", "prior", "none"):
+        fail(f"--memory-mode must be thesis, prior or none, got {memory_mode!r}")
+    try:
+        if dataset is not None:
+            ds = load_dataset(dataset)
+        elif suite == "smoke":
+            ds = generate_dataset(seed, train_homes=1, test_homes=2, tasks_per_home=4)
+        else:
+            ds = generate_dataset(seed)
+    except (DatasetError, OSError) as exc:
+        fail(str(exc))
+    per_home = tasks_per_home if tasks_per_home is not None else (2 if suite == "smoke" else None)
+    ds = select_tasks(ds, per_home)
+    homes = [h.name for h in ds.homes if h.split == "test"]
+    if suite == "smoke":
+        configs = [Config(1.0, False, memory_mode), Config(0.5, True, memory_mode),
+                   Config(1.0, False, memory_mode, agent="oracle")]
+    else:
+        configs = default_configs(memory_mode=memory_mode)
+    splits = ["reordered", "static"]
+    n_eps = sum(1 for sp in splits for t in ds.splits[sp]) * len(configs)
+    with Progress() as progress:
+        job = progress.add_task(f"{n_eps} episodes over {len(homes)} homes", total=len(homes) * len(splits))
+        summaries, episodes, wall = run_bench(ds, configs, splits, homes, workers,
+                                              lambda i, n: progress.update(job, completed=i))
+    meta = {"command": "iqa " + " ".join(sys.argv[1:]), "date": _time.strftime("%Y-%m-%d"),
+            "machine": f"{platform.machine()}, {__import__('os').cpu_count()} cpus", "dataset_seed": ds.seed,
+            "episodes": len(episodes), "seconds": round(wall, 1),
+            "episodes_per_second": round(len(episodes) / wall, 3)}
+    write_outputs(out, summaries, episodes, meta)
+    typer.echo((out / "tables.md").read_text())
+    typer.echo(f"{len(episodes)} episodes in {wall:.0f} s ({len(episodes) / wall:.2f} per second); outputs in {out}")
+
+
+@app.command()
 def demo(
     endpoint: EndpointOpt = "tcp/127.0.0.1:7447",
     out: Annotated[Path, typer.Option(help="folder for the run's outputs")] = Path("runs"),

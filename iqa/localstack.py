@@ -44,7 +44,7 @@ class LocalStack:
     """Sim, perception, mapping and manipulation cores in one process; implements the planner's Executor."""
 
     def __init__(self, scene: Scene, sim_settings: SimBridgeSettings | None = None,
-                 mapping_settings: MappingSettings | None = None) -> None:
+                 mapping_settings: MappingSettings | None = None, layout: HomeLayout | None = None) -> None:
         self.scene = scene
         self.sim = SimCore(sim_settings or SimBridgeSettings(mode="lockstep"), scene, None)
         self.mapping_settings = mapping_settings or MappingSettings()
@@ -54,7 +54,7 @@ class LocalStack:
         sem_spec, occ_spec = home_grids(self.mapping_settings, scene.room.size_x, scene.room.size_y)
         self.dock = pose_xyz_yaw(scene.dock.x, scene.dock.y, 0.0, scene.dock.yaw)
         self.mapping = MappingCore(self.mapping_settings, sem_spec, occ_spec, mounts, self.dock)
-        self.layout = HomeLayout(scene)
+        self.layout = layout or HomeLayout(scene)  # shared between stacks of one home: it caches door poses
         self.K = intrinsics(self.sim.camera_spec)
         self.angles = laser_angles(self.sim.laser_spec)
         self.memory: MemorialMap | None = None

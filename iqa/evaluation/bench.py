@@ -81,10 +81,13 @@ def run_home(ds: Dataset, split: str, home: str, configs: list[Config]) -> list[
     scene = home_scene(entry)
     tasks = [t for t in ds.splits[split] if t.home == home]
     out: list[Episode] = []
+    from services.planner.layout import HomeLayout
+
+    layout = HomeLayout(scene)
     for cfg in configs:
         mapping = MappingSettings(memory=MemorySettings(mode=cfg.memory_mode, decay_lambda=cfg.decay_lambda,
                                                         decay_mode=cfg.decay_mode))
-        stack = LocalStack(scene, mapping_settings=mapping)
+        stack = LocalStack(scene, mapping_settings=mapping, layout=layout)
         use_memory = cfg.decay_lambda < 1.0 and cfg.memory_mode != "none"
         stack.use_memory(MemorialMap.empty(stack.mapping.semantic.probs.shape, cfg.decay_lambda, cfg.decay_mode)
                          if use_memory else None)

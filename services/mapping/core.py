@@ -92,7 +92,8 @@ class MappingCore:
                   K: np.ndarray) -> np.ndarray:
         """Integrate one camera frame's detections and its depth (for coverage); returns its footprint."""
         points = backproject(depth, K, T_map_optical)
-        footprint = self.semantic.update(detections, points)
+        near = np.linalg.norm(points - T_map_optical[:3, 3], axis=1) <= self.settings.coverage_range
+        footprint = self.semantic.update(detections, points[near])
         self.last_frame_t = max(self.last_frame_t, t)
         return footprint
 

@@ -68,4 +68,6 @@ class MappingSettings(ServiceSettings):
     memory: MemorySettings = Field(default_factory=MemorySettings)
     laser_period: float = Field(0.1, gt=0, description="scan period of the lasers (s), for the sim-time barrier")
     camera_period: float = Field(0.2, gt=0, description="frame period of the camera (s), for the barrier")
+    coverage_range: float = Field(2.0, gt=0, description="a cell counts as seen only from this close (m): "
+                                  "small objects are not detected from farther away")
     map_rate_hz: float = Field(10.0, gt=0, description="max rate of map publications (wall clock)")
