@@ -125,7 +125,7 @@ class EpisodeRunner:
         """Receptacles that could settle the question: the container's (contains) or all of them."""
         vps = self.layout.viewpoints
         if q.type == "contains":
-            return [vps[n] for n in self.layout.receptacles_of(q.container)]
+            return [vps[n] for n in self.layout.receptacles_of(q.container) if n in vps]
         return list(vps.values())
 
     def _critical_region(self, q: Question, memory: np.ndarray | None, targets: list[Viewpoint]) -> np.ndarray | None:

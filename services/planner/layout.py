@@ -6,6 +6,7 @@ home; objects are not: they are only ever known from this task's camera and from
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -18,9 +19,10 @@ from services.mapping.grid import GridSpec
 from services.sim_bridge.kitchen import ROBOT_RADIUS
 from services.sim_bridge.scene import Receptacle, Scene, box_corners_xy
 
+log = logging.getLogger(__name__)
 FREE_RESOLUTION = 0.05
-VIEW_DISTANCES = (0.95, 1.05, 1.15, 0.85, 1.3)  # base center to the region's front edge (m)
-VIEW_SIDES = (0.0, 0.15, -0.15, 0.3, -0.3)
+VIEW_DISTANCES = (0.95, 1.05, 1.15, 0.85, 1.3, 0.75, 1.5)  # base center to the region's front edge (m)
+VIEW_SIDES = (0.0, 0.15, -0.15, 0.3, -0.3, 0.45, -0.45, 0.6, -0.6)
 HIGH_SURFACE = 1.0  # regions above this are looked at straight ahead, below it from above
 
 
@@ -50,6 +52,7 @@ class HomeLayout:
         r = scene.room
         self.spec = GridSpec.covering(0.0, 0.0, r.size_x, r.size_y, FREE_RESOLUTION)
         self._approach: dict[tuple[str, float], tuple[float, float, float] | None] = {}
+        self.unseeable: dict[str, str] = {}
         self.unreachable: dict[str, str] = {}
 
     @cached_property
@@ -93,8 +96,15 @@ class HomeLayout:
 
     @cached_property
     def viewpoints(self) -> dict[str, Viewpoint]:
-        """One viewpoint per receptacle, by receptacle name."""
-        return {rec.name: self.viewpoint(rec) for rec in self.scene.receptacles}
+        """One viewpoint per receptacle that has one, by receptacle name (the others are logged and skipped)."""
+        out = {}
+        for rec in self.scene.receptacles:
+            try:
+                out[rec.name] = self.viewpoint(rec)
+            except ValueError as exc:
+                self.unseeable[rec.name] = str(exc)
+                log.warning("%s: the robot cannot look at it", exc)
+        return out
 
     def receptacle_cells(self, name: str, spec: GridSpec) -> np.ndarray:
         """(H, W) cells of a grid under a receptacle's region (at least its center cell)."""
