@@ -4,27 +4,16 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from iqa.bus import Bus, ServiceFailed
+from iqa.motion import Motion
 from iqa.paths import path_msg
 from iqa.rosmsg import pose_msg, time_msg, to_seconds
 from schemas import registry
 from schemas.types import new
-
-
-@dataclass(frozen=True)
-class Motion:
-    """How a base or arm command ended."""
-
-    success: bool
-    message: str
-    end_time: float
-    distance: float = 0.0
-    turned: float = 0.0
 
 
 def _req(service_type: str, **fields: Any) -> Any:

@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from iqa.motion import Motion
 from iqa.vocabulary import CLASS_NAMES
 from services.manipulation.primitives import Trajectory
 from services.manipulation.sequence import (
@@ -26,7 +27,6 @@ from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.memory import MemorialMap
 from services.mapping.settings import MappingSettings
 from services.perception.oracle import oracle_detections
-from services.planner.episode import Motion
 from services.planner.evidence import Observation
 from services.planner.layout import HomeLayout
 from services.sim_bridge.arrangement import Arrangement

@@ -8,6 +8,7 @@ import numpy as np
 
 from iqa.bus import Bus, ServiceFailed
 from iqa.client import StackClient
+from iqa.motion import Motion
 from iqa.posetrack import PoseTracker
 from iqa.rosmsg import to_seconds
 from schemas import registry
@@ -15,7 +16,6 @@ from schemas.types import new
 from services.manipulation.sequence import DOOR_OPEN_ANGLE
 from services.mapping.messages import grid_spec, semantic_layers
 from services.perception.messages import tracks_from_msgs
-from services.planner.episode import Motion
 from services.planner.evidence import Observation
 from services.planner.layout import HomeLayout
 from services.planner.settings import PlannerSettings

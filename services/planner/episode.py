@@ -14,6 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
+from iqa.motion import Motion
 from iqa.vocabulary import class_id
 from services.mapping.memory import critical_region, observed_share
 from services.planner.evidence import Observation
@@ -24,17 +25,6 @@ from services.planner.settings import PlannerCoreSettings
 from services.planner.steps import MAX_STEPS, navigation_steps
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class Motion:
-    """How an executed primitive ended (sim time in seconds)."""
-
-    success: bool
-    message: str
-    end_time: float
-    distance: float = 0.0
-    turned: float = 0.0
 
 
 class Executor(Protocol):
