@@ -22,6 +22,7 @@ class PoseTracker:
         self.tf = TfBuffer()
         self._poses: list[tuple[float, np.ndarray]] = []
         self._lock = threading.Lock()
+        self._arrived = threading.Condition(self._lock)
         self._on_restart = on_restart
 
     def on_odom(self, msg: Any) -> None:
@@ -34,12 +35,18 @@ class PoseTracker:
                 restarted = True
             self._poses.append((t, pose_matrix(msg.pose.pose)))
             del self._poses[:-HISTORY]
+            self._arrived.notify_all()
         if restarted and self._on_restart is not None:
             self._on_restart()
 
     def on_tf(self, msg: Any) -> None:
         """Store the transforms of a tf2_msgs/TFMessage."""
         self.tf.add_message(msg)
+
+    def wait_until(self, t: float, timeout: float) -> bool:
+        """Block until odometry stamped at t or later has arrived (False on timeout)."""
+        with self._arrived:
+            return self._arrived.wait_for(lambda: bool(self._poses) and self._poses[-1][0] >= t - EPS, timeout)
 
     def pose_at(self, t: float) -> np.ndarray | None:
         """T_map_base at stamp t once odometry has reached it (the last pose not after t)."""

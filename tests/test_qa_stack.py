@@ -37,6 +37,18 @@ def stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
         yield s
 
 
+def local_episode(question: str):
+    """The same question on the fast path, without memory (the stack's first task has none)."""
+    from iqa.localstack import LocalStack
+    from services.planner.episode import EpisodeRunner
+    from services.planner.question import parse_question
+    from services.planner.settings import PlannerCoreSettings
+
+    local = LocalStack(SCENE)
+    local.load(fixed_arrangement(SCENE))
+    return EpisodeRunner(local.layout, local, PlannerCoreSettings()).run(parse_question(question), question, "local")
+
+
 def reset(endpoint: str) -> None:
     with Bus(BusSettings(endpoint=endpoint), "test-reset") as bus:
         StackClient(bus).reset(arrangement=arrangement_to_dict(fixed_arrangement(SCENE)))
@@ -52,6 +64,9 @@ def ask(endpoint: str, question: str) -> dict:
 
 def test_memory_makes_the_second_task_shorter_with_early_stop(stack) -> None:
     first = ask(stack[0], "How many spoons are there in the room?")
+    # The fast path (the same cores in one process) gives the same episode as the distributed stack.
+    local = local_episode("How many spoons are there in the room?")
+    assert (local.answer, local.steps, local.visited) == (first["answer"], first["steps"], first["visited"])
     second = ask(stack[0], "How many spoons are there in the room?")
     assert first["answer"] == second["answer"] == "2"
     assert not first["early_stop"] and second["early_stop"]
