@@ -39,9 +39,9 @@ class PoseTracker:
         if restarted and self._on_restart is not None:
             self._on_restart()
 
-    def on_tf(self, msg: Any) -> None:
+    def on_tf(self, msg: Any, static: bool = False) -> None:
         """Store the transforms of a tf2_msgs/TFMessage."""
-        self.tf.add_message(msg)
+        self.tf.add_message(msg, static)
 
     def wait_until(self, t: float, timeout: float) -> bool:
         """Block until odometry stamped at t or later has arrived (False on timeout)."""

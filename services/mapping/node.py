@@ -71,7 +71,7 @@ class MappingNode:
     # ------------------------------------------------------------------ inputs
 
     def _on_tf_static(self, sample: ReceivedSample) -> None:
-        self.tf.add_message(sample.msg)
+        self.tf.add_message(sample.msg, static=True)
         with self.lock:
             if self.core is not None:
                 return

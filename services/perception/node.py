@@ -32,12 +32,17 @@ class PerceptionNode:
         self.camera_k: np.ndarray | None = None
         self.published = 0
         self.pub = bus.publisher("perception/detections")
-        bus.subscribe("tf_static", lambda s: self.poses.on_tf(s.msg))
-        bus.subscribe("tf", lambda s: self.poses.on_tf(s.msg))
+        bus.subscribe("tf_static", lambda s: self.poses.on_tf(s.msg, static=True))
+        bus.subscribe("tf", self._on_tf)
         bus.subscribe("odom", self._on_odom)
         bus.subscribe("camera/camera_info", self._on_info)
         bus.subscribe("camera/labels/image_raw", lambda s: self._on_image(s, "labels"))
         bus.subscribe("camera/depth/image_raw", lambda s: self._on_image(s, "depth"))
+
+    def _on_tf(self, sample: ReceivedSample) -> None:
+        self.poses.on_tf(sample.msg)
+        with self.lock:
+            self._drain()
 
     def _on_info(self, sample: ReceivedSample) -> None:
         self.camera_k = np.asarray(sample.msg.k, dtype=float).reshape(3, 3)
@@ -64,7 +69,7 @@ class PerceptionNode:
             if len(parts) < 2:
                 continue
             T_map_base = self.poses.pose_at(t)
-            T_base_cam = self.poses.tf.lookup(BASE_LINK, CAMERA_OPTICAL_FRAME)
+            T_base_cam = self.poses.tf.lookup(BASE_LINK, CAMERA_OPTICAL_FRAME, not_before=t)  # the arm at t
             if T_map_base is None or T_base_cam is None:
                 return  # frames wait in stamp order
             del self.frames[t]

@@ -144,13 +144,13 @@ class SimBridgeNode:
         if r.scans is not None:
             for topic, ranges in r.scans.items():
                 self.pubs[topic].publish(messages.laser_scan(t, LASERS[topic], ranges, core.laser_spec))
+        if r.joints or r.camera is not None:  # the arm's transforms of a frame's instant come first
+            self.pubs["joint_states"].publish(messages.joint_state(t, *core.joint_state()))
+            self.pubs["tf"].publish(tf_message(t, core.link_transforms(moving=True)))
         if r.camera is not None:
             for topic, msg in messages.camera_images(t, r.camera).items():
                 self.pubs[topic].publish(msg)
             self.pubs["camera/camera_info"].publish(messages.camera_info(t, core.camera_spec))
-        if r.joints:
-            self.pubs["joint_states"].publish(messages.joint_state(t, *core.joint_state()))
-            self.pubs["tf"].publish(tf_message(t, core.link_transforms(moving=True)))
         if r.truth:
             sim = core.sim
             truth = messages.sim_truth(t, sim.scene.name, sim.arrangement, sim.robot.frame_pose(BASE_LINK),
