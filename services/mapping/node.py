@@ -42,6 +42,7 @@ class MappingNode:
         home = load_scene(settings.home_file)
         self.dock = pose_xyz_yaw(home.dock.x, home.dock.y, 0.0, home.dock.yaw)
         self.semantic_spec, self.occupancy_spec = home_grids(settings, home.room.size_x, home.room.size_y)
+        settings.memory.store.parent.mkdir(parents=True, exist_ok=True)
         self.store = MemoryStore(settings.memory.store, shared=True)  # used under self.lock only
         self.store.add_home(settings.home, self.semantic_spec, len(CLASS_NAMES))
         for lam in settings.memory.tracked_lambdas:
@@ -120,18 +121,20 @@ class MappingNode:
         with self.lock:
             self.frames.setdefault(t, {})[part] = msg
             while len(self.frames) > PENDING:
-                dropped, _ = self.frames.popitem(last=False)
+                dropped = min(self.frames)
+                del self.frames[dropped]
                 log.warning("camera frame %.3f dropped: its detections or depth never came", dropped)
             self._drain_frames()
 
     def _drain_frames(self) -> None:
-        """Integrate every complete camera frame, oldest first."""
+        """Integrate complete camera frames strictly in stamp order (as the in-process path does): a frame
+        waits for every older one, which the pending limit drops if its other half never comes."""
         if self.core is None or self.camera_k is None:
             return
-        for t in list(self.frames):
+        for t in sorted(self.frames):
             parts = self.frames[t]
             if "depth" not in parts or "detections" not in parts:
-                continue
+                break
             del self.frames[t]
             det_msg = parts["detections"]
             try:

@@ -187,7 +187,6 @@ class MemoryStore:
         `shared=True` lets several threads use the connection; the caller must then serialise the calls.
         """
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             self._db = sqlite3.connect(self.path, timeout=timeout, isolation_level=None,
                                        check_same_thread=not shared)
