@@ -1,8 +1,8 @@
 """The fast evaluation path: the same service cores composed in one process, lockstep.
 
-Sim (DART), perception (the oracle), mapping (kiss-icp odometry, occupancy, semantic map) and
-manipulation run here exactly as in their nodes, without the bus; the planner drives them through
-the same `Executor` interface as over the bus. No algorithm exists twice.
+Sim (DART), perception (any `Detector`: the oracle or the learned one), mapping (kiss-icp odometry,
+occupancy, semantic map) and manipulation run here exactly as in their nodes, without the bus; the
+planner drives them through the same `Executor` interface as over the bus. No algorithm exists twice.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from services.manipulation.sequence import (
 from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.memory import MemorialMap
 from services.mapping.settings import MappingSettings
-from services.perception.oracle import oracle_detections
+from services.perception.detector import CameraImages, Detector, OracleDetector
 from services.planner.evidence import Observation
 from services.planner.layout import HomeLayout
 from services.sim_bridge.arrangement import Arrangement
@@ -44,8 +44,10 @@ class LocalStack:
     """Sim, perception, mapping and manipulation cores in one process; implements the planner's Executor."""
 
     def __init__(self, scene: Scene, sim_settings: SimBridgeSettings | None = None,
-                 mapping_settings: MappingSettings | None = None, layout: HomeLayout | None = None) -> None:
+                 mapping_settings: MappingSettings | None = None, layout: HomeLayout | None = None,
+                 detector: Detector | None = None) -> None:
         self.scene = scene
+        self.detector = detector or OracleDetector()
         self.sim = SimCore(sim_settings or SimBridgeSettings(mode="lockstep"), scene, None)
         self.mapping_settings = mapping_settings or MappingSettings()
         robot = self.sim.sim.robot
@@ -102,7 +104,8 @@ class LocalStack:
             robot = self.sim.sim.robot
             T_base_opt = np.linalg.inv(robot.frame_pose(BASE_LINK)) @ r.camera_pose
             T_map_opt = T_map_base @ T_base_opt
-            dets = oracle_detections(r.camera.labels, r.camera.depth, self.K, T_map_opt)
+            images = CameraImages(r.camera.color, r.camera.depth, r.camera.labels)
+            dets = self.detector.detect(images, self.K, T_map_opt)
             self.mapping.add_frame(r.time, dets, T_map_opt, r.camera.depth, self.K)
 
     def _run_until(self, done: Callable[[], bool], limit: float = 600.0) -> None:

@@ -13,19 +13,23 @@ from iqa.bus import Bus, ReceivedSample
 from iqa.node import publish_state
 from iqa.posetrack import PoseTracker
 from iqa.rosmsg import image_array, to_seconds
+from services.perception.detector import CameraImages, Detector, make_detector
 from services.perception.messages import detections_msg
-from services.perception.oracle import oracle_detections
 from services.perception.settings import PerceptionSettings
 from services.sim_bridge.robot import BASE_LINK, CAMERA_OPTICAL_FRAME
 
 log = logging.getLogger(__name__)
 
+IMAGE_TOPICS = {"color": "camera/color/image_raw", "depth": "camera/depth/image_raw",
+                "labels": "camera/labels/image_raw"}
+
 
 class PerceptionNode:
     """Pairs each camera frame with the odometry pose of its stamp, detects, publishes."""
 
-    def __init__(self, bus: Bus, settings: PerceptionSettings) -> None:
+    def __init__(self, bus: Bus, settings: PerceptionSettings, detector: Detector | None = None) -> None:
         self.bus, self.settings = bus, settings
+        self.detector = detector or make_detector(settings)
         self.lock = threading.Lock()
         self.poses = PoseTracker()
         self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()
@@ -36,8 +40,8 @@ class PerceptionNode:
         bus.subscribe("tf", self._on_tf)
         bus.subscribe("odom", self._on_odom)
         bus.subscribe("camera/camera_info", self._on_info)
-        bus.subscribe("camera/labels/image_raw", lambda s: self._on_image(s, "labels"))
-        bus.subscribe("camera/depth/image_raw", lambda s: self._on_image(s, "depth"))
+        for part in sorted(self.detector.images):
+            bus.subscribe(IMAGE_TOPICS[part], lambda s, part=part: self._on_image(s, part))
 
     def _on_tf(self, sample: ReceivedSample) -> None:
         self.poses.on_tf(sample.msg)
@@ -66,7 +70,7 @@ class PerceptionNode:
             return
         for t in list(self.frames):
             parts = self.frames[t]
-            if len(parts) < 2:
+            if len(parts) < len(self.detector.images):
                 continue
             T_map_base = self.poses.pose_at(t)
             T_base_cam = self.poses.tf.lookup(BASE_LINK, CAMERA_OPTICAL_FRAME, not_before=t)  # the arm at t
@@ -77,12 +81,13 @@ class PerceptionNode:
 
     def _detect(self, t: float, parts: dict[str, Any], T_map_optical: np.ndarray) -> None:
         try:
-            labels, depth = image_array(parts["labels"]), image_array(parts["depth"])
-            dets = oracle_detections(labels, depth, self.camera_k, T_map_optical, self.settings.min_pixels)
+            arrays = {part: image_array(msg) for part, msg in parts.items()}
+            images = CameraImages(arrays.get("color"), arrays["depth"], arrays.get("labels"))
+            dets = self.detector.detect(images, self.camera_k, T_map_optical)
         except ValueError as exc:
             log.warning("frame %.3f skipped: %s", t, exc)
             return
-        self.pub.publish(detections_msg(t, "oracle", T_map_optical, dets))
+        self.pub.publish(detections_msg(t, self.detector.name, T_map_optical, dets))
         self.published += 1
 
 
@@ -90,8 +95,7 @@ def setup(settings: PerceptionSettings):
     """The node setup for `iqa.node.run_node`."""
 
     def run(bus: Bus, stop: threading.Event) -> None:
-        PerceptionNode(bus, settings)
-        publish_state(bus, "ready", f"detector {settings.detector} (named the oracle: it reads the camera's "
-                      "instance labels)")
+        node = PerceptionNode(bus, settings)
+        publish_state(bus, "ready", f"detector {node.detector.name}")
 
     return run
