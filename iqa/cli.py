@@ -10,6 +10,7 @@ from typing import Annotated
 
 import typer
 
+from iqa.detector_commands import eval_app, train_app
 from iqa.settings import DEFAULT_ENDPOINT, BusSettings
 
 app = typer.Typer(help="memorial-iqa: a home robot that answers questions, with a memory of the home.",
@@ -234,6 +235,8 @@ def ask(
 
 maps_app = typer.Typer(help="Maps: watch updates from the bus, picture the memorial map.", no_args_is_help=True)
 app.add_typer(maps_app, name="maps")
+app.add_typer(train_app, name="train")
+app.add_typer(eval_app, name="eval")
 
 
 @maps_app.command("watch")

@@ -52,4 +52,9 @@ def make_detector(settings: PerceptionSettings) -> Detector:
     """The detector the settings name."""
     if settings.detector == "oracle":
         return OracleDetector(settings.min_pixels)
+    if settings.detector == "learned":
+        from services.perception.learned.detector import LearnedDetector
+
+        return LearnedDetector.load(settings.weights, score_threshold=settings.score_threshold,
+                                    min_pixels=settings.min_pixels, threads=settings.threads)
     raise ValueError(f"unknown detector {settings.detector!r}")

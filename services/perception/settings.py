@@ -2,18 +2,24 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Literal
 
 from pydantic import Field
 from pydantic_settings import SettingsConfigDict
 
 from iqa.settings import ServiceSettings
+from services.perception.learned.weights import DEFAULT_WEIGHTS
 
 
 class PerceptionSettings(ServiceSettings):
     """Typed settings of the perception service (env prefix IQA_PERCEPTION_)."""
 
     model_config = SettingsConfigDict(env_prefix="IQA_PERCEPTION_", env_nested_delimiter="__", extra="forbid")
-    detector: Literal["oracle"] = Field("oracle", description="oracle: from the camera's instance labels")
+    detector: Literal["learned", "oracle"] = Field(
+        "oracle", description="learned: the trained network on color and depth; oracle: the camera's instance labels")
+    weights: Path = Field(DEFAULT_WEIGHTS, description="the learned detector's weights file")
+    score_threshold: float = Field(0.35, gt=0, lt=1, description="smallest score of a learned detection")
+    threads: int = Field(1, ge=1, description="torch threads of the learned detector")
     min_pixels: int = Field(4, ge=1, description="smallest detection (pixels with depth)")
     pending_frames: int = Field(20, ge=1, description="frames kept while waiting for their pose")

@@ -1,0 +1,122 @@
+"""`iqa train detector` and `iqa eval detector`: the learned detector's training and evaluation commands."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+train_app = typer.Typer(help="Train models on simulated data.", no_args_is_help=True)
+eval_app = typer.Typer(help="Evaluate trained models on held-out homes.", no_args_is_help=True)
+
+DEFAULT_FRAMES = Path("data/detector/frames")
+FramesOpt = Annotated[Path, typer.Option(help="frame set folder (made if missing)")]
+
+
+def _fail(message: str) -> None:
+    typer.secho(f"error: {message}", fg=typer.colors.RED, err=True)
+    raise typer.Exit(1)
+
+
+def _ensure_frames(frames: Path, seed: int, train_homes: int, val_homes: int, per_home: int, workers: int) -> None:
+    """Render the frame set unless its manifest exists."""
+    from services.perception.learned.frames import FrameSettings
+    from services.perception.learned.store import MANIFEST, generate_frames
+
+    if (frames / MANIFEST).exists():
+        return
+    typer.echo(f"rendering {train_homes + val_homes} homes x {per_home} frames into {frames} ...")
+    m = generate_frames(frames, seed, train_homes, val_homes, FrameSettings(frames=per_home),
+                        val_frames=max(per_home // 2, 1), workers=workers)
+    typer.echo(f"frame set {m.fingerprint()}: {sum(s.frames for s in m.shards)} frames")
+
+
+@train_app.command("detector")
+def train_detector(
+    frames: FramesOpt = DEFAULT_FRAMES,
+    out: Annotated[Path, typer.Option(help="run folder: checkpoint, history, best weights")] = Path("runs/detector"),
+    epochs: Annotated[int, typer.Option(min=1)] = 14,
+    batch: Annotated[int, typer.Option(min=1)] = 32,
+    seed: Annotated[int, typer.Option(help="seed of the frames and the training")] = 0,
+    resume: Annotated[bool, typer.Option(help="continue the run in --out from its last epoch")] = False,
+    train_homes: Annotated[int, typer.Option(min=1, help="homes rendered for training (if frames are made)")] = 25,
+    val_homes: Annotated[int, typer.Option(min=1, help="held-out homes rendered for validation")] = 5,
+    frames_per_home: Annotated[int, typer.Option(min=1)] = 400,
+    max_train_frames: Annotated[int | None, typer.Option(help="use only the first N training frames")] = None,
+    threads: Annotated[int, typer.Option(min=1)] = 2,
+    workers: Annotated[int, typer.Option(min=1, help="processes rendering frames")] = 2,
+    install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
+) -> None:
+    """Render training frames (if needed) and train the YOLO-style detector; keeps the best validation mAP."""
+    import shutil
+
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    from services.perception.learned.store import FramesError
+    from services.perception.learned.train import TrainSettings, train
+    from services.perception.learned.weights import DEFAULT_WEIGHTS
+
+    _ensure_frames(frames, seed, train_homes, val_homes, frames_per_home, workers)
+    s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads,
+                max_train_frames=max_train_frames)
+    columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+               TimeElapsedColumn(), TimeRemainingColumn())
+    try:
+        with Progress(*columns) as progress:
+            job = progress.add_task("epoch 1", total=epochs)
+
+            def on_step(epoch: int, step: int, steps: int, loss: float) -> None:
+                progress.update(job, completed=epoch + step / steps,
+                                description=f"epoch {epoch + 1}/{epochs} step {step}/{steps} loss {loss:.3f}")
+
+            def on_epoch(row: dict[str, float]) -> None:
+                progress.console.print(f"epoch {row['epoch']}: loss {row['loss']:.3f}, "
+                                       f"val mAP@0.5 {row['val_map50']:.3f} ({row['seconds']:.0f} s)")
+
+            best = train(frames, out, s, resume=resume, on_step=on_step, on_epoch=on_epoch)
+    except (FramesError, ValueError) as exc:
+        _fail(str(exc))
+    typer.echo(f"best weights: {best}")
+    if install:
+        DEFAULT_WEIGHTS.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(best, DEFAULT_WEIGHTS)
+        typer.echo(f"installed as {DEFAULT_WEIGHTS}")
+
+
+@eval_app.command("detector")
+def eval_detector(
+    weights: Annotated[Path | None, typer.Option(help="weights file (default: the shipped ones)")] = None,
+    frames: FramesOpt = DEFAULT_FRAMES,
+    split: Annotated[str, typer.Option(help="val (held-out homes) or train")] = "val",
+    seed: Annotated[int, typer.Option(help="seed of the frames, if they are made")] = 0,
+    threads: Annotated[int, typer.Option(min=1, help="torch threads for inference")] = 1,
+    as_json: Annotated[bool, typer.Option("--json", help="print the report as JSON")] = False,
+) -> None:
+    """mAP@0.5 and per-class AP, precision and recall on held-out homes; pixel-class IoU."""
+    from services.perception.learned.detector import LearnedDetector
+    from services.perception.learned.evaluate import evaluate
+    from services.perception.learned.store import FramesError, load_frames
+    from services.perception.learned.weights import DEFAULT_WEIGHTS, WeightsError
+
+    try:
+        det = LearnedDetector.load(weights or DEFAULT_WEIGHTS, threads=threads)
+        _ensure_frames(frames, seed, 25, 5, 400, 2)
+        data = load_frames(frames, split)
+    except (WeightsError, FramesError) as exc:
+        _fail(str(exc))
+    report = evaluate(det.predict, data, det.score_threshold)
+    report.extra = {"weights": str(weights or DEFAULT_WEIGHTS), "provenance": det.provenance, "split": split}
+    if as_json:
+        typer.echo(json.dumps(report.to_dict(), indent=1))
+        return
+    typer.echo(f"{report.frames} frames of {frames} ({split}); instances with >= {report.min_pixels} pixels")
+    typer.echo(f"mAP@0.5 {report.map50:.3f}; inference {report.ms_per_frame:.1f} ms/frame ({threads} thread(s))")
+    typer.echo(f"| class | instances | AP@0.5 | precision | recall (score >= {report.score_threshold:g}) |")
+    typer.echo("|---|---|---|---|---|")
+    for name, ap in report.ap.items():
+        typer.echo(f"| {name} | {report.instances[name]} | {ap:.3f} | {report.precision[name]:.3f} | "
+                   f"{report.recall[name]:.3f} |")
+    typer.echo("pixel-class IoU: " + ", ".join(f"{k} {v:.2f}" for k, v in report.pixel_iou.items()))

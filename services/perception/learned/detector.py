@@ -1,0 +1,109 @@
+"""The learned detector behind the `Detector` interface: boxes and pixel classes in, map-frame detections out.
+
+Each predicted object box takes the pixels inside it that the pixel-class head gives its class (or, if
+too few, the nearest depth layer of the box, as thick as the class's largest dimension); receptacles
+come from the pixel classes alone, one detection per visible receptacle class, as the oracle gives them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch.nn import functional as F
+
+from iqa.vocabulary import CLASS_IDS, OBJECT_CLASSES, RECEPTACLE_CLASSES
+from services.perception.detection import Detection
+from services.perception.detector import CameraImages
+from services.perception.geometry import pixel_points
+from services.perception.learned.decode import BoxPrediction, decode
+from services.perception.learned.model import STRIDE, DetectorNet
+from services.perception.learned.targets import input_array
+from services.perception.learned.weights import DEFAULT_WEIGHTS, load_weights
+from services.perception.masks import mask_box, mask_detection
+from services.sim_bridge.objects import OBJECT_SHAPES
+
+RECEPTACLE_IDS = tuple(CLASS_IDS[n] for n in RECEPTACLE_CLASSES)
+OBJECT_DEPTH = {CLASS_IDS[n]: max(OBJECT_SHAPES[n].height, 2 * max(OBJECT_SHAPES[n].half_xy)) for n in OBJECT_CLASSES}
+NEAR_PERCENTILE = 10.0
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """The network's reading of one image: object boxes, and per pixel a class id and its probability."""
+
+    boxes: list[BoxPrediction]
+    pixel_class: np.ndarray  # (H,W) uint8 class id (0: none)
+    pixel_score: np.ndarray  # (H,W) float32
+
+
+class LearnedDetector:
+    """A trained `DetectorNet` as a `Detector`."""
+
+    name = "learned"
+    images = frozenset({"color", "depth"})
+
+    def __init__(self, net: DetectorNet, provenance: dict[str, Any] | None = None, score_threshold: float = 0.35,
+                 nms_iou: float = 0.5, min_pixels: int = 4, threads: int = 1) -> None:
+        self.net, self.provenance = net, dict(provenance or {})
+        self.score_threshold, self.nms_iou, self.min_pixels = score_threshold, nms_iou, min_pixels
+        self.threads = threads
+
+    @classmethod
+    def load(cls, weights: str | Path = DEFAULT_WEIGHTS, **kwargs: Any) -> LearnedDetector:
+        """The detector of a weights file (WeightsError if it is missing or does not fit)."""
+        net, provenance = load_weights(weights)
+        return cls(net, provenance, **kwargs)
+
+    @torch.inference_mode()
+    def predict(self, color: np.ndarray, depth: np.ndarray, score_threshold: float | None = None) -> Prediction:
+        """Boxes and pixel classes of one frame."""
+        if color.shape[:2] != depth.shape:
+            raise ValueError(f"color {color.shape} and depth {depth.shape} differ in size")
+        if torch.get_num_threads() != self.threads:
+            torch.set_num_threads(self.threads)
+        h, w = depth.shape
+        cls_logits, distances, seg_logits = self.net(torch.from_numpy(input_array(color, depth))[None])
+        thr = self.score_threshold if score_threshold is None else score_threshold
+        boxes = decode(cls_logits[0], distances[0], (h, w), thr, self.nms_iou)
+        seg = F.interpolate(seg_logits, scale_factor=float(STRIDE), mode="bilinear",
+                            align_corners=False)[0, :, :h, :w].softmax(0)
+        score, cls = seg.max(0)
+        return Prediction(boxes, cls.numpy().astype(np.uint8), score.numpy())
+
+    def detect(self, frame: CameraImages, K: np.ndarray, T_map_optical: np.ndarray) -> list[Detection]:
+        """Detections of one frame in the map frame."""
+        if frame.color is None:
+            raise ValueError("the learned detector needs the camera's color image")
+        pred = self.predict(frame.color, frame.depth)
+        points = pixel_points(frame.depth, K, T_map_optical)
+        cam_xy = np.asarray(T_map_optical, dtype=np.float64)[:2, 3]
+        out = [d for b in pred.boxes if (d := self._object(b, pred, frame.depth, points, cam_xy)) is not None]
+        for cls_id in RECEPTACLE_IDS:
+            mask = pred.pixel_class == cls_id
+            if mask.sum() >= self.min_pixels:
+                det = mask_detection(cls_id, float(pred.pixel_score[mask].mean()), mask_box(mask), mask, points,
+                                     cam_xy, self.min_pixels)
+                if det is not None:
+                    out.append(det)
+        return out
+
+    def _object(self, b: BoxPrediction, pred: Prediction, depth: np.ndarray, points: np.ndarray,
+                cam_xy: np.ndarray) -> Detection | None:
+        """An object detection from a box: its pixels of the box's class, else its nearest depth layer."""
+        cls_id = b.cls + 1
+        u0, v0 = int(np.floor(b.box[0])), int(np.floor(b.box[1]))
+        u1, v1 = max(int(np.ceil(b.box[2])), u0 + 1), max(int(np.ceil(b.box[3])), v0 + 1)
+        inside = np.zeros(depth.shape, dtype=bool)
+        inside[v0:v1, u0:u1] = True
+        mask = inside & (pred.pixel_class == cls_id) & np.isfinite(depth)
+        if mask.sum() < self.min_pixels:
+            d = np.where(inside & np.isfinite(depth), depth, np.nan)
+            if not np.isfinite(d).any():
+                return None
+            near = np.nanpercentile(d, NEAR_PERCENTILE)
+            mask = np.isfinite(d) & (d <= near + OBJECT_DEPTH[cls_id])
+        return mask_detection(cls_id, b.score, (u0, v0, u1, v1), mask, points, cam_xy, self.min_pixels)

@@ -1,0 +1,71 @@
+"""Training loss: focal loss on cell class scores, GIoU on positive cells' boxes, cross-entropy on pixels."""
+
+from __future__ import annotations
+
+import torch
+from torch.nn import functional as F
+
+from services.perception.learned.model import STRIDE
+from services.perception.learned.targets import IGNORE
+
+FOCAL_ALPHA = 0.25
+FOCAL_GAMMA = 2.0
+BOX_WEIGHT = 2.0
+SEG_WEIGHT = 1.0
+
+
+def cell_centers(gh: int, gw: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(gh,gw) pixel coordinates u, v of the grid cells' centers."""
+    v = (torch.arange(gh, dtype=torch.float32) + 0.5) * STRIDE
+    u = (torch.arange(gw, dtype=torch.float32) + 0.5) * STRIDE
+    return u[None, :].expand(gh, gw), v[:, None].expand(gh, gw)
+
+
+def boxes_from_distances(distances: torch.Tensor) -> torch.Tensor:
+    """(B,4,gh,gw) left/top/right/bottom distances to (B,gh,gw,4) boxes u0, v0, u1, v1."""
+    u, v = cell_centers(distances.shape[2], distances.shape[3])
+    left, top, right, bottom = distances.unbind(1)
+    return torch.stack([u - left, v - top, u + right, v + bottom], dim=-1)
+
+
+def giou(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Generalised IoU of matching (N,4) boxes."""
+    iw = (torch.minimum(a[:, 2], b[:, 2]) - torch.maximum(a[:, 0], b[:, 0])).clamp(min=0)
+    ih = (torch.minimum(a[:, 3], b[:, 3]) - torch.maximum(a[:, 1], b[:, 1])).clamp(min=0)
+    inter = iw * ih
+    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
+    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    union = area_a + area_b - inter + 1e-7
+    ew = torch.maximum(a[:, 2], b[:, 2]) - torch.minimum(a[:, 0], b[:, 0])
+    eh = torch.maximum(a[:, 3], b[:, 3]) - torch.minimum(a[:, 1], b[:, 1])
+    enclose = ew * eh + 1e-7
+    return inter / union - (enclose - union) / enclose
+
+
+def focal_loss(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """Sum of the sigmoid focal loss over all elements."""
+    p = torch.sigmoid(logits)
+    ce = F.binary_cross_entropy_with_logits(logits, targets, reduction="none")
+    p_t = p * targets + (1 - p) * (1 - targets)
+    alpha = FOCAL_ALPHA * targets + (1 - FOCAL_ALPHA) * (1 - targets)
+    return (alpha * ce * (1 - p_t) ** FOCAL_GAMMA).sum()
+
+
+def detection_loss(outputs: tuple[torch.Tensor, torch.Tensor, torch.Tensor], cell_cls: torch.Tensor,
+                   cell_box: torch.Tensor, pixels: torch.Tensor) -> dict[str, torch.Tensor]:
+    """Loss terms and their weighted total for a batch (targets from `targets.cell_targets`, `pixel_classes`)."""
+    cls_logits, distances, seg_logits = outputs
+    pos = cell_cls >= 0
+    n_pos = max(int(pos.sum()), 1)
+    onehot = torch.zeros_like(cls_logits)
+    b, i, j = torch.nonzero(pos, as_tuple=True)
+    onehot[b, cell_cls[pos], i, j] = 1.0
+    cls = focal_loss(cls_logits, onehot) / n_pos
+    if pos.any():
+        box = (1.0 - giou(boxes_from_distances(distances)[pos], cell_box[pos])).sum() / n_pos
+    else:
+        box = distances.sum() * 0.0
+    seg_full = F.interpolate(seg_logits, size=pixels.shape[-2:], mode="bilinear", align_corners=False)
+    seg = F.cross_entropy(seg_full, pixels.long(), ignore_index=IGNORE)
+    total = cls + BOX_WEIGHT * box + SEG_WEIGHT * seg
+    return {"total": total, "cls": cls.detach(), "box": box.detach(), "seg": seg.detach()}

@@ -1,0 +1,127 @@
+"""A small YOLO-style single-stage detector with a semantic segmentation head (torch, CPU).
+
+Backbone: strided 3x3 convolutions with CSP blocks down to stride 16, an SPPF block; neck: a top-down
+path (FPN) back to stride 4. Heads on the stride-4 grid, anchor-free and decoupled as in YOLOX/YOLOv8:
+per cell and object class a score, per cell a box as distances to its left, top, right and bottom
+edges; and a per-pixel class map over objects and receptacles (upsampled from stride 4), which gives
+each box the pixels that belong to it and gives receptacles their extent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+MODEL_VERSION = 1
+STRIDE = 4
+INPUT_MULTIPLE = 16  # input height and width are padded to a multiple of this
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Sizes of the network; stored with its weights."""
+
+    in_channels: int = 4  # RGB and depth
+    num_classes: int = 13  # object classes (boxes)
+    num_seg_classes: int = 21  # background, objects and receptacles (pixels)
+    width: int = 16  # channels of the stem; stages use 2x, 4x, 8x
+
+    def to_dict(self) -> dict[str, int]:
+        """Plain dict for a checkpoint."""
+        return asdict(self)
+
+
+class ConvBNAct(nn.Sequential):
+    """Convolution, batch norm, SiLU."""
+
+    def __init__(self, c_in: int, c_out: int, k: int = 3, s: int = 1) -> None:
+        super().__init__(nn.Conv2d(c_in, c_out, k, s, k // 2, bias=False), nn.BatchNorm2d(c_out), nn.SiLU(inplace=True))
+
+
+class Bottleneck(nn.Module):
+    """Two 3x3 convolutions with a residual connection."""
+
+    def __init__(self, c: int) -> None:
+        super().__init__()
+        self.body = nn.Sequential(ConvBNAct(c, c, 3), ConvBNAct(c, c, 3))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """x + body(x)."""
+        return x + self.body(x)
+
+
+class CSP(nn.Module):
+    """Cross-stage partial block: half the channels through a bottleneck, then both halves fused."""
+
+    def __init__(self, c_in: int, c_out: int) -> None:
+        super().__init__()
+        h = c_out // 2
+        self.split = ConvBNAct(c_in, 2 * h, 1)
+        self.block = Bottleneck(h)
+        self.fuse = ConvBNAct(3 * h, c_out, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Split, transform one half, concatenate, fuse."""
+        a, b = self.split(x).chunk(2, dim=1)
+        return self.fuse(torch.cat([a, b, self.block(b)], dim=1))
+
+
+class SPPF(nn.Module):
+    """Spatial pyramid pooling (fast): max pools of growing reach, concatenated."""
+
+    def __init__(self, c: int) -> None:
+        super().__init__()
+        self.reduce = ConvBNAct(c, c // 2, 1)
+        self.fuse = ConvBNAct(2 * c, c, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Three chained 5x5 max pools over reduced features."""
+        y0 = self.reduce(x)
+        y1 = F.max_pool2d(y0, 5, 1, 2)
+        y2 = F.max_pool2d(y1, 5, 1, 2)
+        y3 = F.max_pool2d(y2, 5, 1, 2)
+        return self.fuse(torch.cat([y0, y1, y2, y3], dim=1))
+
+
+def _head(c: int, out: int) -> nn.Sequential:
+    """A 3x3 feature convolution and a 1x1 prediction."""
+    return nn.Sequential(ConvBNAct(c, c, 3), nn.Conv2d(c, out, 1))
+
+
+class DetectorNet(nn.Module):
+    """Image (B,C,H,W) in; class scores (B,K,H/4,W/4), box distances (B,4,H/4,W/4), pixel classes out."""
+
+    def __init__(self, config: ModelConfig = ModelConfig()) -> None:
+        super().__init__()
+        self.config = config
+        w = config.width
+        self.stem = ConvBNAct(config.in_channels, w, 3, 2)
+        self.stage4 = nn.Sequential(ConvBNAct(w, 2 * w, 3, 2), CSP(2 * w, 2 * w))
+        self.stage8 = nn.Sequential(ConvBNAct(2 * w, 4 * w, 3, 2), CSP(4 * w, 4 * w))
+        self.stage16 = nn.Sequential(ConvBNAct(4 * w, 8 * w, 3, 2), CSP(8 * w, 8 * w), SPPF(8 * w))
+        self.top8 = CSP(12 * w, 4 * w)
+        self.top4 = CSP(6 * w, 3 * w)
+        self.cls = _head(3 * w, config.num_classes)
+        self.box = _head(3 * w, 4)
+        self.seg = _head(3 * w, config.num_seg_classes)
+        prior = 0.01  # initial object score, so that the focal loss starts stable
+        nn.init.constant_(self.cls[-1].bias, float(torch.log(torch.tensor(prior / (1 - prior)))))
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Class logits and box distances (pixels) on the stride-4 grid; pixel class logits at stride 4."""
+        c4 = self.stage4(self.stem(x))
+        c8 = self.stage8(c4)
+        c16 = self.stage16(c8)
+        p8 = self.top8(torch.cat([F.interpolate(c16, scale_factor=2.0, mode="nearest"), c8], dim=1))
+        p4 = self.top4(torch.cat([F.interpolate(p8, scale_factor=2.0, mode="nearest"), c4], dim=1))
+        distances = F.softplus(self.box(p4)) * STRIDE
+        return self.cls(p4), distances, self.seg(p4)
+
+
+def padded_size(height: int, width: int) -> tuple[int, int]:
+    """Input size after padding to the network's multiple."""
+    m = INPUT_MULTIPLE
+    return -(-height // m) * m, -(-width // m) * m

@@ -1,0 +1,192 @@
+"""Training of the detector: seeded, resumable at epoch boundaries, the best validation mAP kept.
+
+The frame set's training homes train, its validation homes (never seen in training) select the
+epoch. Batches are drawn from an order fixed by (seed, epoch), so a resumed run continues exactly.
+Augmentation: horizontal flips and a per-image color gain and offset on top of the rendered variation.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from services.perception.learned.detector import LearnedDetector
+from services.perception.learned.evaluate import EvalReport, evaluate
+from services.perception.learned.loss import detection_loss
+from services.perception.learned.model import DetectorNet, ModelConfig, padded_size
+from services.perception.learned.store import FrameArrays, load_frames, load_manifest
+from services.perception.learned.targets import cell_targets, ground_truth, input_array, pixel_classes
+from services.perception.learned.weights import code_version, save_weights
+
+CHECKPOINT = "checkpoint.pt"
+BEST = "detector.pt"
+HISTORY = "history.json"
+MIN_LR_SHARE = 0.05
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """How the detector is trained."""
+
+    epochs: int = 14
+    batch: int = 32
+    lr: float = 2e-3
+    weight_decay: float = 5e-4
+    warmup_steps: int = 300
+    seed: int = 0
+    threads: int = 2
+    width: int = 16
+    flip: bool = True
+    photometric: float = 0.15
+    score_threshold: float = 0.35
+    max_train_frames: int | None = None
+    max_val_frames: int | None = None
+
+
+@dataclass
+class TrainingData:
+    """Frames with their precomputed targets."""
+
+    frames: FrameArrays
+    cell_cls: np.ndarray  # (N,gh,gw) int8
+    cell_box: np.ndarray  # (N,gh,gw,4) float32
+    pixels: np.ndarray  # (N,Hp,Wp) uint8
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+
+@dataclass
+class TrainState:
+    """Where a run stands."""
+
+    epoch: int = 0
+    step: int = 0
+    best_map: float = -1.0
+    history: list[dict[str, float]] = field(default_factory=list)
+
+
+def prepare(frames: FrameArrays) -> TrainingData:
+    """Targets of every frame."""
+    hp, wp = padded_size(*frames.depth.shape[1:])
+    cls, box = zip(*(cell_targets(ground_truth(lab), (hp, wp)) for lab in frames.labels), strict=True)
+    return TrainingData(frames, np.stack(cls).astype(np.int8), np.stack(box),
+                        np.stack([pixel_classes(lab) for lab in frames.labels]))
+
+
+def _subset(frames: FrameArrays, n: int | None) -> FrameArrays:
+    """The first n frames (all if None)."""
+    return frames if n is None else FrameArrays(frames.color[:n], frames.depth[:n], frames.labels[:n])
+
+
+def batch_tensors(data: TrainingData, idx: np.ndarray, rng: np.random.Generator, s: TrainSettings
+                  ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Inputs and targets of a batch, augmented."""
+    f = data.frames
+    x = np.stack([input_array(f.color[i], f.depth[i]) for i in idx])
+    cls, box, pix = data.cell_cls[idx].astype(np.int64), data.cell_box[idx].copy(), data.pixels[idx]
+    h, w = f.depth.shape[1:]
+    x[:, :3, :h] = x[:, :3, :h] * rng.uniform(1 - s.photometric, 1 + s.photometric, (len(idx), 3, 1, 1)) \
+        + rng.uniform(-s.photometric, s.photometric, (len(idx), 1, 1, 1)) / 0.25
+    if s.flip:
+        flip = rng.random(len(idx)) < 0.5
+        x[flip] = x[flip][..., ::-1]
+        pix = pix.copy()
+        pix[flip] = pix[flip][..., ::-1]
+        cls[flip] = cls[flip][..., ::-1]
+        fb = box[flip][:, :, ::-1]
+        wp = x.shape[-1]
+        box[flip] = np.stack([wp - fb[..., 2], fb[..., 1], wp - fb[..., 0], fb[..., 3]], axis=-1)
+    return (torch.from_numpy(np.ascontiguousarray(x)), torch.from_numpy(np.ascontiguousarray(cls)),
+            torch.from_numpy(np.ascontiguousarray(box)), torch.from_numpy(np.ascontiguousarray(pix)))
+
+
+def _schedule(s: TrainSettings, steps_per_epoch: int) -> Callable[[int], float]:
+    """Learning-rate factor per step: linear warm-up, cosine decay to MIN_LR_SHARE."""
+    total = max(s.epochs * steps_per_epoch, 1)
+
+    def factor(step: int) -> float:
+        if step < s.warmup_steps:
+            return (step + 1) / s.warmup_steps
+        t = min((step - s.warmup_steps) / max(total - s.warmup_steps, 1), 1.0)
+        return MIN_LR_SHARE + (1 - MIN_LR_SHARE) * 0.5 * (1 + np.cos(np.pi * t))
+
+    return factor
+
+
+def validate(net: DetectorNet, frames: FrameArrays, s: TrainSettings) -> EvalReport:
+    """Validation scores of the network in its current state."""
+    net.eval()
+    det = LearnedDetector(net, score_threshold=s.score_threshold, threads=s.threads)
+    report = evaluate(det.predict, frames, s.score_threshold)
+    net.train()
+    return report
+
+
+def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainSettings(), resume: bool = False,
+          on_step: Callable[[int, int, int, float], None] | None = None,
+          on_epoch: Callable[[dict[str, float]], None] | None = None) -> Path:
+    """Train on a frame set; returns the path of the best weights. `on_step(epoch, step, steps, loss)`."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(s.seed)
+    torch.set_num_threads(s.threads)
+    manifest = load_manifest(frames_dir)
+    data = prepare(_subset(load_frames(frames_dir, "train"), s.max_train_frames))
+    val = _subset(load_frames(frames_dir, "val"), s.max_val_frames)
+    net = DetectorNet(ModelConfig(width=s.width))
+    decay = [p for n, p in net.named_parameters() if p.ndim > 1]
+    other = [p for n, p in net.named_parameters() if p.ndim <= 1]
+    opt = torch.optim.AdamW([{"params": decay, "weight_decay": s.weight_decay}, {"params": other, "weight_decay": 0}],
+                            lr=s.lr)
+    steps = max(len(data) // s.batch, 1)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, _schedule(s, steps))
+    state = TrainState()
+    ckpt = out / CHECKPOINT
+    if resume and ckpt.exists():
+        blob = torch.load(ckpt, map_location="cpu", weights_only=False)
+        if blob["settings"] != asdict(s) or blob["frames"] != manifest.fingerprint():
+            raise ValueError(f"{ckpt}: made with other settings or frames; start afresh without --resume")
+        net.load_state_dict(blob["model"])
+        opt.load_state_dict(blob["optimizer"])
+        sched.load_state_dict(blob["scheduler"])
+        state = TrainState(**blob["state"])
+    provenance = {"frames": manifest.fingerprint(), "frames_seed": manifest.seed, "code": code_version(),
+                  "train": asdict(s)}
+    net.train()
+    while state.epoch < s.epochs:
+        rng = np.random.default_rng([s.seed, state.epoch])
+        order = rng.permutation(len(data))
+        t0, total = time.perf_counter(), 0.0
+        for b in range(steps):
+            x, cls, box, pix = batch_tensors(data, order[b * s.batch:(b + 1) * s.batch], rng, s)
+            losses = detection_loss(net(x), cls, box, pix)
+            opt.zero_grad(set_to_none=True)
+            losses["total"].backward()
+            torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
+            opt.step()
+            sched.step()
+            state.step += 1
+            total += float(losses["total"].detach())
+            if on_step is not None:
+                on_step(state.epoch, b + 1, steps, float(losses["total"].detach()))
+        report = validate(net, val, s)
+        state.epoch += 1
+        row = {"epoch": state.epoch, "loss": total / steps, "val_map50": report.map50,
+               "seconds": time.perf_counter() - t0}
+        state.history.append(row)
+        if report.map50 > state.best_map:
+            state.best_map = report.map50
+            save_weights(out / BEST, net, {**provenance, "epoch": state.epoch, "val_map50": report.map50})
+        torch.save({"model": net.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                    "state": asdict(state), "settings": asdict(s), "frames": manifest.fingerprint()}, ckpt)
+        (out / HISTORY).write_text(json.dumps(state.history, indent=1))
+        if on_epoch is not None:
+            on_epoch(row)
+    return out / BEST

@@ -1,0 +1,160 @@
+"""The learned detector's pieces: targets, AP, the frame store, and a short training run whose loss falls."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from iqa.vocabulary import class_id, encode_label
+from services.perception.learned.decode import BoxPrediction, decode, nms
+from services.perception.learned.evaluate import average_precision, match_frame
+from services.perception.learned.frames import FrameSettings
+from services.perception.learned.loss import detection_loss
+from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig
+from services.perception.learned.store import FramesError, generate_frames, load_frames, load_manifest
+from services.perception.learned.targets import cell_targets, ground_truth
+from services.perception.learned.train import TrainSettings, batch_tensors, prepare, train
+from services.perception.learned.weights import WeightsError, load_weights, save_weights
+
+TINY = FrameSettings(frames=12, frames_per_arrangement=6)
+
+
+@pytest.fixture(scope="module")
+def tiny_frames(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A frame set of 2 training homes and 1 validation home, 12 frames each."""
+    root = tmp_path_factory.mktemp("frames")
+    generate_frames(root, seed=3, train_homes=2, val_homes=1, settings=TINY, workers=1)
+    return root
+
+
+def test_ground_truth_and_cell_targets() -> None:
+    labels = np.zeros((120, 160), dtype=np.uint16)
+    labels[40:60, 20:60] = encode_label(class_id("apple"), 1)
+    labels[80:82, 100:103] = encode_label(class_id("egg"), 1)
+    labels[0:10, :] = encode_label(class_id("fridge"), 0)  # receptacles are not boxes
+    gt = ground_truth(labels)
+    assert sorted(gt.classes.tolist()) == [class_id("egg") - 1, class_id("apple") - 1]
+    apple = list(gt.classes).index(class_id("apple") - 1)
+    assert gt.boxes[apple].tolist() == [20, 40, 60, 60] and gt.pixels[apple] == 800
+    cls, box = cell_targets(gt, (128, 160))
+    pos = np.argwhere(cls == class_id("apple") - 1)
+    assert len(pos) > 4
+    centers = (pos + 0.5) * STRIDE  # rows (v), cols (u)
+    assert np.all((centers[:, 0] > 40) & (centers[:, 0] < 60) & (centers[:, 1] > 20) & (centers[:, 1] < 60))
+    assert np.all(box[cls == class_id("apple") - 1] == [20, 40, 60, 60])
+    assert (cls == class_id("egg") - 1).sum() == 1  # a tiny box still owns its center cell
+
+
+def test_average_precision_and_matching() -> None:
+    assert average_precision(np.array([0.9, 0.8]), np.array([True, True]), 2) == pytest.approx(1.0)
+    assert average_precision(np.array([0.9, 0.8]), np.array([False, True]), 1) == pytest.approx(0.5)
+    assert average_precision(np.array([0.9]), np.array([True]), 2) == pytest.approx(0.5)
+    classes = np.array([0, 0])
+    boxes = np.array([[0, 0, 10, 10], [50, 50, 52, 52]], dtype=np.float32)
+    difficult = np.array([False, True])
+    preds = [BoxPrediction(0, 0.9, (0, 0, 10, 10)), BoxPrediction(0, 0.8, (0, 0, 10, 11)),
+             BoxPrediction(0, 0.7, (50, 50, 52, 52)), BoxPrediction(1, 0.6, (0, 0, 10, 10))]
+    rows = match_frame(preds, classes, boxes, difficult, 0.5)
+    # the duplicate is a false alarm, the match of a difficult instance is dropped, the wrong class misses
+    assert rows == [(0, 0.9, True), (0, 0.8, False), (1, 0.6, False)]
+
+
+def test_decode_and_nms() -> None:
+    logits = torch.full((13, 8, 10), -10.0)
+    logits[4, 3, 5] = 5.0  # one confident peak
+    logits[4, 3, 6] = 4.0  # its neighbour is no peak
+    dist = torch.full((4, 8, 10), 6.0)
+    out = decode(logits, dist, (32, 40), 0.3)
+    assert len(out) == 1 and out[0].cls == 4
+    assert out[0].box == pytest.approx(((5.5 * STRIDE) - 6, (3.5 * STRIDE) - 6, (5.5 * STRIDE) + 6, (3.5 * STRIDE) + 6))
+    boxes = np.array([[0, 0, 10, 10], [1, 1, 10, 10], [20, 20, 30, 30]], dtype=float)
+    assert nms(boxes, np.array([0.5, 0.9, 0.4]), 0.5) == [1, 2]
+
+
+def test_frame_store_round_trip_and_errors(tiny_frames: Path, tmp_path: Path) -> None:
+    m = load_manifest(tiny_frames)
+    assert [s.split for s in m.shards] == ["train", "train", "val"]
+    train_set = load_frames(tiny_frames, "train")
+    assert train_set.color.shape == (24, 120, 160, 3) and train_set.labels.dtype == np.uint16
+    assert np.isnan(train_set.depth).any() or np.nanmax(train_set.depth) < 65.0
+    again = tmp_path / "again"
+    generate_frames(again, seed=3, train_homes=2, val_homes=1, settings=TINY, workers=1)
+    assert load_manifest(again).fingerprint() == m.fingerprint()  # same seed, same frames
+    shard = again / m.shards[0].path
+    shard.write_bytes(shard.read_bytes()[:-10])
+    with pytest.raises(FramesError, match="SHA-256"):
+        load_frames(again, "train")
+    (again / "manifest.json").write_text(json.dumps({"format": "memorial-iqa/detector-frames", "version": 99}))
+    with pytest.raises(FramesError, match="version"):
+        load_manifest(again)
+    with pytest.raises(FramesError, match="no frame set"):
+        load_manifest(tmp_path / "nowhere")
+
+
+def test_flip_keeps_boxes_on_their_pixels(tiny_frames: Path) -> None:
+    data = prepare(load_frames(tiny_frames, "train"))
+    s = replace(TrainSettings(), flip=True, photometric=0.0)
+    idx = np.arange(len(data))
+    rng = np.random.default_rng(0)
+    x, cls, box, pix = batch_tensors(data, idx, rng, s)
+    flipped = 0
+    for i in idx:
+        if torch.equal(pix[i], torch.from_numpy(data.pixels[i])):
+            continue
+        flipped += 1
+        for r, c in np.argwhere(cls[i].numpy() >= 0):
+            u0, v0, u1, v1 = box[i, r, c].tolist()
+            k = int(cls[i, r, c]) + 1
+            assert (pix[i, int(v0):int(v1), int(u0):int(u1)] == k).any()
+    assert flipped > 0
+
+
+def test_training_lowers_the_loss_and_resumes(tiny_frames: Path, tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    data = prepare(load_frames(tiny_frames, "train"))
+    net = DetectorNet(ModelConfig(width=8))
+    opt = torch.optim.AdamW(net.parameters(), lr=3e-3)
+    s = replace(TrainSettings(), flip=False, photometric=0.0)
+    batch = batch_tensors(data, np.arange(8), np.random.default_rng(0), s)
+    losses = []
+    for _ in range(25):
+        loss = detection_loss(net(batch[0]), *batch[1:])["total"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(float(loss.detach()))
+    assert np.mean(losses[-5:]) < 0.7 * np.mean(losses[:5])
+    # the training command: a run stopped after its first epoch and resumed ends where an unbroken run ends
+    s = TrainSettings(epochs=2, batch=8, warmup_steps=2, width=8, threads=1)
+    train(tiny_frames, tmp_path / "whole", s)
+
+    def stop(row: dict[str, float]) -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny_frames, tmp_path / "broken", s, on_epoch=stop)
+    train(tiny_frames, tmp_path / "broken", s, resume=True)
+    whole = torch.load(tmp_path / "whole" / "checkpoint.pt", weights_only=False)
+    broken = torch.load(tmp_path / "broken" / "checkpoint.pt", weights_only=False)
+    assert broken["state"]["epoch"] == 2 and len(broken["state"]["history"]) == 2
+    for k, v in whole["model"].items():
+        assert torch.allclose(v.float(), broken["model"][k].float(), atol=1e-5), k
+    with pytest.raises(ValueError, match="other settings"):
+        train(tiny_frames, tmp_path / "broken", replace(s, lr=1e-3), resume=True)
+
+
+def test_weights_carry_provenance_and_reject_garbage(tmp_path: Path) -> None:
+    net = DetectorNet(ModelConfig(width=8))
+    save_weights(tmp_path / "w.pt", net, {"frames": "abc"})
+    loaded, prov = load_weights(tmp_path / "w.pt")
+    assert prov == {"frames": "abc"} and loaded.config.width == 8
+    (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(WeightsError, match="not a weights file"):
+        load_weights(tmp_path / "bad.pt")
+    with pytest.raises(WeightsError, match="no detector weights"):
+        load_weights(tmp_path / "missing.pt")
