@@ -40,9 +40,9 @@ class IKResult:
 
 def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     """Angle of the rotation between two rotation matrices."""
-    D = np.asarray(Ra).T @ np.asarray(Rb)
-    s = np.linalg.norm([D[2, 1] - D[1, 2], D[0, 2] - D[2, 0], D[1, 0] - D[0, 1]]) / 2.0
-    return float(math.atan2(s, (np.trace(D) - 1.0) / 2.0))
+    D = (np.asarray(Ra).T @ np.asarray(Rb)).tolist()
+    s = math.hypot(D[2][1] - D[1][2], D[0][2] - D[2][0], D[1][0] - D[0][1]) / 2.0
+    return math.atan2(s, (D[0][0] + D[1][1] + D[2][2] - 1.0) / 2.0)
 
 
 def look_rotation(direction: np.ndarray, up: np.ndarray = UP) -> np.ndarray:
@@ -123,7 +123,9 @@ class ArmIK:
     def _errors(self, frame: str, target: np.ndarray) -> tuple[float, float]:
         """Position and orientation errors of a frame against a target."""
         T = self.robot.get_T_world_frame(frame)
-        return float(np.linalg.norm(T[:3, 3] - target[:3, 3])), rotation_angle(T[:3, :3], target[:3, :3])
+        p, q = T[:3, 3], target[:3, 3]
+        pos = math.hypot(float(p[0] - q[0]), float(p[1] - q[1]), float(p[2] - q[2]))
+        return pos, rotation_angle(T[:3, :3], target[:3, :3])
 
     def _from_seed(self, seed: np.ndarray, frame: str, target: np.ndarray, use_orientation: bool) -> IKResult:
         """Iterate the solver from one seed until converged or out of steps."""

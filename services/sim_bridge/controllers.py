@@ -123,8 +123,17 @@ class TrajectoryFollower:
         self._values = np.vstack([*first, self.positions])
 
     def setpoint(self, t: float) -> np.ndarray:
-        """Desired positions at time t after the start."""
-        return np.array([np.interp(t, self._knots, self._values[:, j]) for j in range(self._values.shape[1])])
+        """Desired positions at time t after the start (linear interpolation as np.interp, all joints at once)."""
+        knots, values = self._knots, self._values
+        if t < knots[0]:
+            return values[0].copy()
+        if t >= knots[-1]:
+            return values[-1].copy()
+        j = int(np.searchsorted(knots, t, side="right")) - 1
+        if knots[j] == t:
+            return values[j].copy()
+        slope = (values[j + 1] - values[j]) / (knots[j + 1] - knots[j])
+        return slope * (t - knots[j]) + values[j]
 
     def command(self, q: np.ndarray, dt: float) -> np.ndarray:
         """Position setpoint for the measured positions; sets `outcome` when done."""

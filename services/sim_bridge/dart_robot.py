@@ -1,8 +1,8 @@
 """The robot URDF in a DART world: actuators, collision flags and small state helpers.
 
 DART resets joint commands after every `world.step()`, so call `DartRobot.apply_commands()` (or use
-`DartRobot.step()`) before each step: it re-applies the stored base velocity and the arm and finger
-position loops.
+`DartRobot.step()`) before each step: the command methods only store their targets, and it applies the
+stored base velocity and the arm and finger position loops, all in one vector.
 
 DART's own joint velocity limits are switched off on the SERVO joints: with them on, a SERVO joint that
 reaches its lower velocity limit keeps moving at that limit whatever the command (a runaway). The URDF
@@ -74,6 +74,13 @@ class DartRobot:
     arm_vmax: np.ndarray = field(default_factory=lambda: np.full(6, np.inf))
     finger_vmax: np.ndarray = field(default_factory=lambda: np.full(2, np.inf))
 
+    def __post_init__(self) -> None:
+        self._base_idx = _dof_indices([self.base_joint])
+        self._arm_idx = _dof_indices(self.arm_joints)
+        self._finger_idx = _dof_indices(self.finger_joints)
+        self._wheel_idx = _dof_indices(self.wheel_joints)
+        self._commands = np.zeros(self.skeleton.getNumDofs())
+
     # ------------------------------------------------------------------ base
 
     def base_pose(self) -> tuple[float, float, float]:
@@ -89,7 +96,6 @@ class DartRobot:
     def set_base_velocity(self, v: float, w: float) -> None:
         """Command unicycle body velocities (forward m/s, yaw rad/s); kept until changed."""
         self.base_command = (float(v), float(w))
-        self._apply_base()
 
     def wheel_speeds(self, v: float, w: float) -> tuple[float, float]:
         """Left and right wheel angular velocities of a differential drive for body v, w."""
@@ -100,19 +106,18 @@ class DartRobot:
         """Left and right wheel angles."""
         return np.array([j.getPosition(0) for j in self.wheel_joints])
 
-    def _apply_base(self) -> None:
+    def _base_commands(self, yaw: float, cmd: np.ndarray) -> None:
         """World-frame planar velocity command from the body command (midpoint yaw of the next step)."""
         v, w = self.base_command
-        yaw = float(self.base_joint.getPosition(2)) + 0.5 * w * self.world.getTimeStep()
-        self.base_joint.setCommands(np.array([v * math.cos(yaw), v * math.sin(yaw), w]))
-        for joint, speed in zip(self.wheel_joints, self.wheel_speeds(v, w), strict=True):
-            joint.setCommand(0, speed)
+        yaw = float(yaw) + 0.5 * w * self.world.getTimeStep()
+        cmd[self._base_idx] = (v * math.cos(yaw), v * math.sin(yaw), w)
+        cmd[self._wheel_idx] = self.wheel_speeds(v, w)
 
     # ------------------------------------------------------------------ arm and fingers
 
     def arm_positions(self) -> np.ndarray:
         """Arm joint angles."""
-        return np.array([j.getPosition(0) for j in self.arm_joints])
+        return self.skeleton.getPositions()[self._arm_idx]
 
     def arm_velocities(self) -> np.ndarray:
         """Arm joint velocities."""
@@ -127,11 +132,10 @@ class DartRobot:
         """Drive the arm toward q_des with a saturated P loop on the SERVO velocity motors."""
         self.arm_target = np.asarray(q_des, dtype=float).copy()
         self.arm_gain = float(gain)
-        _apply_servo(self.arm_joints, self.arm_target, self.arm_gain, self.arm_vmax)
 
     def finger_positions(self) -> np.ndarray:
         """Left and right finger openings."""
-        return np.array([j.getPosition(0) for j in self.finger_joints])
+        return self.skeleton.getPositions()[self._finger_idx]
 
     def set_finger_positions(self, q: np.ndarray) -> None:
         """Teleport the fingers and hold them there."""
@@ -142,17 +146,21 @@ class DartRobot:
         """Drive the fingers toward q_des (their force is capped by the URDF effort)."""
         self.finger_target = np.asarray(q_des, dtype=float).copy()
         self.finger_gain = float(gain)
-        _apply_servo(self.finger_joints, self.finger_target, self.finger_gain, self.finger_vmax)
 
     # ------------------------------------------------------------------ stepping and frames
 
     def apply_commands(self) -> None:
-        """Re-apply the stored base, arm and finger commands (DART clears commands after a step)."""
-        self._apply_base()
+        """Apply the stored base, arm and finger commands (DART clears commands after a step)."""
+        q = self.skeleton.getPositions()
+        cmd = self._commands
+        cmd.fill(0.0)
+        self._base_commands(q[self._base_idx[2]], cmd)
         if self.arm_target is not None:
-            _apply_servo(self.arm_joints, self.arm_target, self.arm_gain, self.arm_vmax)
+            cmd[self._arm_idx] = _servo_command(q[self._arm_idx], self.arm_target, self.arm_gain, self.arm_vmax)
         if self.finger_target is not None:
-            _apply_servo(self.finger_joints, self.finger_target, self.finger_gain, self.finger_vmax)
+            cmd[self._finger_idx] = _servo_command(q[self._finger_idx], self.finger_target, self.finger_gain,
+                                                   self.finger_vmax)
+        self.skeleton.setCommands(cmd)
 
     def step(self, n: int = 1) -> None:
         """Advance the world n steps, applying the commands before each."""
@@ -175,13 +183,9 @@ def _teleport(joints: list[dart.dynamics.Joint], q: np.ndarray) -> None:
         joint.setVelocity(0, 0.0)
 
 
-def _apply_servo(
-    joints: list[dart.dynamics.Joint], target: np.ndarray, gain: float, vmax: np.ndarray
-) -> None:
-    """Set SERVO velocity commands of a saturated P loop toward target."""
-    q = np.array([j.getPosition(0) for j in joints])
-    for joint, cmd in zip(joints, _servo_command(q, target, gain, vmax), strict=True):
-        joint.setCommand(0, float(cmd))
+def _dof_indices(joints: list[dart.dynamics.Joint]) -> np.ndarray:
+    """Skeleton indices of the joints' degrees of freedom, in joint order."""
+    return np.array([j.getIndexInSkeleton(k) for j in joints for k in range(j.getNumDofs())], dtype=np.int64)
 
 
 def _configure_servo(joint: dart.dynamics.Joint) -> float:
