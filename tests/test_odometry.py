@@ -180,7 +180,7 @@ def test_sim_drive_odometry_matches_truth(drive: Drive) -> None:
     """Along the drive the estimated map pose stays within a few centimetres and degrees of the truth."""
     core, scene = drive.core, drive.core.sim.scene
     dock = se2_matrix(scene.dock.x, scene.dock.y, scene.dock.yaw)
-    np.testing.assert_allclose(drive.T_base[0][:2, 3], dock[:2, 3], atol=1e-3)
+    np.testing.assert_allclose(drive.T_base[0][:2, 3], dock[:2, 3], atol=1e-3 + 0.3 * core.dt)  # one step driven
     odo = LaserOdometry(OdometrySettings(), mounts(core), dock)
     spec = core.laser_spec
     pos_err, yaw_err, elapsed, speeds = [], [], 0.0, []

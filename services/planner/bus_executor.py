@@ -22,7 +22,6 @@ from services.planner.settings import PlannerSettings
 from services.sim_bridge.geometry import pose_xyz_yaw
 
 SETTLE_SECONDS = 0.3
-LASER_PERIOD = 0.1  # the scan period: the last scan of a primitive ending at t is at most this old
 OCCUPIED = 65
 
 
@@ -48,7 +47,8 @@ class BusExecutor:
     def _barrier(self, t: float) -> None:
         """Mapping has integrated everything up to t, and the odometry of that moment has reached us too."""
         self.client.wait_integrated(t, self.settings.barrier_timeout)
-        last_scan = t - (t % LASER_PERIOD) if t % LASER_PERIOD > 1e-6 else t
+        period = self.settings.laser_period
+        last_scan = t - (t % period) if t % period > 1e-6 else t
         if not self.poses.wait_until(last_scan - 1e-6, self.settings.barrier_timeout):
             raise ServiceFailed(f"no odometry up to {last_scan:.3f} s reached the planner")
 

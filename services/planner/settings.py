@@ -35,3 +35,5 @@ class PlannerSettings(ServiceSettings):
     home_file: Path = DEFAULT_SCENE
     policy: PlannerCoreSettings = Field(default_factory=PlannerCoreSettings)
     barrier_timeout: float = Field(30.0, gt=0, description="max wait for mapping after a primitive (s)")
+    laser_period: float = Field(0.1, gt=0, description="scan period of the lasers (s): the last scan of a primitive "
+                                "ending at t is at most this old")

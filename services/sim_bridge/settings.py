@@ -24,7 +24,7 @@ class LaserSettings(BaseModel):
     range_min: float = Field(0.05, gt=0)
     range_max: float = Field(10.0, gt=0)
     noise_std: float = Field(0.005, ge=0)
-    rate_hz: float = Field(10.0, gt=0)
+    rate_hz: float = Field(10.0, gt=0, description="at 5 Hz the map smears in the planner's fast turns")
 
     def spec(self) -> LaserSpec:
         """The sensor model's spec."""
@@ -55,7 +55,8 @@ class SimBridgeSettings(ServiceSettings):
     mode: Literal["realtime", "lockstep"] = Field(
         "realtime", description="realtime: sim time follows the wall clock; lockstep: as fast as possible, "
         "and only while a command runs")
-    physics_hz: float = Field(500.0, ge=100, le=5000)
+    physics_hz: float = Field(100.0, ge=100, le=5000, description="physics and controller rate; every sensor "
+                              "rate divides it")
     scene_file: Path = DEFAULT_SCENE
     arrangement_seed: int | None = Field(0, description="arrangement sampled at start (None: no objects)")
     noise_seed: int = 0
