@@ -1,6 +1,7 @@
 """`iqa bench`: the evaluation suite on the fast path (the service cores in one process, lockstep).
 
-Episodes of one home run in order (memory is sequential); homes run in parallel worker processes.
+Episodes of one home run in order (memory is sequential); homes run in parallel worker processes. The door
+approach poses a job searched (a pure function of the home) go to the later jobs of the same home.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ import logging
 import statistics
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -66,12 +67,23 @@ class Episode:
     early_stop: bool
 
 
-def run_home(ds: Dataset, split: str, home: str, configs: list[Config]) -> list[Episode]:
+ApproachCache = dict[tuple[str, float], tuple[tuple[float, float, float] | None, str]]
+
+
+def run_home(ds: Dataset, split: str, home: str, configs: list[Config],
+             approach: ApproachCache | None = None) -> list[Episode]:
     """Every configuration's episodes of one home, tasks in order (a worker's job)."""
+    return home_job(ds, split, home, configs, approach)[0]
+
+
+def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
+             approach: ApproachCache | None = None) -> tuple[list[Episode], ApproachCache]:
+    """run_home, starting from door approach poses already searched in this home, and returning them all."""
     from iqa.localstack import LocalStack
     from services.mapping.memory import MemorialMap
     from services.mapping.settings import MappingSettings, MemorySettings
     from services.planner.episode import EpisodeRunner
+    from services.planner.layout import HomeLayout
     from services.planner.oracle import OracleRunner
     from services.planner.question import parse_question
     from services.planner.settings import PlannerCoreSettings
@@ -81,9 +93,8 @@ def run_home(ds: Dataset, split: str, home: str, configs: list[Config]) -> list[
     scene = home_scene(entry)
     tasks = [t for t in ds.splits[split] if t.home == home]
     out: list[Episode] = []
-    from services.planner.layout import HomeLayout
-
     layout = HomeLayout(scene)
+    layout.seed_approach(approach or {})
     for cfg in configs:
         mapping = MappingSettings(memory=MemorySettings(mode=cfg.memory_mode, decay_lambda=cfg.decay_lambda,
                                                         decay_mode=cfg.decay_mode))
@@ -104,7 +115,7 @@ def run_home(ds: Dataset, split: str, home: str, configs: list[Config]) -> list[
             stack.finish()
             out.append(Episode(cfg.name, split, home, task.index, task.type, r.answer, task.answer, r.steps,
                                r.path_length, r.sim_time, r.early_stop))
-    return out
+    return out, layout.approach_cache()
 
 
 @dataclass
@@ -149,12 +160,30 @@ def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: 
     jobs = [(split, home) for split in splits for home in homes]
     t0 = time.perf_counter()
     episodes: list[Episode] = []
+    approach: dict[str, ApproachCache] = {home: {} for home in homes}
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_home, ds, split, home, configs) for split, home in jobs]
-        for i, fut in enumerate(as_completed(futures), 1):
-            episodes.extend(fut.result())
-            if on_done:
-                on_done(i, len(jobs))
+        queue = list(jobs)
+        running: dict[Future, str] = {}
+
+        def submit() -> None:
+            split, home = queue.pop(0)
+            running[pool.submit(home_job, ds, split, home, configs, dict(approach[home]))] = home
+
+        for _ in range(min(workers, len(queue))):
+            submit()
+        finished = 0
+        while running:
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in done:
+                home = running.pop(fut)
+                eps, cache = fut.result()
+                episodes.extend(eps)
+                approach[home].update(cache)
+                finished += 1
+                if on_done:
+                    on_done(finished, len(jobs))
+                if queue:
+                    submit()
     wall = time.perf_counter() - t0
     summaries = []
     for split in splits:

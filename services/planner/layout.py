@@ -133,6 +133,17 @@ class HomeLayout:
                 self.unreachable[container] = str(exc)
         return self._approach[key]
 
+    def approach_cache(self) -> dict[tuple[str, float], tuple[tuple[float, float, float] | None, str]]:
+        """The door approach poses searched so far (None: no pose opens it) with the reason of each failure."""
+        return {key: (pose, self.unreachable.get(key[0], "")) for key, pose in self._approach.items()}
+
+    def seed_approach(self, cache: dict[tuple[str, float], tuple[tuple[float, float, float] | None, str]]) -> None:
+        """Take approach poses searched by another layout of the same home (the search is a pure function)."""
+        for key, (pose, reason) in cache.items():
+            self._approach.setdefault(key, pose)
+            if pose is None and reason:
+                self.unreachable.setdefault(key[0], reason)
+
     def receptacles_of(self, kind: str) -> list[str]:
         """Names of the receptacles of one kind (e.g. several cabinets)."""
         return [r.name for r in self.scene.receptacles if r.kind == kind]
