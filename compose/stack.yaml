@@ -18,7 +18,8 @@ processes:
     module: services.perception
     priority: 30
     publishes: [perception/detections, status]
-    subscribes: [camera/labels/image_raw, camera/depth/image_raw, camera/camera_info, odom, tf, tf_static]
+    subscribes: [camera/color/image_raw, camera/labels/image_raw, camera/depth/image_raw, camera/camera_info, odom,
+                 tf, tf_static]
   mapping:
     module: services.mapping
     priority: 30

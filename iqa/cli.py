@@ -292,21 +292,27 @@ def bench(
     tasks_per_home: Annotated[int | None, typer.Option(help="first N tasks of each test home")] = None,
     workers: Annotated[int, typer.Option(min=1, help="worker processes (homes run in parallel)")] = 2,
     memory_mode: Annotated[str, typer.Option(help="thesis, prior or none")] = "thesis",
+    perception: Annotated[str, typer.Option(help="oracle, learned (every configuration), or both (the oracle's "
+                                                 "configurations plus the learned detector's baseline and λ=0.5 "
+                                                 "with early stop)")] = "oracle",
 ) -> None:
     """Run the evaluation suite on the fast path: accuracy and episode length per configuration."""
     import platform
     import sys
     import time as _time
+    from dataclasses import replace
 
     from rich.progress import Progress
 
-    from iqa.evaluation.bench import Config, default_configs, run_bench, select_tasks, write_outputs
+    from iqa.evaluation.bench import Config, default_configs, learned_configs, run_bench, select_tasks, write_outputs
     from iqa.evaluation.dataset import DatasetError, generate_dataset, load_dataset
 
     if suite not in ("smoke", "default"):
         fail(f"--suite must be smoke or default, got {suite!r}")
     if memory_mode not in ("thesis", "prior", "none"):
         fail(f"--memory-mode must be thesis, prior or none, got {memory_mode!r}")
+    if perception not in ("oracle", "learned", "both"):
+        fail(f"--perception must be oracle, learned or both, got {perception!r}")
     try:
         if dataset is not None:
             ds = load_dataset(dataset)
@@ -324,6 +330,10 @@ def bench(
                    Config(1.0, False, memory_mode, agent="oracle")]
     else:
         configs = default_configs(memory_mode=memory_mode)
+    if perception == "learned":
+        configs = [c if c.agent == "oracle" else replace(c, perception="learned") for c in configs]
+    elif perception == "both":
+        configs += learned_configs(memory_mode)
     splits = ["reordered", "static"]
     n_eps = sum(1 for sp in splits for t in ds.splits[sp]) * len(configs)
     with Progress() as progress:

@@ -13,9 +13,14 @@ import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
+from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from iqa.evaluation.dataset import Dataset, Task, home_scene, task_arrangement
+
+if TYPE_CHECKING:
+    from services.perception.detector import Detector
 
 log = logging.getLogger(__name__)
 LAMBDAS = (1.0, 0.75, 0.5, 0.25)
@@ -37,7 +42,8 @@ class Config:
         """A short label."""
         if self.agent == "oracle":
             return "oracle floor"
-        return f"λ={self.decay_lambda:g} ES={'on' if self.early_stop else 'off'} {self.memory_mode}"
+        name = f"λ={self.decay_lambda:g} ES={'on' if self.early_stop else 'off'} {self.memory_mode}"
+        return name if self.perception == "oracle" else f"{name} {self.perception}"
 
 
 def default_configs(lambdas: Iterable[float] = LAMBDAS, memory_mode: str = "thesis") -> list[Config]:
@@ -48,6 +54,21 @@ def default_configs(lambdas: Iterable[float] = LAMBDAS, memory_mode: str = "thes
             out.append(Config(lam, es, memory_mode))
     out.append(Config(1.0, False, memory_mode, agent="oracle"))
     return out
+
+
+def learned_configs(memory_mode: str = "thesis", decay_lambda: float = 0.5) -> list[Config]:
+    """The memoryless baseline and one λ with early stop, seen through the learned detector."""
+    return [Config(1.0, False, memory_mode, perception="learned"),
+            Config(decay_lambda, True, memory_mode, perception="learned")]
+
+
+@cache
+def detector_for(perception: str) -> Detector:
+    """The detector of a configuration's perception (loaded once per worker process)."""
+    from services.perception.detector import make_detector
+    from services.perception.settings import PerceptionSettings
+
+    return make_detector(PerceptionSettings(detector=perception))
 
 
 @dataclass
@@ -98,7 +119,7 @@ def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
     for cfg in configs:
         mapping = MappingSettings(memory=MemorySettings(mode=cfg.memory_mode, decay_lambda=cfg.decay_lambda,
                                                         decay_mode=cfg.decay_mode))
-        stack = LocalStack(scene, mapping_settings=mapping, layout=layout)
+        stack = LocalStack(scene, mapping_settings=mapping, layout=layout, detector=detector_for(cfg.perception))
         use_memory = cfg.decay_lambda < 1.0 and cfg.memory_mode != "none"
         stack.use_memory(MemorialMap.empty(stack.mapping.semantic.probs.shape, cfg.decay_lambda, cfg.decay_mode)
                          if use_memory else None)

@@ -1,7 +1,8 @@
 """The learned detector behind the `Detector` interface: boxes and pixel classes in, map-frame detections out.
 
-Each predicted object box takes the pixels inside it that the pixel-class head gives its class (or, if
-too few, the nearest depth layer of the box, as thick as the class's largest dimension); receptacles
+Each predicted object box takes the largest connected part of the pixels inside it that the pixel-class
+head gives its class (or, if too few, of the nearest depth layer of the box, as thick as the class's
+largest dimension); receptacles
 come from the pixel classes alone, one detection per visible receptacle class, as the oracle gives them.
 """
 
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 import torch
 from torch.nn import functional as F
@@ -38,6 +40,14 @@ class Prediction:
     boxes: list[BoxPrediction]
     pixel_class: np.ndarray  # (H,W) uint8 class id (0: none)
     pixel_score: np.ndarray  # (H,W) float32
+
+
+def largest_component(mask: np.ndarray) -> np.ndarray:
+    """The largest 8-connected part of a mask (a box's stray pixels of a neighbouring object dropped)."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    if n <= 2:
+        return mask
+    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
 
 
 class LearnedDetector:
@@ -69,9 +79,10 @@ class LearnedDetector:
         cls_logits, distances, seg_logits = self.net(torch.from_numpy(input_array(color, depth))[None])
         thr = self.score_threshold if score_threshold is None else score_threshold
         boxes = decode(cls_logits[0], distances[0], (h, w), thr, self.nms_iou)
-        seg = F.interpolate(seg_logits, scale_factor=float(STRIDE), mode="bilinear",
-                            align_corners=False)[0, :, :h, :w].softmax(0)
-        score, cls = seg.max(0)
+        rows = -(-h // STRIDE)
+        probs = seg_logits[:, :, :rows].softmax(1)  # softmax on the grid, then upsampled: 4x cheaper
+        score, cls = F.interpolate(probs, scale_factor=float(STRIDE), mode="bilinear",
+                                   align_corners=False)[0, :, :h, :w].max(0)
         return Prediction(boxes, cls.numpy().astype(np.uint8), score.numpy())
 
     def detect(self, frame: CameraImages, K: np.ndarray, T_map_optical: np.ndarray) -> list[Detection]:
@@ -106,4 +117,5 @@ class LearnedDetector:
                 return None
             near = np.nanpercentile(d, NEAR_PERCENTILE)
             mask = np.isfinite(d) & (d <= near + OBJECT_DEPTH[cls_id])
-        return mask_detection(cls_id, b.score, (u0, v0, u1, v1), mask, points, cam_xy, self.min_pixels)
+        return mask_detection(cls_id, b.score, (u0, v0, u1, v1), largest_component(mask), points, cam_xy,
+                              self.min_pixels)

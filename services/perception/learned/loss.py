@@ -1,4 +1,4 @@
-"""Training loss: focal loss on cell class scores, GIoU on positive cells' boxes, cross-entropy on pixels."""
+"""Training loss: focal loss on cell class scores, GIoU on positive cells' boxes, cross-entropy on pixel classes."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ FOCAL_ALPHA = 0.25
 FOCAL_GAMMA = 2.0
 BOX_WEIGHT = 2.0
 SEG_WEIGHT = 1.0
+SEG_LOSS_STRIDE = 2
 
 
 def cell_centers(gh: int, gw: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -65,7 +66,9 @@ def detection_loss(outputs: tuple[torch.Tensor, torch.Tensor, torch.Tensor], cel
         box = (1.0 - giou(boxes_from_distances(distances)[pos], cell_box[pos])).sum() / n_pos
     else:
         box = distances.sum() * 0.0
-    seg_full = F.interpolate(seg_logits, size=pixels.shape[-2:], mode="bilinear", align_corners=False)
-    seg = F.cross_entropy(seg_full, pixels.long(), ignore_index=IGNORE)
+    # pixel classes scored at stride 2 (every other pixel's label): 4x cheaper than full resolution
+    seg_half = F.interpolate(seg_logits, scale_factor=STRIDE / SEG_LOSS_STRIDE, mode="bilinear", align_corners=False)
+    half = pixels[:, SEG_LOSS_STRIDE // 2::SEG_LOSS_STRIDE, SEG_LOSS_STRIDE // 2::SEG_LOSS_STRIDE]
+    seg = F.cross_entropy(seg_half, half.long(), ignore_index=IGNORE)
     total = cls + BOX_WEIGHT * box + SEG_WEIGHT * seg
     return {"total": total, "cls": cls.detach(), "box": box.detach(), "seg": seg.detach()}

@@ -34,7 +34,7 @@ MIN_LR_SHARE = 0.05
 class TrainSettings:
     """How the detector is trained."""
 
-    epochs: int = 14
+    epochs: int = 10
     batch: int = 32
     lr: float = 2e-3
     weight_decay: float = 5e-4
