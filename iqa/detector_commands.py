@@ -13,6 +13,7 @@ train_app = typer.Typer(help="Train models on simulated data.", no_args_is_help=
 eval_app = typer.Typer(help="Evaluate trained models on held-out homes.", no_args_is_help=True)
 
 DEFAULT_FRAMES = Path("data/detector/frames")
+SIM_FRAMES = Path("data/detector/frames-sim")
 FramesOpt = Annotated[Path, typer.Option(help="frame set folder (made if missing)")]
 
 
@@ -21,16 +22,17 @@ def _fail(message: str) -> None:
     raise typer.Exit(1)
 
 
-def _ensure_frames(frames: Path, seed: int, train_homes: int, val_homes: int, per_home: int, workers: int) -> None:
+def _ensure_frames(frames: Path, seed: int, train_homes: int, val_homes: int, per_home: int, workers: int,
+                   varied: bool = True, splits: tuple[str, ...] = ("train", "val")) -> None:
     """Render the frame set unless its manifest exists."""
     from services.perception.learned.frames import FrameSettings
     from services.perception.learned.store import MANIFEST, generate_frames
 
     if (frames / MANIFEST).exists():
         return
-    typer.echo(f"rendering {train_homes + val_homes} homes x {per_home} frames into {frames} ...")
-    m = generate_frames(frames, seed, train_homes, val_homes, FrameSettings(frames=per_home),
-                        val_frames=max(per_home // 2, 1), workers=workers)
+    typer.echo(f"rendering {' and '.join(splits)} frames ({per_home} per training home) into {frames} ...")
+    m = generate_frames(frames, seed, train_homes, val_homes, FrameSettings(frames=per_home, varied=varied),
+                        val_frames=max(per_home // 2, 1), workers=workers, splits=splits)
     typer.echo(f"frame set {m.fingerprint()}: {sum(s.frames for s in m.shards)} frames")
 
 
@@ -89,8 +91,11 @@ def train_detector(
 @eval_app.command("detector")
 def eval_detector(
     weights: Annotated[Path | None, typer.Option(help="weights file (default: the shipped ones)")] = None,
-    frames: FramesOpt = DEFAULT_FRAMES,
+    frames: Annotated[Path | None, typer.Option(help="frame set folder (made if missing; default data/detector/"
+                                                     "frames, or frames-sim with --sim-appearance)")] = None,
     split: Annotated[str, typer.Option(help="val (held-out homes) or train")] = "val",
+    sim_appearance: Annotated[bool, typer.Option(help="held-out frames as the simulator renders them (its "
+                                                      "light, no jitter, texture or noise)")] = False,
     seed: Annotated[int, typer.Option(help="seed of the frames, if they are made")] = 0,
     threads: Annotated[int, typer.Option(min=1, help="torch threads for inference")] = 1,
     as_json: Annotated[bool, typer.Option("--json", help="print the report as JSON")] = False,
@@ -103,12 +108,17 @@ def eval_detector(
 
     try:
         det = LearnedDetector.load(weights or DEFAULT_WEIGHTS, threads=threads)
-        _ensure_frames(frames, seed, 25, 5, 400, 2)
+        frames = frames or (SIM_FRAMES if sim_appearance else DEFAULT_FRAMES)
+        if sim_appearance:
+            _ensure_frames(frames, seed, 25, 5, 400, 2, varied=False, splits=("val",))
+        else:
+            _ensure_frames(frames, seed, 25, 5, 400, 2)
         data = load_frames(frames, split)
     except (WeightsError, FramesError) as exc:
         _fail(str(exc))
     report = evaluate(det.predict, data, det.score_threshold)
-    report.extra = {"weights": str(weights or DEFAULT_WEIGHTS), "provenance": det.provenance, "split": split}
+    report.extra = {"weights": str(weights or DEFAULT_WEIGHTS), "provenance": det.provenance, "split": split,
+                    "frames": str(frames)}
     if as_json:
         typer.echo(json.dumps(report.to_dict(), indent=1))
         return

@@ -26,7 +26,8 @@ from services.manipulation.sequence import (
 from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.memory import MemorialMap
 from services.mapping.settings import MappingSettings
-from services.perception.detector import CameraImages, Detector, OracleDetector
+from services.perception.detector import CameraImages, Detector, make_detector
+from services.perception.settings import PerceptionSettings
 from services.planner.evidence import Observation
 from services.planner.layout import HomeLayout
 from services.sim_bridge.arrangement import Arrangement
@@ -47,7 +48,7 @@ class LocalStack:
                  mapping_settings: MappingSettings | None = None, layout: HomeLayout | None = None,
                  detector: Detector | None = None) -> None:
         self.scene = scene
-        self.detector = detector or OracleDetector()
+        self.detector = detector or make_detector(PerceptionSettings())  # the perception service's default
         self.sim = SimCore(sim_settings or SimBridgeSettings(mode="lockstep"), scene, None)
         self.mapping_settings = mapping_settings or MappingSettings()
         robot = self.sim.sim.robot

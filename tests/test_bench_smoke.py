@@ -1,4 +1,5 @@
-"""A smoke run of `iqa bench`: two homes, two tasks each, the baseline, one λ with early stop, the oracle."""
+"""A smoke run of `iqa bench`: two homes, two tasks each, the baseline, one λ with early stop, the oracle floor,
+and the baseline and λ=0.5 with early stop again through the learned detector."""
 
 from __future__ import annotations
 
@@ -13,11 +14,13 @@ pytestmark = pytest.mark.integration
 
 def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     out = tmp_path / "bench"
-    run = iqa("bench", "--suite", "smoke", "--out", str(out), "--workers", "2", timeout=1800)
+    run = iqa("bench", "--suite", "smoke", "--perception", "both", "--out", str(out), "--workers", "2", timeout=1800)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     results = json.loads((out / "results.json").read_text())
     configs = {(c["split"], c["config"]) for c in results["configurations"]}
-    assert {("reordered", "oracle floor"), ("static", "λ=1 ES=off thesis")} <= configs
+    assert {("reordered", "oracle floor"), ("static", "λ=1 ES=off thesis"), ("reordered", "λ=1 ES=off thesis learned"),
+            ("static", "λ=0.5 ES=on thesis learned")} <= configs
+    assert {c["perception"] for c in results["configurations"]} == {"oracle", "learned"}
     for c in results["configurations"]:
         assert c["episodes"] == 4 and 0.0 <= c["accuracy"] <= 1.0 and c["mean_steps"] >= 1
         assert set(c["accuracy_by_type"]) == {"existence", "counting", "contains"}

@@ -7,6 +7,7 @@ import pytest
 from episodes import fixed_arrangement
 from iqa.localstack import LocalStack
 from services.mapping.memory import MemorialMap
+from services.perception.detector import OracleDetector
 from services.planner.episode import EpisodeRunner
 from services.planner.question import parse_question
 from services.planner.settings import PlannerCoreSettings
@@ -19,7 +20,7 @@ SCENE = load_scene(DEFAULT_SCENE)
 @pytest.fixture(scope="module")
 def stack() -> LocalStack:
     """One in-process stack for the module (its layout caches the door approach poses)."""
-    return LocalStack(SCENE)
+    return LocalStack(SCENE, detector=OracleDetector())  # the planner's logic, not perception, is under test
 
 
 def ask(stack: LocalStack, text: str, settings: PlannerCoreSettings | None = None):

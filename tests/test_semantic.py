@@ -267,3 +267,15 @@ def test_containment_in_the_fridge_and_the_sink(kitchen: tuple[SimCore, Semantic
     core.sim.robot.set_arm_positions(LOOK_DOWN)
     observe(core, m, (4.0, 3.0, math.pi / 2))
     assert m.contained_in(EGG, SINK) is True and m.contained_in(MUG, SINK) is False
+
+
+def test_a_misread_object_does_not_count_beside_the_better_supported_class() -> None:
+    from services.mapping.semantic import ObjectTrack, SemanticMapSettings, confirmed_tracks
+
+    s = SemanticMapSettings()
+    apple = ObjectTrack(class_id("apple"), np.array([2.32, 1.78, 0.79]), np.full(3, 0.08), observations=24, score=0.6)
+    ghost = ObjectTrack(class_id("tomato"), np.array([2.34, 1.78, 0.80]), np.full(3, 0.07), observations=3, score=0.5)
+    apart = ObjectTrack(class_id("tomato"), np.array([2.52, 1.78, 0.80]), np.full(3, 0.07), observations=3, score=0.5)
+    assert confirmed_tracks([apple, ghost], class_id("tomato"), s) == []
+    assert confirmed_tracks([apple, ghost], class_id("apple"), s) == [apple]
+    assert confirmed_tracks([apple, apart], class_id("tomato"), s) == [apart]  # a real tomato beside it counts

@@ -57,6 +57,9 @@ class SemanticMapSettings:
     object_merge_overlap: float = 0.5  # ...or min footprint overlap (of the smaller box) to merge anyway
     receptacle_merge_gap: float = 0.5  # max gap between same-class receptacle boxes that are joined
     min_observations: int = 2  # observations before a track counts
+    exclusive_radius: float = 0.035  # object tracks of two classes closer than this (xy) are one object: the
+    # better-supported class holds it (no two objects' centers are this close: the thinnest, a knife and a
+    # fork side by side, are 3.75 cm apart)
     xy_margin: float = 0.03  # slack on a receptacle box's footprint in containment tests
     top_tolerance: float = 0.03  # an object bottom this far below a receptacle top still is on top
     support_gap: float = 0.15  # max height of an object bottom above the receptacle top it stands on
@@ -187,6 +190,27 @@ def count_inner(rec: ObjectTrack, points: np.ndarray, settings: SemanticMapSetti
     cand = points[(x > lo[0] + m) & (x < hi[0] - m)]  # the cheap axis first: few points remain
     y, z = cand[:, 1], cand[:, 2]
     return int(np.count_nonzero((y > lo[1] + m) & (y < hi[1] - m) & (z > z_lo) & (z < z_hi)))
+
+
+def evidence(track: ObjectTrack) -> float:
+    """A track's support: its observations times their mean score."""
+    return track.observations * track.score
+
+
+def outweighed(track: ObjectTrack, tracks: Sequence[ObjectTrack], settings: SemanticMapSettings) -> bool:
+    """Whether an object track of another class at the same place has more evidence (a misread object)."""
+    if track.is_receptacle:
+        return False
+    r, e = settings.exclusive_radius, evidence(track)
+    return any(u.cls_id != track.cls_id and not u.is_receptacle and evidence(u) > e
+               and float(np.linalg.norm(u.position[:2] - track.position[:2])) < r for u in tracks)
+
+
+def confirmed_tracks(tracks: Sequence[ObjectTrack], cls_id: int | None,
+                     settings: SemanticMapSettings) -> list[ObjectTrack]:
+    """Tracks of a class (None: all) that count: `min_observations` seen, not outweighed at their place."""
+    return [t for t in tracks if (cls_id is None or t.cls_id == cls_id) and t.observations >= settings.min_observations
+            and not outweighed(t, tracks, settings)]
 
 
 def contained_in(objects: Sequence[ObjectTrack], receptacles: Sequence[ObjectTrack],
@@ -386,9 +410,10 @@ class SemanticMap:
     # ------------------------------------------------------------------ queries
 
     def tracks(self, cls_id: int | None = None, confirmed: bool = True) -> list[ObjectTrack]:
-        """Tracks of a class (None: all); only those with `min_observations` unless `confirmed` is False."""
-        n = self.settings.min_observations if confirmed else 0
-        return [t for t in self._tracks if (cls_id is None or t.cls_id == cls_id) and t.observations >= n]
+        """Tracks of a class (None: all); only those that count (`confirmed_tracks`) unless `confirmed` is False."""
+        if not confirmed:
+            return [t for t in self._tracks if cls_id is None or t.cls_id == cls_id]
+        return confirmed_tracks(self._tracks, cls_id, self.settings)
 
     def count(self, cls_id: int) -> int:
         """Number of distinct confirmed 3D instances of a class seen this task."""

@@ -17,7 +17,7 @@ class PerceptionSettings(ServiceSettings):
 
     model_config = SettingsConfigDict(env_prefix="IQA_PERCEPTION_", env_nested_delimiter="__", extra="forbid")
     detector: Literal["learned", "oracle"] = Field(
-        "oracle", description="learned: the trained network on color and depth; oracle: the camera's instance labels")
+        "learned", description="learned: the trained network on color and depth; oracle: the camera's instance labels")
     weights: Path = Field(DEFAULT_WEIGHTS, description="the learned detector's weights file")
     score_threshold: float = Field(0.35, gt=0, lt=1, description="smallest score of a learned detection")
     threads: int = Field(1, ge=1, description="torch threads of the learned detector")

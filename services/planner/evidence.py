@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.mapping.grid import GridSpec
-from services.mapping.semantic import ObjectTrack, SemanticMapSettings, contained_in
+from services.mapping.semantic import ObjectTrack, SemanticMapSettings, confirmed_tracks, contained_in
 
 
 @dataclass(frozen=True)
@@ -21,8 +21,8 @@ class Observation:
     settings: SemanticMapSettings = SemanticMapSettings()
 
     def confirmed(self, cls_id: int) -> list[ObjectTrack]:
-        """Tracks of a class with enough observations to count."""
-        return [t for t in self.tracks if t.cls_id == cls_id and t.observations >= self.settings.min_observations]
+        """Tracks of a class that count (as the semantic map counts them)."""
+        return confirmed_tracks(self.tracks, cls_id, self.settings)
 
     def count(self, cls_id: int) -> int:
         """Distinct 3D instances of a class seen this task."""

@@ -1,8 +1,8 @@
 """The learned detector behind the `Detector` interface: boxes and pixel classes in, map-frame detections out.
 
 Each predicted object box takes the largest connected part of the pixels inside it that the pixel-class
-head gives its class (or, if too few, of the nearest depth layer of the box, as thick as the class's
-largest dimension); receptacles
+head gives its class and whose depth lies within half the class's largest dimension of their median
+(or, if too few, of the nearest depth layer of the box, as thick as that dimension); receptacles
 come from the pixel classes alone, one detection per visible receptacle class, as the oracle gives them.
 """
 
@@ -111,6 +111,8 @@ class LearnedDetector:
         inside = np.zeros(depth.shape, dtype=bool)
         inside[v0:v1, u0:u1] = True
         mask = inside & (pred.pixel_class == cls_id) & np.isfinite(depth)
+        if mask.sum() >= self.min_pixels:  # drop pixels bled onto what lies nearer or farther than the object
+            mask &= np.abs(depth - np.median(depth[mask])) <= OBJECT_DEPTH[cls_id] / 2
         if mask.sum() < self.min_pixels:
             d = np.where(inside & np.isfinite(depth), depth, np.nan)
             if not np.isfinite(d).any():

@@ -48,6 +48,7 @@ class FrameSettings:
     texture: float = 0.12  # relative amplitude of the low-frequency texture field
     noise: float = 6.0  # max std of per-pixel sensor noise (0..255)
     depth_noise: float = 0.005  # m, std of depth noise
+    varied: bool = True  # False: the simulator's own rendering (its light, no jitter, texture or noise)
 
 
 @dataclass(frozen=True)
@@ -187,9 +188,13 @@ def render_home(scene: Scene, seed: int, settings: FrameSettings = FrameSettings
         for _ in range(min(settings.frames_per_arrangement, settings.frames - made)):
             for _attempt in range(10):
                 T = sampler.camera_pose(rng, targets)
-                frame = render_rgbd(caster, jitter_colors(rng, solids, settings.color_jitter), T, spec,
-                                    light_direction(rng))
+                if settings.varied:
+                    frame = render_rgbd(caster, jitter_colors(rng, solids, settings.color_jitter), T, spec,
+                                        light_direction(rng))
+                else:
+                    frame = render_rgbd(caster, None, T, spec)
                 if np.isfinite(frame.depth).mean() >= MIN_VALID_SHARE:
                     break
-            yield degrade(rng, frame, settings)
+            yield degrade(rng, frame, settings) if settings.varied else RenderedFrame(frame.color, frame.depth,
+                                                                                      frame.labels.astype(np.uint16))
             made += 1

@@ -49,7 +49,7 @@ class Manifest(BaseModel):
     seed: int
     height: int
     width: int
-    settings: dict[str, float | int]
+    settings: dict[str, float | int | bool]
     shards: tuple[Shard, ...]
 
     def fingerprint(self) -> str:
@@ -113,7 +113,7 @@ def _render_shard(job: tuple[str, str, int, int, FrameSettings, str]) -> Shard:
 
 def generate_frames(root: str | Path, seed: int = 0, train_homes: int = 25, val_homes: int = 5,
                     settings: FrameSettings | None = None, val_frames: int | None = None,
-                    workers: int = 2) -> Manifest:
+                    workers: int = 2, splits: tuple[str, ...] = SPLITS) -> Manifest:
     """Render a frame set from the evaluation dataset's homes: its training homes train, its test homes validate."""
     root = Path(root)
     settings = settings or FrameSettings()
@@ -122,6 +122,7 @@ def generate_frames(root: str | Path, seed: int = 0, train_homes: int = 25, val_
     val_settings = FrameSettings(**{**asdict(settings), "frames": val_frames or settings.frames})
     jobs = [(h.name, "train" if h.split == "train" else "val", h.seed, seed * 100_003 + i,
              settings if h.split == "train" else val_settings, str(root)) for i, h in enumerate(homes)]
+    jobs = [j for j in jobs if j[1] in splits]
     if workers > 1:
         with ProcessPoolExecutor(workers) as pool:
             shards = tuple(pool.map(_render_shard, jobs))

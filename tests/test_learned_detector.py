@@ -1,0 +1,80 @@
+"""The shipped detector weights: they load, carry their provenance, and find objects in a rendered frame."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from iqa.vocabulary import class_id
+from services.perception.detector import CameraImages, make_detector
+from services.perception.learned.detector import LearnedDetector
+from services.perception.learned.targets import ground_truth
+from services.perception.learned.weights import DEFAULT_WEIGHTS, code_version
+from services.perception.oracle import oracle_detections
+from services.perception.settings import PerceptionSettings
+from services.sim_bridge.arrangement import Arrangement, ObjectInstance
+from services.sim_bridge.core import SimCore
+from services.sim_bridge.objects import OBJECT_SHAPES
+from services.sim_bridge.robot import CAMERA_OPTICAL_FRAME
+from services.sim_bridge.scene import load_scene
+from services.sim_bridge.sensors import intrinsics, render_rgbd
+from services.sim_bridge.settings import SimBridgeSettings
+
+# a checkerboard of 0.25 m cells over the default home's table: nothing hides anything from -x
+TABLE_OBJECTS = (("container", 2.45, 1.375), ("apple", 2.45, 1.875), ("bowl", 2.8, 1.625), ("mug", 2.8, 2.125))
+
+
+@pytest.fixture(scope="module")
+def table_frame() -> tuple[SimCore, np.ndarray, object]:
+    """The default home with four objects on the table, seen from 1.5 m (the robot's camera at rest)."""
+    settings = SimBridgeSettings()
+    scene = load_scene(settings.scene_file)
+    objects = tuple(ObjectInstance(cls=c, instance=0, receptacle="table_top", receptacle_kind="table top",
+                                   x=x, y=y, z=0.75) for c, x, y in TABLE_OBJECTS)
+    core = SimCore(settings, scene, Arrangement(scene_name=scene.name, seed=0, objects=objects))
+    core.sim.robot.set_base_pose(0.9, 1.75, 0.0)
+    T = core.sim.robot.frame_pose(CAMERA_OPTICAL_FRAME)
+    return core, T, render_rgbd(core.caster, None, T, core.camera_spec)
+
+
+def test_shipped_weights_are_small_and_tied_to_their_data() -> None:
+    assert DEFAULT_WEIGHTS.stat().st_size < 5_000_000
+    det = LearnedDetector.load()
+    prov = det.provenance
+    assert len(prov["frames"]) == 12 and prov["val_map50"] > 0.5 and prov["train"]["seed"] == 0
+    if prov["code"] != code_version():
+        pytest.skip("the network or its data code changed since these weights were trained: retrain them")
+
+
+def test_learned_detector_finds_the_table_objects(table_frame) -> None:
+    core, T, frame = table_frame
+    det = make_detector(PerceptionSettings(detector="learned"))
+    assert det.name == "learned" and det.images == {"color", "depth"}
+    found = det.detect(CameraImages(frame.color, frame.depth), intrinsics(core.camera_spec), T)
+    truth = ground_truth(frame.labels, min_pixels=12)
+    boxes = {int(k) + 1: b for k, b in zip(truth.classes, truth.boxes, strict=True)}
+    for cls, x, y in TABLE_OBJECTS:
+        cid = class_id(cls)
+        hits = [d for d in found if d.cls_id == cid]
+        assert hits, f"{cls} not detected"
+        best = max(hits, key=lambda d: d.score)
+        u0, v0, u1, v1 = boxes[cid]
+        bu0, bv0, bu1, bv1 = best.box
+        iw, ih = max(0, min(u1, bu1) - max(u0, bu0)), max(0, min(v1, bv1) - max(v0, bv0))
+        iou = iw * ih / ((u1 - u0) * (v1 - v0) + (bu1 - bu0) * (bv1 - bv0) - iw * ih)
+        assert iou >= 0.5, f"{cls}: box IoU {iou:.2f}"
+        center = np.array([x, y, 0.75 + OBJECT_SHAPES[cls].height / 2])
+        assert np.linalg.norm(np.asarray(best.position) - center) < 0.08, cls
+    assert any(d.cls_id == class_id("table top") for d in found)
+    seen = {d.cls_id for d in oracle_detections(frame.labels, frame.depth, intrinsics(core.camera_spec), T)}
+    ghosts = [d for d in found if d.cls_id not in seen and d.score > 0.6]
+    assert not ghosts, f"confident detections of things that are not there: {ghosts}"
+
+
+def test_learned_detector_refuses_a_frame_without_color(table_frame) -> None:
+    core, T, frame = table_frame
+    det = LearnedDetector.load()
+    with pytest.raises(ValueError, match="color"):
+        det.detect(CameraImages(None, frame.depth, frame.labels), intrinsics(core.camera_spec), T)
+    with pytest.raises(ValueError, match="differ in size"):
+        det.predict(frame.color[:, :100], frame.depth)
