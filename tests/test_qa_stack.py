@@ -1,4 +1,9 @@
-"""Question answering on the real distributed stack (lockstep) in a fixed arrangement of the default home."""
+"""Question answering on the real distributed stack (lockstep) in a fixed arrangement of the default home.
+
+The planning, manipulation and memory tests run the stack with the oracle detector (they test the
+stack, and compare it with the fast path episode for episode); one stack runs with the learned
+detector, the default, to show it answering end to end over the bus.
+"""
 
 from __future__ import annotations
 
@@ -31,20 +36,30 @@ SCENE = load_scene(DEFAULT_SCENE)
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
     """The stack in lockstep mode, its world reset to the fixed arrangement."""
-    with running_stack(free_endpoint(), tmp_path_factory.mktemp("qa"), {"IQA_SIM_BRIDGE_MODE": "lockstep"}) as s:
+    env = {"IQA_SIM_BRIDGE_MODE": "lockstep", "IQA_PERCEPTION_DETECTOR": "oracle"}
+    with running_stack(free_endpoint(), tmp_path_factory.mktemp("qa"), env) as s:
         with Bus(BusSettings(endpoint=s[0]), "test-reset") as bus:
             StackClient(bus).reset(arrangement=arrangement_to_dict(fixed_arrangement(SCENE)))
+        yield s
+
+
+@pytest.fixture(scope="module")
+def learned_stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
+    """The stack in lockstep mode with its default (learned) detector."""
+    run_dir = tmp_path_factory.mktemp("qa-learned")
+    with running_stack(free_endpoint(), run_dir, {"IQA_SIM_BRIDGE_MODE": "lockstep"}) as s:
         yield s
 
 
 def local_episode(question: str):
     """The same question on the fast path, without memory (the stack's first task has none)."""
     from iqa.localstack import LocalStack
+    from services.perception.detector import OracleDetector
     from services.planner.episode import EpisodeRunner
     from services.planner.question import parse_question
     from services.planner.settings import PlannerCoreSettings
 
-    local = LocalStack(SCENE)
+    local = LocalStack(SCENE, detector=OracleDetector())
     local.load(fixed_arrangement(SCENE))
     return EpisodeRunner(local.layout, local, PlannerCoreSettings()).run(parse_question(question), question, "local")
 
@@ -111,3 +126,13 @@ def test_a_killed_planner_gives_a_clear_error_and_comes_back(stack) -> None:
         assert not watch.wait_all(60)
         watch.close()
     assert ask(endpoint, "Is there an apple in the room?")["answer"] == "yes"
+
+
+@pytest.mark.parametrize(("question", "answer"), [
+    ("Is there an apple in the room?", "yes"),
+    ("Is there a tomato in the room?", "no"),
+])
+def test_the_learned_detector_answers_over_the_bus(learned_stack, question: str, answer: str) -> None:
+    endpoint, run_dir = learned_stack
+    assert ask(endpoint, question)["answer"] == answer
+    assert '"detector":"learned"' in (run_dir / "perception.log").read_text()

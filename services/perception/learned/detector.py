@@ -3,7 +3,8 @@
 Each predicted object box takes the largest connected part of the pixels inside it that the pixel-class
 head gives its class and whose depth lies within half the class's largest dimension of their median
 (or, if too few, of the nearest depth layer of the box, as thick as that dimension); receptacles
-come from the pixel classes alone, one detection per visible receptacle class, as the oracle gives them.
+come from the pixel classes alone, one detection per connected part of a receptacle class (the map joins
+the parts of one receptacle, as it joins the oracle's views).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from services.sim_bridge.objects import OBJECT_SHAPES
 RECEPTACLE_IDS = tuple(CLASS_IDS[n] for n in RECEPTACLE_CLASSES)
 OBJECT_DEPTH = {CLASS_IDS[n]: max(OBJECT_SHAPES[n].height, 2 * max(OBJECT_SHAPES[n].half_xy)) for n in OBJECT_CLASSES}
 NEAR_PERCENTILE = 10.0
+RECEPTACLE_MIN_PIXELS = 40  # a receptacle part smaller than this in the pixel classes is taken as misread
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,12 @@ def largest_component(mask: np.ndarray) -> np.ndarray:
     if n <= 2:
         return mask
     return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+
+
+def blobs(mask: np.ndarray, min_pixels: int) -> list[np.ndarray]:
+    """The 8-connected parts of a mask with at least `min_pixels` pixels (stray misread pixels dropped)."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    return [labels == i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_pixels]
 
 
 class LearnedDetector:
@@ -94,8 +102,7 @@ class LearnedDetector:
         cam_xy = np.asarray(T_map_optical, dtype=np.float64)[:2, 3]
         out = [d for b in pred.boxes if (d := self._object(b, pred, frame.depth, points, cam_xy)) is not None]
         for cls_id in RECEPTACLE_IDS:
-            mask = pred.pixel_class == cls_id
-            if mask.sum() >= self.min_pixels:
+            for mask in blobs(pred.pixel_class == cls_id, RECEPTACLE_MIN_PIXELS):
                 det = mask_detection(cls_id, float(pred.pixel_score[mask].mean()), mask_box(mask), mask, points,
                                      cam_xy, self.min_pixels)
                 if det is not None:
