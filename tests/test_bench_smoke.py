@@ -12,6 +12,7 @@ from stack import iqa
 pytestmark = pytest.mark.integration
 
 
+@pytest.mark.timeout(1800)
 def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     out = tmp_path / "bench"
     run = iqa("bench", "--suite", "smoke", "--perception", "both", "--out", str(out), "--workers", "2", timeout=1800)

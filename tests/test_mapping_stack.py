@@ -48,7 +48,7 @@ class Recorder:
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
     """The stack in lockstep mode on a private port."""
-    env = {"IQA_SIM_BRIDGE_MODE": "lockstep"}
+    env = {"IQA_SIM_BRIDGE_MODE": "lockstep", "IQA_PERCEPTION_DETECTOR": "oracle"}  # maps under test, not perception
     with running_stack(free_endpoint(), tmp_path_factory.mktemp("mapstack"), env) as s:
         yield s
 
