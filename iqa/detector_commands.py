@@ -18,8 +18,10 @@ FramesOpt = Annotated[Path, typer.Option(help="frame set folder (made if missing
 
 
 def _fail(message: str) -> None:
-    typer.secho(f"error: {message}", fg=typer.colors.RED, err=True)
-    raise typer.Exit(1)
+    """The `iqa` command's error exit (imported late: the command imports this module)."""
+    from iqa.cli import fail
+
+    fail(message)
 
 
 def _ensure_frames(frames: Path, seed: int, train_homes: int, val_homes: int, per_home: int, workers: int,

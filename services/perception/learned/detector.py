@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
-from iqa.vocabulary import CLASS_IDS, OBJECT_CLASSES, RECEPTACLE_CLASSES
+from iqa.vocabulary import CLASS_IDS, OBJECT_CLASSES
 from services.perception.detection import Detection
 from services.perception.detector import CameraImages
 from services.perception.geometry import pixel_points
@@ -26,10 +26,9 @@ from services.perception.learned.decode import BoxPrediction, decode
 from services.perception.learned.model import STRIDE, DetectorNet
 from services.perception.learned.targets import input_array
 from services.perception.learned.weights import DEFAULT_WEIGHTS, load_weights
-from services.perception.masks import mask_box, mask_detection
+from services.perception.masks import RECEPTACLE_IDS, mask_box, mask_detection
 from services.sim_bridge.objects import OBJECT_SHAPES
 
-RECEPTACLE_IDS = tuple(CLASS_IDS[n] for n in RECEPTACLE_CLASSES)
 OBJECT_DEPTH = {CLASS_IDS[n]: max(OBJECT_SHAPES[n].height, 2 * max(OBJECT_SHAPES[n].half_xy)) for n in OBJECT_CLASSES}
 NEAR_PERCENTILE = 10.0
 RECEPTACLE_MIN_PIXELS = 40  # a receptacle part smaller than this in the pixel classes is taken as misread
@@ -46,10 +45,7 @@ class Prediction:
 
 def largest_component(mask: np.ndarray) -> np.ndarray:
     """The largest 8-connected part of a mask (a box's stray pixels of a neighbouring object dropped)."""
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-    if n <= 2:
-        return mask
-    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return max(blobs(mask, 1), key=np.count_nonzero, default=mask)
 
 
 def blobs(mask: np.ndarray, min_pixels: int) -> list[np.ndarray]:
@@ -101,7 +97,7 @@ class LearnedDetector:
         points = pixel_points(frame.depth, K, T_map_optical)
         cam_xy = np.asarray(T_map_optical, dtype=np.float64)[:2, 3]
         out = [d for b in pred.boxes if (d := self._object(b, pred, frame.depth, points, cam_xy)) is not None]
-        for cls_id in RECEPTACLE_IDS:
+        for cls_id in sorted(RECEPTACLE_IDS):
             for mask in blobs(pred.pixel_class == cls_id, RECEPTACLE_MIN_PIXELS):
                 det = mask_detection(cls_id, float(pred.pixel_score[mask].mean()), mask_box(mask), mask, points,
                                      cam_xy, self.min_pixels)
