@@ -1,7 +1,8 @@
-"""A minimal transform tree fed by /tf and /tf_static messages."""
+"""A minimal transform tree fed by /tf and /tf_static messages, with a short history per moving link."""
 
 from __future__ import annotations
 
+import bisect
 import math
 import threading
 from typing import Any
@@ -10,12 +11,48 @@ import numpy as np
 
 from iqa.rosmsg import to_seconds, transform_matrix
 
+EPS = 1e-6
+HISTORY_SECONDS = 20.0  # of stamps kept per moving link: more than any consumer lags behind the sim
+
+
+class _Edge:
+    """One parent->child link: its transforms by stamp, oldest first (a static link has one, at +inf)."""
+
+    __slots__ = ("parent", "stamps", "transforms")
+
+    def __init__(self, parent: str) -> None:
+        self.parent = parent
+        self.stamps: list[float] = []
+        self.transforms: list[np.ndarray] = []
+
+    def add(self, parent: str, T: np.ndarray, stamp: float) -> None:
+        """Append a transform; an older stamp than the last (the sim was reset) or a new parent starts over."""
+        if parent != self.parent or not math.isfinite(stamp) or (self.stamps and stamp < self.stamps[-1] - EPS):
+            self.parent, self.stamps, self.transforms = parent, [], []
+        if self.stamps and abs(stamp - self.stamps[-1]) <= EPS:
+            self.transforms[-1] = T
+            return
+        self.stamps.append(stamp)
+        self.transforms.append(T)
+        cut = bisect.bisect_left(self.stamps, stamp - HISTORY_SECONDS)
+        if cut:
+            del self.stamps[:cut], self.transforms[:cut]
+
+    def at(self, t: float | None) -> np.ndarray | None:
+        """The transform at stamp t (the last one not after it; None if none has reached t yet), or the newest."""
+        if t is None or math.isinf(self.stamps[-1]):
+            return self.transforms[-1]
+        if self.stamps[-1] < t - EPS:
+            return None
+        i = bisect.bisect_right(self.stamps, t + EPS) - 1
+        return self.transforms[max(i, 0)]
+
 
 class TfBuffer:
-    """Latest parent->child transforms with their stamps; chains them to any ancestor."""
+    """Parent->child transforms with their stamps; chains them to any ancestor, newest or at a stamp."""
 
     def __init__(self) -> None:
-        self._edges: dict[str, tuple[str, np.ndarray, float]] = {}
+        self._edges: dict[str, _Edge] = {}
         self._lock = threading.Lock()
 
     def add_message(self, msg: Any, static: bool = False) -> None:
@@ -23,16 +60,17 @@ class TfBuffer:
         with self._lock:
             for ts in msg.transforms:
                 stamp = math.inf if static else to_seconds(ts.header.stamp)
-                self._edges[ts.child_frame_id] = (ts.header.frame_id, transform_matrix(ts), stamp)
+                edge = self._edges.setdefault(ts.child_frame_id, _Edge(ts.header.frame_id))
+                edge.add(ts.header.frame_id, transform_matrix(ts), stamp)
 
     def edges(self) -> dict[str, tuple[str, np.ndarray]]:
-        """A copy of child -> (parent, T_parent_child)."""
+        """A copy of child -> (parent, newest T_parent_child)."""
         with self._lock:
-            return {c: (p, T) for c, (p, T, _) in self._edges.items()}
+            return {c: (e.parent, e.transforms[-1]) for c, e in self._edges.items()}
 
-    def lookup(self, target: str, frame: str, not_before: float | None = None) -> np.ndarray | None:
-        """T_target_frame if `target` is an ancestor of `frame` (or equal); None if not connected or, with
-        `not_before`, if a moving link of the chain is older than that stamp."""
+    def lookup(self, target: str, frame: str, at: float | None = None) -> np.ndarray | None:
+        """T_target_frame if `target` is an ancestor of `frame` (or equal), from the newest transforms or, with
+        `at`, from each moving link's transform at that stamp; None if not connected or a link has not reached it."""
         T = np.eye(4)
         seen = set()
         with self._lock:
@@ -40,9 +78,10 @@ class TfBuffer:
                 if frame in seen or frame not in self._edges:
                     return None
                 seen.add(frame)
-                parent, T_pf, stamp = self._edges[frame]
-                if not_before is not None and stamp < not_before - 1e-6:
+                edge = self._edges[frame]
+                T_pf = edge.at(at)
+                if T_pf is None:
                     return None
                 T = T_pf @ T
-                frame = parent
+                frame = edge.parent
         return T

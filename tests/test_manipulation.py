@@ -22,6 +22,7 @@ from services.manipulation.primitives import (
     scan_configuration,
     scan_direction,
 )
+from services.manipulation.sequence import DOOR_TOLERANCE, TRAJECTORY_TOLERANCE, Step, run_door
 from services.sim_bridge.arrangement import sample_arrangement
 from services.sim_bridge.core import JobResult, SimCore
 from services.sim_bridge.robot import (
@@ -257,3 +258,44 @@ def test_unreachable_door_is_reported(scene: Scene, approach: dict[str, BasePose
     assert not isinstance(pose, str)
     with pytest.raises(Unreachable, match=r"fridge: door reaches only [0-9.]+ rad of 1\.90 rad from base pose"):
         door_open_plan(hinge, pose, np.array(ARM_HOME), 1.9, scene=scene)
+
+
+class CoreDriver:
+    """The manipulation sequences' driver on a bare core (as the bridge serves it)."""
+
+    def __init__(self, core: SimCore) -> None:
+        self.core = core
+
+    @staticmethod
+    def _step(r: JobResult) -> Step:
+        return Step(r.success, r.message, r.end_time, r.values.get("door_angle"))
+
+    def trajectory(self, traj: Trajectory, tolerance: float = TRAJECTORY_TOLERANCE) -> Step:
+        return self._step(run_job(self.core, lambda done: self.core.follow_trajectory(
+            traj.names, traj.times, traj.positions, tolerance, done), traj.duration + 10.0))
+
+    def gripper(self, opening: float) -> Step:
+        return self._step(run_job(self.core, lambda done: self.core.move_gripper(opening, done), 5.0))
+
+    def grasp(self, container: str) -> Step:
+        return self._step(self.core.grasp_door(container))
+
+    def release(self) -> Step:
+        return self._step(self.core.release_door())
+
+
+def test_a_door_held_a_little_off_the_plan_is_judged_by_its_angle(core: SimCore,
+                                                                   approach: dict[str, BasePose | str]) -> None:
+    """Odometry a few cm off: the hand closes off the planned grasp and the held arm cannot follow its
+    setpoints exactly, yet the door reaches its angle; the primitive says so and reports the angle."""
+    sim = core.sim
+    true_pose = approach["microwave"]
+    assert not isinstance(true_pose, str)
+    sim.robot.set_base_pose(*true_pose)
+    believed = (true_pose[0] + 0.02, true_pose[1] - 0.015, true_pose[2] + 0.02)
+    hinge = sim.hinges["microwave"]
+    plan = door_open_plan(hinge, believed, sim.robot.arm_positions(), TARGET, scene=core.sim.scene)
+    result = run_door(CoreDriver(core), plan)
+    assert result.success, result.message
+    assert abs(result.door_angle - TARGET) <= DOOR_TOLERANCE
+    assert sim.door_angles()["microwave"] >= result.door_angle - 0.05  # the retreat may nudge it further

@@ -77,8 +77,6 @@ def ask(endpoint: str, question: str) -> dict:
     return json.loads(out.stdout)
 
 
-@pytest.mark.xfail(strict=False, reason="known issue: the distributed path sometimes splits one of the two "
-                   "close spoons into two tracks (counts 3); the fast path counts 2. See the issue notes.")
 def test_memory_makes_the_second_task_shorter_with_early_stop(stack) -> None:
     first = ask(stack[0], "How many spoons are there in the room?")
     # The fast path (the same cores in one process) gives the same episode as the distributed stack.

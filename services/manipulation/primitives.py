@@ -529,14 +529,17 @@ def _seeds(q0: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+def _reached(e: Unreachable) -> float:
+    """The door angle a failed plan got to (-1 if it failed before moving the door)."""
+    text = str(e)
+    if "door reaches only" not in text:
+        return -1.0
+    return float(text.split("door reaches only ")[1].split(" rad")[0])
+
+
 def _best_failure(failures: Sequence[Unreachable]) -> str:
     """The most informative failure message: the one that got the door furthest."""
-    def reached(e: Unreachable) -> float:
-        text = str(e)
-        if "door reaches only" not in text:
-            return -1.0
-        return float(text.split("door reaches only ")[1].split(" rad")[0])
-    return str(max(failures, key=reached))
+    return str(max(failures, key=_reached))
 
 
 # ---------------------------------------------------------------------------------------------- approach pose
@@ -581,8 +584,8 @@ def _handle_in_reach(hinge: DoorHinge, base_pose: BasePose, target: float) -> bo
 
 
 def _search_approach(hinge: DoorHinge, reach: float, scene: Scene | None, free: FreeFn | None,
-                     q0: np.ndarray, failures: list[Unreachable]) -> BasePose | None:
-    """First candidate base pose from which the door plan to `reach` succeeds (failures collected)."""
+                     q0: np.ndarray, tried: list[tuple[BasePose, Unreachable]]) -> BasePose | None:
+    """First candidate base pose from which the door plan to `reach` succeeds (failed poses collected)."""
     for pose in _approach_candidates(hinge, scene):
         if not base_clear(pose, hinge, reach, scene, free) or not _handle_in_reach(hinge, pose, reach):
             continue
@@ -590,7 +593,23 @@ def _search_approach(hinge: DoorHinge, reach: float, scene: Scene | None, free: 
             door_open_plan(hinge, pose, q0, reach, scene=scene)
             return pose
         except Unreachable as e:
-            failures.append(e)
+            tried.append((pose, e))
+    return None
+
+
+def _settle_for_less(hinge: DoorHinge, angles: Sequence[float], scene: Scene | None, q0: np.ndarray,
+                     tried: Sequence[tuple[BasePose, Unreachable]]) -> BasePose | None:
+    """Of the poses whose plan got the door furthest, the first that opens it to one of `angles` (in order)."""
+    furthest = sorted(tried, key=lambda pe: -_reached(pe[1]))
+    for angle in angles:
+        for pose, e in furthest:
+            if _reached(e) < angle:
+                break
+            try:
+                door_open_plan(hinge, pose, q0, angle, scene=scene)
+                return pose
+            except Unreachable:
+                continue
     return None
 
 
@@ -601,16 +620,23 @@ def door_approach_pose(
     free: FreeFn | None = None,
     q_start: np.ndarray | None = None,
     margin: float = APPROACH_MARGIN,
+    fallback_angles: Sequence[float] = (),
 ) -> BasePose:
     """Base pose in front of a container, clear of the door's sweep, from which the door plan succeeds up to
-    target_angle + margin (slack for closing a door left a little further open than asked)."""
+    target_angle + margin (slack for closing a door left a little further open than asked). If none does,
+    the pose that got the door furthest and still opens it to target_angle, or else to the first of the
+    fallback angles it can."""
     q0 = np.array(ARM_HOME) if q_start is None else np.asarray(q_start, dtype=float)
     target = float(np.clip(target_angle, 0.0, hinge.max_angle))
     reach = float(min(target + margin, hinge.max_angle))
-    failures: list[Unreachable] = []
-    pose = _search_approach(hinge, reach, scene, free, q0, failures)
+    tried: list[tuple[BasePose, Unreachable]] = []
+    pose = _search_approach(hinge, reach, scene, free, q0, tried)
+    if pose is None and tried:
+        less = [target, *sorted((a for a in fallback_angles if a < target), reverse=True)]
+        pose = _settle_for_less(hinge, less, scene, q0, tried)
     if pose is not None:
         return pose
-    best = _best_failure(failures) if failures else "none within reach of the handle and clear of the door's sweep"
+    best = _best_failure([e for _, e in tried]) if tried else ("none within reach of the handle and clear of "
+                                                               "the door's sweep")
     raise Unreachable(f"{hinge.container}: no base pose in free space opens the door to {target:.2f} rad "
-                      f"(+{reach - target:.2f} rad to spare; {len(failures)} poses tried; best: {best})")
+                      f"(+{reach - target:.2f} rad to spare; {len(tried)} poses tried; best: {best})")

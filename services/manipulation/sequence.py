@@ -13,6 +13,8 @@ from services.sim_bridge.scene import Scene, door_hinge
 
 SCAN_SECONDS = 1.5  # time of a move to a scan configuration
 TRAJECTORY_TOLERANCE = 0.05  # rad: a trajectory is done when every joint is this close to its last point
+DOOR_TOLERANCE = 0.08  # rad a moved door may end off the asked angle (the grasp's weld fixes the hand where it
+# closed, a little off the planned grasp, so the held arm settles off its setpoints)
 DOOR_OPEN_ANGLE = 0.9  # rad a door is opened to before looking inside (see docs: wrist singularity)
 FALLBACK_ANGLES = (0.75, 0.6)  # tried in turn when the base stands where the full opening is out of reach
 
@@ -38,7 +40,7 @@ class DoorState:
 class ArmDriver(Protocol):
     """The robot driver's arm, gripper and door-grasp controllers."""
 
-    def trajectory(self, traj: Trajectory) -> Step: ...
+    def trajectory(self, traj: Trajectory, tolerance: float = TRAJECTORY_TOLERANCE) -> Step: ...
     def gripper(self, opening: float) -> Step: ...
     def grasp(self, container: str) -> Step: ...
     def release(self) -> Step: ...
@@ -68,8 +70,9 @@ def run_scan(driver: ArmDriver, direction: str) -> PrimitiveResult:
 
 def run_door(driver: ArmDriver, plan: DoorPlan) -> PrimitiveResult:
     """Open or close a door: pre-grasp, grasp, follow the hinge arc, release, retreat. A failure before the
-    grasp stops there; one while holding lets go and retreats first, so a door that cannot be moved is
-    reported (with where it was left), never faked."""
+    grasp stops there; after the grasp the hand always lets go and retreats. The door's angle at the release
+    judges the arc (the held arm may settle a little off its setpoints), so a door that cannot be moved is
+    reported with where it was left, never faked."""
     approach = [
         ("open fingers", lambda: driver.gripper(plan.open_opening)),
         ("pre-grasp", lambda: driver.trajectory(plan.pre_grasp)),
@@ -82,22 +85,35 @@ def run_door(driver: ArmDriver, plan: DoorPlan) -> PrimitiveResult:
         ("open fingers", lambda: driver.gripper(plan.open_opening)),
         ("retreat", lambda: driver.trajectory(plan.retreat)),
     ]
-    end, angle, failure = 0.0, None, None
-    for stage in (approach, [("move along the arc", lambda: driver.trajectory(plan.arc))], leave):
-        if failure is not None and stage is not leave:
-            continue
-        for name, act in stage:
-            s = act()
-            end = max(end, s.end_time)
-            angle = s.door_angle if s.door_angle is not None else angle
-            if not s.success and failure is None:
-                failure = f"{plan.container}: {name} failed: {s.message}"
-                if stage is approach:
-                    driver.gripper(plan.open_opening)
-                    return PrimitiveResult(False, failure, end, angle)
+    end, angle = 0.0, None
+
+    def record(s: Step) -> Step:
+        nonlocal end, angle
+        end = max(end, s.end_time)
+        angle = s.door_angle if s.door_angle is not None else angle
+        return s
+
+    for name, act in approach:
+        s = record(act())
+        if not s.success:
+            driver.gripper(plan.open_opening)
+            return PrimitiveResult(False, f"{plan.container}: {name} failed: {s.message}", end, angle)
+    arc = record(driver.trajectory(plan.arc))
+    failure = None
+    for name, act in leave:
+        s = record(act())
+        if not s.success and failure is None:
+            failure = f"{plan.container}: {name} failed: {s.message}"
+    goal = float(plan.arc_angles[-1])
+    arc_note = "" if arc.success else f" (the arc: {arc.message})"
+    if failure is None and angle is not None and abs(angle - goal) > DOOR_TOLERANCE:
+        failure = f"{plan.container}: the door was left at {angle:.2f} rad, not {goal:.2f} rad{arc_note}"
+    if failure is None and angle is None and not arc.success:
+        failure = f"{plan.container}: move along the arc failed: {arc.message}"
     if failure is not None:
         return PrimitiveResult(False, failure, end, angle)
-    return PrimitiveResult(True, f"{plan.container} door moved to {plan.target_angle:.2f} rad", end, angle)
+    return PrimitiveResult(True, f"{plan.container} door moved to {goal if angle is None else angle:.2f} rad{arc_note}",
+                           end, angle)
 
 
 def door_primitive(driver: ArmDriver, scene: Scene, container: str, close: bool, base_pose: tuple[float, float, float],

@@ -73,7 +73,7 @@ class PerceptionNode:
             if len(parts) < len(self.detector.images):
                 continue
             T_map_base = self.poses.pose_at(t)
-            T_base_cam = self.poses.tf.lookup(BASE_LINK, CAMERA_OPTICAL_FRAME, not_before=t)  # the arm at t
+            T_base_cam = self.poses.tf.lookup(BASE_LINK, CAMERA_OPTICAL_FRAME, at=t)  # the arm at t
             if T_map_base is None or T_base_cam is None:
                 return  # frames wait in stamp order
             del self.frames[t]

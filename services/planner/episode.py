@@ -109,7 +109,20 @@ class EpisodeRunner:
                                min(self.steps, MAX_STEPS), round(self.path, 3), round(self.t_end - start, 3), early,
                                visited, self.primitives, self.steps >= self.settings.max_steps)
         log.info("episode %s: %s -> %s in %d steps (early stop %s)", task_id, text, answer, result.steps, early)
+        log.info("episode %s evidence: %s", task_id, self._evidence_summary(question, obs))
         return result
+
+    def _evidence_summary(self, q: Question, obs: Observation) -> str:
+        """The tracks the answer rests on, one short text (for the log)."""
+        classes = [q.object] + ([q.container] if q.container else [])
+        parts = []
+        for name in classes:
+            cid = class_id(name)
+            for t in obs.tracks:
+                if t.cls_id == cid:
+                    parts.append(f"{name} at ({t.position[0]:.2f}, {t.position[1]:.2f}, {t.position[2]:.2f}) "
+                                 f"obs {t.observations} score {t.score:.2f} inner {t.inner_points}")
+        return "; ".join(parts) or "no track of " + " or ".join(classes)
 
     def _targets(self, q: Question) -> list[Viewpoint]:
         """Receptacles that could settle the question: the container's (contains) or all of them."""

@@ -119,15 +119,17 @@ class HomeLayout:
         return cells
 
     def approach_pose(self, container: str, angle: float) -> tuple[float, float, float] | None:
-        """Where the base stands to open a container's door to `angle` (None: no free pose opens it)."""
+        """Where the base stands to open a container's door to `angle`, or at least to a fallback angle (None: none)."""
         from services.manipulation.primitives import Unreachable, door_approach_pose
+        from services.manipulation.sequence import FALLBACK_ANGLES
         from services.sim_bridge.scene import door_hinge
 
         key = (container, round(angle, 4))
         if key not in self._approach:
             try:
                 hinge = door_hinge(self.scene.container(container))
-                self._approach[key] = door_approach_pose(hinge, angle, self.scene, free=self.is_free)
+                self._approach[key] = door_approach_pose(hinge, angle, self.scene, free=self.is_free,
+                                                         fallback_angles=FALLBACK_ANGLES)
             except Unreachable as exc:
                 self._approach[key] = None
                 self.unreachable[container] = str(exc)

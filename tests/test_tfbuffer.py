@@ -1,0 +1,38 @@
+"""The transform tree: chains, stamps, history per moving link, restarts."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from iqa.rosmsg import tf_message
+from iqa.tfbuffer import HISTORY_SECONDS, TfBuffer
+
+
+def shift(x: float) -> np.ndarray:
+    T = np.eye(4)
+    T[0, 3] = x
+    return T
+
+
+def test_lookup_at_a_stamp_uses_each_links_transform_of_that_moment() -> None:
+    tf = TfBuffer()
+    tf.add_message(tf_message(0.0, [("base", "mast", shift(1.0))]), static=True)
+    for k in range(10):
+        tf.add_message(tf_message(0.1 * k, [("mast", "camera", shift(0.01 * k))]))
+    assert tf.lookup("base", "camera")[0, 3] == 1.09  # newest
+    assert abs(tf.lookup("base", "camera", at=0.3)[0, 3] - 1.03) < 1e-9
+    assert abs(tf.lookup("base", "camera", at=0.35)[0, 3] - 1.03) < 1e-9  # the last one not after the stamp
+    assert tf.lookup("base", "camera", at=0.95) is None  # not arrived yet
+    assert tf.lookup("camera", "base") is None  # not an ancestor
+
+
+def test_history_is_bounded_and_restarts_when_stamps_go_back() -> None:
+    tf = TfBuffer()
+    n = int(HISTORY_SECONDS * 10) + 50
+    for k in range(n):
+        tf.add_message(tf_message(0.1 * k, [("a", "b", shift(k))]))
+    oldest = tf.lookup("a", "b", at=0.0)[0, 3]  # before the history: the oldest kept
+    assert abs(oldest - (n - 1 - HISTORY_SECONDS * 10)) <= 1
+    tf.add_message(tf_message(0.05, [("a", "b", shift(-1.0))]))  # the sim was reset
+    assert tf.lookup("a", "b")[0, 3] == -1.0
+    assert tf.lookup("a", "b", at=1.0) is None
