@@ -190,6 +190,9 @@ class _SimDriver:
     def release(self) -> Step:
         return self._step(self.s.sim.release_door())
 
+    def arm_positions(self) -> np.ndarray:
+        return self.s.sim.sim.robot.arm_positions()
+
 
 def class_names() -> tuple[str, ...]:
     """The vocabulary (for reports)."""

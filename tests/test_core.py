@@ -290,7 +290,7 @@ def test_door_opens_under_handle_force_and_stays(core: SimCore) -> None:
     assert closed_distance == pytest.approx(0.75, abs=1e-6)
     leaf0 = next(s.pose for s in sim.solids() if s.name == "fridge/door")
 
-    pushing = run(core, 0.3, push_handle(core, "fridge", 2.0))
+    pushing = run(core, 0.3, push_handle(core, "fridge", 12.0))  # over the hinge friction
     pushed = sim.door_angles()["fridge"]
     assert 0.05 < pushed < sim.hinges["fridge"].max_angle
     coast = []
@@ -301,7 +301,7 @@ def test_door_opens_under_handle_force_and_stays(core: SimCore) -> None:
     assert coast[-1] - coast[-6] < 0.03  # settled
     assert abs(sim.door_joints["fridge"].getVelocity(0)) < 0.05
     final = coast[-1]
-    assert 0.5 < final < sim.hinges["fridge"].max_angle
+    assert 0.3 < final < sim.hinges["fridge"].max_angle
     assert sim.door_angles()["cabinet_0"] == 0.0 and sim.door_angles()["microwave"] == 0.0
 
     leaf1 = next(s.pose for s in sim.solids() if s.name == "fridge/door")

@@ -19,6 +19,7 @@ from services.manipulation.primitives import (
     base_clear,
     door_approach_pose,
     door_open_plan,
+    retreat_from,
     scan_configuration,
     scan_direction,
 )
@@ -283,6 +284,9 @@ class CoreDriver:
     def release(self) -> Step:
         return self._step(self.core.release_door())
 
+    def arm_positions(self) -> np.ndarray:
+        return self.core.sim.robot.arm_positions()
+
 
 def test_a_door_held_a_little_off_the_plan_is_judged_by_its_angle(core: SimCore,
                                                                    approach: dict[str, BasePose | str]) -> None:
@@ -295,7 +299,8 @@ def test_a_door_held_a_little_off_the_plan_is_judged_by_its_angle(core: SimCore,
     believed = (true_pose[0] + 0.02, true_pose[1] - 0.015, true_pose[2] + 0.02)
     hinge = sim.hinges["microwave"]
     plan = door_open_plan(hinge, believed, sim.robot.arm_positions(), TARGET, scene=core.sim.scene)
-    result = run_door(CoreDriver(core), plan)
+    result = run_door(CoreDriver(core), plan, lambda q, a: retreat_from(hinge, believed, q, a, core.sim.scene))
     assert result.success, result.message
     assert abs(result.door_angle - TARGET) <= DOOR_TOLERANCE
-    assert sim.door_angles()["microwave"] >= result.door_angle - 0.05  # the retreat may nudge it further
+    # the retreat starts from the measured arm, so the fingers leave the handle without dragging the door
+    assert sim.door_angles()["microwave"] == pytest.approx(result.door_angle, abs=0.03)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -46,8 +47,8 @@ def trajectory_msg(traj: Trajectory) -> Any:
 class BusDriver:
     """The ArmDriver on the bridge's services."""
 
-    def __init__(self, bus: Bus, timeout: float) -> None:
-        self.bus, self.timeout = bus, timeout
+    def __init__(self, bus: Bus, timeout: float, joints: Callable[[], np.ndarray | None]) -> None:
+        self.bus, self.timeout, self.joints = bus, timeout, joints
 
     def _call(self, service: str, req: Any) -> Step:
         try:
@@ -70,6 +71,9 @@ class BusDriver:
     def release(self) -> Step:
         return self._call("gripper/door_grasp", new(f"{registry.DOOR_GRASP}_Request", container="", grasp=False))
 
+    def arm_positions(self) -> np.ndarray | None:
+        return self.joints()
+
 
 class ManipulationNode:
     """Serves manipulation/primitive; knows the base pose from odometry and the arm from joint states."""
@@ -80,7 +84,7 @@ class ManipulationNode:
         self.poses = PoseTracker(on_restart=self._new_task)
         self.arm_q: np.ndarray | None = None
         self.doors: dict[str, DoorState] = {}
-        self.driver = BusDriver(bus, settings.command_timeout)
+        self.driver = BusDriver(bus, settings.command_timeout, lambda: self.arm_q)
         bus.subscribe("odom", lambda s: self.poses.on_odom(s.msg))
         bus.subscribe("tf", lambda s: self.poses.on_tf(s.msg))
         bus.subscribe("joint_states", self._on_joints)

@@ -431,6 +431,18 @@ def _retreat(hinge: DoorHinge, base_pose: BasePose, q_held: np.ndarray, angle: f
     raise Unreachable("; ".join(dict.fromkeys(problems)))
 
 
+def retreat_from(hinge: DoorHinge, base_pose: BasePose, q_now: np.ndarray, angle: float,
+                 scene: Scene | None = None) -> Trajectory:
+    """The retreat off a just released handle planned from where the arm is (its measured angles) and the
+    door's measured angle: the held arm settles a little off its plan, and a retreat planned from the plan
+    would drag the door with the fingers."""
+    q = np.asarray(q_now, dtype=float)
+    obstacles = _near(scene_boxes(scene), base_pose) if scene is not None else []
+    T_handle_tool = np.linalg.inv(door_pose(hinge, angle)[1]) @ arm_ik().forward(q, base_pose)
+    back_q, home = _retreat(hinge, base_pose, q, angle, T_handle_tool, obstacles)
+    return timed([*back_q, *home], q, [0.3] * len(back_q) + [0.0] * len(home))
+
+
 def _hold(hinge: DoorHinge, base_pose: BasePose, angle: float, T_handle_tool: np.ndarray,
           seed: np.ndarray, obstacles: Sequence[tuple[np.ndarray, Sequence[float]]]) -> np.ndarray:
     """Arm angles holding the handle of the door at an angle."""

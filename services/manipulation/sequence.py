@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
-from services.manipulation.primitives import DoorPlan, Trajectory, Unreachable, door_open_plan, scan_configuration
+from services.manipulation.primitives import (
+    DoorPlan,
+    Trajectory,
+    Unreachable,
+    door_open_plan,
+    retreat_from,
+    scan_configuration,
+)
 from services.sim_bridge.robot import ARM_HOME, ARM_JOINTS
 from services.sim_bridge.scene import Scene, door_hinge
 
@@ -44,6 +52,7 @@ class ArmDriver(Protocol):
     def gripper(self, opening: float) -> Step: ...
     def grasp(self, container: str) -> Step: ...
     def release(self) -> Step: ...
+    def arm_positions(self) -> np.ndarray | None: ...
 
 
 @dataclass(frozen=True)
@@ -68,11 +77,15 @@ def run_scan(driver: ArmDriver, direction: str) -> PrimitiveResult:
     return PrimitiveResult(s.success, s.message, s.end_time)
 
 
-def run_door(driver: ArmDriver, plan: DoorPlan) -> PrimitiveResult:
+RetreatPlanner = Callable[[np.ndarray, float], Trajectory]  # (measured arm angles, door angle) -> retreat
+
+
+def run_door(driver: ArmDriver, plan: DoorPlan, replan_retreat: RetreatPlanner | None = None) -> PrimitiveResult:
     """Open or close a door: pre-grasp, grasp, follow the hinge arc, release, retreat. A failure before the
-    grasp stops there; after the grasp the hand always lets go and retreats. The door's angle at the release
-    judges the arc (the held arm may settle a little off its setpoints), so a door that cannot be moved is
-    reported with where it was left, never faked."""
+    grasp stops there; after the grasp the hand always lets go and retreats (replanned from the measured arm
+    and door if `replan_retreat` is given and can). The door's angle at the release judges the arc (the held
+    arm may settle a little off its setpoints), so a door that cannot be moved is reported with where it was
+    left, never faked."""
     approach = [
         ("open fingers", lambda: driver.gripper(plan.open_opening)),
         ("pre-grasp", lambda: driver.trajectory(plan.pre_grasp)),
@@ -83,7 +96,7 @@ def run_door(driver: ArmDriver, plan: DoorPlan) -> PrimitiveResult:
     leave = [
         ("release the handle", driver.release),
         ("open fingers", lambda: driver.gripper(plan.open_opening)),
-        ("retreat", lambda: driver.trajectory(plan.retreat)),
+        ("retreat", lambda: driver.trajectory(_retreat(driver, plan, replan_retreat, angle))),
     ]
     end, angle = 0.0, None
 
@@ -116,6 +129,17 @@ def run_door(driver: ArmDriver, plan: DoorPlan) -> PrimitiveResult:
                            end, angle)
 
 
+def _retreat(driver: ArmDriver, plan: DoorPlan, replan: RetreatPlanner | None, angle: float | None) -> Trajectory:
+    """The retreat from where the arm and the door are, or the planned one if they are unknown or it fails."""
+    q = driver.arm_positions() if replan is not None and angle is not None else None
+    if q is None:
+        return plan.retreat
+    try:
+        return replan(q, angle)
+    except Unreachable:
+        return plan.retreat
+
+
 def door_primitive(driver: ArmDriver, scene: Scene, container: str, close: bool, base_pose: tuple[float, float, float],
                    q_arm: np.ndarray, doors: dict[str, DoorState], now: float) -> PrimitiveResult:
     """Plan and run "open" or "close" for a container from the base pose the robot believes it has;
@@ -127,7 +151,8 @@ def door_primitive(driver: ArmDriver, scene: Scene, container: str, close: bool,
         plan = _door_plan(scene, container, close, base_pose, q_arm, state)
     except (Unreachable, KeyError, ValueError) as exc:
         return PrimitiveResult(False, str(exc), now)
-    result = run_door(driver, plan)
+    hinge = door_hinge(scene.container(container))
+    result = run_door(driver, plan, lambda q, angle: retreat_from(hinge, base_pose, q, angle, scene))
     left = result.door_angle if result.door_angle is not None else (
         (0.0 if close else plan.target_angle) if result.success else None)
     if left is not None and left > 0.02:
