@@ -46,6 +46,7 @@ GRASP_OPENING = 0.02  # m per finger closed around the 0.02 m handle bar
 MIN_WRIST_SIN = 0.1  # |sin q5|, off the wrist singularity (holding a door, the arm locks when crossing it)
 MIN_ELBOW_SIN = 0.2  # |sin q3|, off the stretched-arm singularity
 MAX_JUMP = 0.5  # rad between consecutive trajectory points
+RETREAT_SLACK = (0.02, 0.1)  # m, rad of IK error a retreat waypoint may have (the hand holds nothing)
 RETREAT_MOVES: tuple[tuple[tuple[str, float], ...], ...] = (  # ways off the released handle (m)
     (("back", 0.12),),
     (("back", 0.06), ("edge", 0.2)),
@@ -332,17 +333,23 @@ def _check_jumps(q_start: np.ndarray, points: Sequence[np.ndarray], what: str) -
         prev = q
 
 
-def _solve_chain(targets: Sequence[np.ndarray], base_pose: BasePose, seed: np.ndarray, what: str) -> list[np.ndarray]:
-    """IK of a Cartesian waypoint chain, each solved from the previous solution."""
+def _solve_chain(targets: Sequence[np.ndarray], base_pose: BasePose, seed: np.ndarray, what: str,
+                 free_hand: bool = False) -> list[np.ndarray]:
+    """IK of a Cartesian waypoint chain, each solved from the previous solution. With `free_hand` (nothing
+    held, e.g. backing off a released handle) a waypoint may be off by RETREAT_SLACK and near the wrist
+    singularity, which only locks a held door."""
     ik, out, q = arm_ik(), [], seed
     for i, T in enumerate(targets):
         res = ik.solve(T, base_pose, seeds=[q])
-        if not res.success:
+        ok = res.success or (free_hand and res.position_error <= RETREAT_SLACK[0]
+                             and res.orientation_error <= RETREAT_SLACK[1])
+        if not ok:
             raise Unreachable(f"{what}: waypoint {i} not reachable (off by {res.position_error:.3f} m, "
                               f"{res.orientation_error:.3f} rad)")
         if float(np.max(np.abs(res.q - q))) > MAX_JUMP:
             raise Unreachable(f"{what}: waypoint {i} needs a joint jump of {np.max(np.abs(res.q - q)):.2f} rad")
-        if singular(res.q):
+        near_elbow = abs(math.sin(float(res.q[2]))) < MIN_ELBOW_SIN
+        if near_elbow if free_hand else singular(res.q):
             raise Unreachable(f"{what}: waypoint {i} is near a singularity")
         out.append(res.q)
         q = res.q
@@ -417,7 +424,8 @@ def _retreat(hinge: DoorHinge, base_pose: BasePose, q_held: np.ndarray, angle: f
     for moves in RETREAT_MOVES:
         targets = _retreat_targets(hinge, angle, T_hold, moves)
         try:
-            back_q = _solve_chain(targets, base_pose, q_held, f"{hinge.container}: retreat from the handle")
+            back_q = _solve_chain(targets, base_pose, q_held, f"{hinge.container}: retreat from the handle",
+                                  free_hand=True)
         except Unreachable as e:
             problems.append(str(e))
             continue

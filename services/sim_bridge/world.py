@@ -14,8 +14,8 @@ from services.sim_bridge.geometry import Solid
 from services.sim_bridge.robot import RobotParams, urdf_path
 from services.sim_bridge.scene import DoorHinge, Scene, door_hinge, door_pose, scene_solids
 
-DOOR_DAMPING = 2.0  # N m s / rad: a released door does not coast on
-DOOR_FRICTION = 1.0  # N m of hinge friction: a door stays where it is left unless pushed
+DOOR_DAMPING = 2.0  # N m s / rad: a released door stops within a few centimetres instead of coasting on
+# (no Coulomb hinge friction: DART's friction constraint with the grasp weld and contacts gave NaN states)
 DOOR_LEAF_MASS = 2.0
 
 
@@ -56,7 +56,7 @@ def static_skeleton(name: str, solids: Sequence[Solid]) -> dart.dynamics.Skeleto
 
 
 def door_skeleton(hinge: DoorHinge, color: tuple[float, float, float]) -> dart.dynamics.Skeleton:
-    """A door as a revolute joint about the hinge axis, limited to 0..max_angle, damped, with friction."""
+    """A door as a revolute joint about the hinge axis, limited to 0..max_angle, damped."""
     skel = dart.dynamics.Skeleton(f"door:{hinge.container}")
     props = dart.dynamics.RevoluteJointProperties()
     props.mName = f"{hinge.container}/hinge"
@@ -68,7 +68,6 @@ def door_skeleton(hinge: DoorHinge, color: tuple[float, float, float]) -> dart.d
     joint.setPositionUpperLimit(0, hinge.max_angle)
     joint.setLimitEnforcement(True)
     joint.setDampingCoefficient(0, DOOR_DAMPING)
-    joint.setCoulombFriction(0, DOOR_FRICTION)
     leaf = Solid(f"{hinge.container}/door", "box", hinge.leaf_size, np.eye(4), color, hinge.label)
     handle = Solid(f"{hinge.container}/handle", "box", hinge.handle_size, np.eye(4), color, hinge.label)
     add_shape(body, leaf, hinge.T_hinge_leaf)
