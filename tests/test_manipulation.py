@@ -304,3 +304,46 @@ def test_a_door_held_a_little_off_the_plan_is_judged_by_its_angle(core: SimCore,
     assert abs(result.door_angle - TARGET) <= DOOR_TOLERANCE
     # the retreat starts from the measured arm, so the fingers leave the handle without dragging the door
     assert sim.door_angles()["microwave"] == pytest.approx(result.door_angle, abs=0.03)
+
+
+class ScriptedDriver:
+    """A driver that fails the named trajectories and the grasp on request, and records what it was sent."""
+
+    def __init__(self, plan: DoorPlan, fail_reach: bool, grasp_ok: bool) -> None:
+        self.plan, self.fail_reach, self.grasp_ok = plan, fail_reach, grasp_ok
+        self.sent: list[Trajectory] = []
+
+    def trajectory(self, traj: Trajectory, tolerance: float = TRAJECTORY_TOLERANCE) -> Step:
+        self.sent.append(traj)
+        blocked = self.fail_reach and traj is self.plan.grasp
+        return Step(not blocked, "goal not reached: max joint error 0.27 rad" if blocked else "done", 1.0)
+
+    def gripper(self, opening: float) -> Step:
+        return Step(True, "opening reached", 1.0)
+
+    def grasp(self, container: str) -> Step:
+        return Step(self.grasp_ok, "held" if self.grasp_ok else "tool is 0.09 m from it", 1.0, 0.0)
+
+    def release(self) -> Step:
+        return Step(True, "released", 1.0, 0.9)
+
+    def arm_positions(self) -> np.ndarray:
+        return self.plan.arc.end
+
+
+@pytest.mark.parametrize("grasp_ok", [True, False])
+def test_a_reach_stopped_by_the_handle_lets_the_grasp_decide(scene: Scene, approach: dict[str, BasePose | str],
+                                                             grasp_ok: bool) -> None:
+    pose = approach["microwave"]
+    assert not isinstance(pose, str)
+    plan = door_open_plan(door_hinge(scene.container("microwave")), pose, np.array(ARM_HOME), TARGET, scene=scene)
+    driver = ScriptedDriver(plan, fail_reach=True, grasp_ok=grasp_ok)
+    result = run_door(driver, plan)
+    assert result.success is grasp_ok
+    if grasp_ok:
+        assert driver.sent[2] is plan.arc  # held: the door was moved as planned
+    else:  # not held: the arm backs out the way it came and goes home, and the message says why
+        assert "grasp the handle failed" in result.message and "after reach the handle" in result.message
+        back = driver.sent[-1]
+        np.testing.assert_allclose(back.end, ARM_HOME)
+        assert float(np.max(np.abs(np.diff(back.positions, axis=0)))) <= MAX_JUMP + 1e-9

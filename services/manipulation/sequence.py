@@ -15,6 +15,7 @@ from services.manipulation.primitives import (
     door_open_plan,
     retreat_from,
     scan_configuration,
+    timed,
 )
 from services.sim_bridge.robot import ARM_HOME, ARM_JOINTS
 from services.sim_bridge.scene import Scene, door_hinge
@@ -78,14 +79,24 @@ def run_scan(driver: ArmDriver, direction: str) -> PrimitiveResult:
 
 
 RetreatPlanner = Callable[[np.ndarray, float], Trajectory]  # (measured arm angles, door angle) -> retreat
+SOFT_STAGES = frozenset({"reach the handle", "close fingers"})  # stopped by the handle: let the grasp decide
+
+
+def back_out(plan: DoorPlan) -> Trajectory:
+    """The way the arm came to the handle, backwards, then home (after a failed reach or grasp)."""
+    path = [*plan.pre_grasp.positions, *plan.grasp.positions]
+    return timed([*path[::-1][1:], np.array(ARM_HOME)], path[-1])
 
 
 def run_door(driver: ArmDriver, plan: DoorPlan, replan_retreat: RetreatPlanner | None = None) -> PrimitiveResult:
-    """Open or close a door: pre-grasp, grasp, follow the hinge arc, release, retreat. A failure before the
-    grasp stops there; after the grasp the hand always lets go and retreats (replanned from the measured arm
-    and door if `replan_retreat` is given and can). The door's angle at the release judges the arc (the held
-    arm may settle a little off its setpoints), so a door that cannot be moved is reported with where it was
-    left, never faked."""
+    """Open or close a door: pre-grasp, grasp, follow the hinge arc, release, retreat.
+
+    The hand closes where the reach ended even if the handle stopped it short of its goal (odometry a few
+    cm off): the grasp itself then decides, within the bridge's grasp radius. A failed grasp backs the arm
+    out the way it came and stops; after a grasp the hand always lets go and retreats (replanned from the
+    measured arm and door if `replan_retreat` is given and can). The door's angle at the release judges
+    the arc (the held arm may settle a little off its setpoints), so a door that cannot be moved is
+    reported with where it was left, never faked."""
     approach = [
         ("open fingers", lambda: driver.gripper(plan.open_opening)),
         ("pre-grasp", lambda: driver.trajectory(plan.pre_grasp)),
@@ -106,11 +117,17 @@ def run_door(driver: ArmDriver, plan: DoorPlan, replan_retreat: RetreatPlanner |
         angle = s.door_angle if s.door_angle is not None else angle
         return s
 
+    short = ""
     for name, act in approach:
         s = record(act())
+        if not s.success and name in SOFT_STAGES:
+            short = short or f"{name}: {s.message}"
+            continue
         if not s.success:
             driver.gripper(plan.open_opening)
-            return PrimitiveResult(False, f"{plan.container}: {name} failed: {s.message}", end, angle)
+            record(driver.trajectory(back_out(plan)))
+            why = f" (after {short})" if short else ""
+            return PrimitiveResult(False, f"{plan.container}: {name} failed: {s.message}{why}", end, angle)
     arc = record(driver.trajectory(plan.arc))
     failure = None
     for name, act in leave:
