@@ -177,9 +177,9 @@ class _SimDriver:
     def _step(self, r: JobResult) -> Step:
         return Step(r.success, r.message, r.end_time, r.values.get("door_angle"))
 
-    def trajectory(self, traj: Trajectory, tolerance: float = TRAJECTORY_TOLERANCE) -> Step:
-        return self._step(self.s._command(
-            lambda done: self.s.sim.follow_trajectory(traj.names, traj.times, traj.positions, tolerance, done)))
+    def trajectory(self, traj: Trajectory) -> Step:
+        return self._step(self.s._command(lambda done: self.s.sim.follow_trajectory(
+            traj.names, traj.times, traj.positions, TRAJECTORY_TOLERANCE, done)))
 
     def gripper(self, opening: float) -> Step:
         return self._step(self.s._command(lambda done: self.s.sim.move_gripper(opening, done)))

@@ -290,7 +290,7 @@ def test_door_opens_under_handle_force_and_stays(core: SimCore) -> None:
     assert closed_distance == pytest.approx(0.75, abs=1e-6)
     leaf0 = next(s.pose for s in sim.solids() if s.name == "fridge/door")
 
-    pushing = run(core, 0.3, push_handle(core, "fridge", 12.0))  # over the hinge friction
+    pushing = run(core, 0.3, push_handle(core, "fridge", 12.0))  # the damped door needs a firmer push
     pushed = sim.door_angles()["fridge"]
     assert 0.05 < pushed < sim.hinges["fridge"].max_angle
     coast = []

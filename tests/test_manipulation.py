@@ -271,9 +271,9 @@ class CoreDriver:
     def _step(r: JobResult) -> Step:
         return Step(r.success, r.message, r.end_time, r.values.get("door_angle"))
 
-    def trajectory(self, traj: Trajectory, tolerance: float = TRAJECTORY_TOLERANCE) -> Step:
+    def trajectory(self, traj: Trajectory) -> Step:
         return self._step(run_job(self.core, lambda done: self.core.follow_trajectory(
-            traj.names, traj.times, traj.positions, tolerance, done), traj.duration + 10.0))
+            traj.names, traj.times, traj.positions, TRAJECTORY_TOLERANCE, done), traj.duration + 10.0))
 
     def gripper(self, opening: float) -> Step:
         return self._step(run_job(self.core, lambda done: self.core.move_gripper(opening, done), 5.0))
@@ -313,7 +313,7 @@ class ScriptedDriver:
         self.plan, self.fail_reach, self.grasp_ok = plan, fail_reach, grasp_ok
         self.sent: list[Trajectory] = []
 
-    def trajectory(self, traj: Trajectory, tolerance: float = TRAJECTORY_TOLERANCE) -> Step:
+    def trajectory(self, traj: Trajectory) -> Step:
         self.sent.append(traj)
         blocked = self.fail_reach and traj is self.plan.grasp
         return Step(not blocked, "goal not reached: max joint error 0.27 rad" if blocked else "done", 1.0)

@@ -57,9 +57,9 @@ class BusDriver:
             return Step(False, str(exc), 0.0)
         return Step(bool(r.success), r.message, to_seconds(r.end_time), getattr(r, "door_angle", None))
 
-    def trajectory(self, traj: Trajectory, tolerance: float = TRAJECTORY_TOLERANCE) -> Step:
+    def trajectory(self, traj: Trajectory) -> Step:
         req = new(f"{registry.FOLLOW_JOINT_TRAJECTORY}_Request", trajectory=trajectory_msg(traj),
-                  goal_tolerance=tolerance)
+                  goal_tolerance=TRAJECTORY_TOLERANCE)
         return self._call("arm/follow_joint_trajectory", req)
 
     def gripper(self, opening: float) -> Step:

@@ -70,7 +70,12 @@ APPROACH_YAW = tuple(math.radians(a) for a in range(-90, 91, 15))  # off facing 
 
 
 class Unreachable(RuntimeError):
-    """A motion the arm cannot make from the given base pose (the message says what and where)."""
+    """A motion the arm cannot make from the given base pose (the message says what and where); `reached`
+    is the door angle a door plan got to before failing (-1 if it failed before moving the door)."""
+
+    def __init__(self, message: str, reached: float = -1.0) -> None:
+        super().__init__(message)
+        self.reached = reached
 
 
 @dataclass(frozen=True)
@@ -374,7 +379,7 @@ def _arc(hinge: DoorHinge, base_pose: BasePose, q_grasp: np.ndarray, T_handle_to
             problem = "the arm would hit the door or the furniture"
         if problem:
             raise Unreachable(f"{hinge.container}: door reaches only {reached:.2f} rad of {angles[-1]:.2f} rad "
-                              f"from base pose {_fmt(base_pose)}: at {a:.2f} rad {problem}")
+                              f"from base pose {_fmt(base_pose)}: at {a:.2f} rad {problem}", reached)
         out.append(res.q)
         q, reached = res.q, float(a)
     return out
@@ -537,7 +542,8 @@ def door_open_plan(
                 return _plan_from_seed(hinge, base_pose, q0, seed, start, goal, T_handle_tool, obstacles)
             except Unreachable as e:
                 failures.append(e)
-    raise Unreachable(_best_failure(failures))
+    best = _best_failure(failures)
+    raise Unreachable(str(best), best.reached)
 
 
 def _seeds(q0: np.ndarray) -> list[np.ndarray]:
@@ -549,17 +555,9 @@ def _seeds(q0: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-def _reached(e: Unreachable) -> float:
-    """The door angle a failed plan got to (-1 if it failed before moving the door)."""
-    text = str(e)
-    if "door reaches only" not in text:
-        return -1.0
-    return float(text.split("door reaches only ")[1].split(" rad")[0])
-
-
-def _best_failure(failures: Sequence[Unreachable]) -> str:
-    """The most informative failure message: the one that got the door furthest."""
-    return str(max(failures, key=_reached))
+def _best_failure(failures: Sequence[Unreachable]) -> Unreachable:
+    """The most informative failure: the one that got the door furthest."""
+    return max(failures, key=lambda e: e.reached)
 
 
 # ---------------------------------------------------------------------------------------------- approach pose
@@ -620,10 +618,10 @@ def _search_approach(hinge: DoorHinge, reach: float, scene: Scene | None, free: 
 def _settle_for_less(hinge: DoorHinge, angles: Sequence[float], scene: Scene | None, q0: np.ndarray,
                      tried: Sequence[tuple[BasePose, Unreachable]]) -> BasePose | None:
     """Of the poses whose plan got the door furthest, the first that opens it to one of `angles` (in order)."""
-    furthest = sorted(tried, key=lambda pe: -_reached(pe[1]))
+    furthest = sorted(tried, key=lambda pe: -pe[1].reached)
     for angle in angles:
         for pose, e in furthest:
-            if _reached(e) < angle:
+            if e.reached < angle:
                 break
             try:
                 door_open_plan(hinge, pose, q0, angle, scene=scene)
@@ -656,7 +654,7 @@ def door_approach_pose(
         pose = _settle_for_less(hinge, less, scene, q0, tried)
     if pose is not None:
         return pose
-    best = _best_failure([e for _, e in tried]) if tried else ("none within reach of the handle and clear of "
+    best = str(_best_failure([e for _, e in tried])) if tried else ("none within reach of the handle and clear of "
                                                                "the door's sweep")
     raise Unreachable(f"{hinge.container}: no base pose in free space opens the door to {target:.2f} rad "
                       f"(+{reach - target:.2f} rad to spare; {len(tried)} poses tried; best: {best})")
