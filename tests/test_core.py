@@ -16,6 +16,7 @@ from services.sim_bridge.raycast import BatchRaycaster
 from services.sim_bridge.robot import (
     ARM_HOME,
     ARM_JOINTS,
+    ARM_TUCK,
     BASE_JOINT,
     EE_LINK,
     FINGER_JOINTS,
@@ -214,7 +215,7 @@ def test_reset_cancels_jobs_and_returns_to_dock(
     assert core.time == 0.0
     assert core.grasp is None
     assert core.sim.robot.base_pose() == pytest.approx((scene.dock.x, scene.dock.y, scene.dock.yaw))
-    np.testing.assert_allclose(core.sim.robot.arm_positions(), ARM_HOME, atol=1e-12)
+    np.testing.assert_allclose(core.sim.robot.arm_positions(), ARM_TUCK, atol=1e-12)  # rests tucked
     assert all(a == 0.0 for a in core.sim.door_angles().values())
     run(core, 0.5)  # nothing left running, the robot stays put
     assert core.sim.robot.base_pose() == pytest.approx((scene.dock.x, scene.dock.y, scene.dock.yaw), abs=1e-6)
@@ -455,7 +456,7 @@ def test_joint_state_and_link_transforms(core: SimCore) -> None:
     run(core, 0.1)
     names, positions, velocities = core.joint_state()
     assert names == [*ARM_JOINTS, *FINGER_JOINTS, *WHEEL_JOINTS]
-    np.testing.assert_allclose(positions[:6], ARM_HOME, atol=1e-3)
+    np.testing.assert_allclose(positions[:6], ARM_TUCK, atol=1e-3)
     np.testing.assert_allclose(positions[6:8], 0.04, atol=1e-3)
     assert velocities.shape == positions.shape
     moving = core.link_transforms(moving=True)

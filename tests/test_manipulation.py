@@ -29,6 +29,7 @@ from services.sim_bridge.core import JobResult, SimCore
 from services.sim_bridge.robot import (
     ARM_HOME,
     ARM_JOINTS,
+    ARM_TUCK,
     CAMERA_OPTICAL_FRAME,
     T_CAMERA_OPTICAL,
     RobotParams,
@@ -210,7 +211,7 @@ def check_plan(plan: DoorPlan, q_start: np.ndarray) -> None:
         steps = np.abs(np.diff(np.vstack([prev, traj.positions]), axis=0))
         assert float(steps.max()) <= MAX_JUMP + 1e-9
         prev = traj.end
-    np.testing.assert_allclose(plan.retreat.end, ARM_HOME, atol=1e-9)
+    np.testing.assert_allclose(plan.retreat.end, ARM_TUCK, atol=1e-9)  # tucked for driving
 
 
 @pytest.mark.parametrize("container", ["fridge", "microwave", "cabinet_0"])
@@ -237,7 +238,7 @@ def test_open_and_close_door(core: SimCore, scene: Scene, approach: dict[str, Ba
     assert released >= 0.8 * target
     after = sim.door_angles()[container]
     assert after == pytest.approx(released, abs=0.05)  # it stays open after the release and the retreat
-    np.testing.assert_allclose(sim.robot.arm_positions(), ARM_HOME, atol=0.01)
+    np.testing.assert_allclose(sim.robot.arm_positions(), ARM_TUCK, atol=0.01)
     assert sim.robot.base_pose() == pytest.approx(pose, abs=1e-3)
     assert all(a < 1e-3 for n, a in sim.door_angles().items() if n != container)
 
@@ -342,8 +343,8 @@ def test_a_reach_stopped_by_the_handle_lets_the_grasp_decide(scene: Scene, appro
     assert result.success is grasp_ok
     if grasp_ok:
         assert driver.sent[2] is plan.arc  # held: the door was moved as planned
-    else:  # not held: the arm backs out the way it came and goes home, and the message says why
+    else:  # not held: the arm backs out the way it came, home and tucked, and the message says why
         assert "grasp the handle failed" in result.message and "after reach the handle" in result.message
         back = driver.sent[-1]
-        np.testing.assert_allclose(back.end, ARM_HOME)
+        np.testing.assert_allclose(back.end, ARM_TUCK)
         assert float(np.max(np.abs(np.diff(back.positions, axis=0)))) <= MAX_JUMP + 1e-9

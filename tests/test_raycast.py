@@ -112,6 +112,24 @@ def test_update_rebuilds_only_when_a_pose_changes() -> None:
     assert caster.solids[1].name == "door"
 
 
+def test_a_moving_solid_rebuilds_only_its_own_mesh_and_hits_stay_exact() -> None:
+    room = [wall(4.0, label=1), wall(-3.0, label=3), Solid("ball", "sphere", (0.3, 0.3, 0.3), pose_xyz_yaw(2, 1, 0))]
+    caster = BatchRaycaster([*room, door_scene(0.0)[1]])
+    rng = np.random.default_rng(3)
+    origins, rays = rng.uniform(-0.5, 0.5, (400, 3)), unit(rng.normal(size=(400, 3)))
+    for k, yaw in enumerate((0.4, 0.9, 1.4)):
+        solids = [*room, door_scene(yaw)[1]]
+        assert caster.update(solids) is True
+        assert caster.static_build_count == 2  # the room once without the door, then never again
+        assert caster.build_count == k + 2
+        fresh = BatchRaycaster(solids)
+        got, want = caster.cast(origins, rays), fresh.cast(origins, rays)
+        np.testing.assert_array_equal(got.index, want.index)
+        np.testing.assert_allclose(got.distance, want.distance, rtol=1e-12)
+        np.testing.assert_allclose(got.normal, want.normal, atol=1e-12)
+        assert (got.index == 3).sum() > 10 and (got.index == 0).sum() > 10  # the door and the room both seen
+
+
 def test_update_rebuilds_when_solids_are_added() -> None:
     caster = BatchRaycaster(door_scene(0.0)[:1])
     assert caster.update(door_scene(0.0)) is True

@@ -20,6 +20,7 @@ from services.sim_bridge.robot import (
     ARM_JOINTS,
     ARM_LINKS,
     ARM_SEEDS,
+    ARM_TUCK,
     CAMERA_OPTICAL_FRAME,
     RobotParams,
     T_world_base,
@@ -39,8 +40,6 @@ SCAN_ANGLES: dict[str, tuple[float, float]] = {
     "left": (math.radians(60.0), 0.0),
     "right": (math.radians(-60.0), 0.0),
 }
-# Arm folded close to the mast (tool 0.32 m ahead of the shoulder), a waypoint for turning near an open door.
-ARM_TUCK = (0.0, 1.9, -2.75, 0.85, -math.pi / 2, -math.pi / 2)
 OPEN_OPENING = 0.03  # m per finger while approaching and leaving the handle
 GRASP_OPENING = 0.02  # m per finger closed around the 0.02 m handle bar
 MIN_WRIST_SIN = 0.1  # |sin q5|, off the wrist singularity (holding a door, the arm locks when crossing it)
@@ -408,17 +407,19 @@ def _retreat_targets(hinge: DoorHinge, angle: float, T_hold: np.ndarray,
 
 
 def _home_paths(q: np.ndarray) -> Iterator[list[np.ndarray]]:
-    """Joint-space ways home: straight, folding the arm before turning the shoulder, or turning first."""
-    home = np.array(ARM_HOME)
-    yield joint_path(q, home)
-    for fold in (home, np.array(ARM_TUCK)):
+    """Joint-space ways to the tucked rest through home: straight, folding the arm before turning the
+    shoulder, or turning first."""
+    home, tuck = np.array(ARM_HOME), np.array(ARM_TUCK)
+    stow = joint_path(home, tuck)
+    yield joint_path(q, home) + stow
+    for fold in (home, tuck):
         folded, turned = fold.copy(), fold.copy()
         folded[0] = q[0]
         turned[0] = home[0]
-        yield joint_path(q, folded) + joint_path(folded, turned) + joint_path(turned, home)
+        yield joint_path(q, folded) + joint_path(folded, turned) + joint_path(turned, home) + stow
     turned = q.copy()
     turned[0] = home[0]
-    yield joint_path(q, turned) + joint_path(turned, home)
+    yield joint_path(q, turned) + joint_path(turned, home) + stow
 
 
 def _retreat(hinge: DoorHinge, base_pose: BasePose, q_held: np.ndarray, angle: float, T_handle_tool: np.ndarray,

@@ -13,11 +13,12 @@ from services.manipulation.primitives import (
     Trajectory,
     Unreachable,
     door_open_plan,
+    joint_path,
     retreat_from,
     scan_configuration,
     timed,
 )
-from services.sim_bridge.robot import ARM_HOME, ARM_JOINTS
+from services.sim_bridge.robot import ARM_HOME, ARM_JOINTS, ARM_TUCK
 from services.sim_bridge.scene import Scene, door_hinge
 
 SCAN_SECONDS = 1.5  # time of a move to a scan configuration
@@ -71,9 +72,12 @@ def move_to(driver: ArmDriver, q: np.ndarray, seconds: float = SCAN_SECONDS) -> 
     return driver.trajectory(Trajectory(list(ARM_JOINTS), np.array([seconds]), np.asarray(q, dtype=float)[None, :]))
 
 
+REST_POSTURES = {"home": ARM_HOME, "tuck": ARM_TUCK}  # named arm postures besides the scans
+
+
 def run_scan(driver: ArmDriver, direction: str) -> PrimitiveResult:
-    """Point the camera (scan_forward/up/down/left/right) or go home."""
-    q = np.array(ARM_HOME) if direction == "home" else scan_configuration(direction)
+    """Point the camera (scan_forward/up/down/left/right), go home or tuck the arm for driving."""
+    q = np.array(REST_POSTURES[direction]) if direction in REST_POSTURES else scan_configuration(direction)
     s = move_to(driver, q)
     return PrimitiveResult(s.success, s.message, s.end_time)
 
@@ -83,9 +87,10 @@ SOFT_STAGES = frozenset({"reach the handle", "close fingers"})  # stopped by the
 
 
 def back_out(plan: DoorPlan) -> Trajectory:
-    """The way the arm came to the handle, backwards, then home (after a failed reach or grasp)."""
+    """The way the arm came to the handle, backwards, then home and tucked (after a failed reach or grasp)."""
     path = [*plan.pre_grasp.positions, *plan.grasp.positions]
-    return timed([*path[::-1][1:], np.array(ARM_HOME)], path[-1])
+    return timed([*path[::-1][1:], np.array(ARM_HOME), *joint_path(np.array(ARM_HOME), np.array(ARM_TUCK))],
+                 path[-1])
 
 
 def run_door(driver: ArmDriver, plan: DoorPlan, replan_retreat: RetreatPlanner | None = None) -> PrimitiveResult:

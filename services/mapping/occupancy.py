@@ -1,7 +1,8 @@
 """Log-odds occupancy grid from planar laser scans, in the map frame of a GridSpec.
 
-Each ray marks the cells it crosses free (sampled along the ray at a fraction of a cell) and
-its endpoint cell occupied if it hit something within range; rays with no hit (+inf, or at or
+The scan's free space is the polygon through the laser and each ray's free end, in beam order
+(filled with OpenCV, which also covers the thin wedges between neighbouring rays far out); each
+ray marks its endpoint cell occupied if it hit something within range; rays with no hit (+inf, or at or
 past range_max) mark free space up to range_max and no endpoint; -inf (nearer than the
 sensor's minimum) and NaN rays are ignored. Within one scan a cell that holds a hit is not
 also marked free. Cells never touched by a ray are unknown.
@@ -9,11 +10,14 @@ also marked free. Cells never touched by a ray are unknown.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy import ndimage
 
 from services.mapping.grid import GridSpec
+
+SHIFT = 8  # fractional bits of the polygon's vertices for OpenCV (1/256 cell)
 
 
 def logit(p: float) -> float:
@@ -31,7 +35,6 @@ class OccupancySettings(BaseModel):
     p_max: float = Field(0.97, gt=0.5, lt=1.0, description="clamp: highest probability a cell can reach")
     occupied_threshold: float = Field(0.65, gt=0.5, lt=1.0, description="one hit (p_hit) makes a cell occupied")
     free_threshold: float = Field(0.45, gt=0.0, lt=0.5, description="one miss (p_miss) makes a cell free")
-    sample_step: float = Field(0.5, gt=0.0, le=1.0, description="free-space sampling step (cells)")
 
 
 class OccupancyGrid2D:
@@ -69,8 +72,7 @@ class OccupancyGrid2D:
         free_len = np.where(hit, r, np.where(no_return, range_max, 0.0))
         free_len = np.minimum(free_len, self._reach(origin))
         hit_idx = self._flat_cells(origin + dirs[hit] * r[hit, None])
-        free_idx = self._free_cells(origin, dirs, free_len)
-        self._update(free_idx, hit_idx)
+        self._update(self._free_mask(origin, dirs, free_len), hit_idx)
 
     def _ray_geometry(self, T_map_laser: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Laser origin (2,) and the beams' directions (N,2) in the map, projected on the plane."""
@@ -83,36 +85,28 @@ class OccupancyGrid2D:
         """Distance from a point to the farthest grid corner: no ray needs sampling past it."""
         return float(np.max(np.linalg.norm(self._corners - origin, axis=1)))
 
-    def _free_cells(self, origin: np.ndarray, dirs: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-        """Flat indices of the cells sampled every sample_step cells along each ray, up to its length."""
+    def _free_mask(self, origin: np.ndarray, dirs: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+        """(H,W) cells whose centers lie in the polygon through the laser origin and each ray's free end."""
         spec = self.spec
-        step = self.settings.sample_step
-        counts = np.ceil(lengths / (step * spec.resolution)).astype(np.int64)
-        total = int(counts.sum())
-        if total == 0:
-            return np.zeros(0, dtype=np.int64)
-        first = np.cumsum(counts) - counts
-        k = (np.arange(total) - np.repeat(first, counts)).astype(np.float32) * np.float32(step)
-        u0 = (origin[0] - spec.origin_x) / spec.resolution
-        v0 = (origin[1] - spec.origin_y) / spec.resolution
-        cols = np.floor(u0 + np.repeat(dirs[:, 0].astype(np.float32), counts) * k).astype(np.int64)
-        rows = np.floor(v0 + np.repeat(dirs[:, 1].astype(np.float32), counts) * k).astype(np.int64)
-        inside = (cols >= 0) & (cols < spec.width) & (rows >= 0) & (rows < spec.height)
-        return rows[inside] * spec.width + cols[inside]
+        mask = np.zeros(spec.shape, dtype=np.uint8)
+        if not np.any(lengths > 0):
+            return mask.view(bool)
+        pts = np.vstack([origin, origin + dirs * lengths[:, None]])  # ignored rays (length 0) fold to the origin
+        pixels = (pts - (spec.origin_x, spec.origin_y)) / spec.resolution - 0.5  # cell centers at integers
+        polygon = np.rint(pixels * (1 << SHIFT)).astype(np.int32)
+        cv2.fillPoly(mask, [polygon], 1, lineType=cv2.LINE_8, shift=SHIFT)
+        return mask.view(bool)
 
     def _flat_cells(self, xy: np.ndarray) -> np.ndarray:
         """Flat indices of the cells holding the points that fall inside the grid."""
         rows, cols, inside = self.spec.cells_of(xy)
         return rows[inside] * self.spec.width + cols[inside]
 
-    def _update(self, free_idx: np.ndarray, hit_idx: np.ndarray) -> None:
+    def _update(self, free_mask: np.ndarray, hit_idx: np.ndarray) -> None:
         """Apply one scan's evidence: each cell once, hits winning over misses."""
-        n = self.log_odds.size
-        hits = np.zeros(n, dtype=bool)
+        hits = np.zeros(self.log_odds.size, dtype=bool)
         hits[hit_idx] = True
-        free = np.zeros(n, dtype=bool)
-        free[free_idx] = True
-        free &= ~hits
+        free = free_mask.reshape(-1) & ~hits
         L, known = self.log_odds.reshape(-1), self.known.reshape(-1)
         L[free] += self.l_miss
         L[hits] += self.l_hit

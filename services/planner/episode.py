@@ -223,7 +223,7 @@ class EpisodeRunner:
         return m.success
 
     def _visit(self, vp: Viewpoint) -> None:
-        """Go and look: drive there, open the door if it has one, look, close it."""
+        """Go and look: drive there, open the door if it has one, look, tuck the arm, close the door."""
         opened = False
         approach = self.x.approach_pose(vp.container) if vp.openable and vp.container else None
         if vp.openable and approach is None:
@@ -233,6 +233,6 @@ class EpisodeRunner:
         if not self._navigate(vp.pose):
             return
         self._arm(f"scan_{vp.scan}")
-        self._arm("home")
+        self._arm("tuck")  # drive with the arm folded: at home the hand sweeps 0.75 m ahead at counter height
         if opened and self.settings.close_doors and self._navigate(approach):
             self._arm("close", vp.container)

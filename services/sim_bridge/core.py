@@ -19,8 +19,8 @@ from services.sim_bridge.arrangement import Arrangement
 from services.sim_bridge.controllers import GripperMover, Outcome, PathFollower, TrajectoryFollower
 from services.sim_bridge.raycast import BatchRaycaster
 from services.sim_bridge.robot import (
-    ARM_HOME,
     ARM_JOINTS,
+    ARM_TUCK,
     BASE_JOINT,
     CAMERA_OPTICAL_FRAME,
     EE_LINK,
@@ -116,7 +116,7 @@ class SimCore:
             self._finish(channel, Outcome(False, "cancelled by a reset"))
         self.grasp = None
         self.sim = build_world(scene, arrangement, self.dt)
-        self.sim.robot.set_arm_positions(np.array(ARM_HOME))
+        self.sim.robot.set_arm_positions(np.array(ARM_TUCK))
         self.sim.robot.set_finger_positions(np.full(len(FINGER_JOINTS), 0.04))
         self.caster = BatchRaycaster(self.sim.solids())
         self._door_angles = self.sim.door_angles()

@@ -92,95 +92,44 @@ def _broadcast_rays(origins: np.ndarray, directions: np.ndarray) -> tuple[np.nda
     return o, d
 
 
-class BatchRaycaster:
-    """First-hit ray caster over a list of solids, using Embree through trimesh."""
+class _Layer:
+    """The triangle mesh of some of the solids with its Embree scene, per-triangle planes and owners."""
 
-    def __init__(self, solids: Sequence[Solid]) -> None:
-        """Build the triangle mesh and its Embree scene for the solids."""
-        self.build_count = 0
-        self._build(solids)
-
-    @property
-    def solids(self) -> tuple[Solid, ...]:
-        """The solids the current mesh was built from, in index order."""
-        return self._solids
-
-    @property
-    def backend(self) -> str:
-        """Module of the intersector in use ('trimesh.ray.ray_pyembree' for Embree; 'none' if empty)."""
-        return "none" if self._intersector is None else type(self._intersector).__module__
-
-    @property
-    def num_triangles(self) -> int:
-        """Number of triangles of the combined mesh."""
-        return len(self._tri_solid)
-
-    def _build(self, solids: Sequence[Solid]) -> None:
-        """Concatenate the solids' meshes, keep per-triangle planes and solid indices, build Embree."""
-        self._solids = tuple(solids)
-        self._poses = [np.array(s.pose, dtype=np.float64) for s in self._solids]
+    def __init__(self, solids: Sequence[Solid], owners: Sequence[int]) -> None:
         verts, faces, owner = [], [], []
         offset = 0
-        for i, solid in enumerate(self._solids):
+        for i, solid in zip(owners, solids, strict=True):
             v, f = solid_triangles(solid)
             verts.append(v)
             faces.append(f + offset)
             owner.append(np.full(len(f), i, dtype=np.int64))
             offset += len(v)
-        self._tri_solid = np.concatenate(owner) if owner else np.zeros(0, dtype=np.int64)
-        self._intersector: RayMeshIntersector | None = None
+        self.tri_solid = np.concatenate(owner) if owner else np.zeros(0, dtype=np.int64)
+        self.intersector: RayMeshIntersector | None = None
         if offset:
             vertices, triangles = np.concatenate(verts), np.concatenate(faces)
-            self._set_planes(vertices[triangles])
+            corners = vertices[triangles]
+            n = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+            n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+            self.tri_normal, self.tri_offset = n, np.einsum("ij,ij->i", n, corners[:, 0])
             mesh = trimesh.Trimesh(vertices=vertices, faces=triangles, process=False, validate=False)
-            self._intersector = RayMeshIntersector(mesh)
-            self._intersector.intersects_first(np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]))
-        self.build_count += 1
+            self.intersector = RayMeshIntersector(mesh)
+            self.intersector.intersects_first(np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]))
 
-    def _set_planes(self, triangles: np.ndarray) -> None:
-        """Store unit normals and plane offsets of the (F,3,3) world triangles."""
-        n = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-        self._tri_normal = n
-        self._tri_offset = np.einsum("ij,ij->i", n, triangles[:, 0])
-
-    def needs_rebuild(self, solids: Sequence[Solid]) -> bool:
-        """Whether the solids differ from the built ones in number, shape or pose."""
-        if len(solids) != len(self._solids):
-            return True
-        for new, old, pose in zip(solids, self._solids, self._poses, strict=True):
-            if not _same_shape(new, old) or not np.array_equal(np.asarray(new.pose), pose):
-                return True
-        return False
-
-    def update(self, solids: Sequence[Solid]) -> bool:
-        """Rebuild the mesh if any solid moved or changed; return whether it was rebuilt."""
-        if not self.needs_rebuild(solids):
-            self._solids = tuple(solids)
-            return False
-        self._build(solids)
-        return True
-
-    def cast(self, origins: np.ndarray, directions: np.ndarray, max_range: float = np.inf) -> RayHits:
-        """Cast rays (unit directions; one origin may be shared) and return their first hits."""
-        o, d = _broadcast_rays(origins, directions)
-        n = len(d)
-        if self._intersector is None or n == 0:
-            return _misses(n)
-        tri = self._intersector.intersects_first(o, d)
-        return self._resolve(o, d, tri, max_range)
-
-    def _resolve(self, o: np.ndarray, d: np.ndarray, tri: np.ndarray, max_range: float) -> RayHits:
-        """Exact float64 distances on the triangles Embree reported, cut at max_range."""
+    def cast(self, o: np.ndarray, d: np.ndarray, max_range: float) -> RayHits:
+        """First hits with exact float64 distances on the triangles Embree reported, cut at max_range."""
+        if self.intersector is None:
+            return _misses(len(d))
+        tri = self.intersector.intersects_first(o, d)
         hit = tri >= 0
         safe = np.where(hit, tri, 0)
-        normal = self._tri_normal[safe]
+        normal = self.tri_normal[safe]
         denom = np.einsum("ij,ij->i", normal, d)
         denom[np.abs(denom) < _MIN_DENOM] = _MIN_DENOM
         if o.strides[0] == 0:  # one shared origin: plane offsets relative to it, per triangle
-            t = (self._tri_offset - self._tri_normal @ o[0])[safe] / denom
+            t = (self.tri_offset - self.tri_normal @ o[0])[safe] / denom
         else:
-            t = (self._tri_offset[safe] - np.einsum("ij,ij->i", normal, o)) / denom
+            t = (self.tri_offset[safe] - np.einsum("ij,ij->i", normal, o)) / denom
         np.maximum(t, 0.0, out=t)
         hit &= t <= max_range
         miss = ~hit
@@ -189,7 +138,100 @@ class BatchRaycaster:
         t[miss] = np.inf
         normal *= np.where(denom > 0.0, -1.0, 1.0)[:, None]
         normal[miss] = 0.0
-        return RayHits(distance=t, index=np.where(hit, self._tri_solid[safe], -1), normal=normal, point=point)
+        return RayHits(distance=t, index=np.where(hit, self.tri_solid[safe], -1), normal=normal, point=point)
+
+
+class BatchRaycaster:
+    """First-hit ray caster over a list of solids, using Embree through trimesh.
+
+    Solids that have moved since the caster was made (doors) live in a small second mesh of their own,
+    so that moving them rebuilds only that one and not the whole room."""
+
+    def __init__(self, solids: Sequence[Solid]) -> None:
+        """Build the triangle mesh and its Embree scene for the solids."""
+        self.build_count = 0
+        self.static_build_count = 0  # builds of the mesh of the solids that never moved (the big one)
+        self._moved: frozenset[int] = frozenset()
+        self._build(solids, rebuild_static=True)
+
+    @property
+    def solids(self) -> tuple[Solid, ...]:
+        """The solids the current meshes were built from, in index order."""
+        return self._solids
+
+    @property
+    def backend(self) -> str:
+        """Module of the intersector in use ('trimesh.ray.ray_pyembree' for Embree; 'none' if empty)."""
+        layer = next((la for la in self._layers if la.intersector is not None), None)
+        return "none" if layer is None else type(layer.intersector).__module__
+
+    @property
+    def num_triangles(self) -> int:
+        """Number of triangles of the meshes."""
+        return sum(len(la.tri_solid) for la in self._layers)
+
+    def _build(self, solids: Sequence[Solid], rebuild_static: bool) -> None:
+        """Build the moving solids' mesh, and the other solids' one too if asked."""
+        self._solids = tuple(solids)
+        self._poses = [np.array(s.pose, dtype=np.float64) for s in self._solids]
+        moving = sorted(self._moved)
+        if rebuild_static:
+            still = [i for i in range(len(self._solids)) if i not in self._moved]
+            self._static = _Layer([self._solids[i] for i in still], still)
+            self.static_build_count += 1
+        self._moving = _Layer([self._solids[i] for i in moving], moving)
+        self._layers = (self._static, self._moving) if moving else (self._static,)
+        self.build_count += 1
+
+    def _changed(self, solids: Sequence[Solid]) -> set[int] | None:
+        """Indices of the solids whose pose differs from the built ones (None: number or shapes differ)."""
+        if len(solids) != len(self._solids):
+            return None
+        changed = set()
+        for i, (new, old, pose) in enumerate(zip(solids, self._solids, self._poses, strict=True)):
+            if not _same_shape(new, old):
+                return None
+            if not np.array_equal(np.asarray(new.pose), pose):
+                changed.add(i)
+        return changed
+
+    def needs_rebuild(self, solids: Sequence[Solid]) -> bool:
+        """Whether the solids differ from the built ones in number, shape or pose."""
+        return self._changed(solids) != set()
+
+    def update(self, solids: Sequence[Solid]) -> bool:
+        """Rebuild the meshes of the solids that moved or changed; return whether any was rebuilt."""
+        changed = self._changed(solids)
+        if changed == set():
+            self._solids = tuple(solids)
+            return False
+        if changed is None:
+            self._moved = frozenset()
+            self._build(solids, rebuild_static=True)
+        else:
+            new = not changed <= self._moved
+            self._moved = self._moved | changed
+            self._build(solids, rebuild_static=new)
+        return True
+
+    def cast(self, origins: np.ndarray, directions: np.ndarray, max_range: float = np.inf) -> RayHits:
+        """Cast rays (unit directions; one origin may be shared) and return their first hits."""
+        o, d = _broadcast_rays(origins, directions)
+        if len(d) == 0:
+            return _misses(0)
+        hits = [la.cast(o, d, max_range) for la in self._layers]
+        return hits[0] if len(hits) == 1 else _nearest(*hits)
+
+
+def _nearest(a: RayHits, b: RayHits) -> RayHits:
+    """Per ray, the nearer of two hits."""
+    b_wins = b.distance < a.distance
+    return RayHits(
+        distance=np.where(b_wins, b.distance, a.distance),
+        index=np.where(b_wins, b.index, a.index),
+        normal=np.where(b_wins[:, None], b.normal, a.normal),
+        point=np.where(b_wins[:, None], b.point, a.point),
+    )
 
 
 def _misses(n: int) -> RayHits:

@@ -76,6 +76,10 @@ ARM_HOME: tuple[float, ...] = (0.0, 1.2, -2.0, 0.8, -math.pi / 2, -math.pi / 2)
 # for high targets (about 1.3-1.5 m) that the local solver does not reach from ARM_HOME.
 ARM_HIGH: tuple[float, ...] = (0.0, 0.5, 1.2, math.pi - 1.7, math.pi / 2, math.pi / 2)
 ARM_SEEDS: tuple[tuple[float, ...], ...] = (ARM_HOME, ARM_HIGH)
+# Folded close to the mast with the same forward-looking tool (tool 0.42 m ahead of the base center instead
+# of 0.73 m): the posture the robot drives and rests in, so that turning near counters and open doors does
+# not sweep the hand into them.
+ARM_TUCK: tuple[float, ...] = (0.0, 1.9, -2.75, 0.85, -math.pi / 2, -math.pi / 2)
 
 
 @dataclass(frozen=True)
