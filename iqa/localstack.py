@@ -16,7 +16,6 @@ from iqa.motion import Motion
 from iqa.vocabulary import CLASS_NAMES
 from services.manipulation.primitives import Trajectory
 from services.manipulation.sequence import (
-    DOOR_OPEN_ANGLE,
     TRAJECTORY_TOLERANCE,
     DoorState,
     Step,
@@ -165,7 +164,7 @@ class LocalStack:
 
     def approach_pose(self, container: str) -> tuple[float, float, float] | None:
         """Where the base stands to open a container's door (None: no pose opens it)."""
-        return self.layout.approach_pose(container, DOOR_OPEN_ANGLE)
+        return self.layout.approach_pose(container)
 
 
 class _SimDriver:

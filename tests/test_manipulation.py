@@ -149,9 +149,11 @@ def test_scan_configuration_camera_directions(direction: str) -> None:
     assert math.degrees(yaw) == pytest.approx(expected[0], abs=1.0)
     assert math.degrees(pitch) == pytest.approx(expected[1], abs=1.0)
     assert abs(T[2, 0]) < 1e-2  # upright image
-    assert float(np.max(np.abs(q - np.array(ARM_HOME)))) < math.pi  # a short move from home
+    assert float(np.max(np.abs(q - np.array(ARM_TUCK)))) < math.pi  # a short move from the tucked rest
+    tucked = camera_in_arm(np.array(ARM_TUCK))[:3, 3]
+    assert float(np.linalg.norm(T[:3, 3] - tucked)) < 0.1  # the camera stays near its tucked place
     if direction == "forward":
-        np.testing.assert_allclose(q, ARM_HOME)
+        np.testing.assert_allclose(q, ARM_TUCK)
 
 
 def test_scan_configuration_rejects_unknown() -> None:

@@ -54,6 +54,7 @@ RETREAT_MOVES: tuple[tuple[tuple[str, float], ...], ...] = (  # ways off the rel
     (("down", 0.12), ("edge", 0.25), ("back", 0.15)),
     (("down", 0.12),),
 )
+SCAN_REACH_STEPS = 7  # camera places tried from tucked to home for a scan configuration
 ARC_STEP = 0.05  # rad of door angle between arc waypoints
 DOOR_SPEED = 0.3  # rad/s of door angle while pulling or pushing
 JOINT_SPEED = 0.4  # fraction of each joint's velocity limit in free motion
@@ -62,6 +63,9 @@ GRASP_TILTS = tuple(math.radians(a) for a in (0.0, -25.0, 25.0))  # tool yaw off
 ARM_CLEARANCE = 0.015  # m between the arm's link cylinders and the door leaf or furniture, holding the door
 FREE_CLEARANCE = 0.03  # m, the same off the handle, where the arm moves faster and lags its setpoints more
 BASE_CLEARANCE = 0.05  # m between the base footprint and the door's sweep or furniture
+TURN_SAMPLES = 24  # headings at which a turn in place is checked
+TURN_CLEARANCE = 0.02  # m the tucked arm keeps from furniture while the base turns in place
+MAX_APPROACH_PLANS = 30  # full door plans tried per opening angle before settling for a narrower one
 APPROACH_MARGIN = 0.1  # rad of door opening a chosen approach pose can do beyond the target
 APPROACH_FRONT = np.arange(0.45, 1.26, 0.1)  # m from the container's front to the base center
 APPROACH_SIDE = np.arange(-0.9, 0.91, 0.1)  # m sideways toward the handle side
@@ -130,18 +134,21 @@ def arm_ik() -> ArmIK:
 
 @cache
 def _scan_configuration(direction: str) -> tuple[float, ...]:
-    """Scan configuration, solved once per direction."""
+    """Scan configuration, solved once per direction: the camera as close to its tucked place as the arm
+    allows (a scan at a viewpoint then reaches no further than driving does, not into an open door)."""
     if direction == "forward":
-        return tuple(ARM_HOME)
+        return tuple(ARM_TUCK)
     yaw, pitch = SCAN_ANGLES[direction]
     ik = arm_ik()
-    home_camera = ik.forward(ARM_HOME, (0.0, 0.0, 0.0), CAMERA_OPTICAL_FRAME)
+    tucked = ik.forward(ARM_TUCK, (0.0, 0.0, 0.0), CAMERA_OPTICAL_FRAME)[:3, 3]
+    home = ik.forward(ARM_HOME, (0.0, 0.0, 0.0), CAMERA_OPTICAL_FRAME)[:3, 3]
     d = np.array([math.cos(pitch) * math.cos(yaw), math.cos(pitch) * math.sin(yaw), math.sin(pitch)])
-    res = ik.camera_pose_ik(home_camera[:3, 3], d, (0.0, 0.0, 0.0), seeds=[ARM_HOME])
-    if not res.success:
-        raise Unreachable(f"scan configuration {direction!r}: camera IK off by {res.position_error:.3f} m, "
-                          f"{res.orientation_error:.3f} rad")
-    return tuple(float(v) for v in res.q)
+    for share in np.linspace(0.0, 1.0, SCAN_REACH_STEPS):
+        res = ik.camera_pose_ik(tucked + share * (home - tucked), d, (0.0, 0.0, 0.0), seeds=[ARM_TUCK, ARM_HOME])
+        if res.success:
+            return tuple(float(v) for v in res.q)
+    raise Unreachable(f"scan configuration {direction!r}: camera IK off by {res.position_error:.3f} m, "
+                      f"{res.orientation_error:.3f} rad")
 
 
 def scan_configuration(direction: ScanDirection) -> np.ndarray:
@@ -273,16 +280,28 @@ def arm_clear(q: np.ndarray, base_pose: BasePose, hinge: DoorHinge, angle: float
     return all(np.all(box_distance(pts, T, size) > radii + clearance) for T, size in boxes)
 
 
-def base_clear(base_pose: BasePose, hinge: DoorHinge, max_angle: float, scene: Scene | None = None,
-               free: FreeFn | None = None) -> bool:
-    """Whether the base stays clear of the door's sweep up to max_angle, the furniture and the room walls."""
-    pts = base_samples(base_pose)
-    for a in np.linspace(0.0, max_angle, max(2, int(max_angle / 0.1) + 1)):
-        T_leaf, T_handle = door_pose(hinge, float(a))
-        if np.any(box_distance(pts, T_leaf, hinge.leaf_size) < BASE_CLEARANCE):
-            return False
-        if np.any(box_distance(pts, T_handle, hinge.handle_size) < BASE_CLEARANCE):
-            return False
+@cache
+def _tucked_turn() -> tuple[np.ndarray, np.ndarray]:
+    """Points (and clearance radii) the tucked arm passes through over a full turn of a base at the origin."""
+    pts, radii = zip(*(arm_samples(np.array(ARM_TUCK), (0.0, 0.0, float(yaw)), OPEN_OPENING)
+                       for yaw in np.linspace(0.0, 2 * math.pi, TURN_SAMPLES, endpoint=False)), strict=True)
+    return np.vstack(pts), np.concatenate(radii)
+
+
+def turn_clear(x: float, y: float, scene: Scene) -> bool:
+    """Whether the base can turn in place at (x, y) without the tucked arm touching walls, furniture or
+    container bodies (doors closed)."""
+    pts, radii = _tucked_turn()
+    world = pts + (x, y, 0.0)
+    return all(np.all(box_distance(world, T, size) > radii + TURN_CLEARANCE)
+               for T, size in _near(scene_boxes(scene), (x, y, 0.0)))
+
+
+def _in_room(pts: np.ndarray, scene: Scene | None, free: FreeFn | None, base_pose: BasePose) -> bool:
+    """Whether base sample points keep clear of the room walls and furniture, the tucked arm can turn there,
+    and the center is free."""
+    if scene is not None and not turn_clear(base_pose[0], base_pose[1], scene):
+        return False
     if scene is not None:
         room = scene.room
         xy = pts[:, :2]
@@ -292,6 +311,36 @@ def base_clear(base_pose: BasePose, hinge: DoorHinge, max_angle: float, scene: S
         if any(np.any(box_distance(pts, T, size) < BASE_CLEARANCE) for T, size in scene_boxes(scene)):
             return False
     return free is None or free(base_pose[0], base_pose[1])
+
+
+def _clear_of_door(pts: np.ndarray, hinge: DoorHinge, angle: float) -> bool:
+    """Whether base sample points keep clear of the door leaf and handle at one angle."""
+    T_leaf, T_handle = door_pose(hinge, float(angle))
+    return not (np.any(box_distance(pts, T_leaf, hinge.leaf_size) < BASE_CLEARANCE)
+                or np.any(box_distance(pts, T_handle, hinge.handle_size) < BASE_CLEARANCE))
+
+
+def base_clear(base_pose: BasePose, hinge: DoorHinge, max_angle: float, scene: Scene | None = None,
+               free: FreeFn | None = None) -> bool:
+    """Whether the base stays clear of the door's sweep up to max_angle, the furniture and the room walls."""
+    pts = base_samples(base_pose)
+    sweep = np.linspace(0.0, max_angle, max(2, int(max_angle / 0.1) + 1))
+    return all(_clear_of_door(pts, hinge, a) for a in sweep) and _in_room(pts, scene, free, base_pose)
+
+
+def _clear_sweep(base_pose: BasePose, hinge: DoorHinge, top: float, scene: Scene | None,
+                 free: FreeFn | None) -> float:
+    """The widest door angle (on a 0.05 rad grid, up to `top`) the base stays clear of the sweep to
+    (-1: it stands in the closed door, the furniture or the walls)."""
+    pts = base_samples(base_pose)
+    if not _in_room(pts, scene, free, base_pose):
+        return -1.0
+    reached = -1.0
+    for a in np.linspace(0.0, top, max(2, math.ceil(top / 0.05)) + 1):
+        if not _clear_of_door(pts, hinge, a):
+            break
+        reached = float(a)
+    return reached
 
 
 # ---------------------------------------------------------------------------------------------- trajectories
@@ -548,11 +597,11 @@ def door_open_plan(
 
 
 def _seeds(q0: np.ndarray) -> list[np.ndarray]:
-    """q0 and the standard seeds, without repeats."""
-    out = [q0]
-    for s in ARM_SEEDS:
-        if all(np.max(np.abs(np.array(s) - o)) > 1e-6 for o in out):
-            out.append(np.array(s))
+    """The standard seeds, then q0 if it is none of them (the same seeds as the approach search first, so a
+    plan made there is found again from a tucked arm)."""
+    out = [np.array(s) for s in ARM_SEEDS]
+    if all(np.max(np.abs(q0 - o)) > 1e-6 for o in out):
+        out.append(np.asarray(q0, dtype=float))
     return out
 
 
@@ -583,79 +632,76 @@ def _approach_candidates(hinge: DoorHinge, scene: Scene | None) -> Iterator[Base
         yield pose
 
 
-def _handle_in_reach(hinge: DoorHinge, base_pose: BasePose, target: float) -> bool:
-    """Quick test without collisions: some grasp follows a coarse arc to the target off the wrist singularity."""
+def _coarse_reach(hinge: DoorHinge, base_pose: BasePose, top: float) -> float:
+    """Quick test without collisions: the widest angle (up to `top`) some grasp follows a coarse arc to, off
+    the wrist singularity (-1: the closed door's handle is out of reach)."""
     ik = arm_ik()
     if not ik.solve(door_pose(hinge, 0.0)[1], base_pose, orientation_weight=0.0).success:
-        return False
+        return -1.0
+    best = -1.0
+    arc = np.linspace(0.0, top, max(2, math.ceil(top / 0.1)) + 1)
     for tilt in GRASP_TILTS:
         T_handle_tool = grasp_offset(hinge, tilt)
         for seed in ARM_SEEDS:
             q: np.ndarray = np.array(seed)
-            for i, a in enumerate(np.linspace(0.0, target, max(2, math.ceil(target / 0.1)) + 1)):
+            for i, a in enumerate(arc):
                 res = ik.solve(tool_target(hinge, float(a), T_handle_tool), base_pose, seeds=[q])
                 if not res.success or singular(res.q) or (i > 0 and math.sin(res.q[4]) * math.sin(q[4]) <= 0.0):
                     break
                 q = res.q
-            else:
-                return True
-    return False
+                best = max(best, float(a))
+            if best >= top - 1e-9:
+                return best
+    return best
 
 
-def _search_approach(hinge: DoorHinge, reach: float, scene: Scene | None, free: FreeFn | None,
-                     q0: np.ndarray, tried: list[tuple[BasePose, Unreachable]]) -> BasePose | None:
-    """First candidate base pose from which the door plan to `reach` succeeds (failed poses collected)."""
-    for pose in _approach_candidates(hinge, scene):
-        if not base_clear(pose, hinge, reach, scene, free) or not _handle_in_reach(hinge, pose, reach):
-            continue
-        try:
-            door_open_plan(hinge, pose, q0, reach, scene=scene)
-            return pose
-        except Unreachable as e:
-            tried.append((pose, e))
-    return None
-
-
-def _settle_for_less(hinge: DoorHinge, angles: Sequence[float], scene: Scene | None, q0: np.ndarray,
-                     tried: Sequence[tuple[BasePose, Unreachable]]) -> BasePose | None:
-    """Of the poses whose plan got the door furthest, the first that opens it to one of `angles` (in order)."""
-    furthest = sorted(tried, key=lambda pe: -pe[1].reached)
-    for angle in angles:
-        for pose, e in furthest:
-            if e.reached < angle:
-                break
-            try:
-                door_open_plan(hinge, pose, q0, angle, scene=scene)
-                return pose
-            except Unreachable:
-                continue
-    return None
-
-
-def door_approach_pose(
+def door_approach(
     hinge: DoorHinge,
-    target_angle: float,
+    angles: Sequence[float],
     scene: Scene | None = None,
     free: FreeFn | None = None,
     q_start: np.ndarray | None = None,
     margin: float = APPROACH_MARGIN,
-    fallback_angles: Sequence[float] = (),
-) -> BasePose:
-    """Base pose in front of a container, clear of the door's sweep, from which the door plan succeeds up to
-    target_angle + margin (slack for closing a door left a little further open than asked). If none does,
-    the pose that got the door furthest and still opens it to target_angle, or else to the first of the
-    fallback angles it can."""
+) -> tuple[BasePose, float]:
+    """Base pose in front of a container, clear of the door's sweep, for the first of `angles` (widest
+    first) that some pose opens the door to with margin to spare (slack for closing a door left a little
+    further open than asked), and that angle. Candidates go nearest a nominal stance first; each one's
+    clear sweep and coarse arc are measured once for all angles, and full plans are made only for the
+    candidates that pass both, at most MAX_APPROACH_PLANS per angle."""
     q0 = np.array(ARM_HOME) if q_start is None else np.asarray(q_start, dtype=float)
-    target = float(np.clip(target_angle, 0.0, hinge.max_angle))
-    reach = float(min(target + margin, hinge.max_angle))
-    tried: list[tuple[BasePose, Unreachable]] = []
-    pose = _search_approach(hinge, reach, scene, free, q0, tried)
-    if pose is None and tried:
-        less = [target, *sorted((a for a in fallback_angles if a < target), reverse=True)]
-        pose = _settle_for_less(hinge, less, scene, q0, tried)
-    if pose is not None:
-        return pose
-    best = str(_best_failure([e for _, e in tried])) if tried else ("none within reach of the handle and clear of "
-                                                               "the door's sweep")
-    raise Unreachable(f"{hinge.container}: no base pose in free space opens the door to {target:.2f} rad "
-                      f"(+{reach - target:.2f} rad to spare; {len(tried)} poses tried; best: {best})")
+    goals = [float(np.clip(a, 0.0, hinge.max_angle)) for a in angles]
+    top = min(max(goals) + margin, hinge.max_angle)
+    candidates = list(_approach_candidates(hinge, scene))
+    sweep: dict[int, float] = {}
+    arc: dict[int, float] = {}
+    failures: list[Unreachable] = []
+    for goal in goals:
+        reach = min(goal + margin, hinge.max_angle)
+        plans = 0
+        for i, pose in enumerate(candidates):
+            if plans >= MAX_APPROACH_PLANS:
+                break
+            if i not in sweep:
+                sweep[i] = _clear_sweep(pose, hinge, top, scene, free)
+            if sweep[i] < reach - 1e-9:
+                continue
+            if i not in arc:
+                arc[i] = _coarse_reach(hinge, pose, top)
+            if arc[i] < reach - 1e-9:
+                continue
+            plans += 1
+            try:
+                door_open_plan(hinge, pose, q0, reach, scene=scene)
+                return pose, goal
+            except Unreachable as e:
+                failures.append(e)
+    best = str(_best_failure(failures)) if failures else "none within reach of the handle and clear of the door's sweep"
+    raise Unreachable(f"{hinge.container}: no base pose in free space opens the door to {goals[-1]:.2f} rad "
+                      f"(+{margin:.2f} rad to spare; {len(failures)} poses tried; best: {best})")
+
+
+def door_approach_pose(hinge: DoorHinge, target_angle: float, scene: Scene | None = None, free: FreeFn | None = None,
+                       q_start: np.ndarray | None = None, margin: float = APPROACH_MARGIN,
+                       fallback_angles: Sequence[float] = ()) -> BasePose:
+    """The base pose of `door_approach` for the target angle, or else the first fallback angle it can."""
+    return door_approach(hinge, [target_angle, *fallback_angles], scene, free, q_start, margin)[0]

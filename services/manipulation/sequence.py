@@ -25,8 +25,11 @@ SCAN_SECONDS = 1.5  # time of a move to a scan configuration
 TRAJECTORY_TOLERANCE = 0.05  # rad: a trajectory is done when every joint is this close to its last point
 DOOR_TOLERANCE = 0.08  # rad a moved door may end off the asked angle (the grasp's weld fixes the hand where it
 # closed, a little off the planned grasp, so the held arm settles off its setpoints)
-DOOR_OPEN_ANGLE = 0.9  # rad a door is opened to before looking inside (see docs: wrist singularity)
-FALLBACK_ANGLES = (0.75, 0.6)  # tried in turn when the base stands where the full opening is out of reach
+OPEN_ANGLES = (1.5, 1.2, 0.9)  # rad a door is opened to before looking inside, widest first: a leaf left at
+# 0.9 rad stands across the opening of a wide door (the grasped door locks at the wrist singularity sooner
+# or later depending on the base pose; see docs)
+FALLBACK_ANGLES = (0.75, 0.6)  # tried in turn when the base stands where even 0.9 rad is out of reach
+DOOR_ANGLES = (*OPEN_ANGLES, *FALLBACK_ANGLES)
 
 
 @dataclass(frozen=True)
@@ -193,7 +196,7 @@ def _door_plan(scene: Scene, container: str, close: bool, base_pose: tuple[float
                               scene=scene, grasp=state.T_handle_tool)
     start = state.angle if state is not None else None
     failure: Unreachable | None = None
-    for target in (DOOR_OPEN_ANGLE, *FALLBACK_ANGLES):
+    for target in DOOR_ANGLES:
         if start is not None and target <= start:
             break
         try:

@@ -13,7 +13,6 @@ from iqa.posetrack import PoseTracker
 from iqa.rosmsg import to_seconds
 from schemas import registry
 from schemas.types import new
-from services.manipulation.sequence import DOOR_OPEN_ANGLE
 from services.mapping.messages import grid_spec, semantic_layers
 from services.perception.messages import tracks_from_msgs
 from services.planner.evidence import Observation
@@ -105,7 +104,7 @@ class BusExecutor:
 
     def approach_pose(self, container: str) -> tuple[float, float, float] | None:
         """Where the base stands to open a door."""
-        return self.layout.approach_pose(container, DOOR_OPEN_ANGLE)
+        return self.layout.approach_pose(container)
 
     def finish(self, meta: dict) -> int:
         """Store the task in the home's memory."""

@@ -16,14 +16,20 @@ from scipy import ndimage
 
 from iqa.vocabulary import OPENABLE_RECEPTACLES, class_id
 from services.mapping.grid import GridSpec
+from services.planner.sightlines import blockers, clear_of, interior_samples, leaf_corners, visible_share
 from services.sim_bridge.kitchen import ROBOT_RADIUS
+from services.sim_bridge.robot import ARM_TUCK, camera_in_base
 from services.sim_bridge.scene import Receptacle, Scene, box_corners_xy
 
 log = logging.getLogger(__name__)
 FREE_RESOLUTION = 0.05
 VIEW_DISTANCES = (0.95, 1.05, 1.15, 0.85, 1.3, 0.75, 1.5)  # base center to the region's front edge (m)
 VIEW_SIDES = (0.0, 0.15, -0.15, 0.3, -0.3, 0.45, -0.45, 0.6, -0.6)
+# Approach searches by (scene, clearance, container), shared by the layouts of one process: a search takes
+# seconds to a minute per home, and every stack of a home (each configuration of a bench) needs the same.
+_APPROACH_MEMO: dict[tuple[str, float, str], tuple[tuple[float, float, float] | None, float | None, str]] = {}
 HIGH_SURFACE = 1.0  # regions above this are looked at straight ahead, below it from above
+TUCKED_CAMERA = camera_in_base(np.array(ARM_TUCK))[:3, 3]  # where the camera is at a viewpoint (base frame)
 
 
 @dataclass(frozen=True)
@@ -51,7 +57,7 @@ class HomeLayout:
         self.clearance = clearance
         r = scene.room
         self.spec = GridSpec.covering(0.0, 0.0, r.size_x, r.size_y, FREE_RESOLUTION)
-        self._approach: dict[tuple[str, float], tuple[float, float, float] | None] = {}
+        self._approach: dict[str, tuple[tuple[float, float, float] | None, float | None]] = {}
         self.unseeable: dict[str, str] = {}
         self.unreachable: dict[str, str] = {}
 
@@ -79,20 +85,47 @@ class HomeLayout:
         return bool(inside[0] and self.free[r[0], c[0]])
 
     def viewpoint(self, rec: Receptacle) -> Viewpoint:
-        """A free base pose facing a receptacle's front, and the scan that sees its region."""
+        """A free base pose facing a receptacle's front, and the scan that sees its region; in front of an
+        open door, the pose that sees most of the interior past the leaf as planned, standing clear of it."""
+        scan = "forward" if rec.bottom > HIGH_SURFACE or rec.kind in ("microwave", "fridge") else "down"
+        openable = rec.kind in OPENABLE_RECEPTACLES
+        best, best_share = None, -1.0
+        for x, y in self._view_places(rec):
+            yaw = math.atan2(rec.center[1] - y, rec.center[0] - x)
+            share = self._open_view_share(rec, (x, y, yaw)) if openable and rec.container else 1.0
+            if share > best_share + 1e-9:
+                best, best_share = (x, y, yaw), share
+            if best_share >= 1.0:
+                break
+        if best is None or best_share < 0.0:
+            raise ValueError(f"no free viewpoint in front of {rec.name!r} (kind {rec.kind})")
+        return Viewpoint(rec.name, rec.kind, best, scan, openable, rec.container)
+
+    def _view_places(self, rec: Receptacle) -> list[tuple[float, float]]:
+        """Free base positions in front of a receptacle, nearest to the preferred distance first."""
         fx, fy = rec.front_xy()
         nx, ny = math.cos(rec.yaw), math.sin(rec.yaw)
-        for d in VIEW_DISTANCES:
-            for side in VIEW_SIDES:
-                x, y = fx + d * nx - side * ny, fy + d * ny + side * nx
-                if self.is_free(x, y):
-                    yaw = math.atan2(rec.center[1] - y, rec.center[0] - x)
-                    scan = "forward" if rec.bottom > HIGH_SURFACE or rec.kind in ("microwave",) else "down"
-                    if rec.kind == "fridge":
-                        scan = "forward"
-                    return Viewpoint(rec.name, rec.kind, (x, y, yaw), scan, rec.kind in OPENABLE_RECEPTACLES,
-                                     rec.container)
-        raise ValueError(f"no free viewpoint in front of {rec.name!r} (kind {rec.kind})")
+        from services.manipulation.primitives import turn_clear
+
+        places = [(fx + d * nx - side * ny, fy + d * ny + side * nx) for d in VIEW_DISTANCES for side in VIEW_SIDES]
+        free = [(x, y) for x, y in places if self.is_free(x, y)]
+        turnable = [(x, y) for x, y in free if turn_clear(x, y, self.scene)]
+        return turnable or free  # where no place lets the tucked arm turn, the free ones still may see
+
+    def _open_view_share(self, rec: Receptacle, pose: tuple[float, float, float]) -> float:
+        """The share of the interior seen from a base pose past the door opened as planned (-1: the base
+        would stand in the open leaf's way)."""
+        angle = self.opening(rec.container)
+        if angle is None:
+            return 0.0
+        container = self.scene.container(rec.container)
+        x, y, yaw = pose
+        if not clear_of(leaf_corners(container, angle), (x, y), ROBOT_RADIUS):
+            return -1.0
+        c, s = math.cos(yaw), math.sin(yaw)
+        cx, cy = TUCKED_CAMERA[:2]
+        camera = np.array([x + c * cx - s * cy, y + s * cx + c * cy])
+        return visible_share(camera, interior_samples(rec), blockers(container, angle))
 
     @cached_property
     def viewpoints(self) -> dict[str, Viewpoint]:
@@ -118,33 +151,49 @@ class HomeLayout:
             cells[r[0], c[0]] = True
         return cells
 
-    def approach_pose(self, container: str, angle: float) -> tuple[float, float, float] | None:
-        """Where the base stands to open a container's door to `angle`, or at least to a fallback angle (None: none)."""
-        from services.manipulation.primitives import Unreachable, door_approach_pose
-        from services.manipulation.sequence import FALLBACK_ANGLES
+    def approach_pose(self, container: str) -> tuple[float, float, float] | None:
+        """Where the base stands to open a container's door widest (None: no pose opens it at all)."""
+        return self._approach_and_angle(container)[0]
+
+    def opening(self, container: str) -> float | None:
+        """The widest angle the door is planned to open to from its approach pose (None: it cannot be)."""
+        return self._approach_and_angle(container)[1]
+
+    def _approach_and_angle(self, container: str) -> tuple[tuple[float, float, float] | None, float | None]:
+        """The approach pose for the widest opening any pose allows, and that opening."""
+        from services.manipulation.primitives import Unreachable, door_approach
+        from services.manipulation.sequence import DOOR_ANGLES
         from services.sim_bridge.scene import door_hinge
 
-        key = (container, round(angle, 4))
-        if key not in self._approach:
-            try:
+        if container not in self._approach:
+            key = (self._scene_key, self.clearance, container)
+            if key not in _APPROACH_MEMO:
                 hinge = door_hinge(self.scene.container(container))
-                self._approach[key] = door_approach_pose(hinge, angle, self.scene, free=self.is_free,
-                                                         fallback_angles=FALLBACK_ANGLES)
-            except Unreachable as exc:
-                self._approach[key] = None
-                self.unreachable[container] = str(exc)
-        return self._approach[key]
+                try:
+                    _APPROACH_MEMO[key] = (*door_approach(hinge, DOOR_ANGLES, self.scene, free=self.is_free), "")
+                except Unreachable as exc:
+                    _APPROACH_MEMO[key] = (None, None, str(exc))
+            pose, angle, reason = _APPROACH_MEMO[key]
+            self._approach[container] = (pose, angle)
+            if reason:
+                self.unreachable[container] = reason
+        return self._approach[container]
 
-    def approach_cache(self) -> dict[tuple[str, float], tuple[tuple[float, float, float] | None, str]]:
-        """The door approach poses searched so far (None: no pose opens it) with the reason of each failure."""
-        return {key: (pose, self.unreachable.get(key[0], "")) for key, pose in self._approach.items()}
+    @cached_property
+    def _scene_key(self) -> str:
+        """The scene as text: the approach search is a pure function of it (and of the clearance)."""
+        return self.scene.model_dump_json()
 
-    def seed_approach(self, cache: dict[tuple[str, float], tuple[tuple[float, float, float] | None, str]]) -> None:
+    def approach_cache(self) -> dict[str, tuple[tuple[float, float, float] | None, float | None, str]]:
+        """The door approach poses searched so far with their opening (None: no pose opens it) and why not."""
+        return {c: (pose, angle, self.unreachable.get(c, "")) for c, (pose, angle) in self._approach.items()}
+
+    def seed_approach(self, cache: dict[str, tuple[tuple[float, float, float] | None, float | None, str]]) -> None:
         """Take approach poses searched by another layout of the same home (the search is a pure function)."""
-        for key, (pose, reason) in cache.items():
-            self._approach.setdefault(key, pose)
+        for container, (pose, angle, reason) in cache.items():
+            self._approach.setdefault(container, (pose, angle))
             if pose is None and reason:
-                self.unreachable.setdefault(key[0], reason)
+                self.unreachable.setdefault(container, reason)
 
     def receptacles_of(self, kind: str) -> list[str]:
         """Names of the receptacles of one kind (e.g. several cabinets)."""

@@ -112,6 +112,7 @@ class _Layer:
             n = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
             n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
             self.tri_normal, self.tri_offset = n, np.einsum("ij,ij->i", n, corners[:, 0])
+            self.lower, self.upper = vertices.min(axis=0) - 1e-6, vertices.max(axis=0) + 1e-6
             mesh = trimesh.Trimesh(vertices=vertices, faces=triangles, process=False, validate=False)
             self.intersector = RayMeshIntersector(mesh)
             self.intersector.intersects_first(np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]))
@@ -219,19 +220,35 @@ class BatchRaycaster:
         o, d = _broadcast_rays(origins, directions)
         if len(d) == 0:
             return _misses(0)
-        hits = [la.cast(o, d, max_range) for la in self._layers]
-        return hits[0] if len(hits) == 1 else _nearest(*hits)
+        hits = self._static.cast(o, d, max_range)
+        if len(self._layers) == 1:
+            return hits
+        near = _meets_box(o, d, self._moving.lower, self._moving.upper, np.minimum(hits.distance, max_range))
+        if not near.any():
+            return hits
+        idx = np.flatnonzero(near)
+        return _nearest_at(hits, idx, self._moving.cast(o[idx], d[idx], max_range))
 
 
-def _nearest(a: RayHits, b: RayHits) -> RayHits:
-    """Per ray, the nearer of two hits."""
-    b_wins = b.distance < a.distance
-    return RayHits(
-        distance=np.where(b_wins, b.distance, a.distance),
-        index=np.where(b_wins, b.index, a.index),
-        normal=np.where(b_wins[:, None], b.normal, a.normal),
-        point=np.where(b_wins[:, None], b.point, a.point),
-    )
+def _meets_box(o: np.ndarray, d: np.ndarray, lower: np.ndarray, upper: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """Which rays enter an axis-aligned box before `reach` (slab test)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+        t0, t1 = (lower - o) * inv, (upper - o) * inv
+    t0, t1 = np.nan_to_num(t0, nan=-np.inf), np.nan_to_num(t1, nan=np.inf)
+    enter = np.minimum(t0, t1).max(axis=1)
+    leave = np.maximum(t0, t1).min(axis=1)
+    return (leave >= np.maximum(enter, 0.0)) & (enter <= reach)
+
+
+def _nearest_at(hits: RayHits, idx: np.ndarray, other: RayHits) -> RayHits:
+    """`hits` with the rays at idx replaced by `other`'s where those are nearer."""
+    wins = other.distance < hits.distance[idx]
+    at = idx[wins]
+    distance, index, normal, point = hits.distance.copy(), hits.index.copy(), hits.normal.copy(), hits.point.copy()
+    distance[at], index[at], normal[at], point[at] = (other.distance[wins], other.index[wins], other.normal[wins],
+                                                      other.point[wins])
+    return RayHits(distance=distance, index=index, normal=normal, point=point)
 
 
 def _misses(n: int) -> RayHits:

@@ -213,6 +213,13 @@ def T_link6_camera(params: RobotParams | None = None) -> np.ndarray:
 T_CAMERA_OPTICAL = rpy_matrix(-math.pi / 2, 0.0, -math.pi / 2)
 
 
+def camera_in_base(q: np.ndarray, params: RobotParams | None = None) -> np.ndarray:
+    """Optical camera frame in base_link for arm angles q, from the DH table."""
+    params = params or RobotParams()
+    return (T_base_arm(params) @ dh_forward(np.asarray(q, dtype=float), params) @ np.linalg.inv(T_tool(params))
+            @ T_link6_camera(params) @ T_CAMERA_OPTICAL)
+
+
 # --------------------------------------------------------------------------- URDF text
 
 
