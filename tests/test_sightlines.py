@@ -1,0 +1,83 @@
+"""Tests of the sight lines into open containers and of viewpoints that use them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from services.manipulation.primitives import turn_clear
+from services.planner.layout import TUCKED_CAMERA, HomeLayout
+from services.planner.sightlines import blockers, clear_of, interior_samples, leaf_corners, visible_share
+from services.sim_bridge.scene import Scene, load_scene
+from services.sim_bridge.settings import DEFAULT_SCENE
+
+
+@pytest.fixture(scope="module")
+def scene() -> Scene:
+    """The default home."""
+    return load_scene(DEFAULT_SCENE)
+
+
+def front_camera(scene: Scene, name: str, distance: float, side: float) -> np.ndarray:
+    """A camera place in front of a receptacle, `side` m to its left as seen from it."""
+    rec = scene.receptacle(name)
+    fx, fy = rec.front_xy()
+    nx, ny = math.cos(rec.yaw), math.sin(rec.yaw)
+    return np.array([fx + distance * nx - side * ny, fy + distance * ny + side * nx])
+
+
+def test_a_wider_door_shows_more_of_the_fridge(scene: Scene) -> None:
+    fridge = scene.container("fridge")
+    rec = scene.receptacle("fridge")
+    targets = interior_samples(rec)
+    local = (targets - rec.center[:2]) @ np.array([[math.cos(rec.yaw), -math.sin(rec.yaw)],
+                                                   [math.sin(rec.yaw), math.cos(rec.yaw)]])
+    assert len(targets) == 16 and np.all(np.abs(local) < np.array(rec.size[:2]) / 2)  # inside the footprint
+    camera = front_camera(scene, "fridge", 0.6, 0.0)
+    shares = [visible_share(camera, targets, blockers(fridge, a)) for a in (0.0, 0.6, 0.9, 1.5)]
+    assert shares[0] == 0.0  # the closed door hides everything
+    assert shares[1] <= shares[2] <= shares[3] and shares[3] > shares[1]
+    assert shares[3] >= 0.9
+
+
+def test_the_body_hides_what_is_behind_its_sides(scene: Scene) -> None:
+    fridge = scene.container("fridge")
+    targets = interior_samples(scene.receptacle("fridge"))
+    behind = np.array(fridge.center[:2]) - 2.0 * np.array([math.cos(fridge.yaw), math.sin(fridge.yaw)])
+    assert visible_share(behind, targets, blockers(fridge, 1.9)) == 0.0
+
+
+def test_clear_of_an_open_leaf(scene: Scene) -> None:
+    leaf = leaf_corners(scene.container("microwave"), 1.2)
+    center = leaf.mean(axis=0)
+    assert not clear_of(leaf, tuple(center), 0.1)  # inside the leaf
+    far = center + np.array([3.0, 0.0])
+    assert clear_of(leaf, tuple(far), 0.5)
+
+
+def test_open_container_viewpoints_see_inside_past_the_planned_opening(scene: Scene) -> None:
+    layout = HomeLayout(scene)
+    vp = layout.viewpoints["microwave"]
+    angle = layout.opening("microwave")
+    assert angle is not None and angle >= 1.2  # opened wide, not to the old 0.9
+    container = scene.container("microwave")
+    x, y, yaw = vp.pose
+    turn = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    cam = np.array([x, y]) + turn @ TUCKED_CAMERA[:2]
+    assert visible_share(cam, interior_samples(scene.receptacle("microwave")), blockers(container, angle)) >= 0.9
+    assert clear_of(leaf_corners(container, angle), (x, y), layout.clearance - 0.05)
+    assert turn_clear(x, y, scene)
+    ax, ay, _ = layout.approach_pose("microwave")
+    assert turn_clear(ax, ay, scene)  # the tucked arm turns there without touching the counter
+
+
+def test_turning_next_to_a_counter_is_not_clear(scene: Scene) -> None:
+    layout = HomeLayout(scene)
+    xs, ys = layout.spec.centers()
+    free = [(float(x), float(y)) for x, y, ok in zip(xs.ravel()[::7], ys.ravel()[::7], layout.free.ravel()[::7],
+                                                     strict=True) if ok]
+    stuck = [p for p in free if not turn_clear(*p, scene)]
+    assert stuck and len(stuck) < len(free)  # the base fits there, the tucked hand would touch furniture
+    assert turn_clear(scene.dock.x, scene.dock.y, scene)
