@@ -61,6 +61,24 @@ def test_path_follower_turns_in_place_for_yaw_only_goal() -> None:
     assert follower.turned == pytest.approx(2.0, abs=follower.yaw_tolerance)
 
 
+def test_path_follower_speeds_up_gently_and_stops_at_once() -> None:
+    follower = PathFollower(np.array([[2.0, 0.0, math.pi]]))
+    x, y, yaw, sent = 0.0, 0.0, 0.0, []
+    for _ in range(int(20.0 / DT)):
+        v, w = follower.command(x, y, wrap(yaw), DT)
+        if follower.outcome is not None:
+            break
+        sent.append((v, w))
+        mid = yaw + 0.5 * w * DT
+        x, y, yaw = x + v * math.cos(mid) * DT, y + v * math.sin(mid) * DT, yaw + w * DT
+    assert follower.outcome is not None and follower.outcome.success
+    v, w = np.array(sent).T
+    assert np.all(np.diff(np.abs(v)) <= follower.linear_accel * DT + 1e-12)
+    assert np.all(np.diff(np.abs(w)) <= follower.angular_accel * DT + 1e-12)
+    assert v.max() == pytest.approx(follower.max_linear)  # it still reaches full speed
+    assert np.min(np.diff(v)) < -5 * follower.linear_accel * DT  # and slows down faster than it speeds up
+
+
 def test_path_follower_times_out() -> None:
     follower = PathFollower(np.array([[10.0, 0.0, 0.0]]), max_linear=0.5, timeout=2.0)
     x, _, _ = drive_unicycle(follower, (0.0, 0.0, 0.0), max_time=5.0)

@@ -30,7 +30,10 @@ class PathFollower:
     """Drives a unicycle base through waypoints (x, y, yaw): turn toward each, drive, align at the end.
 
     A waypoint is reached within `position_tolerance`; the final yaw within `yaw_tolerance`.
-    The controller gives up after `timeout` seconds of sim time.
+    Speeding up is limited to `linear_accel` and `angular_accel` (a base that jumps to full turn rate
+    in one step rotates 0.15 rad between two scans, more than scan matching from a standing start
+    reliably recovers); slowing down is not limited. The controller gives up after `timeout` seconds
+    of sim time.
     """
 
     waypoints: np.ndarray
@@ -40,6 +43,8 @@ class PathFollower:
     yaw_tolerance: float = math.radians(0.5)
     heading_gain: float = 3.0
     turn_in_place_above: float = 0.35
+    linear_accel: float = 1.0  # m/s²
+    angular_accel: float = 3.0  # rad/s²
     timeout: float = 60.0
     index: int = 0
     elapsed: float = 0.0
@@ -47,6 +52,7 @@ class PathFollower:
     turned: float = 0.0
     outcome: Outcome | None = None
     _last: tuple[float, float, float] | None = None
+    _sent: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         self.waypoints = np.asarray(self.waypoints, dtype=float).reshape(-1, 3)
@@ -55,6 +61,12 @@ class PathFollower:
 
     def command(self, x: float, y: float, yaw: float, dt: float) -> tuple[float, float]:
         """Body velocity command (v, w) for the measured pose; sets `outcome` when done."""
+        v, w = self._desired(x, y, yaw, dt)
+        self._sent = (_ramp(self._sent[0], v, self.linear_accel * dt), _ramp(self._sent[1], w, self.angular_accel * dt))
+        return self._sent
+
+    def _desired(self, x: float, y: float, yaw: float, dt: float) -> tuple[float, float]:
+        """The velocity the path asks for now, before the acceleration limits."""
         self._account(x, y, yaw)
         self.elapsed += dt
         if self.elapsed > self.timeout:
@@ -93,6 +105,13 @@ class PathFollower:
             self.distance += math.hypot(x - lx, y - ly)
             self.turned += abs(wrap(yaw - lyaw))
         self._last = (x, y, yaw)
+
+
+def _ramp(current: float, wanted: float, step: float) -> float:
+    """`wanted`, but speeding up from `current` by at most `step` (slowing down and reversing at once)."""
+    if wanted * current < 0.0 or abs(wanted) <= abs(current):
+        return wanted if wanted * current >= 0.0 else float(np.clip(wanted, -step, step))
+    return current + float(np.clip(wanted - current, -step, step))
 
 
 @dataclass
