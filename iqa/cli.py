@@ -295,6 +295,8 @@ def bench(
     perception: Annotated[str, typer.Option(help="oracle, learned (every configuration), or both (the oracle's "
                                                  "configurations plus the learned detector's baseline and λ=0.5 "
                                                  "with early stop)")] = "oracle",
+    only: Annotated[str | None, typer.Option(help="run only these kinds of configuration, comma-separated: "
+                                                  "baseline, memory, oracle, learned")] = None,
 ) -> None:
     """Run the evaluation suite on the fast path: accuracy and episode length per configuration."""
     import platform
@@ -304,7 +306,15 @@ def bench(
 
     from rich.progress import Progress
 
-    from iqa.evaluation.bench import Config, default_configs, learned_configs, run_bench, select_tasks, write_outputs
+    from iqa.evaluation.bench import (
+        Config,
+        default_configs,
+        learned_configs,
+        run_bench,
+        select_configs,
+        select_tasks,
+        write_outputs,
+    )
     from iqa.evaluation.dataset import DatasetError, generate_dataset, load_dataset
 
     if suite not in ("smoke", "default"):
@@ -334,6 +344,13 @@ def bench(
         configs = [c if c.agent == "oracle" else replace(c, perception="learned") for c in configs]
     elif perception == "both":
         configs += learned_configs(memory_mode)
+    if only is not None:
+        try:
+            configs = select_configs(configs, [k.strip() for k in only.split(",") if k.strip()])
+        except ValueError as exc:
+            fail(str(exc))
+        if not configs:
+            fail(f"--only {only!r} leaves no configuration (with --perception {perception})")
     splits = ["reordered", "static"]
     n_eps = sum(1 for sp in splits for t in ds.splits[sp]) * len(configs)
     with Progress() as progress:

@@ -62,6 +62,26 @@ def learned_configs(memory_mode: str = "thesis", decay_lambda: float = 0.5) -> l
             Config(decay_lambda, True, memory_mode, perception="learned")]
 
 
+CONFIG_KINDS = ("baseline", "memory", "oracle", "learned")
+
+
+def config_kind(cfg: Config) -> set[str]:
+    """What a configuration is: the oracle floor, the memoryless baseline or a memory row, and its perception."""
+    kinds = {"oracle"} if cfg.agent == "oracle" else ({"baseline"} if cfg.decay_lambda >= 1.0 else {"memory"})
+    if cfg.perception == "learned":
+        kinds.add("learned")
+    return kinds
+
+
+def select_configs(configs: list[Config], kinds: Iterable[str]) -> list[Config]:
+    """The configurations of any of the kinds (baseline, memory, oracle, learned); ValueError on others."""
+    wanted = set(kinds)
+    unknown = wanted - set(CONFIG_KINDS)
+    if unknown:
+        raise ValueError(f"unknown configuration kinds {sorted(unknown)}; known: {', '.join(CONFIG_KINDS)}")
+    return [c for c in configs if config_kind(c) & wanted]
+
+
 @cache
 def detector_for(perception: str) -> Detector:
     """The detector of a configuration's perception (loaded once per worker process)."""
@@ -88,7 +108,7 @@ class Episode:
     early_stop: bool
 
 
-ApproachCache = dict[tuple[str, float], tuple[tuple[float, float, float] | None, str]]
+ApproachCache = dict[str, tuple[tuple[float, float, float] | None, float | None, str]]  # see HomeLayout.approach_cache
 
 
 def run_home(ds: Dataset, split: str, home: str, configs: list[Config],
