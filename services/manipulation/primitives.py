@@ -65,6 +65,8 @@ FREE_CLEARANCE = 0.03  # m, the same off the handle, where the arm moves faster 
 BASE_CLEARANCE = 0.05  # m between the base footprint and the door's sweep or furniture
 TURN_SAMPLES = 24  # headings at which a turn in place is checked
 TURN_CLEARANCE = 0.02  # m the tucked arm keeps from furniture while the base turns in place
+POSE_ERRORS = ((0.015, 0.0, 0.0), (-0.015, 0.0, 0.0), (0.0, 0.015, 0.0), (0.0, -0.015, 0.0), (0.0, 0.0, 0.02),
+               (0.0, 0.0, -0.02))  # base pose errors (m, m, rad) an approach pose must tolerate
 MAX_APPROACH_PLANS = 30  # full door plans tried per opening angle before settling for a narrower one
 APPROACH_MARGIN = 0.1  # rad of door opening a chosen approach pose can do beyond the target
 APPROACH_FRONT = np.arange(0.45, 1.26, 0.1)  # m from the container's front to the base center
@@ -667,7 +669,9 @@ def door_approach(
     first) that some pose opens the door to with margin to spare (slack for closing a door left a little
     further open than asked), and that angle. Candidates go nearest a nominal stance first; each one's
     clear sweep and coarse arc are measured once for all angles, and full plans are made only for the
-    candidates that pass both, at most MAX_APPROACH_PLANS per angle."""
+    candidates that pass both, at most MAX_APPROACH_PLANS per angle. A pose is taken only if the door
+    also opens to the angle with the base a little off it (odometry, the controller's tolerance); if
+    no pose is that robust, the first that opens the door at all."""
     q0 = np.array(ARM_HOME) if q_start is None else np.asarray(q_start, dtype=float)
     goals = [float(np.clip(a, 0.0, hinge.max_angle)) for a in angles]
     top = min(max(goals) + margin, hinge.max_angle)
@@ -675,6 +679,7 @@ def door_approach(
     sweep: dict[int, float] = {}
     arc: dict[int, float] = {}
     failures: list[Unreachable] = []
+    fragile: tuple[BasePose, float] | None = None
     for goal in goals:
         reach = min(goal + margin, hinge.max_angle)
         plans = 0
@@ -692,12 +697,27 @@ def door_approach(
             plans += 1
             try:
                 door_open_plan(hinge, pose, q0, reach, scene=scene)
-                return pose, goal
             except Unreachable as e:
                 failures.append(e)
+                continue
+            if _robust(hinge, pose, q0, goal, scene):
+                return pose, goal
+            fragile = fragile or (pose, goal)
+    if fragile is not None:  # no pose opens the door a few cm or a degree off it: the first that opens it at all
+        return fragile
     best = str(_best_failure(failures)) if failures else "none within reach of the handle and clear of the door's sweep"
     raise Unreachable(f"{hinge.container}: no base pose in free space opens the door to {goals[-1]:.2f} rad "
                       f"(+{margin:.2f} rad to spare; {len(failures)} poses tried; best: {best})")
+
+
+def _robust(hinge: DoorHinge, pose: BasePose, q0: np.ndarray, angle: float, scene: Scene | None) -> bool:
+    """Whether the door plan to `angle` also succeeds from base poses a little off `pose`."""
+    for dx, dy, dyaw in POSE_ERRORS:
+        try:
+            door_open_plan(hinge, (pose[0] + dx, pose[1] + dy, pose[2] + dyaw), q0, angle, scene=scene)
+        except Unreachable:
+            return False
+    return True
 
 
 def door_approach_pose(hinge: DoorHinge, target_angle: float, scene: Scene | None = None, free: FreeFn | None = None,

@@ -16,6 +16,7 @@ from scipy import ndimage
 
 from iqa.vocabulary import OPENABLE_RECEPTACLES, class_id
 from services.mapping.grid import GridSpec
+from services.planner import approach_store
 from services.planner.sightlines import blockers, clear_of, interior_samples, leaf_corners, visible_share
 from services.sim_bridge.kitchen import ROBOT_RADIUS
 from services.sim_bridge.robot import ARM_TUCK, camera_in_base
@@ -25,8 +26,8 @@ log = logging.getLogger(__name__)
 FREE_RESOLUTION = 0.05
 VIEW_DISTANCES = (0.95, 1.05, 1.15, 0.85, 1.3, 0.75, 1.5)  # base center to the region's front edge (m)
 VIEW_SIDES = (0.0, 0.15, -0.15, 0.3, -0.3, 0.45, -0.45, 0.6, -0.6)
-# Approach searches by (scene, clearance, container), shared by the layouts of one process: a search takes
-# seconds to a minute per home, and every stack of a home (each configuration of a bench) needs the same.
+# Approach searches by (scene, clearance, container), shared by the layouts of one process (and, through
+# `approach_store`, of every process): a search takes seconds to a minute per home.
 _APPROACH_MEMO: dict[tuple[str, float, str], tuple[tuple[float, float, float] | None, float | None, str]] = {}
 HIGH_SURFACE = 1.0  # regions above this are looked at straight ahead, below it from above
 TUCKED_CAMERA = camera_in_base(np.array(ARM_TUCK))[:3, 3]  # where the camera is at a viewpoint (base frame)
@@ -168,11 +169,15 @@ class HomeLayout:
         if container not in self._approach:
             key = (self._scene_key, self.clearance, container)
             if key not in _APPROACH_MEMO:
-                hinge = door_hinge(self.scene.container(container))
-                try:
-                    _APPROACH_MEMO[key] = (*door_approach(hinge, DOOR_ANGLES, self.scene, free=self.is_free), "")
-                except Unreachable as exc:
-                    _APPROACH_MEMO[key] = (None, None, str(exc))
+                entry = approach_store.load(*key)
+                if entry is None:
+                    hinge = door_hinge(self.scene.container(container))
+                    try:
+                        entry = (*door_approach(hinge, DOOR_ANGLES, self.scene, free=self.is_free), "")
+                    except Unreachable as exc:
+                        entry = (None, None, str(exc))
+                    approach_store.save(*key, entry)
+                _APPROACH_MEMO[key] = entry
             pose, angle, reason = _APPROACH_MEMO[key]
             self._approach[container] = (pose, angle)
             if reason:
