@@ -135,7 +135,10 @@ class ArmIK:
         for _ in range(self.max_steps):
             if self._converged(pos, rot, use_orientation):
                 break
-            self.solver.solve(True)
+            try:
+                self.solver.solve(True)
+            except RuntimeError:  # placo: "Infeasible QP" at rare states next to a joint limit: no solution here
+                return IKResult(self.arm(), pos, rot, False)
             self.robot.update_kinematics()
             pos, rot = self._errors(frame, target)
         return IKResult(self.arm(), pos, rot, self._converged(pos, rot, use_orientation))
