@@ -23,7 +23,9 @@ class BusSettings(BaseSettings):
     endpoint: str = Field(DEFAULT_ENDPOINT, description="router endpoint to connect to (or listen on)")
     domain: int = Field(0, ge=0, le=232, description="ROS domain id (first key chunk)")
     robot: str = Field("robot0", pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", description="robot namespace")
-    lease_ms: int = Field(2000, ge=500, description="transport lease: a frozen peer is noticed after it")
+    lease_ms: int = Field(10000, ge=500, description="transport lease: a frozen peer is noticed after it (a short "
+                          "lease also drops sessions whose process is starved of CPU for that long, and their "
+                          "pending queries end unanswered)")
 
 
 class ServiceSettings(BaseSettings):
