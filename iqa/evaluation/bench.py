@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from iqa.evaluation.dataset import Dataset, Task, home_scene, task_arrangement
+from services.planner.approach_store import Entry
 
 if TYPE_CHECKING:
     from services.perception.detector import Detector
@@ -108,7 +109,7 @@ class Episode:
     early_stop: bool
 
 
-ApproachCache = dict[str, tuple[tuple[float, float, float] | None, float | None, str]]  # see HomeLayout.approach_cache
+ApproachCache = dict[str, Entry]  # see HomeLayout.approach_cache
 
 
 def run_home(ds: Dataset, split: str, home: str, configs: list[Config],

@@ -293,24 +293,29 @@ def _tucked_turn() -> tuple[np.ndarray, np.ndarray]:
 def turn_clear(x: float, y: float, scene: Scene) -> bool:
     """Whether the base can turn in place at (x, y) without the tucked arm touching walls, furniture or
     container bodies (doors closed)."""
+    return _turn_clear(x, y, scene_boxes(scene))
+
+
+def _turn_clear(x: float, y: float, boxes: Sequence[tuple[np.ndarray, Sequence[float]]]) -> bool:
+    """turn_clear against given scene boxes."""
     pts, radii = _tucked_turn()
     world = pts + (x, y, 0.0)
-    return all(np.all(box_distance(world, T, size) > radii + TURN_CLEARANCE)
-               for T, size in _near(scene_boxes(scene), (x, y, 0.0)))
+    return all(np.all(box_distance(world, T, size) > radii + TURN_CLEARANCE) for T, size in _near(boxes, (x, y, 0.0)))
 
 
 def _in_room(pts: np.ndarray, scene: Scene | None, free: FreeFn | None, base_pose: BasePose) -> bool:
     """Whether base sample points keep clear of the room walls and furniture, the tucked arm can turn there,
     and the center is free."""
-    if scene is not None and not turn_clear(base_pose[0], base_pose[1], scene):
-        return False
     if scene is not None:
         room = scene.room
         xy = pts[:, :2]
         if np.any(xy < BASE_CLEARANCE) or np.any(xy[:, 0] > room.size_x - BASE_CLEARANCE) \
                 or np.any(xy[:, 1] > room.size_y - BASE_CLEARANCE):
             return False
-        if any(np.any(box_distance(pts, T, size) < BASE_CLEARANCE) for T, size in scene_boxes(scene)):
+        boxes = scene_boxes(scene)
+        if any(np.any(box_distance(pts, T, size) < BASE_CLEARANCE) for T, size in boxes):
+            return False
+        if not _turn_clear(base_pose[0], base_pose[1], boxes):
             return False
     return free is None or free(base_pose[0], base_pose[1])
 

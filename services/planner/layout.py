@@ -28,7 +28,7 @@ VIEW_DISTANCES = (0.95, 1.05, 1.15, 0.85, 1.3, 0.75, 1.5)  # base center to the 
 VIEW_SIDES = (0.0, 0.15, -0.15, 0.3, -0.3, 0.45, -0.45, 0.6, -0.6)
 # Approach searches by (scene, clearance, container), shared by the layouts of one process (and, through
 # `approach_store`, of every process): a search takes seconds to a minute per home.
-_APPROACH_MEMO: dict[tuple[str, float, str], tuple[tuple[float, float, float] | None, float | None, str]] = {}
+_APPROACH_MEMO: dict[tuple[str, float, str], approach_store.Entry] = {}
 HIGH_SURFACE = 1.0  # regions above this are looked at straight ahead, below it from above
 TUCKED_CAMERA = camera_in_base(np.array(ARM_TUCK))[:3, 3]  # where the camera is at a viewpoint (base frame)
 
@@ -189,11 +189,11 @@ class HomeLayout:
         """The scene as text: the approach search is a pure function of it (and of the clearance)."""
         return self.scene.model_dump_json()
 
-    def approach_cache(self) -> dict[str, tuple[tuple[float, float, float] | None, float | None, str]]:
+    def approach_cache(self) -> dict[str, approach_store.Entry]:
         """The door approach poses searched so far with their opening (None: no pose opens it) and why not."""
         return {c: (pose, angle, self.unreachable.get(c, "")) for c, (pose, angle) in self._approach.items()}
 
-    def seed_approach(self, cache: dict[str, tuple[tuple[float, float, float] | None, float | None, str]]) -> None:
+    def seed_approach(self, cache: dict[str, approach_store.Entry]) -> None:
         """Take approach poses searched by another layout of the same home (the search is a pure function)."""
         for container, (pose, angle, reason) in cache.items():
             self._approach.setdefault(container, (pose, angle))
