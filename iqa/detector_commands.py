@@ -51,6 +51,7 @@ def train_detector(
     frames_per_home: Annotated[int, typer.Option(min=1)] = 400,
     max_train_frames: Annotated[int | None, typer.Option(help="use only the first N training frames")] = None,
     threads: Annotated[int, typer.Option(min=1)] = 2,
+    stride: Annotated[int, typer.Option(help="grid of the box heads: 4, or 2 for thin and tiny objects")] = 4,
     workers: Annotated[int, typer.Option(min=1, help="processes rendering frames")] = 2,
     install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
 ) -> None:
@@ -64,7 +65,7 @@ def train_detector(
     from services.perception.learned.weights import DEFAULT_WEIGHTS
 
     _ensure_frames(frames, seed, train_homes, val_homes, frames_per_home, workers)
-    s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads,
+    s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads, stride=stride,
                 max_train_frames=max_train_frames)
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                TimeElapsedColumn(), TimeRemainingColumn())

@@ -32,7 +32,8 @@ def tiny_frames(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return root
 
 
-def test_ground_truth_and_cell_targets() -> None:
+@pytest.mark.parametrize("stride", [2, 4])
+def test_ground_truth_and_cell_targets(stride: int) -> None:
     labels = np.zeros((120, 160), dtype=np.uint16)
     labels[40:60, 20:60] = encode_label(class_id("apple"), 1)
     labels[80:82, 100:103] = encode_label(class_id("egg"), 1)
@@ -41,10 +42,11 @@ def test_ground_truth_and_cell_targets() -> None:
     assert sorted(gt.classes.tolist()) == [class_id("egg") - 1, class_id("apple") - 1]
     apple = list(gt.classes).index(class_id("apple") - 1)
     assert gt.boxes[apple].tolist() == [20, 40, 60, 60] and gt.pixels[apple] == 800
-    cls, box = cell_targets(gt, (128, 160))
+    cls, box = cell_targets(gt, (128, 160), stride)
+    assert cls.shape == (128 // stride, 160 // stride)
     pos = np.argwhere(cls == class_id("apple") - 1)
     assert len(pos) > 4
-    centers = (pos + 0.5) * STRIDE  # rows (v), cols (u)
+    centers = (pos + 0.5) * stride  # rows (v), cols (u)
     assert np.all((centers[:, 0] > 40) & (centers[:, 0] < 60) & (centers[:, 1] > 20) & (centers[:, 1] < 60))
     assert np.all(box[cls == class_id("apple") - 1] == [20, 40, 60, 60])
     assert (cls == class_id("egg") - 1).sum() == 1  # a tiny box still owns its center cell
@@ -64,14 +66,15 @@ def test_average_precision_and_matching() -> None:
     assert rows == [(0, 0.9, True), (0, 0.8, False), (1, 0.6, False)]
 
 
-def test_decode_and_nms() -> None:
+@pytest.mark.parametrize("stride", [2, 4])
+def test_decode_and_nms(stride: int) -> None:
     logits = torch.full((13, 8, 10), -10.0)
     logits[4, 3, 5] = 5.0  # one confident peak
     logits[4, 3, 6] = 4.0  # its neighbour is no peak
     dist = torch.full((4, 8, 10), 6.0)
-    out = decode(logits, dist, (32, 40), 0.3)
+    out = decode(logits, dist, (8 * stride, 10 * stride), stride, 0.3)
     assert len(out) == 1 and out[0].cls == 4
-    assert out[0].box == pytest.approx(((5.5 * STRIDE) - 6, (3.5 * STRIDE) - 6, (5.5 * STRIDE) + 6, (3.5 * STRIDE) + 6))
+    assert out[0].box == pytest.approx(((5.5 * stride) - 6, (3.5 * stride) - 6, (5.5 * stride) + 6, (3.5 * stride) + 6))
     boxes = np.array([[0, 0, 10, 10], [1, 1, 10, 10], [20, 20, 30, 30]], dtype=float)
     assert nms(boxes, np.array([0.5, 0.9, 0.4]), 0.5) == [1, 2]
 
@@ -97,7 +100,7 @@ def test_frame_store_round_trip_and_errors(tiny_frames: Path, tmp_path: Path) ->
 
 
 def test_flip_keeps_boxes_on_their_pixels(tiny_frames: Path) -> None:
-    data = prepare(load_frames(tiny_frames, "train"))
+    data = prepare(load_frames(tiny_frames, "train"), STRIDE)
     s = replace(TrainSettings(), flip=True, photometric=0.0)
     idx = np.arange(len(data))
     rng = np.random.default_rng(0)
@@ -114,13 +117,15 @@ def test_flip_keeps_boxes_on_their_pixels(tiny_frames: Path) -> None:
     assert flipped > 0
 
 
-def test_training_lowers_the_loss_and_resumes(tiny_frames: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("stride", [2, 4])
+def test_a_few_steps_lower_the_loss(tiny_frames: Path, stride: int) -> None:
     torch.manual_seed(0)
-    data = prepare(load_frames(tiny_frames, "train"))
-    net = DetectorNet(ModelConfig(width=8))
+    data = prepare(load_frames(tiny_frames, "train"), stride)
+    net = DetectorNet(ModelConfig(width=8, stride=stride))
     opt = torch.optim.AdamW(net.parameters(), lr=3e-3)
     s = replace(TrainSettings(), flip=False, photometric=0.0)
     batch = batch_tensors(data, np.arange(8), np.random.default_rng(0), s)
+    assert net(batch[0])[0].shape[-2:] == (128 // stride, 160 // stride)
     losses = []
     for _ in range(25):
         loss = detection_loss(net(batch[0]), *batch[1:])["total"]
@@ -129,6 +134,9 @@ def test_training_lowers_the_loss_and_resumes(tiny_frames: Path, tmp_path: Path)
         opt.step()
         losses.append(float(loss.detach()))
     assert np.mean(losses[-5:]) < 0.7 * np.mean(losses[:5])
+
+
+def test_training_resumes_where_an_unbroken_run_ends(tiny_frames: Path, tmp_path: Path) -> None:
     # the training command: a run stopped after its first epoch and resumed ends where an unbroken run ends
     s = TrainSettings(epochs=2, batch=8, warmup_steps=2, width=8, threads=1)
     train(tiny_frames, tmp_path / "whole", s)
@@ -149,10 +157,12 @@ def test_training_lowers_the_loss_and_resumes(tiny_frames: Path, tmp_path: Path)
 
 
 def test_weights_carry_provenance_and_reject_garbage(tmp_path: Path) -> None:
-    net = DetectorNet(ModelConfig(width=8))
+    net = DetectorNet(ModelConfig(width=8, stride=2))
     save_weights(tmp_path / "w.pt", net, {"frames": "abc"})
     loaded, prov = load_weights(tmp_path / "w.pt")
-    assert prov == {"frames": "abc"} and loaded.config.width == 8
+    assert prov == {"frames": "abc"} and loaded.config.width == 8 and loaded.config.stride == 2
+    with pytest.raises(ValueError, match="head stride"):
+        ModelConfig(stride=8)
     (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(WeightsError, match="not a weights file"):
         load_weights(tmp_path / "bad.pt")

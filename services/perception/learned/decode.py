@@ -43,9 +43,9 @@ def nms(boxes: np.ndarray, scores: np.ndarray, iou: float) -> list[int]:
     return keep
 
 
-def decode(cls_logits: torch.Tensor, distances: torch.Tensor, image_size: tuple[int, int],
+def decode(cls_logits: torch.Tensor, distances: torch.Tensor, image_size: tuple[int, int], stride: int,
            score_threshold: float, iou: float = 0.5, max_boxes: int = 100) -> list[BoxPrediction]:
-    """Boxes of one image's outputs ((K,gh,gw) logits, (4,gh,gw) distances), clipped to (height, width)."""
+    """Boxes of one image's outputs ((K,gh,gw) logits, (4,gh,gw) distances on a grid of `stride`), clipped to (h, w)."""
     scores = torch.sigmoid(cls_logits)
     peaks = scores == F.max_pool2d(scores[None], 3, 1, 1)[0]
     scores = torch.where(peaks, scores, torch.zeros_like(scores)).flatten()
@@ -56,7 +56,7 @@ def decode(cls_logits: torch.Tensor, distances: torch.Tensor, image_size: tuple[
     gh, gw = cls_logits.shape[1:]
     cls = (top.indices // (gh * gw)).numpy()
     cell = (top.indices % (gh * gw)).numpy()
-    boxes = boxes_from_distances(distances[None])[0].reshape(-1, 4).numpy()[cell]
+    boxes = boxes_from_distances(distances[None], stride)[0].reshape(-1, 4).numpy()[cell]
     h, w = image_size
     boxes = np.clip(boxes, 0.0, [w, h, w, h])
     conf = top.values.numpy()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch.nn import functional as F
 
-from services.perception.learned.model import STRIDE
+from services.perception.learned.model import SEG_STRIDE
 from services.perception.learned.targets import IGNORE
 
 FOCAL_ALPHA = 0.25
@@ -15,16 +15,16 @@ SEG_WEIGHT = 1.0
 SEG_LOSS_STRIDE = 2
 
 
-def cell_centers(gh: int, gw: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """(gh,gw) pixel coordinates u, v of the grid cells' centers."""
-    v = (torch.arange(gh, dtype=torch.float32) + 0.5) * STRIDE
-    u = (torch.arange(gw, dtype=torch.float32) + 0.5) * STRIDE
+def cell_centers(gh: int, gw: int, stride: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(gh,gw) pixel coordinates u, v of the centers of a grid's cells."""
+    v = (torch.arange(gh, dtype=torch.float32) + 0.5) * stride
+    u = (torch.arange(gw, dtype=torch.float32) + 0.5) * stride
     return u[None, :].expand(gh, gw), v[:, None].expand(gh, gw)
 
 
-def boxes_from_distances(distances: torch.Tensor) -> torch.Tensor:
-    """(B,4,gh,gw) left/top/right/bottom distances to (B,gh,gw,4) boxes u0, v0, u1, v1."""
-    u, v = cell_centers(distances.shape[2], distances.shape[3])
+def boxes_from_distances(distances: torch.Tensor, stride: int) -> torch.Tensor:
+    """(B,4,gh,gw) left/top/right/bottom distances on a grid of `stride` to (B,gh,gw,4) boxes u0, v0, u1, v1."""
+    u, v = cell_centers(distances.shape[2], distances.shape[3], stride)
     left, top, right, bottom = distances.unbind(1)
     return torch.stack([u - left, v - top, u + right, v + bottom], dim=-1)
 
@@ -56,6 +56,7 @@ def detection_loss(outputs: tuple[torch.Tensor, torch.Tensor, torch.Tensor], cel
                    cell_box: torch.Tensor, pixels: torch.Tensor) -> dict[str, torch.Tensor]:
     """Loss terms and their weighted total for a batch (targets from `targets.cell_targets`, `pixel_classes`)."""
     cls_logits, distances, seg_logits = outputs
+    stride = pixels.shape[-1] // cls_logits.shape[-1]
     pos = cell_cls >= 0
     n_pos = max(int(pos.sum()), 1)
     onehot = torch.zeros_like(cls_logits)
@@ -63,11 +64,12 @@ def detection_loss(outputs: tuple[torch.Tensor, torch.Tensor, torch.Tensor], cel
     onehot[b, cell_cls[pos], i, j] = 1.0
     cls = focal_loss(cls_logits, onehot) / n_pos
     if pos.any():
-        box = (1.0 - giou(boxes_from_distances(distances)[pos], cell_box[pos])).sum() / n_pos
+        box = (1.0 - giou(boxes_from_distances(distances, stride)[pos], cell_box[pos])).sum() / n_pos
     else:
         box = distances.sum() * 0.0
     # pixel classes scored at stride 2 (every other pixel's label): 4x cheaper than full resolution
-    seg_half = F.interpolate(seg_logits, scale_factor=STRIDE / SEG_LOSS_STRIDE, mode="bilinear", align_corners=False)
+    seg_half = F.interpolate(seg_logits, scale_factor=SEG_STRIDE / SEG_LOSS_STRIDE, mode="bilinear",
+                             align_corners=False)
     half = pixels[:, SEG_LOSS_STRIDE // 2::SEG_LOSS_STRIDE, SEG_LOSS_STRIDE // 2::SEG_LOSS_STRIDE]
     seg = F.cross_entropy(seg_half, half.long(), ignore_index=IGNORE)
     total = cls + BOX_WEIGHT * box + SEG_WEIGHT * seg

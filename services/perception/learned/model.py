@@ -1,10 +1,11 @@
 """A small YOLO-style single-stage detector with a semantic segmentation head (torch, CPU).
 
 Backbone: strided 3x3 convolutions with CSP blocks down to stride 16, an SPPF block; neck: a top-down
-path (FPN) back to stride 4. Heads on the stride-4 grid, anchor-free and decoupled as in YOLOX/YOLOv8:
-per cell and object class a score, per cell a box as distances to its left, top, right and bottom
-edges; and a per-pixel class map over objects and receptacles (upsampled from stride 4), which gives
-each box the pixels that belong to it and gives receptacles their extent.
+path (FPN) back to stride 4, optionally on to stride 2 for thin and tiny objects. Box heads on the
+finest grid, anchor-free and decoupled as in YOLOX/YOLOv8: per cell and object class a score, per cell
+a box as distances to its left, top, right and bottom edges; and a per-pixel class map over objects
+and receptacles (from the stride-4 grid, upsampled), which gives each box the pixels that belong to it
+and gives receptacles their extent.
 """
 
 from __future__ import annotations
@@ -16,7 +17,9 @@ from torch import nn
 from torch.nn import functional as F
 
 MODEL_VERSION = 1
-STRIDE = 4
+STRIDE = 4  # default stride of the box heads
+SEG_STRIDE = 4  # stride of the pixel class head
+HEAD_STRIDES = (2, 4)
 INPUT_MULTIPLE = 16  # input height and width are padded to a multiple of this
 
 
@@ -28,6 +31,11 @@ class ModelConfig:
     num_classes: int = 13  # object classes (boxes)
     num_seg_classes: int = 21  # background, objects and receptacles (pixels)
     width: int = 16  # channels of the stem; stages use 2x, 4x, 8x
+    stride: int = STRIDE  # grid of the box heads: 4, or 2 for thin and tiny objects
+
+    def __post_init__(self) -> None:
+        if self.stride not in HEAD_STRIDES:
+            raise ValueError(f"head stride must be one of {HEAD_STRIDES}, got {self.stride}")
 
     def to_dict(self) -> dict[str, int]:
         """Plain dict for a checkpoint."""
@@ -92,7 +100,7 @@ def _head(c: int, out: int) -> nn.Sequential:
 
 
 class DetectorNet(nn.Module):
-    """Image (B,C,H,W) in; class scores (B,K,H/4,W/4), box distances (B,4,H/4,W/4), pixel classes out."""
+    """Image (B,C,H,W) in; class scores (B,K,H/s,W/s), box distances (B,4,H/s,W/s), pixel classes (H/4,W/4) out."""
 
     def __init__(self, config: ModelConfig = ModelConfig()) -> None:
         super().__init__()
@@ -104,21 +112,26 @@ class DetectorNet(nn.Module):
         self.stage16 = nn.Sequential(ConvBNAct(4 * w, 8 * w, 3, 2), CSP(8 * w, 8 * w), SPPF(8 * w))
         self.top8 = CSP(12 * w, 4 * w)
         self.top4 = CSP(6 * w, 3 * w)
-        self.cls = _head(3 * w, config.num_classes)
-        self.box = _head(3 * w, 4)
+        self.top2 = CSP(4 * w, 2 * w) if config.stride == 2 else None
+        c_head = 2 * w if config.stride == 2 else 3 * w
+        self.cls = _head(c_head, config.num_classes)
+        self.box = _head(c_head, 4)
         self.seg = _head(3 * w, config.num_seg_classes)
         prior = 0.01  # initial object score, so that the focal loss starts stable
         nn.init.constant_(self.cls[-1].bias, float(torch.log(torch.tensor(prior / (1 - prior)))))
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Class logits and box distances (pixels) on the stride-4 grid; pixel class logits at stride 4."""
-        c4 = self.stage4(self.stem(x))
+        """Class logits and box distances (pixels) on the head grid; pixel class logits at stride 4."""
+        c2 = self.stem(x)
+        c4 = self.stage4(c2)
         c8 = self.stage8(c4)
         c16 = self.stage16(c8)
         p8 = self.top8(torch.cat([F.interpolate(c16, scale_factor=2.0, mode="nearest"), c8], dim=1))
         p4 = self.top4(torch.cat([F.interpolate(p8, scale_factor=2.0, mode="nearest"), c4], dim=1))
-        distances = F.softplus(self.box(p4)) * STRIDE
-        return self.cls(p4), distances, self.seg(p4)
+        fine = p4 if self.top2 is None else self.top2(
+            torch.cat([F.interpolate(p4, scale_factor=2.0, mode="nearest"), c2], dim=1))
+        distances = F.softplus(self.box(fine)) * self.config.stride
+        return self.cls(fine), distances, self.seg(p4)
 
 
 def padded_size(height: int, width: int) -> tuple[int, int]:

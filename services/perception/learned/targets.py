@@ -61,20 +61,20 @@ def pixel_classes(labels: np.ndarray) -> np.ndarray:
     return out
 
 
-def cell_targets(gt: GroundTruth, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Per grid cell of an (Hp,Wp) input: the assigned class index (-1: none) and its box (gh,gw,4)."""
-    gh, gw = shape[0] // STRIDE, shape[1] // STRIDE
+def cell_targets(gt: GroundTruth, shape: tuple[int, int], stride: int = STRIDE) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell of the `stride` grid of an (Hp,Wp) input: the assigned class index (-1: none) and its box (gh,gw,4)."""
+    gh, gw = shape[0] // stride, shape[1] // stride
     cls = np.full((gh, gw), -1, dtype=np.int64)
     box = np.zeros((gh, gw, 4), dtype=np.float32)
     area = np.full((gh, gw), np.inf)
-    cy, cx = (np.arange(gh) + 0.5) * STRIDE, (np.arange(gw) + 0.5) * STRIDE
+    cy, cx = (np.arange(gh) + 0.5) * stride, (np.arange(gw) + 0.5) * stride
     for k, b in zip(gt.classes, gt.boxes, strict=True):
         u0, v0, u1, v1 = (float(x) for x in b)
         mu, mv = (u0 + u1) / 2, (v0 + v1) / 2
-        r = CENTER_RADIUS * STRIDE
+        r = CENTER_RADIUS * stride
         inside = (((cy[:, None] > v0) & (cy[:, None] < v1) & (np.abs(cy[:, None] - mv) <= r))
                   & ((cx[None, :] > u0) & (cx[None, :] < u1) & (np.abs(cx[None, :] - mu) <= r)))
-        inside[min(int(mv // STRIDE), gh - 1), min(int(mu // STRIDE), gw - 1)] = True
+        inside[min(int(mv // stride), gh - 1), min(int(mu // stride), gw - 1)] = True
         a = (u1 - u0) * (v1 - v0)
         take = inside & (a < area)
         cls[take], area[take] = k, a

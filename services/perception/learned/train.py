@@ -42,6 +42,7 @@ class TrainSettings:
     seed: int = 0
     threads: int = 2
     width: int = 16
+    stride: int = 4  # grid of the box heads (2: finer, for cutlery and eggs)
     flip: bool = True
     photometric: float = 0.15
     score_threshold: float = 0.35
@@ -72,10 +73,10 @@ class TrainState:
     history: list[dict[str, float]] = field(default_factory=list)
 
 
-def prepare(frames: FrameArrays) -> TrainingData:
-    """Targets of every frame."""
+def prepare(frames: FrameArrays, stride: int) -> TrainingData:
+    """Targets of every frame on the head grid of `stride`."""
     hp, wp = padded_size(*frames.depth.shape[1:])
-    cls, box = zip(*(cell_targets(ground_truth(lab), (hp, wp)) for lab in frames.labels), strict=True)
+    cls, box = zip(*(cell_targets(ground_truth(lab), (hp, wp), stride) for lab in frames.labels), strict=True)
     return TrainingData(frames, np.stack(cls).astype(np.int8), np.stack(box),
                         np.stack([pixel_classes(lab) for lab in frames.labels]))
 
@@ -138,9 +139,9 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
     torch.manual_seed(s.seed)
     torch.set_num_threads(s.threads)
     manifest = load_manifest(frames_dir)
-    data = prepare(_subset(load_frames(frames_dir, "train"), s.max_train_frames))
+    data = prepare(_subset(load_frames(frames_dir, "train"), s.max_train_frames), s.stride)
     val = _subset(load_frames(frames_dir, "val"), s.max_val_frames)
-    net = DetectorNet(ModelConfig(width=s.width))
+    net = DetectorNet(ModelConfig(width=s.width, stride=s.stride))
     decay = [p for n, p in net.named_parameters() if p.ndim > 1]
     other = [p for n, p in net.named_parameters() if p.ndim <= 1]
     opt = torch.optim.AdamW([{"params": decay, "weight_decay": s.weight_decay}, {"params": other, "weight_decay": 0}],
