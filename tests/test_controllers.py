@@ -13,14 +13,15 @@ DT = 0.002
 
 
 def drive_unicycle(follower: PathFollower, pose: tuple[float, float, float], max_time: float,
-                   dt: float = DT) -> tuple[float, float, float]:
-    """Integrate an ideal unicycle under the follower's commands until it ends or max_time passes."""
+                   dt: float = DT, backing: bool = False) -> tuple[float, float, float]:
+    """Integrate an ideal unicycle under the follower's commands until it ends or max_time passes
+    (backing: it may drive backward)."""
     x, y, yaw = pose
     for _ in range(int(max_time / dt)):
         v, w = follower.command(x, y, wrap(yaw), dt)
         if follower.outcome is not None:
             break
-        assert v >= 0.0
+        assert v >= 0.0 or backing
         assert abs(v) <= follower.max_linear + 1e-12
         assert abs(w) <= follower.max_angular + 1e-12
         mid = yaw + 0.5 * w * dt
@@ -59,6 +60,20 @@ def test_path_follower_turns_in_place_for_yaw_only_goal() -> None:
     assert abs(wrap(yaw - 2.0)) <= follower.yaw_tolerance
     assert follower.distance < 1e-12
     assert follower.turned == pytest.approx(2.0, abs=follower.yaw_tolerance)
+
+
+def test_path_follower_backs_up_to_a_near_goal_behind_it() -> None:
+    follower = PathFollower(np.array([[-0.4, 0.05, 0.1]]))
+    x, y, yaw = drive_unicycle(follower, (0.0, 0.0, 0.1), max_time=20.0, backing=True)
+    assert follower.outcome is not None and follower.outcome.success
+    assert math.hypot(x + 0.4, y - 0.05) <= follower.position_tolerance
+    assert follower.turned < 1.0  # no turn on the spot toward the goal and back (2π)
+    straight = PathFollower(np.array([[-0.5, 0.0, 0.0]]))
+    drive_unicycle(straight, (0.0, 0.0, 0.0), max_time=20.0, backing=True)
+    assert straight.outcome is not None and straight.outcome.success and straight.turned < 1e-6
+    far = PathFollower(np.array([[-1.5, 0.0, 0.0]]))  # beyond reverse_within: it turns around and drives
+    drive_unicycle(far, (0.0, 0.0, 0.0), max_time=30.0)
+    assert far.outcome is not None and far.outcome.success and far.turned > 2 * math.pi - 0.1
 
 
 def test_path_follower_speeds_up_gently_and_stops_at_once() -> None:

@@ -19,6 +19,7 @@ from services.manipulation.primitives import (
     base_clear,
     door_approach_pose,
     door_open_plan,
+    grasp_offset,
     retreat_from,
     scan_configuration,
     scan_direction,
@@ -39,8 +40,8 @@ from services.sim_bridge.robot import (
     T_world_base,
     dh_forward,
 )
-from services.sim_bridge.scene import Scene, door_hinge, load_scene
-from services.sim_bridge.settings import SimBridgeSettings
+from services.sim_bridge.scene import Scene, door_hinge, door_pose, load_scene
+from services.sim_bridge.settings import DEFAULT_SCENE, SimBridgeSettings
 
 PARAMS = RobotParams()
 TARGET = 0.9  # rad of door opening asked for (the approach pose leaves 0.1 rad to spare)
@@ -350,3 +351,18 @@ def test_a_reach_stopped_by_the_handle_lets_the_grasp_decide(scene: Scene, appro
         back = driver.sent[-1]
         np.testing.assert_allclose(back.end, ARM_TUCK)
         assert float(np.max(np.abs(np.diff(back.positions, axis=0)))) <= MAX_JUMP + 1e-9
+
+
+@pytest.mark.parametrize("tilt, pitch", [(0.0, 0.0), (0.4, 0.0), (0.0, -0.7), (-0.4, -0.7)])
+def test_grasps_are_frames_tipped_as_asked(tilt: float, pitch: float) -> None:
+    hinge = door_hinge(load_scene(DEFAULT_SCENE).container("fridge"))
+    T_handle = door_pose(hinge, 0.0)[1]
+    T = T_handle @ grasp_offset(hinge, tilt, pitch)
+    R = T[:3, :3]
+    assert np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) == pytest.approx(1.0)
+    assert np.allclose(T[:3, 3], T_handle[:3, 3])  # the tool sits on the handle
+    z = R[:, 2]
+    assert math.asin(-z[2]) == pytest.approx(pitch)  # tipped down by pitch (negative: from below)
+    into = -T_handle[:3, 1]  # the door's inward normal
+    assert math.atan2(np.cross(into, z)[2], float(np.dot(into[:2], z[:2]))) == pytest.approx(tilt)
+    assert abs(R[2, 1]) < 1e-9  # fingers close level, across the upright bar

@@ -7,7 +7,7 @@ grasp and release between them.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 from typing import Literal
@@ -27,7 +27,7 @@ from services.sim_bridge.robot import (
     rot_z,
     trans,
 )
-from services.sim_bridge.scene import DoorHinge, Scene, door_pose, room_solids
+from services.sim_bridge.scene import DoorHinge, Scene, door_hinge, door_pose, room_solids
 
 ScanDirection = Literal["forward", "up", "down", "left", "right"]
 FreeFn = Callable[[float, float], bool]
@@ -59,7 +59,11 @@ ARC_STEP = 0.05  # rad of door angle between arc waypoints
 DOOR_SPEED = 0.3  # rad/s of door angle while pulling or pushing
 JOINT_SPEED = 0.4  # fraction of each joint's velocity limit in free motion
 MIN_SEGMENT = 0.1  # s between trajectory points at least
-GRASP_TILTS = tuple(math.radians(a) for a in (0.0, -25.0, 25.0))  # tool yaw off the normal
+# (yaw off the door's normal, tip) of the tool axis, tried in turn: level first; tipped up from below
+# after, which keeps the wrist off its singularity as a held door swings wide (a level hold locks a 0.7 m
+# fridge leaf at 0.75-0.9 rad)
+GRASPS = tuple((math.radians(t), math.radians(p)) for t, p in ((0, 0), (-25, 0), (25, 0), (0, -40), (-25, -40),
+                                                               (25, -40)))
 ARM_CLEARANCE = 0.015  # m between the arm's link cylinders and the door leaf or furniture, holding the door
 FREE_CLEARANCE = 0.03  # m, the same off the handle, where the arm moves faster and lags its setpoints more
 BASE_CLEARANCE = 0.05  # m between the base footprint and the door's sweep or furniture
@@ -169,11 +173,16 @@ def scan_direction(direction: ScanDirection) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------- geometry
 
 
-def grasp_offset(hinge: DoorHinge, tilt: float = 0.0) -> np.ndarray:
-    """T_handle_tool: tool axis into the door (yawed by `tilt`), fingers across the bar, camera upright."""
+def grasp_offset(hinge: DoorHinge, tilt: float = 0.0, pitch: float = 0.0) -> np.ndarray:
+    """T_handle_tool: tool axis into the door (yawed by `tilt`, tipped down by `pitch`), fingers across the
+    bar, camera upright. A tipped tool axis never lines up with the arm's horizontal wrist axis, so a
+    door held that way can swing wide without the wrist passing its singularity."""
     T_handle = door_pose(hinge, 0.0)[1]
-    z = rot_z(tilt)[:3, :3] @ -T_handle[:3, 1]
-    x = np.array([0.0, 0.0, -1.0])
+    flat = rot_z(tilt)[:3, :3] @ -T_handle[:3, 1]
+    z = flat * math.cos(pitch) + np.array([0.0, 0.0, -math.sin(pitch)])
+    down = np.array([0.0, 0.0, -1.0])
+    x = down - np.dot(down, z) * z
+    x /= np.linalg.norm(x)
     T = np.eye(4)
     T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
     T[:3, 3] = T_handle[:3, 3]
@@ -290,10 +299,19 @@ def _tucked_turn() -> tuple[np.ndarray, np.ndarray]:
     return np.vstack(pts), np.concatenate(radii)
 
 
-def turn_clear(x: float, y: float, scene: Scene) -> bool:
-    """Whether the base can turn in place at (x, y) without the tucked arm touching walls, furniture or
-    container bodies (doors closed)."""
-    return _turn_clear(x, y, scene_boxes(scene))
+def turn_clear(x: float, y: float, scene: Scene, open_doors: Mapping[str, float] | None = None) -> bool:
+    """Whether the base can turn in place at (x, y) without the tucked arm touching walls, furniture,
+    container bodies or the leaves of the doors open at the given angles (by container name)."""
+    return _turn_clear(x, y, scene_boxes(scene) + leaf_boxes(scene, open_doors or {}))
+
+
+def leaf_boxes(scene: Scene, open_doors: Mapping[str, float]) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
+    """World pose and size of the door leaves of containers open at the given angles."""
+    out = []
+    for name, angle in open_doors.items():
+        hinge = door_hinge(scene.container(name))
+        out.append((door_pose(hinge, float(angle))[0], hinge.leaf_size))
+    return out
 
 
 def _turn_clear(x: float, y: float, boxes: Sequence[tuple[np.ndarray, Sequence[float]]]) -> bool:
@@ -590,7 +608,7 @@ def door_open_plan(
     obstacles = _near(scene_boxes(scene), base_pose) if scene is not None else []
     q0 = np.asarray(q_start, dtype=float)
     failures: list[Unreachable] = []
-    offsets = [grasp_offset(hinge, tilt) for tilt in GRASP_TILTS] if grasp is None else [np.asarray(grasp)]
+    offsets = [grasp_offset(hinge, *g) for g in GRASPS] if grasp is None else [np.asarray(grasp)]
     for T_handle_tool in offsets:
         for seed in _seeds(q0):
             try:
@@ -647,8 +665,8 @@ def _coarse_reach(hinge: DoorHinge, base_pose: BasePose, top: float) -> float:
         return -1.0
     best = -1.0
     arc = np.linspace(0.0, top, max(2, math.ceil(top / 0.1)) + 1)
-    for tilt in GRASP_TILTS:
-        T_handle_tool = grasp_offset(hinge, tilt)
+    for g in GRASPS:
+        T_handle_tool = grasp_offset(hinge, *g)
         for seed in ARM_SEEDS:
             q: np.ndarray = np.array(seed)
             for i, a in enumerate(arc):

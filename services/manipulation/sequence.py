@@ -25,7 +25,7 @@ SCAN_SECONDS = 1.5  # time of a move to a scan configuration
 TRAJECTORY_TOLERANCE = 0.05  # rad: a trajectory is done when every joint is this close to its last point
 DOOR_TOLERANCE = 0.08  # rad a moved door may end off the asked angle (the grasp's weld fixes the hand where it
 # closed, a little off the planned grasp, so the held arm settles off its setpoints)
-OPEN_ANGLES = (1.5, 1.2, 0.9)  # rad a door is opened to before looking inside, widest first: a leaf left at
+OPEN_ANGLES = (1.5, 1.2, 1.05, 0.9)  # rad a door is opened to before looking inside, widest first: a leaf left at
 # 0.9 rad stands across the opening of a wide door (the grasped door locks at the wrist singularity sooner
 # or later depending on the base pose; see docs)
 FALLBACK_ANGLES = (0.75, 0.6)  # tried in turn when the base stands where even 0.9 rad is out of reach

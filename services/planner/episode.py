@@ -224,15 +224,21 @@ class EpisodeRunner:
 
     def _visit(self, vp: Viewpoint) -> None:
         """Go and look: drive there, open the door if it has one, look, tuck the arm, close the door."""
-        opened = False
+        opened = tried = False
         approach = self.x.approach_pose(vp.container) if vp.openable and vp.container else None
         if vp.openable and approach is None:
             log.warning("the %s door cannot be opened from any base pose; looking from outside", vp.container)
         if approach is not None and self._navigate(approach):
+            tried = True
             opened = self._arm("open", vp.container)
+        # where turning would sweep the tucked hand through the open leaf, back off straight first
+        leave = self.layout.leave_pose(vp.container) if tried else None
+        if leave is not None:
+            self._navigate(leave)
         if not self._navigate(vp.pose):
             return
         self._arm(f"scan_{vp.scan}")
         self._arm("tuck")  # drive with the arm folded: at home the hand sweeps 0.75 m ahead at counter height
-        if opened and self.settings.close_doors and self._navigate(approach):
+        if opened and self.settings.close_doors and (leave is None or self._navigate(leave)) \
+                and self._navigate(approach):
             self._arm("close", vp.container)

@@ -25,6 +25,7 @@ from services.sim_bridge.scene import Receptacle, Scene, box_corners_xy
 log = logging.getLogger(__name__)
 FREE_RESOLUTION = 0.05
 VIEW_DISTANCES = (0.95, 1.05, 1.15, 0.85, 1.3, 0.75, 1.5)  # base center to the region's front edge (m)
+LEAVE_DISTANCES = tuple(round(0.05 * k, 2) for k in range(1, 13))  # backing off from an approach pose (m)
 VIEW_SIDES = (0.0, 0.15, -0.15, 0.3, -0.3, 0.45, -0.45, 0.6, -0.6)
 # Approach searches by (scene, clearance, container), shared by the layouts of one process (and, through
 # `approach_store`, of every process): a search takes seconds to a minute per home.
@@ -103,15 +104,40 @@ class HomeLayout:
         return Viewpoint(rec.name, rec.kind, best, scan, openable, rec.container)
 
     def _view_places(self, rec: Receptacle) -> list[tuple[float, float]]:
-        """Free base positions in front of a receptacle, nearest to the preferred distance first."""
+        """Free base positions in front of a receptacle, nearest to the preferred distance first: those where
+        the base turns without the tucked arm touching anything (the door open as planned) if there are any."""
         fx, fy = rec.front_xy()
         nx, ny = math.cos(rec.yaw), math.sin(rec.yaw)
         from services.manipulation.primitives import turn_clear
 
         places = [(fx + d * nx - side * ny, fy + d * ny + side * nx) for d in VIEW_DISTANCES for side in VIEW_SIDES]
         free = [(x, y) for x, y in places if self.is_free(x, y)]
-        turnable = [(x, y) for x, y in free if turn_clear(x, y, self.scene)]
+        doors = self._open_door(rec.container) if rec.container else {}
+        turnable = [(x, y) for x, y in free if turn_clear(x, y, self.scene, doors)]
         return turnable or free  # where no place lets the tucked arm turn, the free ones still may see
+
+    def _open_door(self, container: str) -> dict[str, float]:
+        """{container: planned opening} for a container whose door opens, else {}."""
+        has_door = self.scene.container(container).door is not None
+        angle = self.opening(container) if has_door else None
+        return {} if angle is None else {container: angle}
+
+    def leave_pose(self, container: str) -> tuple[float, float, float] | None:
+        """Where the base backs off to, straight from the approach pose, before it turns with the door open
+        (None: it can turn where it stands, or no pose nearby lets it)."""
+        from services.manipulation.primitives import turn_clear
+
+        pose, doors = self.approach_pose(container), self._open_door(container)
+        if pose is None or not doors or turn_clear(pose[0], pose[1], self.scene, doors):
+            return None
+        x, y, yaw = pose
+        for d in LEAVE_DISTANCES:
+            bx, by = x - d * math.cos(yaw), y - d * math.sin(yaw)
+            if not self.is_free(bx, by):
+                break
+            if turn_clear(bx, by, self.scene, doors):
+                return bx, by, yaw
+        return None
 
     def _open_view_share(self, rec: Receptacle, pose: tuple[float, float, float]) -> float:
         """The share of the interior seen from a base pose past the door opened as planned (-1: the base

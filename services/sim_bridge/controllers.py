@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+REVERSE_ABOVE = 2.0  # rad: heading error beyond which a near last waypoint counts as behind the base
+
 
 def wrap(a: float) -> float:
     """Angle wrapped to [-pi, pi)."""
@@ -29,7 +31,8 @@ class Outcome:
 class PathFollower:
     """Drives a unicycle base through waypoints (x, y, yaw): turn toward each, drive, align at the end.
 
-    A waypoint is reached within `position_tolerance`; the final yaw within `yaw_tolerance`.
+    A waypoint is reached within `position_tolerance`; the final yaw within `yaw_tolerance`. A last
+    waypoint within `reverse_within` and behind the base is reached backing up (no turn on the spot).
     Speeding up is limited to `linear_accel` and `angular_accel` (a base that jumps to full turn rate
     in one step rotates 0.15 rad between two scans, more than scan matching from a standing start
     reliably recovers); slowing down is not limited. The controller gives up after `timeout` seconds
@@ -45,6 +48,7 @@ class PathFollower:
     turn_in_place_above: float = 0.35
     linear_accel: float = 1.0  # m/s²
     angular_accel: float = 3.0  # rad/s²
+    reverse_within: float = 0.6  # m: a last waypoint this near and behind the base is reached backing up
     timeout: float = 60.0
     index: int = 0
     elapsed: float = 0.0
@@ -53,6 +57,7 @@ class PathFollower:
     outcome: Outcome | None = None
     _last: tuple[float, float, float] | None = None
     _sent: tuple[float, float] = (0.0, 0.0)
+    _backing: bool | None = None
 
     def __post_init__(self) -> None:
         self.waypoints = np.asarray(self.waypoints, dtype=float).reshape(-1, 3)
@@ -87,12 +92,17 @@ class PathFollower:
                 return 0.0, 0.0
             return 0.0, self._turn(yaw_err, dt)
         heading_err = wrap(math.atan2(ty - y, tx - x) - yaw)
+        if self.index == last and self._backing is None:  # decided once per leg: no flip-flop near the goal
+            self._backing = dist <= self.reverse_within and abs(heading_err) > REVERSE_ABOVE
+        backward = bool(self._backing) and self.index == last
+        if backward:  # a short last leg behind the base: back up to it instead of turning around
+            heading_err = wrap(heading_err - math.pi)
         w = self._turn(heading_err, dt)
         if abs(heading_err) > self.turn_in_place_above:
             return 0.0, w
         slow_down = dist if self.index == last else max(dist, 0.3)
-        v = min(self.max_linear, 1.5 * slow_down) * math.cos(heading_err)
-        return max(v, 0.0), w
+        v = max(min(self.max_linear, 1.5 * slow_down) * math.cos(heading_err), 0.0)
+        return (-v if backward else v), w
 
     def _turn(self, err: float, dt: float) -> float:
         """Saturated proportional turn rate that does not overshoot within one step."""
