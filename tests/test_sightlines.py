@@ -68,7 +68,7 @@ def test_open_container_viewpoints_see_inside_past_the_planned_opening(scene: Sc
     cam = np.array([x, y]) + turn @ TUCKED_CAMERA[:2]
     assert visible_share(cam, interior_samples(scene.receptacle("microwave")), blockers(container, angle)) >= 0.9
     assert clear_of(leaf_corners(container, angle), (x, y), layout.clearance - 0.05)
-    assert turn_clear(x, y, scene, {"microwave": angle})  # the tucked hand does not push the open door shut
+    assert turn_clear(x, y, scene, [("microwave", angle)])  # the tucked hand does not push the open door shut
     ax, ay, _ = layout.approach_pose("microwave")
     assert turn_clear(ax, ay, scene)  # the tucked arm turns there without touching the counter
 
@@ -79,7 +79,7 @@ def test_an_open_leaf_blocks_turning_near_it(scene: Scene) -> None:
     near = [(float(x), float(y)) for x in np.arange(-0.8, 0.81, 0.1) + leaf[:, 0].mean()
             for y in np.arange(-0.8, 0.81, 0.1) + leaf[:, 1].mean() if layout.is_free(float(x), float(y))]
     closed = [turn_clear(x, y, scene) for x, y in near]
-    opened = [turn_clear(x, y, scene, {"microwave": 1.5}) for x, y in near]
+    opened = [turn_clear(x, y, scene, [("microwave", 1.5)]) for x, y in near]
     assert all(c for c, o in zip(closed, opened, strict=True) if o)  # an open door only adds to what is in the way
     assert any(c and not o for c, o in zip(closed, opened, strict=True))
 
@@ -90,15 +90,16 @@ def test_the_base_backs_off_straight_before_turning_with_a_door_open(scene: Scen
         pose, angle = layout.approach_pose(c.name), layout.opening(c.name)
         if pose is None or angle is None:
             continue
-        leave = layout.leave_pose(c.name)
-        if turn_clear(pose[0], pose[1], scene, {c.name: angle}):
+        leave, leaves = layout.leave_pose(c.name), layout.open_leaves(c.name)
+        assert (c.name, angle) in leaves and all(a >= angle for _, a in leaves)
+        if turn_clear(pose[0], pose[1], scene, leaves):
             assert leave is None
             continue
         assert leave is not None, c.name
         back = np.array(pose[:2]) - np.array(leave[:2])
         assert leave[2] == pose[2] and 0.0 < np.linalg.norm(back) <= 0.6
         assert np.dot(back, (math.cos(pose[2]), math.sin(pose[2]))) == pytest.approx(np.linalg.norm(back))
-        assert layout.is_free(leave[0], leave[1]) and turn_clear(leave[0], leave[1], scene, {c.name: angle})
+        assert layout.is_free(leave[0], leave[1]) and turn_clear(leave[0], leave[1], scene, leaves)
 
 
 def test_turning_next_to_a_counter_is_not_clear(scene: Scene) -> None:

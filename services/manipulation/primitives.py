@@ -7,7 +7,7 @@ grasp and release between them.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from functools import cache
 from typing import Literal
@@ -59,11 +59,13 @@ ARC_STEP = 0.05  # rad of door angle between arc waypoints
 DOOR_SPEED = 0.3  # rad/s of door angle while pulling or pushing
 JOINT_SPEED = 0.4  # fraction of each joint's velocity limit in free motion
 MIN_SEGMENT = 0.1  # s between trajectory points at least
-# (yaw off the door's normal, tip) of the tool axis, tried in turn: level first; tipped up from below
-# after, which keeps the wrist off its singularity as a held door swings wide (a level hold locks a 0.7 m
-# fridge leaf at 0.75-0.9 rad)
-GRASPS = tuple((math.radians(t), math.radians(p)) for t, p in ((0, 0), (-25, 0), (25, 0), (0, -40), (-25, -40),
-                                                               (25, -40)))
+# (yaw off the door's normal, tip) of the tool axis, tried in turn: level first; for handles at least
+# TIPPED_GRASP_HEIGHT high, tipped up from below after, which keeps the wrist off its singularity as a held
+# door swings wide (a level hold locks a 0.7 m fridge leaf at 0.75-0.9 rad; from below a low cabinet handle
+# the arm's pre-grasp move ran into something the plan does not model)
+LEVEL_GRASPS = tuple((math.radians(t), 0.0) for t in (0, -25, 25, -45, 45))
+TIPPED_GRASPS = tuple((math.radians(t), math.radians(-40)) for t in (0, -25, 25))
+TIPPED_GRASP_HEIGHT = 0.9  # m
 ARM_CLEARANCE = 0.015  # m between the arm's link cylinders and the door leaf or furniture, holding the door
 FREE_CLEARANCE = 0.03  # m, the same off the handle, where the arm moves faster and lags its setpoints more
 BASE_CLEARANCE = 0.05  # m between the base footprint and the door's sweep or furniture
@@ -189,6 +191,12 @@ def grasp_offset(hinge: DoorHinge, tilt: float = 0.0, pitch: float = 0.0) -> np.
     return np.linalg.inv(T_handle) @ T
 
 
+def grasps(hinge: DoorHinge) -> list[np.ndarray]:
+    """The T_handle_tool grasps tried on a door's handle, in order."""
+    high = door_pose(hinge, 0.0)[1][2, 3] >= TIPPED_GRASP_HEIGHT
+    return [grasp_offset(hinge, *g) for g in (*LEVEL_GRASPS, *(TIPPED_GRASPS if high else ()))]
+
+
 def tool_target(hinge: DoorHinge, angle: float, T_handle_tool: np.ndarray, backoff: float = 0.0) -> np.ndarray:
     """World tool pose on the handle of a door at `angle`, backed off along the tool axis."""
     return door_pose(hinge, angle)[1] @ T_handle_tool @ trans(0.0, 0.0, -backoff)
@@ -299,16 +307,17 @@ def _tucked_turn() -> tuple[np.ndarray, np.ndarray]:
     return np.vstack(pts), np.concatenate(radii)
 
 
-def turn_clear(x: float, y: float, scene: Scene, open_doors: Mapping[str, float] | None = None) -> bool:
+def turn_clear(x: float, y: float, scene: Scene, leaves: Sequence[tuple[str, float]] = ()) -> bool:
     """Whether the base can turn in place at (x, y) without the tucked arm touching walls, furniture,
-    container bodies or the leaves of the doors open at the given angles (by container name)."""
-    return _turn_clear(x, y, scene_boxes(scene) + leaf_boxes(scene, open_doors or {}))
+    container bodies or door leaves at the given (container, angle) places."""
+    return _turn_clear(x, y, scene_boxes(scene) + leaf_boxes(scene, leaves))
 
 
-def leaf_boxes(scene: Scene, open_doors: Mapping[str, float]) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
-    """World pose and size of the door leaves of containers open at the given angles."""
+def leaf_boxes(scene: Scene, leaves: Sequence[tuple[str, float]]
+               ) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
+    """World pose and size of container door leaves at the given (container, angle) places."""
     out = []
-    for name, angle in open_doors.items():
+    for name, angle in leaves:
         hinge = door_hinge(scene.container(name))
         out.append((door_pose(hinge, float(angle))[0], hinge.leaf_size))
     return out
@@ -608,7 +617,7 @@ def door_open_plan(
     obstacles = _near(scene_boxes(scene), base_pose) if scene is not None else []
     q0 = np.asarray(q_start, dtype=float)
     failures: list[Unreachable] = []
-    offsets = [grasp_offset(hinge, *g) for g in GRASPS] if grasp is None else [np.asarray(grasp)]
+    offsets = grasps(hinge) if grasp is None else [np.asarray(grasp)]
     for T_handle_tool in offsets:
         for seed in _seeds(q0):
             try:
@@ -665,8 +674,7 @@ def _coarse_reach(hinge: DoorHinge, base_pose: BasePose, top: float) -> float:
         return -1.0
     best = -1.0
     arc = np.linspace(0.0, top, max(2, math.ceil(top / 0.1)) + 1)
-    for g in GRASPS:
-        T_handle_tool = grasp_offset(hinge, *g)
+    for T_handle_tool in grasps(hinge):
         for seed in ARM_SEEDS:
             q: np.ndarray = np.array(seed)
             for i, a in enumerate(arc):
@@ -692,7 +700,8 @@ def door_approach(
     first) that some pose opens the door to with margin to spare (slack for closing a door left a little
     further open than asked), and that angle. Candidates go nearest a nominal stance first; each one's
     clear sweep and coarse arc are measured once for all angles, and full plans are made only for the
-    candidates that pass both, at most MAX_APPROACH_PLANS per angle. A pose is taken only if the door
+    candidates that pass both, at most MAX_APPROACH_PLANS new ones per angle, after those whose plan for
+    a wider angle got past this one. A pose is taken only if the door
     also opens to the angle with the base a little off it (odometry, the controller's tolerance); if
     no pose is that robust, the first that opens the door at all."""
     q0 = np.array(ARM_HOME) if q_start is None else np.asarray(q_start, dtype=float)
@@ -702,12 +711,16 @@ def door_approach(
     sweep: dict[int, float] = {}
     arc: dict[int, float] = {}
     failures: list[Unreachable] = []
+    got: dict[int, float] = {}  # door angle a full plan from candidate i got to
     fragile: tuple[BasePose, float] | None = None
     for goal in goals:
         reach = min(goal + margin, hinge.max_angle)
         plans = 0
-        for i, pose in enumerate(candidates):
-            if plans >= MAX_APPROACH_PLANS:
+        # candidates whose plan for a wider angle already got past this one go first
+        ahead = sorted((i for i, a in got.items() if a >= reach - 1e-9), key=lambda i: -got[i])
+        for i in [*ahead, *sorted(set(range(len(candidates))) - set(ahead))]:
+            pose = candidates[i]
+            if plans >= MAX_APPROACH_PLANS:  # the budget counts the candidates in the nominal order only
                 break
             if i not in sweep:
                 sweep[i] = _clear_sweep(pose, hinge, top, scene, free)
@@ -717,12 +730,14 @@ def door_approach(
                 arc[i] = _coarse_reach(hinge, pose, top)
             if arc[i] < reach - 1e-9:
                 continue
-            plans += 1
+            plans += i not in got
             try:
                 door_open_plan(hinge, pose, q0, reach, scene=scene)
             except Unreachable as e:
                 failures.append(e)
+                got[i] = max(got.get(i, -1.0), e.reached)
                 continue
+            got[i] = max(got.get(i, -1.0), reach)
             if _robust(hinge, pose, q0, goal, scene):
                 return pose, goal
             fragile = fragile or (pose, goal)

@@ -112,42 +112,48 @@ class HomeLayout:
 
         places = [(fx + d * nx - side * ny, fy + d * ny + side * nx) for d in VIEW_DISTANCES for side in VIEW_SIDES]
         free = [(x, y) for x, y in places if self.is_free(x, y)]
-        doors = self._open_door(rec.container) if rec.container else {}
-        turnable = [(x, y) for x, y in free if turn_clear(x, y, self.scene, doors)]
+        leaves = self.open_leaves(rec.container) if rec.container else []
+        turnable = [(x, y) for x, y in free if turn_clear(x, y, self.scene, leaves)]
         return turnable or free  # where no place lets the tucked arm turn, the free ones still may see
 
-    def _open_door(self, container: str) -> dict[str, float]:
-        """{container: planned opening} for a container whose door opens, else {}."""
+    def open_leaves(self, container: str) -> list[tuple[str, float]]:
+        """(container, angle) for each angle its door may be left at once opened: the planned opening and
+        the wider ones the open primitive tries first from wherever the base really stands."""
+        from services.manipulation.sequence import DOOR_ANGLES
+
         has_door = self.scene.container(container).door is not None
-        angle = self.opening(container) if has_door else None
-        return {} if angle is None else {container: angle}
+        planned = self.opening(container) if has_door else None
+        if planned is None:
+            return []
+        return [(container, a) for a in sorted({planned, *(a for a in DOOR_ANGLES if a > planned)})]
 
     def leave_pose(self, container: str) -> tuple[float, float, float] | None:
         """Where the base backs off to, straight from the approach pose, before it turns with the door open
         (None: it can turn where it stands, or no pose nearby lets it)."""
         from services.manipulation.primitives import turn_clear
 
-        pose, doors = self.approach_pose(container), self._open_door(container)
-        if pose is None or not doors or turn_clear(pose[0], pose[1], self.scene, doors):
+        pose, leaves = self.approach_pose(container), self.open_leaves(container)
+        if pose is None or not leaves or turn_clear(pose[0], pose[1], self.scene, leaves):
             return None
         x, y, yaw = pose
         for d in LEAVE_DISTANCES:
             bx, by = x - d * math.cos(yaw), y - d * math.sin(yaw)
             if not self.is_free(bx, by):
                 break
-            if turn_clear(bx, by, self.scene, doors):
+            if turn_clear(bx, by, self.scene, leaves):
                 return bx, by, yaw
         return None
 
     def _open_view_share(self, rec: Receptacle, pose: tuple[float, float, float]) -> float:
         """The share of the interior seen from a base pose past the door opened as planned (-1: the base
-        would stand in the open leaf's way)."""
+        would stand in the way of the leaf at the planned or a wider opening)."""
         angle = self.opening(rec.container)
         if angle is None:
             return 0.0
         container = self.scene.container(rec.container)
         x, y, yaw = pose
-        if not clear_of(leaf_corners(container, angle), (x, y), ROBOT_RADIUS):
+        leaves = self.open_leaves(container.name)
+        if not all(clear_of(leaf_corners(container, a), (x, y), ROBOT_RADIUS) for _, a in leaves):
             return -1.0
         c, s = math.cos(yaw), math.sin(yaw)
         cx, cy = TUCKED_CAMERA[:2]
