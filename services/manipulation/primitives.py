@@ -60,11 +60,12 @@ DOOR_SPEED = 0.3  # rad/s of door angle while pulling or pushing
 JOINT_SPEED = 0.4  # fraction of each joint's velocity limit in free motion
 MIN_SEGMENT = 0.1  # s between trajectory points at least
 # (yaw off the door's normal, tip) of the tool axis, tried in turn: level first; for handles at least
-# TIPPED_GRASP_HEIGHT high, tipped up from below after, which keeps the wrist off its singularity as a held
-# door swings wide (a level hold locks a 0.7 m fridge leaf at 0.75-0.9 rad; from below a low cabinet handle
-# the arm's pre-grasp move ran into something the plan does not model)
+# TIPPED_GRASP_HEIGHT high, tipped 25° up from below after, which keeps the wrist off its singularity as a
+# held door swings wide (a level hold locks a 0.7 m fridge leaf at 0.75-0.9 rad). Tipped 40°, the palm's
+# edge pressed on the upright bar (the arm stopped 0.012 rad short of the grasp); from below a low
+# cabinet handle, the pre-grasp move ran into something the plan does not model.
 LEVEL_GRASPS = tuple((math.radians(t), 0.0) for t in (0, -25, 25, -45, 45))
-TIPPED_GRASPS = tuple((math.radians(t), math.radians(-40)) for t in (0, -25, 25))
+TIPPED_GRASPS = tuple((math.radians(t), math.radians(-25)) for t in (0, -25, 25))
 TIPPED_GRASP_HEIGHT = 0.9  # m
 ARM_CLEARANCE = 0.015  # m between the arm's link cylinders and the door leaf or furniture, holding the door
 FREE_CLEARANCE = 0.03  # m, the same off the handle, where the arm moves faster and lags its setpoints more
