@@ -77,9 +77,6 @@ def ask(endpoint: str, question: str) -> dict:
     return json.loads(out.stdout)
 
 
-@pytest.mark.xfail(strict=False, reason="known issue: at the fridge the arm at home can jam against the open "
-                   "door (scan_forward off by 1.8 rad), and the fast path and the distributed stack then part "
-                   "ways (65 vs 58 steps seen); see the issue notes")
 def test_memory_makes_the_second_task_shorter_with_early_stop(stack) -> None:
     first = ask(stack[0], "How many spoons are there in the room?")
     # The fast path (the same cores in one process) gives the same episode as the distributed stack.

@@ -723,6 +723,8 @@ def door_approach(
             pose = candidates[i]
             if plans >= MAX_APPROACH_PLANS:  # the budget counts the candidates in the nominal order only
                 break
+            if got.get(i, math.inf) < reach - 1e-9:  # a plan to a wider angle stopped short of this one
+                continue
             if i not in sweep:
                 sweep[i] = _clear_sweep(pose, hinge, top, scene, free)
             if sweep[i] < reach - 1e-9:
