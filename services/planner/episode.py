@@ -8,7 +8,6 @@ separate processes or in one.
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import asdict, dataclass, field
 from typing import Protocol
 
@@ -21,6 +20,7 @@ from services.planner.evidence import Observation
 from services.planner.layout import HomeLayout, Viewpoint
 from services.planner.navigator import NoPath, plan_path, traversable
 from services.planner.question import Question
+from services.planner.search_order import Place, Search, next_place
 from services.planner.settings import PlannerCoreSettings
 from services.planner.steps import MAX_STEPS, navigation_steps
 
@@ -62,15 +62,6 @@ class EpisodeResult:
         return asdict(self)
 
 
-@dataclass
-class Candidate:
-    """A receptacle still to be looked at, with its prior and estimated cost in steps."""
-
-    viewpoint: Viewpoint
-    prior: float
-    cost: float
-
-
 class EpisodeRunner:
     """The default policy: deterministic semantic search with early stop (DESIGN section 6)."""
 
@@ -84,10 +75,10 @@ class EpisodeRunner:
         start = self.x.begin(task_id)
         self.steps, self.path, self.t_end = 0, 0.0, start
         self.primitives: list[str] = []
-        obj = class_id(question.object)
         memory = self.x.memorial() if self.settings.use_memory else None
         targets = self._targets(question)
         region = self._critical_region(question, memory, targets)
+        region_receptacles = self._region_receptacles(targets, region)
         visited: list[str] = []
         early = False
         obs = self.x.observe()
@@ -97,11 +88,11 @@ class EpisodeRunner:
             if region is not None and region.any() and observed_share(region, obs.coverage) >= self.settings.theta:
                 early = True
                 break
-            nxt = self._choose(targets, visited, memory, obj)
+            nxt = self._choose(question, targets, visited, memory, region_receptacles)
             if nxt is None:
                 break
-            visited.append(nxt.viewpoint.receptacle)
-            self._visit(nxt.viewpoint)
+            visited.append(nxt.receptacle)
+            self._visit(nxt)
             obs = self.x.observe()
         answer = self._answer(question, obs)
         self._count("answer", 1)
@@ -164,30 +155,49 @@ class EpisodeRunner:
 
     # ------------------------------------------------------------------ choosing where to look
 
-    def _prior(self, vp: Viewpoint, memory: np.ndarray | None, obj: int) -> float:
+    def _prior(self, vp: Viewpoint, memory: np.ndarray | None, obj: int, spec: object) -> float:
         """How likely the target is at a receptacle: memory there (if any) plus a small uniform share."""
         base = 1.0 / max(len(self.layout.viewpoints), 1)
         if memory is None:
             return base
-        spec = self.x.observe().spec
         cells = self.layout.receptacle_cells(vp.receptacle, spec)
         return float(memory[..., obj][cells].max(initial=0.0)) + self.settings.exploration * base
 
-    def _choose(self, targets: list[Viewpoint], visited: list[str], memory: np.ndarray | None,
-                obj: int) -> Candidate | None:
-        """The unvisited receptacle with the most prior per estimated step (ties: by name)."""
-        x, y, yaw = self.x.base_pose()
-        best = None
-        for vp in sorted(targets, key=lambda v: v.receptacle):
+    def _region_receptacles(self, targets: list[Viewpoint], region: np.ndarray | None) -> set[str]:
+        """The receptacles whose cells hold the critical region, if together they hold enough of it for
+        early stop to fire once they are all seen (else none: seeing them does not predict the stop)."""
+        if region is None or not region.any():
+            return set()
+        spec = self.x.observe().spec
+        held = np.zeros_like(region)
+        names = set()
+        for vp in targets:
+            cells = self.layout.receptacle_cells(vp.receptacle, spec) & region
+            if cells.any():
+                names.add(vp.receptacle)
+                held |= cells
+        return names if held.sum() >= self.settings.theta * region.sum() else set()
+
+    def _choose(self, q: Question, targets: list[Viewpoint], visited: list[str], memory: np.ndarray | None,
+                region_receptacles: set[str]) -> Viewpoint | None:
+        """The unvisited receptacle that makes the expected steps until the search ends least
+        (`search_order`): the target may be found there (existence, containment: with the probability
+        that it is in the room at all, shared by the prior) or early stop may fire."""
+        spec = self.x.observe().spec
+        finds = q.type in ("existence", "contains")
+        present = self.settings.presence_prior if finds else 0.0
+        priors = {vp.receptacle: self._prior(vp, memory, class_id(q.object), spec) for vp in targets} if finds else {}
+        total = sum(priors.values())
+        places, by_name = [], {}
+        for vp in targets:
             if vp.receptacle in visited:
                 continue
-            gx, gy, gyaw = vp.pose
-            travel = math.hypot(gx - x, gy - y) / 0.25 + 2.0
-            actions = 1.0 + (4.0 + travel * 0.5 if vp.openable else 0.0)
-            cand = Candidate(vp, self._prior(vp, memory, obj), travel + actions)
-            if best is None or cand.prior / cand.cost > best.prior / best.cost + 1e-12:
-                best = cand
-        return best
+            mass = present * priors[vp.receptacle] / total if finds and total > 0 else 0.0
+            places.append(Place(vp.receptacle, vp.pose[0], vp.pose[1], vp.openable, mass))
+            by_name[vp.receptacle] = vp
+        x, y, _ = self.x.base_pose()
+        best = next_place(x, y, places, Search(1.0 - present, frozenset(region_receptacles)))
+        return None if best is None else by_name[best.name]
 
     # ------------------------------------------------------------------ primitives
 

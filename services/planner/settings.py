@@ -22,6 +22,8 @@ class PlannerCoreSettings(BaseModel):
     theta: float = Field(0.95, gt=0, le=1, description="share of the critical region that must be seen")
     k: float = Field(3.0, gt=0, description="duration constant: the region is M* > λ^k")
     exploration: float = Field(0.05, ge=0, description="uniform prior mixed into the memory prior")
+    presence_prior: float = Field(0.5, ge=0, le=1, description="probability, before looking, that the target of "
+                                  "an existence or containment question is there at all (IQUAD: balanced answers)")
     max_steps: int = Field(MAX_STEPS, ge=1, le=MAX_STEPS)
     max_count: int = Field(3, ge=1, description="largest count asked (IQUAD: 0..3)")
     close_doors: bool = Field(False, description="close a container after looking inside (see README)")

@@ -1,0 +1,117 @@
+"""Which receptacle to look at next: the one that makes the expected steps until the search ends least.
+
+Each place still to be seen holds the target with some probability (its `mass`); with probability
+`absent` the target is at none of them, and the search ends only when every place is seen, or when
+early stop fires (once the places holding the critical region are all seen). Going to place c first
+and then on by a greedy rule (highest chance of ending per step, or nearest; the better of the two)
+costs, in expectation, the sum of each visit's steps times the probability that the search is still
+going when it starts; the next place is the c with the least such sum. With equal masses this is a
+one-step look-ahead on the nearest-neighbour tour (it does not start at a near place that leaves a
+long way back); a place the memory marks as likely goes first only when the detour pays for itself,
+given the chance that the target is not there at all.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+STEPS_PER_METRE = 4.0  # navigation counts a step per 0.25 m moved
+TURN_STEPS = 2.0  # turning toward a place and to its viewpoint's heading
+LOOK_STEPS = 2.0  # the scan and the tuck
+OPEN_STEPS = 4.0  # drive to the approach pose, open, back off or on to the viewpoint
+OPEN_TRAVEL_SHARE = 0.5  # the approach pose lies off the way: its share of the travel again
+
+
+@dataclass(frozen=True)
+class Place:
+    """A receptacle still to be seen: where its viewpoint is, whether a door must be opened first, and the
+    probability that the target is found there."""
+
+    name: str
+    x: float
+    y: float
+    openable: bool
+    mass: float
+
+
+@dataclass(frozen=True)
+class Search:
+    """What ends the search besides finding the target: the probability it is at none of the places,
+    and the places whose sight fires early stop once all are seen (empty: early stop cannot fire)."""
+
+    absent: float = 1.0
+    ends_after: frozenset[str] = frozenset()
+
+
+def visit_steps(x: float, y: float, place: Place) -> float:
+    """Estimated primitive steps to go from (x, y) to a place and look at it."""
+    travel = math.hypot(place.x - x, place.y - y) * STEPS_PER_METRE + TURN_STEPS
+    opening = OPEN_STEPS + OPEN_TRAVEL_SHARE * travel if place.openable else 0.0
+    return travel + LOOK_STEPS + opening
+
+
+class _Progress:
+    """How likely the search is still going as places are seen."""
+
+    def __init__(self, places: Sequence[Place], search: Search) -> None:
+        self.absent = max(search.absent, 0.0)
+        self.left = sum(max(p.mass, 0.0) for p in places)
+        self.start = self.absent + self.left
+        self.ends = set(search.ends_after) & {p.name for p in places}
+
+    def hazard(self, place: Place) -> float:
+        """Probability the search ends at this place, given it is still going."""
+        if self.ends == {place.name}:
+            return 1.0
+        now = self.absent + self.left
+        return max(place.mass, 0.0) / now if now > 0 else 1.0
+
+    def see(self, place: Place) -> None:
+        """The place was seen and the target not found there."""
+        self.left -= max(place.mass, 0.0)
+        self.ends.discard(place.name)
+
+
+def expected_steps(x: float, y: float, order: Sequence[Place], search: Search = Search()) -> float:
+    """Expected steps until the search ends when the places are seen in this order from (x, y)."""
+    total, going = 0.0, 1.0
+    progress = _Progress(order, search)
+    for place in order:
+        total += going * visit_steps(x, y, place)
+        going *= 1.0 - progress.hazard(place)
+        progress.see(place)
+        x, y = place.x, place.y
+    return total
+
+
+def greedy_order(x: float, y: float, places: Sequence[Place], search: Search = Search(),
+                 by_chance: bool = True) -> list[Place]:
+    """The places by a greedy rule: highest chance of ending per step next (or, with by_chance off,
+    nearest next), nearest and then name on ties."""
+    rest = sorted(places, key=lambda p: p.name)
+    progress = _Progress(rest, search)
+    out: list[Place] = []
+    while rest:
+        costs = [visit_steps(x, y, p) for p in rest]
+        chance = [progress.hazard(p) if by_chance else 1.0 for p in rest]
+        best = max(range(len(rest)), key=lambda i: (round(chance[i] / costs[i], 12), -costs[i]))
+        place = rest.pop(best)
+        progress.see(place)
+        out.append(place)
+        x, y = place.x, place.y
+    return out
+
+
+def next_place(x: float, y: float, places: Sequence[Place], search: Search = Search()) -> Place | None:
+    """The place to see next from (x, y): least expected steps over it and the better of the two greedy
+    orders of the rest (ties: by name)."""
+    best: tuple[float, Place] | None = None
+    for place in sorted(places, key=lambda p: p.name):
+        rest = [p for p in places if p.name != place.name]
+        e = min(expected_steps(x, y, [place, *greedy_order(place.x, place.y, rest, search, by_chance)], search)
+                for by_chance in (True, False))
+        if best is None or e < best[0] - 1e-9:
+            best = (e, place)
+    return None if best is None else best[1]

@@ -1,0 +1,58 @@
+"""The planner's choice of the next receptacle: expected steps until the search ends."""
+
+from __future__ import annotations
+
+import pytest
+
+from services.planner.search_order import Place, Search, expected_steps, greedy_order, next_place, visit_steps
+
+
+def row(*xs: float, mass: float = 0.0) -> list[Place]:
+    """Places along the x axis, named a, b, c, ..."""
+    return [Place(chr(ord("a") + i), x, 0.0, False, mass) for i, x in enumerate(xs)]
+
+
+def test_visit_steps_count_travel_turns_looking_and_opening() -> None:
+    shut = Place("p", 3.0, 4.0, False, 0.0)
+    door = Place("q", 3.0, 4.0, True, 0.0)
+    assert visit_steps(0.0, 0.0, shut) == pytest.approx(5 * 4 + 2 + 2)
+    assert visit_steps(0.0, 0.0, door) > visit_steps(0.0, 0.0, shut)
+
+
+def test_expected_steps_weigh_each_visit_by_the_chance_the_search_goes_on() -> None:
+    a, b = Place("a", 1.0, 0.0, False, 0.25), Place("b", 2.0, 0.0, False, 0.25)
+    search = Search(absent=0.5)
+    # the search goes on after a with probability (0.5 + 0.25) / 1.0
+    want = visit_steps(0, 0, a) + 0.75 * visit_steps(1, 0, b)
+    assert expected_steps(0.0, 0.0, [a, b], search) == pytest.approx(want)
+
+
+def test_a_search_that_must_see_everything_does_not_start_near_and_come_back_far() -> None:
+    # counting: nothing ends the search early; nearest first (b at 1 m) would leave 4.1 m back to a
+    places = row(-1.1, 1.0, 2.0, 3.0)
+    assert greedy_order(0.0, 0.0, places)[0].name == "b"
+    assert next_place(0.0, 0.0, places).name == "a"
+
+
+def test_a_likely_place_goes_first_only_if_the_target_is_likely_there_at_all() -> None:
+    near = row(1.0, 2.0, 3.0)
+    far = Place("z", -5.0, 0.0, False, 0.0)
+    likely = [*(Place(p.name, p.x, p.y, p.openable, 0.01) for p in near), Place("z", far.x, far.y, False, 0.9)]
+    assert next_place(0.0, 0.0, likely, Search(absent=0.07)).name == "z"
+    faint = [*(Place(p.name, p.x, p.y, p.openable, 0.01) for p in near), Place("z", far.x, far.y, False, 0.05)]
+    assert next_place(0.0, 0.0, faint, Search(absent=0.92)).name == "a"
+
+
+def test_early_stop_pulls_the_search_to_the_last_place_of_the_critical_region() -> None:
+    places = row(1.0, 2.0, 3.0, -4.0)
+    assert next_place(0.0, 0.0, places).name == "a"
+    assert next_place(0.0, 0.0, places, Search(ends_after=frozenset({"d"}))).name == "d"
+    # a region place already seen no longer counts: the region left is what must be seen
+    assert next_place(0.0, 0.0, places, Search(ends_after=frozenset({"d", "seen"}))).name == "d"
+
+
+def test_the_choice_is_deterministic_and_empty_without_places() -> None:
+    twins = [Place("y", 1.0, 0.0, False, 0.0), Place("x", -1.0, 0.0, False, 0.0)]
+    assert next_place(0.0, 0.0, twins).name == "x"
+    assert next_place(0.0, 0.0, list(reversed(twins))).name == "x"
+    assert next_place(0.0, 0.0, []) is None
