@@ -297,6 +297,8 @@ def bench(
                                                  "with early stop)")] = "oracle",
     only: Annotated[str | None, typer.Option(help="run only these kinds of configuration, comma-separated: "
                                                   "baseline, memory, oracle, learned")] = None,
+    lambdas: Annotated[str | None, typer.Option(help="the default suite's λ values, comma-separated "
+                                                     "(default: 1, 0.75, 0.5, 0.25)")] = None,
 ) -> None:
     """Run the evaluation suite on the fast path: accuracy and episode length per configuration."""
     import platform
@@ -307,6 +309,7 @@ def bench(
     from rich.progress import Progress
 
     from iqa.evaluation.bench import (
+        LAMBDAS,
         Config,
         default_configs,
         learned_configs,
@@ -323,6 +326,8 @@ def bench(
         fail(f"--memory-mode must be thesis, prior or none, got {memory_mode!r}")
     if perception not in ("oracle", "learned", "both"):
         fail(f"--perception must be oracle, learned or both, got {perception!r}")
+    if lambdas is not None and suite == "smoke":
+        fail("--lambdas applies to the default suite (the smoke suite runs λ = 1 and 0.5)")
     try:
         if dataset is not None:
             ds = load_dataset(dataset)
@@ -332,6 +337,17 @@ def bench(
             ds = generate_dataset(seed)
     except (DatasetError, OSError) as exc:
         fail(str(exc))
+    def parse_lambdas(text: str | None) -> tuple[float, ...]:
+        if text is None:
+            return LAMBDAS
+        try:
+            values = tuple(float(v) for v in text.split(",") if v.strip())
+        except ValueError:
+            fail(f"--lambdas must be numbers separated by commas, got {text!r}")
+        if not values or any(not 0.0 < v <= 1.0 for v in values):
+            fail(f"--lambdas must each satisfy 0 < λ ≤ 1, got {text!r}")
+        return values
+
     per_home = tasks_per_home if tasks_per_home is not None else (2 if suite == "smoke" else None)
     ds = select_tasks(ds, per_home)
     homes = [h.name for h in ds.homes if h.split == "test"]
@@ -339,7 +355,7 @@ def bench(
         configs = [Config(1.0, False, memory_mode), Config(0.5, True, memory_mode),
                    Config(1.0, False, memory_mode, agent="oracle")]
     else:
-        configs = default_configs(memory_mode=memory_mode)
+        configs = default_configs(parse_lambdas(lambdas), memory_mode=memory_mode)
     if perception == "learned":
         configs = [c if c.agent == "oracle" else replace(c, perception="learned") for c in configs]
     elif perception == "both":

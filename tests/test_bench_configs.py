@@ -1,4 +1,4 @@
-"""Choosing which benchmark configurations run (`iqa bench --only`)."""
+"""Choosing which benchmark configurations run (`iqa bench --only`, `--lambdas`)."""
 
 from __future__ import annotations
 
@@ -26,3 +26,15 @@ def test_bench_rejects_an_unknown_kind() -> None:
     run = iqa("bench", "--suite", "smoke", "--only", "baseline,nonsense", timeout=300)
     assert run.returncode != 0
     assert "unknown configuration kinds ['nonsense']" in run.stdout + run.stderr
+
+
+@pytest.mark.parametrize("lambdas, message", [("0,2", "0 < λ ≤ 1"), ("half", "numbers separated by commas")])
+def test_bench_rejects_bad_lambdas(lambdas: str, message: str) -> None:
+    run = iqa("bench", "--lambdas", lambdas, "--out", "/nonexistent/never-written", timeout=300)
+    assert run.returncode != 0
+    assert message in run.stdout + run.stderr
+
+
+def test_the_default_suite_over_chosen_lambdas() -> None:
+    names = [c.name for c in default_configs((1.0, 0.5))]
+    assert names == ["λ=1 ES=off thesis", "λ=0.5 ES=off thesis", "λ=0.5 ES=on thesis", "oracle floor"]

@@ -12,6 +12,7 @@ from services.mapping.memory import (
     early_stop,
     observed_share,
     prior_channel,
+    region_agreement,
     thesis_initial_map,
 )
 
@@ -183,3 +184,19 @@ def test_memory_modes() -> None:
     np.testing.assert_array_equal(prior, memorial)
     with pytest.raises(ValueError):
         prior[0, 0, 1] = 0.5
+
+
+def test_region_agreement_counts_objects_where_memory_put_their_class() -> None:
+    m = np.zeros((6, 5, 4), dtype=np.float32)
+    m[1, 1, 1] = 0.9  # class 1 was seen at (1, 1)
+    m[4, 3, 2] = 0.9  # class 2 at (4, 3); class 3 never
+    lam, k = 0.5, 3.0
+    # class 1 next to its place (within one cell), class 2 far from its place, class 3 not judged
+    assert region_agreement(m, [1, 2, 3], [2, 0, 3], [2, 0, 3], lam, k) == (1, 2)
+    assert region_agreement(m, [1], [3], [3], lam, k) == (0, 1)
+    assert region_agreement(m, [1], [3], [3], lam, k, reach=2) == (1, 1)
+    assert region_agreement(m, [], [], [], lam, k) == (0, 0)
+    with pytest.raises(ValueError, match="classes"):
+        region_agreement(m, [1, 2], [0], [0], lam, k)
+    with pytest.raises(ValueError, match="shape"):
+        region_agreement(m[..., 0], [1], [0], [0], lam, k)

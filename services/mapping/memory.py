@@ -178,6 +178,29 @@ def critical_region(memorial: np.ndarray, cls_id: int, lam: float, k: float) -> 
     return memorial[..., cls_id] > lam ** float(k)
 
 
+def region_agreement(memorial: np.ndarray, cls_ids: Sequence[int], rows: Sequence[int], cols: Sequence[int],
+                     lam: float, k: float, reach: int = 1) -> tuple[int, int]:
+    """How far the memory can be trusted in this task: of the objects seen (class ids and grid cells), how
+    many lie within `reach` cells of their class's critical region, and how many were judged (those of a
+    class whose region is not empty; the others say nothing either way)."""
+    memorial = np.asarray(memorial)
+    if memorial.ndim != 3:
+        raise ValueError(f"memorial map must have shape (H, W, C), got {memorial.shape}")
+    if not len(cls_ids) == len(rows) == len(cols):
+        raise ValueError(f"got {len(cls_ids)} classes for {len(rows)} rows and {len(cols)} cols")
+    agree = judged = 0
+    for cls in sorted(set(int(c) for c in cls_ids)):
+        region = critical_region(memorial, cls, lam, k)
+        if not region.any():
+            continue
+        for c, r, q in zip(cls_ids, rows, cols, strict=True):
+            if int(c) != cls:
+                continue
+            judged += 1
+            agree += bool(region[max(r - reach, 0):r + reach + 1, max(q - reach, 0):q + reach + 1].any())
+    return agree, judged
+
+
 def observed_share(region: np.ndarray, seen: np.ndarray) -> float:
     """Share of the region's cells seen in this task (0.0 for an empty region)."""
     region = np.asarray(region, dtype=bool)

@@ -14,8 +14,9 @@ from typing import Protocol
 import numpy as np
 
 from iqa.motion import Motion
-from iqa.vocabulary import class_id
-from services.mapping.memory import critical_region, observed_share
+from iqa.vocabulary import OBJECT_CLASSES, class_id
+from services.mapping.memory import critical_region, observed_share, region_agreement
+from services.mapping.semantic import confirmed_tracks
 from services.planner.evidence import Observation
 from services.planner.layout import HomeLayout, Viewpoint
 from services.planner.navigator import NoPath, plan_path, traversable
@@ -85,10 +86,12 @@ class EpisodeRunner:
         while True:
             if self._settled(question, obs, visited, targets) or self.steps >= self.settings.max_steps:
                 break
-            if region is not None and region.any() and observed_share(region, obs.coverage) >= self.settings.theta:
+            trusted = self._memory_trusted(memory, obs)
+            if region is not None and region.any() and observed_share(region, obs.coverage) >= self.settings.theta \
+                    and trusted:
                 early = True
                 break
-            nxt = self._choose(question, targets, visited, memory, region_receptacles)
+            nxt = self._choose(question, targets, visited, memory, region_receptacles if trusted else set())
             if nxt is None:
                 break
             visited.append(nxt.receptacle)
@@ -134,6 +137,20 @@ class EpisodeRunner:
                 inside |= self.layout.receptacle_cells(vp.receptacle, spec)
             region &= inside
         return region
+
+    def _memory_trusted(self, memory: np.ndarray | None, obs: Observation) -> bool:
+        """Whether the objects seen so far this task stand where the memory's critical regions put their
+        classes, often enough to let early stop end the search (a home whose things moved is searched on)."""
+        if memory is None or self.settings.trust_share <= 0.0:
+            return True
+        tracks = [t for t in confirmed_tracks(obs.tracks, None, obs.settings) if t.cls_id <= len(OBJECT_CLASSES)]
+        if not tracks:
+            return True
+        rows, cols, _ = obs.spec.cells_of(np.array([t.position[:2] for t in tracks]))
+        agree, judged = region_agreement(memory, [t.cls_id for t in tracks], rows.tolist(), cols.tolist(),
+                                         self.settings.decay_lambda, self.settings.k)
+        log.debug("memory agreement: %d of %d objects seen lie in their class's critical region", agree, judged)
+        return judged < self.settings.trust_min_objects or agree >= self.settings.trust_share * judged
 
     def _settled(self, q: Question, obs: Observation, visited: list[str], targets: list[Viewpoint]) -> bool:
         """Whether this task's evidence answers the question already."""

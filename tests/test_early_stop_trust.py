@@ -1,0 +1,61 @@
+"""Early stop waits while the objects seen this task stand away from where the memory put their classes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from iqa.vocabulary import class_id
+from services.mapping.grid import GridSpec
+from services.mapping.semantic import ObjectTrack
+from services.planner.episode import EpisodeRunner
+from services.planner.evidence import Observation
+from services.planner.settings import PlannerCoreSettings
+
+SPEC = GridSpec(0.0, 0.0, 0.25, 8, 8)
+C = 1 + max(class_id(n) for n in ("apple", "mug", "bowl", "fridge"))
+
+
+def memory_with(places: dict[str, tuple[int, int]]) -> np.ndarray:
+    """A memorial map that puts each class at one cell (row, col)."""
+    m = np.zeros((*SPEC.shape, C), dtype=np.float32)
+    for name, (r, c) in places.items():
+        m[r, c, class_id(name)] = 1.0
+    return m
+
+
+def seen(*objects: tuple[str, float, float]) -> Observation:
+    """This task's evidence: confirmed tracks of objects at map (x, y)."""
+    tracks = tuple(ObjectTrack(class_id(n), np.array([x, y, 0.9]), np.full(3, 0.08), observations=5, weight=50.0)
+                   for n, x, y in objects)
+    return Observation(SPEC, np.zeros(SPEC.shape, bool), np.zeros((*SPEC.shape, C), np.float32), tracks)
+
+
+def trusted(memory: np.ndarray | None, obs: Observation, **kw: float) -> bool:
+    return EpisodeRunner(None, None, PlannerCoreSettings(**kw))._memory_trusted(memory, obs)  # type: ignore[arg-type]
+
+
+def test_objects_where_memory_put_them_keep_early_stop_allowed() -> None:
+    memory = memory_with({"apple": (1, 1), "mug": (5, 5), "bowl": (2, 6)})
+    # cell (row 1, col 1) is x, y in [0.25, 0.5)
+    assert trusted(memory, seen(("apple", 0.3, 0.3), ("mug", 1.4, 1.4), ("bowl", 0.1, 1.9)))
+
+
+def test_objects_away_from_their_memory_hold_early_stop_back() -> None:
+    memory = memory_with({"apple": (1, 1), "mug": (5, 5), "bowl": (2, 6)})
+    moved = seen(("apple", 1.9, 0.1), ("mug", 0.1, 0.1), ("bowl", 1.4, 1.4))
+    assert not trusted(memory, moved)
+    assert trusted(memory, moved, trust_share=0.0)  # the thesis's rule
+
+
+def test_too_few_judged_objects_or_no_memory_say_nothing() -> None:
+    memory = memory_with({"apple": (1, 1)})
+    # one judged object (the mug's class has no region): below trust_min_objects
+    assert trusted(memory, seen(("apple", 1.9, 0.1), ("mug", 0.1, 0.1)))
+    assert not trusted(memory, seen(("apple", 1.9, 0.1), ("apple", 1.9, 1.9)))
+    assert trusted(None, seen(("apple", 1.9, 0.1), ("apple", 1.9, 1.9)))
+
+
+def test_receptacles_do_not_count_as_evidence() -> None:
+    memory = memory_with({"apple": (1, 1), "fridge": (6, 6)})
+    # the fridge never moves: counted, it would make 2 of 3 agree; only the apples (1 of 2) are judged
+    assert not trusted(memory, seen(("apple", 0.3, 0.3), ("apple", 0.1, 1.9), ("fridge", 1.6, 1.6)))
