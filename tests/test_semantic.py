@@ -10,11 +10,13 @@ import pytest
 from iqa.vocabulary import CLASS_NAMES, class_id
 from services.mapping.grid import GridSpec
 from services.mapping.semantic import (
+    CameraView,
     ObjectTrack,
     SemanticMap,
     SemanticMapSettings,
     count_inner,
     held_by,
+    in_view,
     inside,
     on_top,
 )
@@ -127,6 +129,49 @@ def test_tracks_merge_across_frames_not_within_one() -> None:
     assert m.count(MUG) == 3 and m.count(APPLE) == 0
     m.update([det(APPLE, (1.0, 1.0, 0.8), score=0.1)] * 3, np.zeros((0, 3)))  # below min_score
     assert m.tracks(APPLE, confirmed=False) == []
+
+
+def looking_at(target: tuple[float, float, float], depth_m: float, shape: tuple[int, int] = (120, 160)) -> CameraView:
+    """A camera 1 m in front of a point (along -x), looking at it, whose depth image ends at `depth_m`."""
+    tx, ty, tz = target
+    # optical frame: z forward (+x of the map), x right (-y), y down (-z)
+    T = np.eye(4)
+    T[:3, :3] = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    T[:3, 3] = (tx - 1.0, ty, tz)
+    return CameraView(np.full(shape, depth_m), intrinsics(), T)
+
+
+def test_in_view_needs_the_image_a_clear_line_and_enough_pixels() -> None:
+    s = SemanticMapSettings()
+    target = (1.0, 0.5, 0.8)
+    clear, blocked = looking_at(target, 3.0), looking_at(target, 0.5)
+    assert in_view(clear, np.array([target]), np.array([0.08]), s).tolist() == [True]
+    assert in_view(blocked, np.array([target]), np.array([0.08]), s).tolist() == [False]  # something in front
+    assert in_view(clear, np.array([(1.0, 3.0, 0.8)]), np.array([0.08]), s).tolist() == [False]  # out of the image
+    assert in_view(clear, np.array([(0.0, 0.5, 0.8)]), np.array([0.08]), s).tolist() == [False]  # behind the camera
+    assert in_view(clear, np.array([target]), np.array([0.01]), s).tolist() == [False]  # too small there
+
+
+def test_a_track_detected_in_few_of_the_frames_that_showed_it_does_not_count() -> None:
+    m = SemanticMap(GRID, C, SemanticMapSettings(min_observations=2, min_detection_rate=0.3))
+    spot, steady = (1.0, 0.5, 0.8), (1.0, 0.9, 0.8)
+    view = looking_at((1.0, 0.7, 0.8), 3.0)
+    for i in range(10):  # both places in view in every frame; one detected twice, the other every time
+        dets = [det(MUG, steady)] + ([det(APPLE, spot, score=0.5)] if i in (3, 7) else [])
+        m.update(dets, np.zeros((0, 3)), view)
+    flicker = m.tracks(APPLE, confirmed=False)
+    assert len(flicker) == 1 and flicker[0].observations == 2 and flicker[0].in_view == 7  # frames 3..9
+    assert m.count(APPLE) == 0 and m.count(MUG) == 1
+    # frames with the place hidden (a door in front) do not count against it
+    hidden = SemanticMap(GRID, C, SemanticMapSettings(min_observations=2, min_detection_rate=0.3))
+    for i in range(10):
+        hidden.update([det(APPLE, spot)] if i in (3, 7) else [], np.zeros((0, 3)), looking_at(spot, 0.4))
+    assert hidden.count(APPLE) == 1
+    # without views (no camera information) every track counts as before
+    blind = SemanticMap(GRID, C, SemanticMapSettings(min_observations=2))
+    for i in range(10):
+        blind.update([det(APPLE, spot)] if i in (3, 7) else [], np.zeros((0, 3)))
+    assert blind.count(APPLE) == 1
 
 
 def test_a_track_opened_by_a_partial_view_is_fused_later() -> None:

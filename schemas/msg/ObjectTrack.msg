@@ -4,4 +4,5 @@ geometry_msgs/Point position
 geometry_msgs/Vector3 extent
 int32 observations
 int32 inner_points
+int32 in_view  # frames that had it in view, detected or not (counting needs enough detections of those)
 float32 score

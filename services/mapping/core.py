@@ -14,7 +14,7 @@ from iqa.vocabulary import CLASS_NAMES
 from services.mapping.grid import GridSpec
 from services.mapping.occupancy import OccupancyGrid2D
 from services.mapping.odometry import LaserOdometry, OdometryEstimate
-from services.mapping.semantic import SemanticMap
+from services.mapping.semantic import CameraView, SemanticMap
 from services.mapping.settings import MappingSettings
 from services.perception.detection import Detection
 from services.perception.geometry import backproject
@@ -93,7 +93,7 @@ class MappingCore:
         """Integrate one camera frame's detections and its depth (for coverage); returns its footprint."""
         points = backproject(depth, K, T_map_optical)
         near = np.linalg.norm(points - T_map_optical[:3, 3], axis=1) <= self.settings.coverage_range
-        footprint = self.semantic.update(detections, points[near])
+        footprint = self.semantic.update(detections, points[near], CameraView(depth, K, T_map_optical))
         self.last_frame_t = max(self.last_frame_t, t)
         return footprint
 

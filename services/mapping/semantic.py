@@ -21,7 +21,15 @@ partial view's center lies off the whole's); unmatched ones open new tracks. Two
 that were never seen in one frame and drift within those limits are fused. Receptacles of one class
 are joined when their boxes come within `receptacle_merge_gap`; their box is the union of what was
 seen, since each view shows only part of them (a sink's front face from afar and a patch of its top
-from near need not touch). Counting counts tracks with at least `min_observations` observations.
+from near need not touch).
+
+Which tracks count: at least `min_observations` observations, not outweighed by another class's
+track at the same place, and detected in at least `min_detection_rate` of the frames that had the
+track in view. A frame has a track in view when its center projects into the image at least
+`view_margin_px` from the border, the track would span `view_min_pixels` there, and the frame's depth
+at that pixel does not end `view_depth_tolerance` (plus the track's half size) short of it (nothing
+in front). A learned detector's false positives flicker: a few detections over many frames that
+show the place; a real object is detected in most of them.
 
 Containment (IQUAD's "in"): an object is in a fridge, microwave or cabinet when its center lies over
 the container's box and its bottom below the box's top (on top of it is not in it); it is in a sink,
@@ -57,6 +65,10 @@ class SemanticMapSettings:
     object_merge_overlap: float = 0.5  # ...or min footprint overlap (of the smaller box) to merge anyway
     receptacle_merge_gap: float = 0.5  # max gap between same-class receptacle boxes that are joined
     min_observations: int = 2  # observations before a track counts
+    min_detection_rate: float = 0.3  # share of the frames that had a track in view that must have detected it
+    view_min_pixels: float = 6.0  # a track smaller than this in an image is not in view there
+    view_margin_px: int = 2  # a track centered nearer the image border than this is not in view
+    view_depth_tolerance: float = 0.03  # depth this much (plus half the track's size) short of it: occluded
     exclusive_radius: float = 0.035  # object tracks of two classes closer than this (xy) are one object: the
     # better-supported class holds it (no two objects' centers are this close: the thinnest, a knife and a
     # fork side by side, are 3.75 cm apart)
@@ -83,6 +95,7 @@ class ObjectTrack:
     weight: float = 0.0  # sum of the merged detections' n_points * score
     inner_points: int = 0  # depth points seen in its interior (openable) or on its top (open receptacles)
     frames: set[int] = field(default_factory=set)  # frames it was observed in
+    in_view: int = 0  # frames that had it in view (detected or not; see the module's docstring)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper corners of the box."""
@@ -99,7 +112,7 @@ def track_from(det: Detection, frame: int) -> ObjectTrack:
     return ObjectTrack(
         cls_id=det.cls_id, position=np.asarray(det.position, dtype=float),
         extent=np.asarray(det.extent, dtype=float), observations=1, score=float(det.score),
-        weight=max(det.n_points, 1) * float(det.score), frames={frame},
+        weight=max(det.n_points, 1) * float(det.score), frames={frame}, in_view=0,
     )
 
 
@@ -131,6 +144,7 @@ def fuse_objects(keep: ObjectTrack, gone: ObjectTrack) -> None:
     keep.observations = n
     keep.weight += gone.weight
     keep.frames |= gone.frames
+    keep.in_view = max(keep.in_view, gone.in_view, keep.observations)
 
 
 def _count(track: ObjectTrack, score: float, weight: float, frame: int) -> None:
@@ -206,11 +220,50 @@ def outweighed(track: ObjectTrack, tracks: Sequence[ObjectTrack], settings: Sema
                and float(np.linalg.norm(u.position[:2] - track.position[:2])) < r for u in tracks)
 
 
+def detected_often(track: ObjectTrack, settings: SemanticMapSettings) -> bool:
+    """Whether a track was detected in enough of the frames that had it in view (receptacles always are)."""
+    return track.is_receptacle or track.observations >= settings.min_detection_rate * track.in_view
+
+
 def confirmed_tracks(tracks: Sequence[ObjectTrack], cls_id: int | None,
                      settings: SemanticMapSettings) -> list[ObjectTrack]:
-    """Tracks of a class (None: all) that count: `min_observations` seen, not outweighed at their place."""
+    """Tracks of a class (None: all) that count: `min_observations` seen, in enough of the frames that had
+    them in view, not outweighed at their place."""
     return [t for t in tracks if (cls_id is None or t.cls_id == cls_id) and t.observations >= settings.min_observations
-            and not outweighed(t, tracks, settings)]
+            and detected_often(t, settings) and not outweighed(t, tracks, settings)]
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """What a frame's camera saw: its depth image (m, 0 or NaN where none), intrinsics and pose in the map."""
+
+    depth: np.ndarray
+    K: np.ndarray
+    T_map_optical: np.ndarray
+
+
+def in_view(view: CameraView, positions: np.ndarray, sizes: np.ndarray, settings: SemanticMapSettings) -> np.ndarray:
+    """(N,) bool: which 3D points (with their sizes) a frame had in view, unoccluded (module docstring)."""
+    positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+    if len(positions) == 0:
+        return np.zeros(0, dtype=bool)
+    T = np.linalg.inv(view.T_map_optical)
+    p = positions @ T[:3, :3].T + T[:3, 3]
+    z = p[:, 2]
+    h, w = view.depth.shape
+    fx, fy, cx, cy = view.K[0, 0], view.K[1, 1], view.K[0, 2], view.K[1, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = fx * p[:, 0] / z + cx
+        v = fy * p[:, 1] / z + cy
+        span = fx * np.asarray(sizes, dtype=float) / z
+    m = settings.view_margin_px
+    ok = (z > 0.05) & (u >= m) & (u < w - m) & (v >= m) & (v < h - m) & (span >= settings.view_min_pixels)
+    out = np.zeros(len(positions), dtype=bool)
+    for i in np.flatnonzero(ok):
+        d = view.depth[int(round(v[i])), int(round(u[i]))]
+        if np.isfinite(d) and d > 0.0:
+            out[i] = d >= z[i] - settings.view_depth_tolerance - sizes[i] / 2.0
+    return out
 
 
 def contained_in(objects: Sequence[ObjectTrack], receptacles: Sequence[ObjectTrack],
@@ -287,8 +340,9 @@ class SemanticMap:
 
     # ------------------------------------------------------------------ update
 
-    def update(self, detections: Sequence[Detection], depth_points_map: np.ndarray) -> np.ndarray:
-        """Integrate one frame; returns its footprint (H,W) bool."""
+    def update(self, detections: Sequence[Detection], depth_points_map: np.ndarray,
+               view: CameraView | None = None) -> np.ndarray:
+        """Integrate one frame (with its camera view: which tracks it had in view); returns its footprint."""
         for d in detections:
             if not 0 < d.cls_id < self.num_classes:
                 raise ValueError(f"detection class id {d.cls_id} outside 1..{self.num_classes - 1}")
@@ -304,9 +358,24 @@ class SemanticMap:
         self.probs[seen] = (1 - a) * self.probs[seen] + a * scores[seen]
         self.coverage |= seen
         self._update_tracks([d for d in detections if d.score >= self.settings.min_score])
+        self._count_in_view(view)
         self._count_inner(points)
         self.frame_count += 1
         return seen
+
+    def _count_in_view(self, view: CameraView | None) -> None:
+        """Count this frame for the object tracks it detected or had in view."""
+        objects = [t for t in self._tracks if not t.is_receptacle]
+        if not objects:
+            return
+        frame = self.frame_count
+        if view is None:
+            shown = np.zeros(len(objects), dtype=bool)
+        else:
+            sizes = np.array([max(float(np.max(t.extent)), 0.03) for t in objects])
+            shown = in_view(view, np.array([t.position for t in objects]), sizes, self.settings)
+        for t, s in zip(objects, shown, strict=True):
+            t.in_view += bool(s or frame in t.frames)
 
     def seen_cells(self, points: np.ndarray) -> np.ndarray:
         """(H,W) bool: cells holding at least `min_points_seen` of the points."""

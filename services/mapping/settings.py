@@ -35,12 +35,15 @@ class SemanticSettings(BaseModel):
     min_points_seen: int = 3
     object_merge_radius: float = 0.15
     min_observations: int = 2
+    min_detection_rate: float = Field(0.3, ge=0, le=1, description="share of the frames that had an object track "
+                                      "in view that must have detected it for it to count")
 
     def core(self) -> SemanticMapSettings:
         """The core's settings."""
         return SemanticMapSettings(alpha=self.alpha, min_points_seen=self.min_points_seen,
                                    object_merge_radius=self.object_merge_radius,
-                                   min_observations=self.min_observations)
+                                   min_observations=self.min_observations,
+                                   min_detection_rate=self.min_detection_rate)
 
 
 class MemorySettings(BaseModel):

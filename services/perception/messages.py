@@ -57,7 +57,8 @@ def detections_stamp(msg: Any) -> float:
 def track_msgs(tracks: Iterable[Any]) -> list[Any]:
     """iqa_msgs/ObjectTrack messages of semantic-map tracks."""
     return [new(registry.OBJECT_TRACK, class_id=int(t.cls_id), position=_point(t.position), extent=_vector(t.extent),
-                observations=int(t.observations), inner_points=int(t.inner_points), score=float(t.score))
+                observations=int(t.observations), inner_points=int(t.inner_points), score=float(t.score),
+                in_view=int(t.in_view))
             for t in tracks]
 
 
@@ -67,4 +68,5 @@ def tracks_from_msgs(msgs: Iterable[Any]) -> list[Any]:
 
     return [ObjectTrack(int(m.class_id), np.array([m.position.x, m.position.y, m.position.z]),
                         np.array([m.extent.x, m.extent.y, m.extent.z]), observations=int(m.observations),
-                        score=float(m.score), inner_points=int(m.inner_points)) for m in msgs]
+                        score=float(m.score), inner_points=int(m.inner_points), in_view=int(m.in_view))
+            for m in msgs]
