@@ -58,7 +58,6 @@ class _Progress:
     def __init__(self, places: Sequence[Place], search: Search) -> None:
         self.absent = max(search.absent, 0.0)
         self.left = sum(max(p.mass, 0.0) for p in places)
-        self.start = self.absent + self.left
         self.ends = set(search.ends_after) & {p.name for p in places}
 
     def hazard(self, place: Place) -> float:
