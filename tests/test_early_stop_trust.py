@@ -30,8 +30,12 @@ def seen(*objects: tuple[str, float, float]) -> Observation:
     return Observation(SPEC, np.zeros(SPEC.shape, bool), np.zeros((*SPEC.shape, C), np.float32), tracks)
 
 
+def trust(memory: np.ndarray | None, obs: Observation, **kw: float) -> str:
+    return EpisodeRunner(None, None, PlannerCoreSettings(**kw))._memory_trust(memory, obs)  # type: ignore[arg-type]
+
+
 def trusted(memory: np.ndarray | None, obs: Observation, **kw: float) -> bool:
-    return EpisodeRunner(None, None, PlannerCoreSettings(**kw))._memory_trusted(memory, obs)  # type: ignore[arg-type]
+    return trust(memory, obs, **kw) == "trusted"
 
 
 def test_objects_where_memory_put_them_keep_early_stop_allowed() -> None:
@@ -43,16 +47,18 @@ def test_objects_where_memory_put_them_keep_early_stop_allowed() -> None:
 def test_objects_away_from_their_memory_hold_early_stop_back() -> None:
     memory = memory_with({"apple": (1, 1), "mug": (5, 5), "bowl": (2, 6)})
     moved = seen(("apple", 1.9, 0.1), ("mug", 0.1, 0.1), ("bowl", 1.4, 1.4))
-    assert not trusted(memory, moved)
+    assert trust(memory, moved) == "distrusted"
     assert trusted(memory, moved, trust_share=0.0)  # the thesis's rule
 
 
-def test_too_few_judged_objects_or_no_memory_say_nothing() -> None:
+def test_early_stop_waits_for_enough_judged_objects() -> None:
     memory = memory_with({"apple": (1, 1)})
-    # one judged object (the mug's class has no region): below trust_min_objects
-    assert trusted(memory, seen(("apple", 1.9, 0.1), ("mug", 0.1, 0.1)))
+    assert trust(memory, seen()) == "unknown"  # nothing looked at yet: a region seen from the dock is no evidence
+    # one judged object, where memory put it (the mug's class has no region): below trust_min_objects
+    assert trust(memory, seen(("apple", 0.3, 0.3), ("mug", 0.1, 0.1))) == "unknown"
+    assert trusted(memory, seen(("apple", 0.3, 0.3), ("apple", 0.4, 0.4)))
     assert not trusted(memory, seen(("apple", 1.9, 0.1), ("apple", 1.9, 1.9)))
-    assert trusted(None, seen(("apple", 1.9, 0.1), ("apple", 1.9, 1.9)))
+    assert trusted(None, seen(("apple", 1.9, 0.1), ("apple", 1.9, 1.9)))  # no memory: nothing to distrust
 
 
 def test_receptacles_do_not_count_as_evidence() -> None:

@@ -86,12 +86,14 @@ class EpisodeRunner:
         while True:
             if self._settled(question, obs, visited, targets) or self.steps >= self.settings.max_steps:
                 break
-            trusted = self._memory_trusted(memory, obs)
+            trust = self._memory_trust(memory, obs)
             if region is not None and region.any() and observed_share(region, obs.coverage) >= self.settings.theta \
-                    and trusted:
+                    and trust == "trusted":
                 early = True
                 break
-            nxt = self._choose(question, targets, visited, memory, region_receptacles if trusted else set())
+            # the search heads for the region's receptacles unless the memory is already seen to be wrong
+            ends = region_receptacles if trust != "distrusted" else set()
+            nxt = self._choose(question, targets, visited, memory, ends)
             if nxt is None:
                 break
             visited.append(nxt.receptacle)
@@ -138,19 +140,23 @@ class EpisodeRunner:
             region &= inside
         return region
 
-    def _memory_trusted(self, memory: np.ndarray | None, obs: Observation) -> bool:
-        """Whether the objects seen so far this task stand where the memory's critical regions put their
-        classes, often enough to let early stop end the search (a home whose things moved is searched on)."""
+    def _memory_trust(self, memory: np.ndarray | None, obs: Observation) -> str:
+        """What the objects seen so far this task say of the memory: "trusted" (enough of them stand where
+        its critical regions put their classes: early stop may end the search), "distrusted" (too few do:
+        the home's things moved, search on) or "unknown" (too few judged yet: a region seen from the dock
+        before anything was looked at is no evidence). Without memory, or with trust_share 0, "trusted"."""
         if memory is None or self.settings.trust_share <= 0.0:
-            return True
+            return "trusted"
         tracks = [t for t in confirmed_tracks(obs.tracks, None, obs.settings) if t.cls_id <= len(OBJECT_CLASSES)]
         if not tracks:
-            return True
+            return "unknown"
         rows, cols, _ = obs.spec.cells_of(np.array([t.position[:2] for t in tracks]))
         agree, judged = region_agreement(memory, [t.cls_id for t in tracks], rows.tolist(), cols.tolist(),
                                          self.settings.decay_lambda, self.settings.k)
         log.debug("memory agreement: %d of %d objects seen lie in their class's critical region", agree, judged)
-        return judged < self.settings.trust_min_objects or agree >= self.settings.trust_share * judged
+        if judged < self.settings.trust_min_objects:
+            return "unknown"
+        return "trusted" if agree >= self.settings.trust_share * judged else "distrusted"
 
     def _settled(self, q: Question, obs: Observation, visited: list[str], targets: list[Viewpoint]) -> bool:
         """Whether this task's evidence answers the question already."""

@@ -27,7 +27,7 @@ class PlannerCoreSettings(BaseModel):
     trust_share: float = Field(0.6, ge=0, le=1, description="early stop only while at least this share of the "
                                "objects seen this task lie in their class's critical region (0: the thesis's rule)")
     trust_min_objects: int = Field(2, ge=1, description="objects of classes with a critical region that must be "
-                                   "seen before their share can forbid early stop")
+                                   "seen before early stop may fire (with trust_share > 0)")
     max_steps: int = Field(MAX_STEPS, ge=1, le=MAX_STEPS)
     max_count: int = Field(3, ge=1, description="largest count asked (IQUAD: 0..3)")
     close_doors: bool = Field(False, description="close a container after looking inside (see README)")
