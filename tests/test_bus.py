@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import queue
 import threading
+import time
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -15,6 +17,16 @@ from schemas.types import new
 
 def string_msg(text: str):
     return new(registry.STRING, data=text)
+
+
+def eventually(check: Callable[[], bool], timeout: float = 5.0) -> bool:
+    """Whether `check` holds within `timeout` seconds (liveliness news takes a moment between sessions)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if check():
+            return True
+        time.sleep(0.05)
+    return check()
 
 
 def wait_for(q: queue.Queue, timeout: float = 5.0):
@@ -81,12 +93,9 @@ def test_liveliness_tokens(bus_settings) -> None:
     with Bus(bus_settings, "watcher") as watcher:
         svc = Bus(bus_settings, "mapping")
         svc.declare_alive()
-        assert "mapping" in watcher.alive_processes()
+        assert eventually(lambda: "mapping" in watcher.alive_processes())
         svc.close()
-        for _ in range(100):  # the token's removal takes a moment to reach the watcher
-            if "mapping" not in watcher.alive_processes():
-                break
-        assert "mapping" not in watcher.alive_processes()
+        assert eventually(lambda: "mapping" not in watcher.alive_processes())
 
 
 def test_late_subscriber_gets_latched_sample(bus_settings) -> None:
