@@ -14,7 +14,8 @@ from typing import Protocol
 import numpy as np
 
 from iqa.motion import Motion
-from iqa.vocabulary import OBJECT_CLASSES, class_id
+from iqa.vocabulary import class_id
+from services.mapping.grid import GridSpec
 from services.mapping.memory import critical_region, observed_share, region_agreement
 from services.mapping.semantic import confirmed_tracks
 from services.planner.evidence import Observation
@@ -147,7 +148,7 @@ class EpisodeRunner:
         before anything was looked at is no evidence). Without memory, or with trust_share 0, "trusted"."""
         if memory is None or self.settings.trust_share <= 0.0:
             return "trusted"
-        tracks = [t for t in confirmed_tracks(obs.tracks, None, obs.settings) if t.cls_id <= len(OBJECT_CLASSES)]
+        tracks = [t for t in confirmed_tracks(obs.tracks, None, obs.settings) if not t.is_receptacle]
         if not tracks:
             return "unknown"
         rows, cols, _ = obs.spec.cells_of(np.array([t.position[:2] for t in tracks]))
@@ -178,7 +179,7 @@ class EpisodeRunner:
 
     # ------------------------------------------------------------------ choosing where to look
 
-    def _prior(self, vp: Viewpoint, memory: np.ndarray | None, obj: int, spec: object) -> float:
+    def _prior(self, vp: Viewpoint, memory: np.ndarray | None, obj: int, spec: GridSpec) -> float:
         """How likely the target is at a receptacle: memory there (if any) plus a small uniform share."""
         base = 1.0 / max(len(self.layout.viewpoints), 1)
         if memory is None:
