@@ -296,7 +296,8 @@ def bench(
                                                  "configurations plus the learned detector's baseline and λ=0.5 "
                                                  "with early stop)")] = "oracle",
     only: Annotated[str | None, typer.Option(help="run only these kinds of configuration, comma-separated: "
-                                                  "baseline, memory, oracle, learned")] = None,
+                                                  "baseline, memory, early-stop (the memory rows with early "
+                                                  "stop), oracle, learned")] = None,
     lambdas: Annotated[str | None, typer.Option(help="the default suite's λ values, comma-separated "
                                                      "(default: 1, 0.75, 0.5, 0.25)")] = None,
 ) -> None:

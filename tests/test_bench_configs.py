@@ -17,6 +17,9 @@ def test_select_configs_by_kind() -> None:
     assert {c.decay_lambda for c in baseline} == {1.0} and all(c.agent != "oracle" for c in baseline)
     memory = select_configs(configs, ["memory"])
     assert memory and all(c.decay_lambda < 1.0 for c in memory)
+    early = select_configs(configs, ["early-stop"])
+    assert early and all(c.early_stop and c.decay_lambda < 1.0 for c in early)
+    assert len(early) == sum(c.early_stop for c in memory)
     assert len(select_configs(configs, ["baseline", "memory", "oracle"])) == len(configs)
     with pytest.raises(ValueError, match="unknown configuration kinds"):
         select_configs(configs, ["everything"])

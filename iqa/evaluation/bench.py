@@ -63,19 +63,23 @@ def learned_configs(memory_mode: str = "thesis", decay_lambda: float = 0.5) -> l
             Config(decay_lambda, True, memory_mode, perception="learned")]
 
 
-CONFIG_KINDS = ("baseline", "memory", "oracle", "learned")
+CONFIG_KINDS = ("baseline", "memory", "early-stop", "oracle", "learned")
 
 
 def config_kind(cfg: Config) -> set[str]:
-    """What a configuration is: the oracle floor, the memoryless baseline or a memory row, and its perception."""
+    """What a configuration is: the oracle floor, the memoryless baseline or a memory row (with early stop or
+    not), and its perception."""
     kinds = {"oracle"} if cfg.agent == "oracle" else ({"baseline"} if cfg.decay_lambda >= 1.0 else {"memory"})
+    if cfg.early_stop and "memory" in kinds:
+        kinds.add("early-stop")
     if cfg.perception == "learned":
         kinds.add("learned")
     return kinds
 
 
 def select_configs(configs: list[Config], kinds: Iterable[str]) -> list[Config]:
-    """The configurations of any of the kinds (baseline, memory, oracle, learned); ValueError on others."""
+    """The configurations of any of the kinds (baseline, memory, early-stop, oracle, learned); ValueError on
+    others."""
     wanted = set(kinds)
     unknown = wanted - set(CONFIG_KINDS)
     if unknown:
