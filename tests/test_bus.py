@@ -116,10 +116,9 @@ def test_graph_tokens_list_topics_and_services(bus_settings) -> None:
     with Bus(bus_settings, "sim_bridge") as a, Bus(bus_settings, "watcher") as w:
         a.publisher("scan_front")
         a.serve("sim/step", lambda req: None)
-        for _ in range(100):
-            entries = w.graph()
-            if any(e.kind == "SS" for e in entries):
-                break
+        wanted = {"MP": "/robot0/scan_front", "SS": "/robot0/sim/step"}
+        assert eventually(lambda: wanted.items() <= {(e.kind, e.name) for e in w.graph()})
+        entries = w.graph()
         pubs = {(e.name, ros_type_name(e.dds_type)) for e in entries if e.kind == "MP"}
         assert ("/robot0/scan_front", registry.LASER_SCAN) in pubs
         assert any(e.kind == "SS" and e.name == "/robot0/sim/step" for e in entries)
