@@ -27,7 +27,7 @@ from services.mapping.memory import MemorialMap
 from services.mapping.settings import MappingSettings
 from services.perception.detector import CameraImages, Detector, make_detector
 from services.perception.settings import PerceptionSettings
-from services.planner.evidence import Observation
+from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout
 from services.sim_bridge.arrangement import Arrangement
 from services.sim_bridge.core import LASERS, JobResult, Readings, SimCore
@@ -76,7 +76,8 @@ class LocalStack:
     def begin(self, task_id: str) -> float:
         """Fresh odometry and live maps at the dock, then a short settle so the first sensor data exists."""
         thesis = self.mapping_settings.memory.mode == "thesis"
-        initial = self.memorial() if thesis else None
+        recalled = self.memorial() if thesis else None
+        initial = recalled.probs if recalled is not None else None
         self.mapping.begin_task(self.dock, initial)
         t0 = self.sim.time
         self._run_until(lambda: self.sim.time >= t0 + SETTLE_SECONDS)
@@ -155,12 +156,12 @@ class LocalStack:
         return Observation(sem.spec, sem.coverage.copy(), sem.probs, tuple(sem.tracks(confirmed=False)),
                            sem.settings)
 
-    def memorial(self) -> np.ndarray | None:
+    def memorial(self) -> Recollection | None:
         """The memorial map the task starts from (None without memory, with λ = 1, or before any task)."""
         m = self.memory
         if m is None or m.n == 0 or m.lam >= 1.0:
             return None
-        return m.value()
+        return Recollection(m.value(), m.n)
 
     def approach_pose(self, container: str) -> tuple[float, float, float] | None:
         """Where the base stands to open a container's door (None: no pose opens it)."""

@@ -65,3 +65,16 @@ def test_receptacles_do_not_count_as_evidence() -> None:
     memory = memory_with({"apple": (1, 1), "fridge": (6, 6)})
     # the fridge never moves: counted, it would make 2 of 3 agree; only the apples (1 of 2) are judged
     assert not trusted(memory, seen(("apple", 0.3, 0.3), ("apple", 0.1, 1.9), ("fridge", 1.6, 1.6)))
+
+
+def test_early_stop_needs_a_memory_of_enough_tasks() -> None:
+    from services.planner.evidence import Recollection
+    from services.planner.question import parse_question
+
+    q = parse_question("Is there an apple in the room?")
+    memory = memory_with({"apple": (2, 3)})
+    runner = EpisodeRunner(None, None, PlannerCoreSettings(early_stop_min_tasks=4))  # type: ignore[arg-type]
+    assert runner._critical_region(q, Recollection(memory, 3), []) is None
+    region = runner._critical_region(q, Recollection(memory, 4), [])
+    assert region is not None and region[2, 3] and region.sum() == 1
+    assert runner._critical_region(q, None, []) is None

@@ -15,7 +15,7 @@ from schemas import registry
 from schemas.types import new
 from services.mapping.messages import grid_spec, semantic_layers
 from services.perception.messages import tracks_from_msgs
-from services.planner.evidence import Observation
+from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout
 from services.planner.settings import PlannerSettings
 from services.sim_bridge.geometry import pose_xyz_yaw
@@ -94,13 +94,13 @@ class BusExecutor:
         layers = semantic_layers(self.client.get_map("semantic").semantic)
         return Observation(layers.spec, layers.coverage, layers.probs, tuple(tracks_from_msgs(layers.tracks)))
 
-    def memorial(self) -> np.ndarray | None:
-        """The home's memorial map for the policy's λ (None without memory)."""
+    def memorial(self) -> Recollection | None:
+        """The home's memorial map for the policy's λ (None without memory or before any task)."""
         lam = self.settings.policy.decay_lambda
         if lam >= 1.0:
             return None
         layers = semantic_layers(self.client.get_map("memorial", lam).semantic)
-        return layers.probs if layers.tasks > 0 else None
+        return Recollection(layers.probs, layers.tasks) if layers.tasks > 0 else None
 
     def approach_pose(self, container: str) -> tuple[float, float, float] | None:
         """Where the base stands to open a door."""

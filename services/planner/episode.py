@@ -18,7 +18,7 @@ from iqa.vocabulary import class_id
 from services.mapping.grid import GridSpec
 from services.mapping.memory import critical_region, observed_share, region_agreement
 from services.mapping.semantic import confirmed_tracks
-from services.planner.evidence import Observation
+from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout, Viewpoint
 from services.planner.navigator import NoPath, plan_path, traversable
 from services.planner.question import Question
@@ -38,7 +38,7 @@ class Executor(Protocol):
     def navigate(self, waypoints: list[tuple[float, float, float]]) -> Motion: ...
     def arm(self, primitive: str, container: str = "") -> Motion: ...
     def observe(self) -> Observation: ...
-    def memorial(self) -> np.ndarray | None: ...
+    def memorial(self) -> Recollection | None: ...
     def approach_pose(self, container: str) -> tuple[float, float, float] | None: ...
 
 
@@ -77,9 +77,10 @@ class EpisodeRunner:
         start = self.x.begin(task_id)
         self.steps, self.path, self.t_end = 0, 0.0, start
         self.primitives: list[str] = []
-        memory = self.x.memorial() if self.settings.use_memory else None
+        recalled = self.x.memorial() if self.settings.use_memory else None
+        memory = recalled.probs if recalled is not None else None
         targets = self._targets(question)
-        region = self._critical_region(question, memory, targets)
+        region = self._critical_region(question, recalled, targets)
         region_receptacles = self._region_receptacles(targets, region)
         visited: list[str] = []
         early = False
@@ -128,11 +129,13 @@ class EpisodeRunner:
             return [vps[n] for n in self.layout.receptacles_of(q.container) if n in vps]
         return list(vps.values())
 
-    def _critical_region(self, q: Question, memory: np.ndarray | None, targets: list[Viewpoint]) -> np.ndarray | None:
-        """Eq. 3.4's region for the target (restricted to the container for contains), or None."""
-        if memory is None or not self.settings.early_stop:
+    def _critical_region(self, q: Question, recalled: Recollection | None, targets: list[Viewpoint]
+                         ) -> np.ndarray | None:
+        """Eq. 3.4's region for the target (restricted to the container for contains), or None: no early stop
+        without memory, or while the memory folds in fewer than `early_stop_min_tasks` tasks."""
+        if recalled is None or not self.settings.early_stop or recalled.tasks < self.settings.early_stop_min_tasks:
             return None
-        region = critical_region(memory, class_id(q.object), self.settings.decay_lambda, self.settings.k)
+        region = critical_region(recalled.probs, class_id(q.object), self.settings.decay_lambda, self.settings.k)
         if q.type == "contains":
             spec = self.x.observe().spec
             inside = np.zeros_like(region)

@@ -11,6 +11,14 @@ from services.mapping.semantic import ObjectTrack, SemanticMapSettings, confirme
 
 
 @dataclass(frozen=True)
+class Recollection:
+    """The memorial map a task starts from and how many finished tasks it folds in."""
+
+    probs: np.ndarray  # (H, W, C) M*
+    tasks: int
+
+
+@dataclass(frozen=True)
 class Observation:
     """The live semantic map's evidence after the last primitive (mapping's barrier passed)."""
 

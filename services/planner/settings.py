@@ -28,6 +28,9 @@ class PlannerCoreSettings(BaseModel):
                                "objects seen this task lie in their class's critical region (0: the thesis's rule)")
     trust_min_objects: int = Field(2, ge=1, description="objects of classes with a critical region that must be "
                                    "seen before early stop may fire (with trust_share > 0)")
+    early_stop_min_tasks: int = Field(4, ge=0, description="finished tasks the memory must fold in before early "
+                                      "stop may fire: fewer arrangements do not yet show every place a class goes "
+                                      "to (benchmarks/early_stop_risk.py)")
     max_steps: int = Field(MAX_STEPS, ge=1, le=MAX_STEPS)
     max_count: int = Field(3, ge=1, description="largest count asked (IQUAD: 0..3)")
     close_doors: bool = Field(False, description="close a container after looking inside (see README)")
