@@ -105,7 +105,7 @@ def eval_detector(
 ) -> None:
     """mAP@0.5 and per-class AP, precision and recall on held-out homes; pixel-class IoU."""
     from services.perception.learned.detector import LearnedDetector
-    from services.perception.learned.evaluate import evaluate
+    from services.perception.learned.evaluate import SIZE_BINS, evaluate, size_bin
     from services.perception.learned.store import FramesError, load_frames
     from services.perception.learned.weights import DEFAULT_WEIGHTS, WeightsError
 
@@ -132,4 +132,10 @@ def eval_detector(
     for name, ap in report.ap.items():
         typer.echo(f"| {name} | {report.instances[name]} | {ap:.3f} | {report.precision[name]:.3f} | "
                    f"{report.recall[name]:.3f} |")
+    bins = [size_bin(b) for b in SIZE_BINS]
+    typer.echo(f"recall by visible pixels (score >= {report.score_threshold:g}):")
+    typer.echo("| class | " + " | ".join(bins) + " |")
+    typer.echo("|---|" + "---|" * len(bins))
+    for name, per in report.recall_by_size.items():
+        typer.echo(f"| {name} | " + " | ".join(f"{per[b]:.2f}" if b in per else "–" for b in bins) + " |")
     typer.echo("pixel-class IoU: " + ", ".join(f"{k} {v:.2f}" for k, v in report.pixel_iou.items()))

@@ -12,7 +12,7 @@ import torch
 
 from iqa.vocabulary import class_id, encode_label
 from services.perception.learned.decode import BoxPrediction, decode, nms
-from services.perception.learned.evaluate import average_precision, match_frame
+from services.perception.learned.evaluate import average_precision, match_frame, size_bin
 from services.perception.learned.frames import FrameSettings
 from services.perception.learned.loss import detection_loss
 from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig
@@ -61,9 +61,11 @@ def test_average_precision_and_matching() -> None:
     difficult = np.array([False, True])
     preds = [BoxPrediction(0, 0.9, (0, 0, 10, 10)), BoxPrediction(0, 0.8, (0, 0, 10, 11)),
              BoxPrediction(0, 0.7, (50, 50, 52, 52)), BoxPrediction(1, 0.6, (0, 0, 10, 10))]
-    rows = match_frame(preds, classes, boxes, difficult, 0.5)
+    rows, taken_score = match_frame(preds, classes, boxes, difficult, 0.5)
     # the duplicate is a false alarm, the match of a difficult instance is dropped, the wrong class misses
     assert rows == [(0, 0.9, True), (0, 0.8, False), (1, 0.6, False)]
+    assert taken_score.tolist() == [0.9, 0.0]
+    assert [size_bin(n) for n in (12, 24, 25, 99, 100, 5000)] == ["12-24", "12-24", "25-49", "50-99", "100+", "100+"]
 
 
 @pytest.mark.parametrize("stride", [2, 4])

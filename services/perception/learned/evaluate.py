@@ -20,6 +20,7 @@ from services.perception.learned.store import FrameArrays
 from services.perception.learned.targets import ground_truth
 
 EVAL_MIN_PIXELS = 12
+SIZE_BINS = (12, 25, 50, 100)  # visible pixels: bins [12, 25), [25, 50), [50, 100), [100, ...)
 AP_THRESHOLD = 0.01  # score floor of the predictions ranked for AP
 
 
@@ -32,6 +33,7 @@ class EvalReport:
     precision: dict[str, float]
     recall: dict[str, float]
     instances: dict[str, int]
+    recall_by_size: dict[str, dict[str, float]]  # class -> size bin -> recall at the score threshold
     pixel_iou: dict[str, float]
     frames: int
     min_pixels: int
@@ -60,10 +62,21 @@ def average_precision(scores: np.ndarray, hits: np.ndarray, n_gt: int) -> float:
     return float(np.sum((r[1:] - r[:-1]) * p[1:]))
 
 
+def size_bin(pixels: int) -> str:
+    """The label of an instance's size bin (visible pixels)."""
+    edges = (*SIZE_BINS, None)
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        if hi is None or pixels < hi:
+            return f"{lo}+" if hi is None else f"{lo}-{hi - 1}"
+    raise AssertionError("unreachable")
+
+
 def match_frame(preds: list[BoxPrediction], classes: np.ndarray, boxes: np.ndarray, difficult: np.ndarray,
-                iou: float) -> list[tuple[int, float, bool]]:
-    """(class, score, hit) of each counted prediction of one frame, greedy by score; difficult matches dropped."""
+                iou: float) -> tuple[list[tuple[int, float, bool]], np.ndarray]:
+    """(class, score, hit) of each counted prediction of one frame, greedy by score, difficult matches dropped;
+    and per true instance the score of the prediction that matched it (0 if none)."""
     taken = np.zeros(len(classes), dtype=bool)
+    taken_score = np.zeros(len(classes))
     out = []
     for p in sorted(preds, key=lambda q: -q.score):
         same = np.nonzero(classes == p.cls)[0]
@@ -76,10 +89,11 @@ def match_frame(preds: list[BoxPrediction], classes: np.ndarray, boxes: np.ndarr
                 if difficult[g]:
                     continue
                 taken[g] = True
+                taken_score[g] = p.score
                 out.append((p.cls, p.score, True))
                 continue
         out.append((p.cls, p.score, False))
-    return out
+    return out, taken_score
 
 
 def evaluate(predict: Callable[[np.ndarray, np.ndarray, float], Prediction], frames: FrameArrays,
@@ -91,6 +105,7 @@ def evaluate(predict: Callable[[np.ndarray, np.ndarray, float], Prediction], fra
     n_gt = np.zeros(k, dtype=int)
     inter = np.zeros(len(CLASS_NAMES))
     union = np.zeros(len(CLASS_NAMES))
+    by_size: dict[tuple[int, str], list[int]] = {}  # (class, bin) -> [found, instances]
     start = time.perf_counter()
     infer = 0.0
     for i in range(len(frames)):
@@ -100,7 +115,12 @@ def evaluate(predict: Callable[[np.ndarray, np.ndarray, float], Prediction], fra
         gt = ground_truth(frames.labels[i])
         difficult = gt.pixels < min_pixels
         np.add.at(n_gt, gt.classes[~difficult], 1)
-        ranked += match_frame(pred.boxes, gt.classes, gt.boxes, difficult, iou)
+        rows, taken_score = match_frame(pred.boxes, gt.classes, gt.boxes, difficult, iou)
+        ranked += rows
+        for g in np.nonzero(~difficult)[0]:
+            tally = by_size.setdefault((int(gt.classes[g]), size_bin(int(gt.pixels[g]))), [0, 0])
+            tally[0] += bool(taken_score[g] >= score_threshold)
+            tally[1] += 1
         truth = frames.labels[i] // 256
         for c in range(1, len(CLASS_NAMES)):
             a, b = pred.pixel_class == c, truth == c
@@ -124,6 +144,8 @@ def evaluate(predict: Callable[[np.ndarray, np.ndarray, float], Prediction], fra
     return EvalReport(
         map50=float(np.mean(valid)) if valid else float("nan"), ap=ap, precision=precision, recall=recall,
         instances={OBJECT_CLASSES[c]: int(n_gt[c]) for c in range(k)},
+        recall_by_size={OBJECT_CLASSES[c]: {b: by_size[c, b][0] / by_size[c, b][1] for b in map(size_bin, SIZE_BINS)
+                                            if (c, b) in by_size} for c in range(k)},
         pixel_iou={CLASS_NAMES[c]: float(inter[c] / union[c]) for c in range(1, len(CLASS_NAMES)) if union[c] > 0},
         frames=len(frames), min_pixels=min_pixels, score_threshold=score_threshold, seconds=seconds,
         ms_per_frame=1000.0 * infer / max(len(frames), 1))
