@@ -83,14 +83,15 @@ class EpisodeRunner:
         region = self._critical_region(question, recalled, targets)
         region_receptacles = self._region_receptacles(targets, region)
         visited: list[str] = []
+        looked: set[str] = set()  # receptacles the camera saw into (doors opened)
         early = False
         obs = self.x.observe()
         while True:
             if self._settled(question, obs, visited, targets) or self.steps >= self.settings.max_steps:
                 break
             trust = self._memory_trust(memory, obs)
-            if region is not None and region.any() and observed_share(region, obs.coverage) >= self.settings.theta \
-                    and trust == "trusted":
+            if region is not None and region.any() and trust == "trusted" \
+                    and observed_share(region, self._region_view(obs, looked)) >= self.settings.theta:
                 early = True
                 break
             # the search heads for the region's receptacles unless the memory is already seen to be wrong
@@ -99,7 +100,8 @@ class EpisodeRunner:
             if nxt is None:
                 break
             visited.append(nxt.receptacle)
-            self._visit(nxt)
+            if self._visit(nxt):
+                looked.add(nxt.receptacle)
             obs = self.x.observe()
         answer = self._answer(question, obs)
         self._count("answer", 1)
@@ -161,6 +163,18 @@ class EpisodeRunner:
         if judged < self.settings.trust_min_objects:
             return "unknown"
         return "trusted" if agree >= self.settings.trust_share * judged else "distrusted"
+
+    def _region_view(self, obs: Observation, looked: set[str]) -> np.ndarray:
+        """The cells that count as observed for early stop: those seen this task, less (unless
+        `region_seen_from_afar`) the cells of receptacles not yet looked into — a fridge's cells are in
+        view from across the room, its shelves are not."""
+        if self.settings.region_seen_from_afar:
+            return obs.coverage
+        seen = obs.coverage.copy()
+        for name in self.layout.viewpoints:
+            if name not in looked:
+                seen &= ~self.layout.receptacle_cells(name, obs.spec)
+        return seen
 
     def _settled(self, q: Question, obs: Observation, visited: list[str], targets: list[Viewpoint]) -> bool:
         """Whether this task's evidence answers the question already."""
@@ -259,8 +273,9 @@ class EpisodeRunner:
             log.warning("%s %s failed: %s", primitive, container, m.message)
         return m.success
 
-    def _visit(self, vp: Viewpoint) -> None:
-        """Go and look: drive there, open the door if it has one, look, tuck the arm, close the door."""
+    def _visit(self, vp: Viewpoint) -> bool:
+        """Go and look: drive there, open the door if it has one, look, tuck the arm, close the door.
+        Whether the camera saw into the receptacle (reached the viewpoint, its door, if any, open)."""
         opened = tried = False
         approach = self.x.approach_pose(vp.container) if vp.openable and vp.container else None
         if vp.openable and approach is None:
@@ -273,9 +288,10 @@ class EpisodeRunner:
         if leave is not None:
             self._navigate(leave)
         if not self._navigate(vp.pose):
-            return
-        self._arm(f"scan_{vp.scan}")
+            return False
+        scanned = self._arm(f"scan_{vp.scan}")
         self._arm("tuck")  # drive with the arm folded: at home the hand sweeps 0.75 m ahead at counter height
         if opened and self.settings.close_doors and (leave is None or self._navigate(leave)) \
                 and self._navigate(approach):
             self._arm("close", vp.container)
+        return scanned and (opened or not vp.openable)

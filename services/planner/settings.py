@@ -28,6 +28,10 @@ class PlannerCoreSettings(BaseModel):
                                "objects seen this task lie in their class's critical region (0: the thesis's rule)")
     trust_min_objects: int = Field(2, ge=1, description="objects of classes with a critical region that must be "
                                    "seen before early stop may fire (with trust_share > 0)")
+    region_seen_from_afar: bool = Field(False, description="count the critical region's cells as observed once "
+                                        "in the camera's view (the thesis's rule), even inside a receptacle not yet "
+                                        "looked into; default: a receptacle's cells count once the robot looked "
+                                        "into it")
     early_stop_min_tasks: int = Field(4, ge=0, description="finished tasks the memory must fold in before early "
                                       "stop may fire: fewer arrangements do not yet show every place a class goes "
                                       "to (benchmarks/early_stop_risk.py)")
