@@ -78,3 +78,28 @@ def test_early_stop_needs_a_memory_of_enough_tasks() -> None:
     region = runner._critical_region(q, Recollection(memory, 4), [])
     assert region is not None and region[2, 3] and region.sum() == 1
     assert runner._critical_region(q, None, []) is None
+
+
+class _TwoReceptacles:
+    """A layout stand-in: a fridge on cells (1, 1..2) and a table on (5, 5)."""
+
+    viewpoints = {"fridge": None, "table_top": None}
+
+    def receptacle_cells(self, name: str, spec: GridSpec) -> np.ndarray:
+        cells = np.zeros(spec.shape, bool)
+        if name == "fridge":
+            cells[1, 1:3] = True
+        else:
+            cells[5, 5] = True
+        return cells
+
+
+def test_a_receptacle_counts_as_observed_only_once_looked_into() -> None:
+    obs = Observation(SPEC, np.ones(SPEC.shape, bool), np.zeros((*SPEC.shape, C), np.float32), ())
+    runner = EpisodeRunner(_TwoReceptacles(), None, PlannerCoreSettings())  # type: ignore[arg-type]
+    seen = runner._region_view(obs, set())
+    assert not seen[1, 1:3].any() and not seen[5, 5] and seen[0, 0]  # the floor counts as seen
+    seen = runner._region_view(obs, {"fridge"})
+    assert seen[1, 1:3].all() and not seen[5, 5]
+    thesis = EpisodeRunner(_TwoReceptacles(), None, PlannerCoreSettings(region_seen_from_afar=True))  # type: ignore[arg-type]
+    assert thesis._region_view(obs, set()).all()
