@@ -466,3 +466,34 @@ def test_joint_state_and_link_transforms(core: SimCore) -> None:
     assert EE_LINK in {c for _, c, _ in fixed}
     for _, _, T in moving + fixed:
         np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
+
+
+def test_diverged_physics_stops_the_robot_and_fails_the_running_job(core: SimCore, caplog) -> None:
+    results: list[JobResult] = []
+    q = core.sim.robot.arm_positions()
+    core.follow_trajectory(list(ARM_JOINTS), np.array([2.0]), q[None, :] + 0.3, 0.01, results.append)
+    run(core, 0.2)
+    q_before = core.sim.robot.arm_positions()
+    world, skeleton = core.sim.world, core.sim.robot.skeleton
+
+    class Exploding:
+        """The world, whose next step leaves the robot's joints non-finite (as a blown-up contact does)."""
+
+        def __getattr__(self, name: str):
+            return getattr(world, name)
+
+        def step(self) -> None:
+            world.step()
+            skeleton.setPositions(np.full(skeleton.getNumDofs(), np.nan))
+
+    core.sim.world = Exploding()  # type: ignore[assignment]
+    try:
+        with caplog.at_level("ERROR"):
+            core.step()
+    finally:
+        core.sim.world = world
+    (res,) = results
+    assert not res.success and "diverged" in res.message
+    assert "physics diverged" in caplog.text
+    assert np.isfinite(core.sim.robot.skeleton.getPositions()).all()
+    np.testing.assert_allclose(core.sim.robot.arm_positions(), q_before, atol=0.05)

@@ -136,11 +136,29 @@ class SimCore:
 
     def step(self) -> Readings:
         """One physics step with the controllers; returns the sensor readings now due."""
+        skeleton = self.sim.robot.skeleton
+        before = skeleton.getPositions(), skeleton.getVelocities()
         self._run_controllers()
         self.sim.robot.apply_commands()
         self.sim.world.step()
+        if not np.isfinite(skeleton.getPositions()).all():
+            self._recover(*before)
         self._check_jobs()
         return self._readings()
+
+    def _recover(self, q: np.ndarray, dq: np.ndarray) -> None:
+        """The robot's state went non-finite: put it back where it was, at rest, and fail what was running."""
+        running = ", ".join(f"{c} ({type(j.controller).__name__})" for c, j in self.jobs.items()) or "nothing"
+        log.error("physics diverged at t=%.3f s (non-finite joint state) while running %s; robot restored to its "
+                  "last finite state", self.time, running)
+        skeleton = self.sim.robot.skeleton
+        skeleton.setPositions(q)
+        skeleton.setVelocities(np.zeros_like(dq))
+        robot = self.sim.robot
+        robot.command_arm_positions(robot.arm_positions())
+        robot.command_finger_positions(robot.finger_positions())
+        for channel in list(self.jobs):
+            self._finish(channel, Outcome(False, "physics diverged (non-finite joint state); robot stopped"))
 
     def _run_controllers(self) -> None:
         robot, dt = self.sim.robot, self.dt
