@@ -36,6 +36,13 @@ class Tally:
     right: int = 0
     skipped: float = 0.0
 
+    def add(self, other: Tally) -> None:
+        """Fold in another block's counts."""
+        self.tasks += other.tasks
+        self.fired += other.fired
+        self.right += other.right
+        self.skipped += other.skipped
+
     def row(self) -> dict[str, float]:
         """Rates of the block."""
         return {"tasks": self.tasks, "fire_rate": self.fired / max(self.tasks, 1),
@@ -102,9 +109,7 @@ def main() -> None:
             for tasks in by_home.values():
                 for b, t in home_tallies(ds, split, sorted(tasks, key=lambda t: t.index), lam, args.k,
                                          args.block).items():
-                    agg = total[b]
-                    agg.tasks, agg.fired, agg.right = agg.tasks + t.tasks, agg.fired + t.fired, agg.right + t.right
-                    agg.skipped += t.skipped
+                    total[b].add(t)
             for b, t in sorted(total.items()):
                 row = {"split": split, "lambda": lam, "positions": f"{b * args.block}-{(b + 1) * args.block - 1}",
                        **t.row()}

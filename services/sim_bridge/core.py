@@ -151,10 +151,9 @@ class SimCore:
         running = ", ".join(f"{c} ({type(j.controller).__name__})" for c, j in self.jobs.items()) or "nothing"
         log.error("physics diverged at t=%.3f s (non-finite joint state) while running %s; robot restored to its "
                   "last finite state", self.time, running)
-        skeleton = self.sim.robot.skeleton
-        skeleton.setPositions(q)
-        skeleton.setVelocities(np.zeros_like(dq))
         robot = self.sim.robot
+        robot.skeleton.setPositions(q)
+        robot.skeleton.setVelocities(np.zeros_like(dq))
         robot.command_arm_positions(robot.arm_positions())
         robot.command_finger_positions(robot.finger_positions())
         for channel in list(self.jobs):

@@ -64,11 +64,10 @@ def average_precision(scores: np.ndarray, hits: np.ndarray, n_gt: int) -> float:
 
 def size_bin(pixels: int) -> str:
     """The label of an instance's size bin (visible pixels)."""
-    edges = (*SIZE_BINS, None)
-    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
-        if hi is None or pixels < hi:
-            return f"{lo}+" if hi is None else f"{lo}-{hi - 1}"
-    raise AssertionError("unreachable")
+    for lo, hi in zip(SIZE_BINS[:-1], SIZE_BINS[1:], strict=True):
+        if pixels < hi:
+            return f"{lo}-{hi - 1}"
+    return f"{SIZE_BINS[-1]}+"
 
 
 def match_frame(preds: list[BoxPrediction], classes: np.ndarray, boxes: np.ndarray, difficult: np.ndarray,
