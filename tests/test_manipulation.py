@@ -9,6 +9,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from iqa.evaluation.dataset import generate_dataset, home_scene
 from services.manipulation.ik import ArmIK, BasePose, look_rotation, rotation_angle
 from services.manipulation.primitives import (
     MAX_JUMP,
@@ -24,7 +25,8 @@ from services.manipulation.primitives import (
     scan_configuration,
     scan_direction,
 )
-from services.manipulation.sequence import DOOR_TOLERANCE, TRAJECTORY_TOLERANCE, Step, run_door
+from services.manipulation.sequence import DOOR_TOLERANCE, TRAJECTORY_TOLERANCE, Step, door_primitive, run_door
+from services.planner.layout import WIDE_OPENING, HomeLayout
 from services.sim_bridge.arrangement import sample_arrangement
 from services.sim_bridge.core import JobResult, SimCore
 from services.sim_bridge.robot import (
@@ -308,6 +310,40 @@ def test_a_door_held_a_little_off_the_plan_is_judged_by_its_angle(core: SimCore,
     assert abs(result.door_angle - TARGET) <= DOOR_TOLERANCE
     # the retreat starts from the measured arm, so the fingers leave the handle without dragging the door
     assert sim.door_angles()["microwave"] == pytest.approx(result.door_angle, abs=0.03)
+
+
+def test_a_door_open_narrow_is_regrasped_from_a_second_pose_and_opened_wider(settings: SimBridgeSettings) -> None:
+    """A test home's fridge opens to 0.9 rad from where the closed handle is in reach (its leaf then stands
+    across the opening); from a second base pose the robot grasps the handle where the door stands and opens
+    it past WIDE_OPENING, in DART."""
+    scene = home_scene(generate_dataset(0).home("home_027"))
+    core = SimCore(settings, scene, sample_arrangement(scene, 0))
+    layout = HomeLayout(scene)
+    first, second = layout.approach_pose("fridge"), layout.widen_pose("fridge")
+    assert first is not None and second is not None
+    sim, doors = core.sim, {}
+    sim.robot.set_base_pose(*first)
+    opened = door_primitive(CoreDriver(core), scene, "fridge", False, first, sim.robot.arm_positions(), doors, 0.0)
+    narrow = sim.door_angles()["fridge"]
+    assert 0.5 < narrow < WIDE_OPENING, opened.message
+    assert doors["fridge"].angle == pytest.approx(narrow, abs=0.03)
+    sim.robot.set_base_pose(*second)
+    wider = door_primitive(CoreDriver(core), scene, "fridge", False, second, sim.robot.arm_positions(), doors,
+                           opened.end_time)
+    assert sim.door_angles()["fridge"] >= WIDE_OPENING, wider.message
+    np.testing.assert_allclose(sim.robot.arm_positions(), ARM_TUCK, atol=0.05)  # tucked to drive on
+
+
+def test_an_opening_may_stop_short_where_the_arm_still_holds_the_door(scene: Scene,
+                                                                      approach: dict[str, BasePose | str]) -> None:
+    pose = approach["fridge"]
+    assert not isinstance(pose, str)
+    hinge = door_hinge(scene.container("fridge"))
+    with pytest.raises(Unreachable):
+        door_open_plan(hinge, pose, np.array(ARM_TUCK), 1.9, current_angle=0.3, scene=scene)
+    plan = door_open_plan(hinge, pose, np.array(ARM_TUCK), 1.9, current_angle=0.3, scene=scene, at_least=0.5)
+    assert 0.5 <= plan.target_angle < 1.9 and plan.arc_angles[-1] == pytest.approx(plan.target_angle)
+    check_plan(plan, np.array(ARM_TUCK))
 
 
 class ScriptedDriver:

@@ -7,11 +7,14 @@ import math
 import numpy as np
 import pytest
 
+from iqa.evaluation.dataset import generate_dataset, home_scene
 from services.manipulation.primitives import turn_clear
-from services.planner.layout import TUCKED_CAMERA, HomeLayout
+from services.planner.layout import TUCKED_CAMERA, WIDE_OPENING, HomeLayout
 from services.planner.sightlines import blockers, clear_of, interior_samples, leaf_corners, visible_share
 from services.sim_bridge.scene import Scene, load_scene
 from services.sim_bridge.settings import DEFAULT_SCENE
+
+NARROW_FRIDGE_HOME = "home_027"
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +94,8 @@ def test_the_base_backs_off_straight_before_turning_with_a_door_open(scene: Scen
         if pose is None or angle is None:
             continue
         leave, leaves = layout.leave_pose(c.name), layout.open_leaves(c.name)
-        assert (c.name, angle) in leaves and all(a >= angle for _, a in leaves)
+        assert (c.name, angle) in leaves  # the widest planned opening, a re-grasp's if it has one...
+        assert min(a for _, a in leaves) <= angle  # ...and the first one, where a failed re-grasp leaves it
         if turn_clear(pose[0], pose[1], scene, leaves):
             assert leave is None
             continue
@@ -110,3 +114,48 @@ def test_turning_next_to_a_counter_is_not_clear(scene: Scene) -> None:
     stuck = [p for p in free if not turn_clear(*p, scene)]
     assert stuck and len(stuck) < len(free)  # the base fits there, the tucked hand would touch furniture
     assert turn_clear(scene.dock.x, scene.dock.y, scene)
+
+
+@pytest.fixture(scope="module")
+def narrow_fridge_home() -> Scene:
+    """A test home whose fridge opens to 0.9 rad from where its closed handle is in reach."""
+    return home_scene(generate_dataset(0).home(NARROW_FRIDGE_HOME))
+
+
+def test_a_door_left_across_its_opening_is_opened_wider_from_a_second_pose(narrow_fridge_home: Scene) -> None:
+    scene = narrow_fridge_home
+    layout = HomeLayout(scene)
+    narrow = [c.name for c in scene.containers if c.door is not None and layout.widen_pose(c.name) is not None]
+    assert "fridge" in narrow
+    for name in narrow:
+        first = min(a for _, a in layout.open_leaves(name))
+        wide = layout.opening(name)
+        assert first < WIDE_OPENING <= wide
+        pose = layout.widen_pose(name)
+        assert pose != layout.approach_pose(name) and layout.is_free(pose[0], pose[1])
+        container = scene.container(name)
+        for _, a in layout.open_leaves(name):  # clear of the leaf wherever the door may be left
+            assert clear_of(leaf_corners(container, a), pose[:2], layout.clearance - 0.05)
+        vp = layout.viewpoints[name]
+        x, y, yaw = vp.pose
+        turn = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+        cam = np.array([x, y]) + turn @ TUCKED_CAMERA[:2]
+        rec = scene.receptacle(name)
+        seen = visible_share(cam, interior_samples(rec), blockers(container, wide))
+        assert seen > visible_share(cam, interior_samples(rec), blockers(container, first))
+
+
+@pytest.mark.parametrize("home", ["default", NARROW_FRIDGE_HOME])
+def test_approach_poses_keep_off_the_other_doors_leaves(scene: Scene, narrow_fridge_home: Scene, home: str) -> None:
+    scene = scene if home == "default" else narrow_fridge_home
+    layout = HomeLayout(scene)
+    doors = [c for c in scene.containers if c.door is not None]
+    for c in doors:
+        for pose in (layout.approach_pose(c.name), layout.widen_pose(c.name)):
+            if pose is None:
+                continue
+            for other in doors:
+                if other.name == c.name:
+                    continue
+                for _, a in layout.open_leaves(other.name):
+                    assert clear_of(leaf_corners(other, a), pose[:2], layout.clearance - 1e-6), (c.name, other.name, a)

@@ -6,6 +6,7 @@ grasp and release between them.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -54,8 +55,12 @@ RETREAT_MOVES: tuple[tuple[tuple[str, float], ...], ...] = (  # ways off the rel
     (("down", 0.12), ("edge", 0.25), ("back", 0.15)),
     (("down", 0.12),),
 )
+STOW_ORDERS = (  # joint groups (by index) moved to the home angles one after another, in these orders
+    ((1,), (0,), (2,), (3, 4, 5)), ((2,), (1,), (0,), (3, 4, 5)), ((0,), (1,), (2,), (3, 4, 5)),
+)
 SCAN_REACH_STEPS = 7  # camera places tried from tucked to home for a scan configuration
 ARC_STEP = 0.05  # rad of door angle between arc waypoints
+SHORT_BACKOFF = 0.05  # rad an opening that stops short ends before the angle where the arc fails
 DOOR_SPEED = 0.3  # rad/s of door angle while pulling or pushing
 JOINT_SPEED = 0.4  # fraction of each joint's velocity limit in free motion
 MIN_SEGMENT = 0.1  # s between trajectory points at least
@@ -74,9 +79,12 @@ TURN_SAMPLES = 24  # headings at which a turn in place is checked
 TURN_CLEARANCE = 0.02  # m the tucked arm keeps from furniture while the base turns in place
 POSE_ERRORS = ((0.015, 0.0, 0.0), (-0.015, 0.0, 0.0), (0.0, 0.015, 0.0), (0.0, -0.015, 0.0), (0.0, 0.0, 0.02),
                (0.0, 0.0, -0.02))  # base pose errors (m, m, rad) an approach pose must tolerate
+DIAGONAL_ERRORS = ((0.015, 0.015, 0.0), (0.015, -0.015, 0.0), (-0.015, 0.015, 0.0), (-0.015, -0.015, 0.0))
+START_ERRORS = (0.04, -0.04)  # rad a door already open may be off the angle it was planned to be left at
 MAX_APPROACH_PLANS = 30  # full door plans tried per opening angle before settling for a narrower one
 APPROACH_MARGIN = 0.1  # rad of door opening a chosen approach pose can do beyond the target
 APPROACH_FRONT = np.arange(0.45, 1.26, 0.1)  # m from the container's front to the base center
+REGRASP_FRONT = np.arange(0.45, 1.66, 0.1)  # the same for a door already open: its handle stands out further
 APPROACH_SIDE = np.arange(-0.9, 0.91, 0.1)  # m sideways toward the handle side
 APPROACH_YAW = tuple(math.radians(a) for a in range(-90, 91, 15))  # off facing the container
 
@@ -364,14 +372,14 @@ def base_clear(base_pose: BasePose, hinge: DoorHinge, max_angle: float, scene: S
 
 
 def _clear_sweep(base_pose: BasePose, hinge: DoorHinge, top: float, scene: Scene | None,
-                 free: FreeFn | None) -> float:
-    """The widest door angle (on a 0.05 rad grid, up to `top`) the base stays clear of the sweep to
-    (-1: it stands in the closed door, the furniture or the walls)."""
+                 free: FreeFn | None, start: float = 0.0) -> float:
+    """The widest door angle (on a 0.05 rad grid from `start`, up to `top`) the base stays clear of the
+    sweep to (-1: it stands in the door at `start`, the furniture or the walls)."""
     pts = base_samples(base_pose)
     if not _in_room(pts, scene, free, base_pose):
         return -1.0
     reached = -1.0
-    for a in np.linspace(0.0, top, max(2, math.ceil(top / 0.05)) + 1):
+    for a in np.linspace(start, top, max(2, math.ceil((top - start) / 0.05)) + 1):
         if not _clear_of_door(pts, hinge, a):
             break
         reached = float(a)
@@ -445,8 +453,10 @@ def _solve_chain(targets: Sequence[np.ndarray], base_pose: BasePose, seed: np.nd
 
 
 def _arc(hinge: DoorHinge, base_pose: BasePose, q_grasp: np.ndarray, T_handle_tool: np.ndarray,
-         angles: np.ndarray, obstacles: Sequence[tuple[np.ndarray, Sequence[float]]]) -> list[np.ndarray]:
-    """Arm angles along the handle's arc, each seeded from the previous; Unreachable names the angle reached."""
+         angles: np.ndarray, obstacles: Sequence[tuple[np.ndarray, Sequence[float]]],
+         at_least: float | None = None) -> list[np.ndarray]:
+    """Arm angles along the handle's arc, each seeded from the previous; Unreachable names the angle reached
+    (with `at_least`, an arc that stops short past that angle ends there instead)."""
     ik, out, q = arm_ik(), [], q_grasp
     reached = float(angles[0])
     for a in angles[1:]:
@@ -460,6 +470,10 @@ def _arc(hinge: DoorHinge, base_pose: BasePose, q_grasp: np.ndarray, T_handle_to
             problem = "the wrist would pass its singularity (the held door locks there)"
         elif not arm_clear(res.q, base_pose, hinge, float(a), obstacles):
             problem = "the arm would hit the door or the furniture"
+        if problem and at_least is not None:  # stop SHORT_BACKOFF short of the trouble, if still past at_least
+            keep = [q for q, b in zip(out, angles[1:], strict=False) if b <= a - SHORT_BACKOFF + 1e-9]
+            if keep and float(angles[len(keep)]) >= at_least - 1e-9:
+                return keep
         if problem:
             raise Unreachable(f"{hinge.container}: door reaches only {reached:.2f} rad of {angles[-1]:.2f} rad "
                               f"from base pose {_fmt(base_pose)}: at {a:.2f} rad {problem}", reached)
@@ -478,7 +492,7 @@ def _retreat_targets(hinge: DoorHinge, angle: float, T_hold: np.ndarray,
     """Tool poses of a piecewise straight retreat: 'back' along the tool axis, 'edge' past the door's free
     edge, 'down' along the bar; 4 points per piece."""
     leaf_x = door_pose(hinge, angle)[0][:3, 0]
-    dirs = {"back": -T_hold[:3, 2], "edge": leaf_x, "down": np.array([0.0, 0.0, -1.0])}
+    dirs = {"back": -T_hold[:3, 2], "edge": leaf_x, "down": np.array([0.0, 0.0, -1.0]), "up": np.array([0.0, 0.0, 1.0])}
     out, p = [], T_hold[:3, 3].copy()
     for direction, distance in moves:
         start = p.copy()
@@ -491,8 +505,8 @@ def _retreat_targets(hinge: DoorHinge, angle: float, T_hold: np.ndarray,
 
 
 def _home_paths(q: np.ndarray) -> Iterator[list[np.ndarray]]:
-    """Joint-space ways to the tucked rest through home: straight, folding the arm before turning the
-    shoulder, or turning first."""
+    """Joint-space ways to the tucked rest: through home (straight, folding the arm before turning the
+    shoulder, or turning first), then one joint group after another."""
     home, tuck = np.array(ARM_HOME), np.array(ARM_TUCK)
     stow = joint_path(home, tuck)
     yield joint_path(q, home) + stow
@@ -504,6 +518,14 @@ def _home_paths(q: np.ndarray) -> Iterator[list[np.ndarray]]:
     turned = q.copy()
     turned[0] = home[0]
     yield joint_path(q, turned) + joint_path(turned, home) + stow
+    for order in STOW_ORDERS:  # home a joint group at a time (off a door held far out), then to the rest
+        path, at = [], np.asarray(q, dtype=float)
+        for joints in order:
+            nxt = at.copy()
+            nxt[list(joints)] = home[list(joints)]
+            path += joint_path(at, nxt)
+            at = nxt
+        yield path + stow
 
 
 def _retreat(hinge: DoorHinge, base_pose: BasePose, q_held: np.ndarray, angle: float, T_handle_tool: np.ndarray,
@@ -566,19 +588,22 @@ def _trace_to(hinge: DoorHinge, base_pose: BasePose, seed: np.ndarray, angle: fl
 
 def _plan_from_seed(hinge: DoorHinge, base_pose: BasePose, q_start: np.ndarray, seed: np.ndarray, start: float,
                     target: float, T_handle_tool: np.ndarray,
-                    obstacles: Sequence[tuple[np.ndarray, Sequence[float]]]) -> DoorPlan:
-    """A door plan for one grasp offset and one IK seed at the handle (Unreachable if any part fails)."""
+                    obstacles: Sequence[tuple[np.ndarray, Sequence[float]]], at_least: float | None = None) -> DoorPlan:
+    """A door plan for one grasp offset and one IK seed at the handle (Unreachable if any part fails; with
+    `at_least`, an arc stopping short past that angle makes a plan to where it stopped)."""
     q_hold = _hold(hinge, base_pose, start, T_handle_tool, seed, obstacles)
     steps = max(1, math.ceil(abs(target - start) / ARC_STEP - 1e-9))
     angles = np.linspace(start, target, steps + 1)
-    arc_q = _arc(hinge, base_pose, q_hold, T_handle_tool, angles, obstacles)
+    arc_q = _arc(hinge, base_pose, q_hold, T_handle_tool, angles, obstacles, at_least)
+    angles = angles[:len(arc_q) + 1]
+    target = float(angles[-1])
     q_end = arc_q[-1] if arc_q else q_hold
     back_q, back_home = _retreat(hinge, base_pose, q_end, target, T_handle_tool, obstacles)
     # the approach is a way off the handle backwards: along the normal for a closed door
     off_q, out_home = _retreat(hinge, base_pose, q_hold, start, T_handle_tool, obstacles)
-    home = np.array(ARM_HOME)
-    to_home = joint_path(np.asarray(q_start, dtype=float), home) if np.any(np.abs(q_start - home) > 1e-6) else []
-    pre_points = [*to_home, *out_home[::-1][1:], off_q[-1]]
+    rest = out_home[-1]  # the reverse of a way home: from the tucked rest out to the handle
+    to_rest = joint_path(np.asarray(q_start, dtype=float), rest) if np.any(np.abs(q_start - rest) > 1e-6) else []
+    pre_points = [*to_rest, *out_home[::-1][1:], off_q[-1]]
     grasp_points = [*off_q[::-1][1:], q_hold]
     arc_times = [abs(a1 - a0) / DOOR_SPEED for a0, a1 in zip(angles[:-1], angles[1:], strict=True)]
     pre_grasp = timed(pre_points, q_start)
@@ -606,10 +631,12 @@ def door_open_plan(
     current_angle: float | None = None,
     scene: Scene | None = None,
     grasp: np.ndarray | None = None,
+    at_least: float | None = None,
 ) -> DoorPlan:
     """Plan to open a door from current_angle (default 0) to target_angle, or, with close, from the open
     current_angle (default target_angle) back to 0; `grasp` (T_handle_tool) fixes the hand on the handle, e.g.
-    to close with an opening plan's grasp. Raises Unreachable naming the container and the angle reached."""
+    to close with an opening plan's grasp; `at_least` takes an opening that stops short past that angle (its
+    plan's target_angle is where it stops). Raises Unreachable naming the container and the angle reached."""
     target = float(np.clip(target_angle, 0.0, hinge.max_angle))
     if close:
         start, goal = (target if current_angle is None else float(current_angle)), 0.0
@@ -618,15 +645,27 @@ def door_open_plan(
     obstacles = _near(scene_boxes(scene), base_pose) if scene is not None else []
     q0 = np.asarray(q_start, dtype=float)
     failures: list[Unreachable] = []
+    short: DoorPlan | None = None  # the widest plan that stopped short past `at_least`
     offsets = grasps(hinge) if grasp is None else [np.asarray(grasp)]
     for T_handle_tool in offsets:
         for seed in _seeds(q0):
             try:
-                if start > 0.0:  # the same IK branch as opening from closed: trace the arc up to `start`
-                    seed = _trace_to(hinge, base_pose, seed, start, T_handle_tool, obstacles)
-                return _plan_from_seed(hinge, base_pose, q0, seed, start, goal, T_handle_tool, obstacles)
+                # the same IK branch as opening from closed: trace the arc up to `start`, unless the closed
+                # door's handle is out of reach from here (a re-grasp from a second base pose)
+                with contextlib.suppress(Unreachable):
+                    if start > 0.0:
+                        seed = _trace_to(hinge, base_pose, seed, start, T_handle_tool, obstacles)
+                plan = _plan_from_seed(hinge, base_pose, q0, seed, start, goal, T_handle_tool, obstacles,
+                                       None if close else at_least)
             except Unreachable as e:
                 failures.append(e)
+                continue
+            if close or plan.target_angle >= goal - 1e-9:
+                return plan
+            if short is None or plan.target_angle > short.target_angle:
+                short = plan
+    if short is not None:
+        return short
     best = _best_failure(failures)
     raise Unreachable(str(best), best.reached)
 
@@ -648,33 +687,35 @@ def _best_failure(failures: Sequence[Unreachable]) -> Unreachable:
 # ---------------------------------------------------------------------------------------------- approach pose
 
 
-def _approach_candidates(hinge: DoorHinge, scene: Scene | None) -> Iterator[BasePose]:
-    """Base poses in front of the container, nearest to a nominal stance at the handle side first."""
-    T_h = door_pose(hinge, 0.0)[1]
-    normal = T_h[:3, 1]  # out of the container
+def _approach_candidates(hinge: DoorHinge, scene: Scene | None, start: float = 0.0) -> Iterator[BasePose]:
+    """Base poses in front of the container, nearest to a nominal stance at the handle (of the door at
+    `start`) first."""
+    T_closed, T_h = door_pose(hinge, 0.0)[1], door_pose(hinge, start)[1]
+    normal = T_closed[:3, 1]  # out of the closed container
     front_yaw = math.atan2(-normal[1], -normal[0])  # facing the container
     across = hinge.T_world_hinge[:3, 0]  # from the hinge toward the handle, along the closed door
     face = hinge.T_world_hinge[:3, 3]
     handle_side = float((T_h[:3, 3] - face) @ across)
+    nominal = 0.75 + max(0.0, float((T_h[:3, 3] - T_closed[:3, 3]) @ normal))  # as far off the handle as when closed
     cands = []
-    for f in APPROACH_FRONT:
+    for f in (APPROACH_FRONT if start <= 0.0 else REGRASP_FRONT):
         for s in APPROACH_SIDE:
             for dyaw in APPROACH_YAW:
                 p = face + normal * f + across * s
-                cost = abs(f - 0.75) + abs(s - handle_side) + 0.3 * abs(dyaw)
+                cost = abs(f - nominal) + abs(s - handle_side) + 0.3 * abs(dyaw)
                 cands.append((cost, (float(p[0]), float(p[1]), math.remainder(front_yaw + dyaw, 2 * math.pi))))
     for _, pose in sorted(cands, key=lambda c: c[0]):
         yield pose
 
 
-def _coarse_reach(hinge: DoorHinge, base_pose: BasePose, top: float) -> float:
-    """Quick test without collisions: the widest angle (up to `top`) some grasp follows a coarse arc to, off
-    the wrist singularity (-1: the closed door's handle is out of reach)."""
+def _coarse_reach(hinge: DoorHinge, base_pose: BasePose, top: float, start: float = 0.0) -> float:
+    """Quick test without collisions: the widest angle (up to `top`) some grasp follows a coarse arc to from
+    `start`, off the wrist singularity (-1: the handle at `start` is out of reach)."""
     ik = arm_ik()
-    if not ik.solve(door_pose(hinge, 0.0)[1], base_pose, orientation_weight=0.0).success:
+    if not ik.solve(door_pose(hinge, start)[1], base_pose, orientation_weight=0.0).success:
         return -1.0
     best = -1.0
-    arc = np.linspace(0.0, top, max(2, math.ceil(top / 0.1)) + 1)
+    arc = np.linspace(start, top, max(2, math.ceil((top - start) / 0.1)) + 1)
     for T_handle_tool in grasps(hinge):
         for seed in ARM_SEEDS:
             q: np.ndarray = np.array(seed)
@@ -696,9 +737,11 @@ def door_approach(
     free: FreeFn | None = None,
     q_start: np.ndarray | None = None,
     margin: float = APPROACH_MARGIN,
+    start: float = 0.0,
 ) -> tuple[BasePose, float]:
     """Base pose in front of a container, clear of the door's sweep, for the first of `angles` (widest
-    first) that some pose opens the door to with margin to spare (slack for closing a door left a little
+    first) that some pose opens the door (closed, or already open to `start`: a re-grasp) to with margin
+    to spare (slack for closing a door left a little
     further open than asked), and that angle. Candidates go nearest a nominal stance first; each one's
     clear sweep and coarse arc are measured once for all angles, and full plans are made only for the
     candidates that pass both, at most MAX_APPROACH_PLANS new ones per angle, after those whose plan for
@@ -706,9 +749,12 @@ def door_approach(
     also opens to the angle with the base a little off it (odometry, the controller's tolerance); if
     no pose is that robust, the first that opens the door at all."""
     q0 = np.array(ARM_HOME) if q_start is None else np.asarray(q_start, dtype=float)
-    goals = [float(np.clip(a, 0.0, hinge.max_angle)) for a in angles]
+    from_angle = start if start > 0.0 else None
+    goals = [g for g in (float(np.clip(a, 0.0, hinge.max_angle)) for a in angles) if g > start + 1e-9]
+    if not goals:
+        raise Unreachable(f"{hinge.container}: no angle to open to beyond {start:.2f} rad")
     top = min(max(goals) + margin, hinge.max_angle)
-    candidates = list(_approach_candidates(hinge, scene))
+    candidates = list(_approach_candidates(hinge, scene, start))
     sweep: dict[int, float] = {}
     arc: dict[int, float] = {}
     failures: list[Unreachable] = []
@@ -726,36 +772,43 @@ def door_approach(
             if got.get(i, math.inf) < reach - 1e-9:  # a plan to a wider angle stopped short of this one
                 continue
             if i not in sweep:
-                sweep[i] = _clear_sweep(pose, hinge, top, scene, free)
+                sweep[i] = _clear_sweep(pose, hinge, top, scene, free, start)
             if sweep[i] < reach - 1e-9:
                 continue
             if i not in arc:
-                arc[i] = _coarse_reach(hinge, pose, top)
+                arc[i] = _coarse_reach(hinge, pose, top, start)
             if arc[i] < reach - 1e-9:
                 continue
             plans += i not in got
             try:
-                door_open_plan(hinge, pose, q0, reach, scene=scene)
+                door_open_plan(hinge, pose, q0, reach, current_angle=from_angle, scene=scene)
             except Unreachable as e:
                 failures.append(e)
                 got[i] = max(got.get(i, -1.0), e.reached)
                 continue
             got[i] = max(got.get(i, -1.0), reach)
-            if _robust(hinge, pose, q0, goal, scene):
+            if _robust(hinge, pose, q0, goal, scene, from_angle):
                 return pose, goal
             fragile = fragile or (pose, goal)
     if fragile is not None:  # no pose opens the door a few cm or a degree off it: the first that opens it at all
         return fragile
     best = str(_best_failure(failures)) if failures else "none within reach of the handle and clear of the door's sweep"
-    raise Unreachable(f"{hinge.container}: no base pose in free space opens the door to {goals[-1]:.2f} rad "
+    since = f" from {start:.2f} rad" if start > 0.0 else ""
+    raise Unreachable(f"{hinge.container}: no base pose in free space opens the door{since} to {goals[-1]:.2f} rad "
                       f"(+{margin:.2f} rad to spare; {len(failures)} poses tried; best: {best})")
 
 
-def _robust(hinge: DoorHinge, pose: BasePose, q0: np.ndarray, angle: float, scene: Scene | None) -> bool:
-    """Whether the door plan to `angle` also succeeds from base poses a little off `pose`."""
-    for dx, dy, dyaw in POSE_ERRORS:
+def _robust(hinge: DoorHinge, pose: BasePose, q0: np.ndarray, angle: float, scene: Scene | None,
+            start: float | None = None) -> bool:
+    """Whether the door plan (from `start`) to `angle` also succeeds from base poses a little off `pose` (and,
+    re-grasping a door already open, from the door a little off `start` and the base off diagonally)."""
+    errors = [(*e, 0.0) for e in POSE_ERRORS]
+    if start is not None:
+        errors += [(*e, 0.0) for e in DIAGONAL_ERRORS] + [(0.0, 0.0, 0.0, d) for d in START_ERRORS]
+    for dx, dy, dyaw, dstart in errors:
         try:
-            door_open_plan(hinge, (pose[0] + dx, pose[1] + dy, pose[2] + dyaw), q0, angle, scene=scene)
+            door_open_plan(hinge, (pose[0] + dx, pose[1] + dy, pose[2] + dyaw), q0, angle,
+                           current_angle=None if start is None else start + dstart, scene=scene)
         except Unreachable:
             return False
     return True

@@ -30,6 +30,7 @@ OPEN_ANGLES = (1.5, 1.2, 1.05, 0.9)  # rad a door is opened to before looking in
 # or later depending on the base pose; see docs)
 FALLBACK_ANGLES = (0.75, 0.6)  # tried in turn when the base stands where even 0.9 rad is out of reach
 DOOR_ANGLES = (*OPEN_ANGLES, *FALLBACK_ANGLES)
+MIN_FURTHER = 0.1  # rad a door already open must open further for a plan to be taken
 
 
 @dataclass(frozen=True)
@@ -196,12 +197,17 @@ def _door_plan(scene: Scene, container: str, close: bool, base_pose: tuple[float
                               scene=scene, grasp=state.T_handle_tool)
     start = state.angle if state is not None else None
     failure: Unreachable | None = None
-    for target in DOOR_ANGLES:
-        if start is not None and target <= start:
-            break
+    tried: list[str] = []
+    targets = [a for a in DOOR_ANGLES if start is None or a > start]
+    for target in targets:
         try:
+            # any grasp: a door opened further may be held from another base pose than the one that opened it;
+            # opening it further, the widest arc that gets MIN_FURTHER on but stops short ends where it gets
             return door_open_plan(hinge, base_pose, q_arm, target, current_angle=start, scene=scene,
-                                  grasp=state.T_handle_tool if state is not None else None)
+                                  at_least=None if start is None else start + MIN_FURTHER)
         except Unreachable as exc:
             failure = failure or exc
-    raise failure or Unreachable(f"{container}: already open to {start:.2f} rad")
+            tried.append(f"{target:.2f} rad: reached {exc.reached:.2f}")
+    if failure is None:
+        raise Unreachable(f"{container}: already open to {start:.2f} rad")
+    raise Unreachable(f"{failure} (tried {', '.join(tried)})", failure.reached)

@@ -65,7 +65,7 @@ class SemanticMapSettings:
     object_merge_overlap: float = 0.5  # ...or min footprint overlap (of the smaller box) to merge anyway
     receptacle_merge_gap: float = 0.5  # max gap between same-class receptacle boxes that are joined
     min_observations: int = 2  # observations before a track counts
-    min_detection_rate: float = 0.3  # share of the frames that had a track in view that must have detected it
+    min_detection_rate: float = 0.5  # share of the frames that had a track in view that must have detected it
     view_min_pixels: float = 6.0  # a track smaller than this in an image is not in view there
     view_margin_px: int = 2  # a track centered nearer the image border than this is not in view
     view_depth_tolerance: float = 0.03  # depth this much (plus half the track's size) short of it: occluded

@@ -35,7 +35,7 @@ class SemanticSettings(BaseModel):
     min_points_seen: int = 3
     object_merge_radius: float = 0.15
     min_observations: int = 2
-    min_detection_rate: float = Field(0.3, ge=0, le=1, description="share of the frames that had an object track "
+    min_detection_rate: float = Field(0.5, ge=0, le=1, description="share of the frames that had an object track "
                                       "in view that must have detected it for it to count")
 
     def core(self) -> SemanticMapSettings:

@@ -234,7 +234,8 @@ class EpisodeRunner:
             if vp.receptacle in visited:
                 continue
             mass = present * priors[vp.receptacle] / total if finds and total > 0 else 0.0
-            places.append(Place(vp.receptacle, vp.pose[0], vp.pose[1], vp.openable, mass))
+            regrasp = bool(vp.container) and self.layout.widen_pose(vp.container) is not None
+            places.append(Place(vp.receptacle, vp.pose[0], vp.pose[1], vp.openable, mass, regrasp))
             by_name[vp.receptacle] = vp
         x, y, _ = self.x.base_pose()
         best = next_place(x, y, places, Search(1.0 - present, frozenset(region_receptacles)))
@@ -274,7 +275,8 @@ class EpisodeRunner:
         return m.success
 
     def _visit(self, vp: Viewpoint) -> bool:
-        """Go and look: drive there, open the door if it has one, look, tuck the arm, close the door.
+        """Go and look: drive there, open the door if it has one (wider from a second pose if the first
+        leaves the leaf across the opening), look, tuck the arm, close the door.
         Whether the camera saw into the receptacle (reached the viewpoint, its door, if any, open)."""
         opened = tried = False
         approach = self.x.approach_pose(vp.container) if vp.openable and vp.container else None
@@ -283,15 +285,23 @@ class EpisodeRunner:
         if approach is not None and self._navigate(approach):
             tried = True
             opened = self._arm("open", vp.container)
-        # where turning would sweep the tucked hand through the open leaf, back off straight first
-        leave = self.layout.leave_pose(vp.container) if tried else None
-        if leave is not None:
-            self._navigate(leave)
+        at_door = approach
+        widen = self.layout.widen_pose(vp.container) if opened and vp.container else None
+        if widen is not None and self._leave(vp.container, at_door) and self._navigate(widen):
+            at_door = widen
+            self._arm("open", vp.container)  # a failed re-grasp leaves the door as the first opening did
+        if tried:  # where turning would sweep the tucked hand through the open leaf, back off straight first
+            self._leave(vp.container, at_door)
         if not self._navigate(vp.pose):
             return False
         scanned = self._arm(f"scan_{vp.scan}")
         self._arm("tuck")  # drive with the arm folded: at home the hand sweeps 0.75 m ahead at counter height
-        if opened and self.settings.close_doors and (leave is None or self._navigate(leave)) \
-                and self._navigate(approach):
+        if opened and self.settings.close_doors and self._leave(vp.container, at_door) \
+                and self._navigate(at_door):
             self._arm("close", vp.container)
         return scanned and (opened or not vp.openable)
+
+    def _leave(self, container: str, pose: tuple[float, float, float] | None) -> bool:
+        """Back off straight from a pose at an open door where turning there would sweep the leaf."""
+        leave = self.layout.leave_pose(container, pose)
+        return leave is None or self._navigate(leave)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -32,6 +33,11 @@ VIEW_SIDES = (0.0, 0.15, -0.15, 0.3, -0.3, 0.45, -0.45, 0.6, -0.6)
 _APPROACH_MEMO: dict[tuple[str, float, str], approach_store.Entry] = {}
 HIGH_SURFACE = 1.0  # regions above this are looked at straight ahead, below it from above
 TUCKED_CAMERA = camera_in_base(np.array(ARM_TUCK))[:3, 3]  # where the camera is at a viewpoint (base frame)
+WIDE_OPENING = 1.2  # rad: a door opened less is re-grasped from a second base pose to open it this wide or
+# wider (plan-view sight lines into the generated fridges: nothing at 0.9 rad, a quarter at 1.05, all at 1.2)...
+WIDEN_BELOW_SHARE = 0.9  # ...if the camera sees less than this share of the interior past the first opening
+WIDEN_SUFFIX = ">wider"  # approach-cache key of a container's re-grasp...
+CLEAR_SUFFIX = ">clear"  # ...and of a search that keeps the base off the other doors' leaves
 
 
 @dataclass(frozen=True)
@@ -117,22 +123,24 @@ class HomeLayout:
         return turnable or free  # where no place lets the tucked arm turn, the free ones still may see
 
     def open_leaves(self, container: str) -> list[tuple[str, float]]:
-        """(container, angle) for each angle its door may be left at once opened: the planned opening and
-        the wider ones the open primitive tries first from wherever the base really stands."""
+        """(container, angle) for each angle its door may be left at once opened: the first planned opening
+        and the wider ones the open primitive (or the re-grasp) tries from wherever the base really stands."""
         from services.manipulation.sequence import DOOR_ANGLES
 
         has_door = self.scene.container(container).door is not None
-        planned = self.opening(container) if has_door else None
+        planned = self._approach_and_angle(container)[1] if has_door else None
         if planned is None:
             return []
         return [(container, a) for a in sorted({planned, *(a for a in DOOR_ANGLES if a > planned)})]
 
-    def leave_pose(self, container: str) -> tuple[float, float, float] | None:
-        """Where the base backs off to, straight from the approach pose, before it turns with the door open
-        (None: it can turn where it stands, or no pose nearby lets it)."""
+    def leave_pose(self, container: str, pose: tuple[float, float, float] | None = None
+                   ) -> tuple[float, float, float] | None:
+        """Where the base backs off to, straight from a pose at the door (default: the approach pose), before
+        it turns with the door open (None: it can turn where it stands, or no pose nearby lets it)."""
         from services.manipulation.primitives import turn_clear
 
-        pose, leaves = self.approach_pose(container), self.open_leaves(container)
+        pose = pose or self.approach_pose(container)
+        leaves = self.open_leaves(container)
         if pose is None or not leaves or turn_clear(pose[0], pose[1], self.scene, leaves):
             return None
         x, y, yaw = pose
@@ -144,10 +152,10 @@ class HomeLayout:
                 return bx, by, yaw
         return None
 
-    def _open_view_share(self, rec: Receptacle, pose: tuple[float, float, float]) -> float:
-        """The share of the interior seen from a base pose past the door opened as planned (-1: the base
-        would stand in the way of the leaf at the planned or a wider opening)."""
-        angle = self.opening(rec.container)
+    def _open_view_share(self, rec: Receptacle, pose: tuple[float, float, float], angle: float | None = None) -> float:
+        """The share of the interior seen from a base pose past the door opened as planned (or to `angle`;
+        -1: the base would stand in the way of the leaf at the first planned or a wider opening)."""
+        angle = self.opening(rec.container) if angle is None else angle
         if angle is None:
             return 0.0
         container = self.scene.container(rec.container)
@@ -188,33 +196,100 @@ class HomeLayout:
         """Where the base stands to open a container's door widest (None: no pose opens it at all)."""
         return self._approach_and_angle(container)[0]
 
+    def widen_pose(self, container: str) -> tuple[float, float, float] | None:
+        """Where the base stands to re-grasp a door opened less than WIDE_OPENING and open it wider (None: the
+        first opening is wide enough, or no pose opens it further)."""
+        return self._widening(container)[0]
+
     def opening(self, container: str) -> float | None:
-        """The widest angle the door is planned to open to from its approach pose (None: it cannot be)."""
-        return self._approach_and_angle(container)[1]
+        """The widest angle the door is planned to open to, with the re-grasp if it has one (None: it cannot be)."""
+        first = self._approach_and_angle(container)[1]
+        wider = self._widening(container)[1]
+        return wider if wider is not None else first
 
     def _approach_and_angle(self, container: str) -> tuple[tuple[float, float, float] | None, float | None]:
         """The approach pose for the widest opening any pose allows, and that opening."""
-        from services.manipulation.primitives import Unreachable, door_approach
         from services.manipulation.sequence import DOOR_ANGLES
+
+        return self._search_clear(container, container, DOOR_ANGLES, 0.0)
+
+    def _widening(self, container: str) -> tuple[tuple[float, float, float] | None, float | None]:
+        """The re-grasp pose and the angle it opens the door to from the first opening, if that is narrow."""
+        from services.manipulation.sequence import OPEN_ANGLES
+
+        first = self._approach_and_angle(container)[1]
+        if first is None or first >= WIDE_OPENING - 1e-9 or self._seen_at(container, first) >= WIDEN_BELOW_SHARE:
+            return None, None
+        wider = [a for a in OPEN_ANGLES if a >= WIDE_OPENING - 1e-9]
+        return self._search_clear(container + WIDEN_SUFFIX, container, wider, first)
+
+    def _seen_at(self, container: str, angle: float) -> float:
+        """The least share of a container's receptacle interiors its best viewpoint places see past the door
+        opened to `angle`."""
+        shares = []
+        for rec in self.scene.receptacles:
+            if rec.container != container:
+                continue
+            places = self._view_places(rec)
+            shares.append(max((self._open_view_share(rec, (x, y, math.atan2(rec.center[1] - y, rec.center[0] - x)),
+                                                     angle) for x, y in places), default=0.0))
+        return min(shares, default=1.0)
+
+    def _search_clear(self, key_name: str, container: str, angles: Sequence[float],
+                      start: float) -> tuple[tuple[float, float, float] | None, float | None]:
+        """`_search`, and again with the base kept off the other doors' open leaves if the pose it found
+        stands where one of them may be left open (the robot leaves doors open it looked behind)."""
+        pose, angle = self._search(key_name, container, angles, start)
+        others = self._other_leaves(container)
+        if pose is None or self._off_leaves(pose[0], pose[1], others):
+            return pose, angle
+        return self._search(key_name + CLEAR_SUFFIX, container, angles, start, others)
+
+    def _other_leaves(self, container: str) -> list[tuple[str, float]]:
+        """The leaves of the other doors at every angle they may be left at (from their own first search)."""
+        from services.manipulation.sequence import DOOR_ANGLES
+
+        out = []
+        for c in self.scene.containers:
+            if c.name == container or c.door is None:
+                continue
+            planned = self._search(c.name, c.name, DOOR_ANGLES, 0.0)[1]
+            if planned is not None:
+                out += [(c.name, a) for a in sorted({planned, *(a for a in DOOR_ANGLES if a > planned)})]
+        return out
+
+    def _off_leaves(self, x: float, y: float, leaves: Sequence[tuple[str, float]]) -> bool:
+        """Whether the base at (x, y) keeps the layout's clearance from door leaves at these angles."""
+        return all(clear_of(leaf_corners(self.scene.container(c), a), (x, y), self.clearance) for c, a in leaves)
+
+    def _search(self, key_name: str, container: str, angles: Sequence[float], start: float,
+                avoid: Sequence[tuple[str, float]] = ()) -> tuple[tuple[float, float, float] | None, float | None]:
+        """A door approach search (from the door at `start`, the base off the `avoid` leaves), memoised per
+        process and kept on disk."""
+        from services.manipulation.primitives import Unreachable, door_approach
         from services.sim_bridge.scene import door_hinge
 
-        if container not in self._approach:
-            key = (self._scene_key, self.clearance, container)
+        if key_name not in self._approach:
+            key = (self._scene_key, self.clearance, key_name)
             if key not in _APPROACH_MEMO:
                 entry = approach_store.load(*key)
                 if entry is None:
                     hinge = door_hinge(self.scene.container(container))
+
+                    def free(x: float, y: float) -> bool:
+                        return self.is_free(x, y) and self._off_leaves(x, y, avoid)
+
                     try:
-                        entry = (*door_approach(hinge, DOOR_ANGLES, self.scene, free=self.is_free), "")
+                        entry = (*door_approach(hinge, angles, self.scene, free=free, start=start), "")
                     except Unreachable as exc:
                         entry = (None, None, str(exc))
                     approach_store.save(*key, entry)
                 _APPROACH_MEMO[key] = entry
             pose, angle, reason = _APPROACH_MEMO[key]
-            self._approach[container] = (pose, angle)
+            self._approach[key_name] = (pose, angle)
             if reason:
-                self.unreachable[container] = reason
-        return self._approach[container]
+                self.unreachable[key_name] = reason
+        return self._approach[key_name]
 
     @cached_property
     def _scene_key(self) -> str:

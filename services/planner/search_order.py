@@ -22,6 +22,7 @@ TURN_STEPS = 2.0  # turning toward a place and to its viewpoint's heading
 LOOK_STEPS = 2.0  # the scan and the tuck
 OPEN_STEPS = 4.0  # drive to the approach pose, open, back off or on to the viewpoint
 OPEN_TRAVEL_SHARE = 0.5  # the approach pose lies off the way: its share of the travel again
+REGRASP_STEPS = 4.0  # back off the opened door, drive to the second approach pose, open it wider
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,7 @@ class Place:
     y: float
     openable: bool
     mass: float
+    regrasp: bool = False  # its door is opened a second time, from another base pose
 
 
 @dataclass(frozen=True)
@@ -49,6 +51,7 @@ def visit_steps(x: float, y: float, place: Place) -> float:
     """Estimated primitive steps to go from (x, y) to a place and look at it."""
     travel = math.hypot(place.x - x, place.y - y) * STEPS_PER_METRE + TURN_STEPS
     opening = OPEN_STEPS + OPEN_TRAVEL_SHARE * travel if place.openable else 0.0
+    opening += REGRASP_STEPS if place.openable and place.regrasp else 0.0
     return travel + LOOK_STEPS + opening
 
 
