@@ -53,7 +53,7 @@ def test_the_arm_opens_the_microwave_door_in_dart(stack) -> None:
 def test_memory_shortens_the_second_task_and_early_stop_fires(stack) -> None:
     memory = MemorialMap.empty(stack.mapping.semantic.probs.shape, 0.5)
     stack.use_memory(memory)
-    settings = PlannerCoreSettings(use_memory=True, decay_lambda=0.5, early_stop_min_tasks=1)
+    settings = PlannerCoreSettings(use_memory=True, decay_lambda=0.5, early_stop_min_tasks=1, early_stop_counting=True)
     first = ask(stack, "How many spoons are there in the room?", settings)
     stack.finish()
     second = ask(stack, "How many spoons are there in the room?", settings)

@@ -36,9 +36,10 @@ SCENE = load_scene(DEFAULT_SCENE)
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
     """The stack in lockstep mode, its world reset to the fixed arrangement."""
-    # early stop from a memory of one task, so that the second task shows it
+    # early stop from a memory of one task and for counting, so that the second task shows it
     env = {"IQA_SIM_BRIDGE_MODE": "lockstep", "IQA_PERCEPTION_DETECTOR": "oracle",
-           "IQA_PLANNER_POLICY__EARLY_STOP_MIN_TASKS": "1"}
+           "IQA_PLANNER_POLICY__EARLY_STOP_MIN_TASKS": "1",
+           "IQA_PLANNER_POLICY__EARLY_STOP_COUNTING": "true"}
     with running_stack(free_endpoint(), tmp_path_factory.mktemp("qa"), env) as s:
         with Bus(BusSettings(endpoint=s[0]), "test-reset") as bus:
             StackClient(bus).reset(arrangement=arrangement_to_dict(fixed_arrangement(SCENE)))

@@ -134,8 +134,11 @@ class EpisodeRunner:
     def _critical_region(self, q: Question, recalled: Recollection | None, targets: list[Viewpoint]
                          ) -> np.ndarray | None:
         """Eq. 3.4's region for the target (restricted to the container for contains), or None: no early stop
-        without memory, or while the memory folds in fewer than `early_stop_min_tasks` tasks."""
+        without memory, while the memory folds in fewer than `early_stop_min_tasks` tasks, or for counting
+        unless `early_stop_counting`."""
         if recalled is None or not self.settings.early_stop or recalled.tasks < self.settings.early_stop_min_tasks:
+            return None
+        if q.type == "counting" and not self.settings.early_stop_counting:
             return None
         region = critical_region(recalled.probs, class_id(q.object), self.settings.decay_lambda, self.settings.k)
         if q.type == "contains":
