@@ -103,3 +103,20 @@ def test_a_receptacle_counts_as_observed_only_once_looked_into() -> None:
     assert seen[1, 1:3].all() and not seen[5, 5]
     thesis = EpisodeRunner(_TwoReceptacles(), None, PlannerCoreSettings(region_seen_from_afar=True))  # type: ignore[arg-type]
     assert thesis._region_view(obs, set()).all()
+
+
+def test_counting_searches_run_to_the_end_unless_asked() -> None:
+    from services.planner.evidence import Recollection
+    from services.planner.question import Question
+
+    recalled = Recollection(memory_with({"apple": (1, 1)}), tasks=8)
+
+    def region(q: Question, **kw: float) -> np.ndarray | None:
+        runner = EpisodeRunner(None, None, PlannerCoreSettings(decay_lambda=0.5, **kw))  # type: ignore[arg-type]
+        return runner._critical_region(q, recalled, [])
+
+    assert region(Question("counting", "apple")) is None  # a count needs every instance
+    counted = region(Question("counting", "apple"), early_stop_counting=True)
+    assert counted is not None and counted[1, 1]
+    found = region(Question("existence", "apple"))
+    assert found is not None and found[1, 1] and found.sum() == 1
