@@ -46,7 +46,7 @@ class StackClient:
         """Run an arm primitive (scan_*, home, open, close) through the manipulation service."""
         resp = self.bus.call("manipulation/primitive", _req(registry.ARM_PRIMITIVE, primitive=primitive,
                              container=container), self.timeout)
-        return Motion(resp.success, resp.message, to_seconds(resp.end_time))
+        return Motion(resp.success, resp.message, to_seconds(resp.end_time), door_angle=float(resp.door_angle))
 
     def begin_task(self, home: str, task_id: str, T_map_dock: np.ndarray) -> int:
         """Start a task at the dock; returns the number of finished tasks in the home's memory."""

@@ -148,7 +148,7 @@ class LocalStack:
                                  self.sim.sim.robot.arm_positions(), self.doors, self.sim.time)
         else:
             res = run_scan(driver, primitive.removeprefix("scan_"))
-        return Motion(res.success, res.message, res.end_time)
+        return Motion(res.success, res.message, res.end_time, door_angle=float(res.door_angle or 0.0))
 
     def observe(self) -> Observation:
         """This task's evidence."""

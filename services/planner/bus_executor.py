@@ -79,7 +79,7 @@ class BusExecutor:
 
     def _motion(self, m) -> Motion:
         self._barrier(m.end_time)
-        return Motion(m.success, m.message, m.end_time, m.distance, m.turned)
+        return Motion(m.success, m.message, m.end_time, m.distance, m.turned, m.door_angle)
 
     def navigate(self, waypoints: list[tuple[float, float, float]]) -> Motion:
         """The bridge's base controller along a path."""

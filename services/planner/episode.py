@@ -27,6 +27,7 @@ from services.planner.settings import PlannerCoreSettings
 from services.planner.steps import MAX_STEPS, navigation_steps
 
 log = logging.getLogger(__name__)
+OPEN_ENOUGH = 0.6  # rad: a door open primitive that failed but left the door this wide still opened it
 
 
 class Executor(Protocol):
@@ -270,12 +271,21 @@ class EpisodeRunner:
         return False
 
     def _arm(self, primitive: str, container: str = "") -> bool:
+        return self._arm_motion(primitive, container).success
+
+    def _arm_motion(self, primitive: str, container: str = "") -> Motion:
         m = self.x.arm(primitive, container)
         self.t_end = max(self.t_end, m.end_time)
         self._count(f"{primitive}({container})" if container else primitive, 1)
         if not m.success:
             log.warning("%s %s failed: %s", primitive, container, m.message)
-        return m.success
+        return m
+
+    def _open(self, container: str) -> bool:
+        """Open a door; whether it stands open enough to look in (an opening that stopped short of its
+        goal, e.g. the held arm lagging near its reach, may still have left it wide)."""
+        m = self._arm_motion("open", container)
+        return m.success or m.door_angle >= OPEN_ENOUGH
 
     def _visit(self, vp: Viewpoint) -> bool:
         """Go and look: drive there, open the door if it has one (wider from a second pose if the first
@@ -287,12 +297,12 @@ class EpisodeRunner:
             log.warning("the %s door cannot be opened from any base pose; looking from outside", vp.container)
         if approach is not None and self._navigate(approach):
             tried = True
-            opened = self._arm("open", vp.container)
+            opened = self._open(vp.container)
         at_door = approach
         widen = self.layout.widen_pose(vp.container) if opened and vp.container else None
         if widen is not None and self._leave(vp.container, at_door) and self._navigate(widen):
             at_door = widen
-            self._arm("open", vp.container)  # a failed re-grasp leaves the door as the first opening did
+            self._open(vp.container)  # a failed re-grasp leaves the door as the first opening did
         if tried:  # where turning would sweep the tucked hand through the open leaf, back off straight first
             self._leave(vp.container, at_door)
         if not self._navigate(vp.pose):
