@@ -52,6 +52,15 @@ class Viewpoint:
     container: str | None
 
 
+def _left_at(container: str, planned: float | None) -> list[tuple[str, float]]:
+    """(container, angle) for a door's planned first opening and each wider one the open primitive tries."""
+    from services.manipulation.sequence import DOOR_ANGLES
+
+    if planned is None:
+        return []
+    return [(container, a) for a in sorted({planned, *(a for a in DOOR_ANGLES if a > planned)})]
+
+
 def _inflate(obstacle: np.ndarray, radius: float, resolution: float) -> np.ndarray:
     """Obstacle cells grown by a radius (Euclidean distance transform)."""
     return ndimage.distance_transform_edt(~obstacle) * resolution <= radius
@@ -125,13 +134,9 @@ class HomeLayout:
     def open_leaves(self, container: str) -> list[tuple[str, float]]:
         """(container, angle) for each angle its door may be left at once opened: the first planned opening
         and the wider ones the open primitive (or the re-grasp) tries from wherever the base really stands."""
-        from services.manipulation.sequence import DOOR_ANGLES
 
         has_door = self.scene.container(container).door is not None
-        planned = self._approach_and_angle(container)[1] if has_door else None
-        if planned is None:
-            return []
-        return [(container, a) for a in sorted({planned, *(a for a in DOOR_ANGLES if a > planned)})]
+        return _left_at(container, self._approach_and_angle(container)[1] if has_door else None)
 
     def leave_pose(self, container: str, pose: tuple[float, float, float] | None = None
                    ) -> tuple[float, float, float] | None:
@@ -251,11 +256,8 @@ class HomeLayout:
 
         out = []
         for c in self.scene.containers:
-            if c.name == container or c.door is None:
-                continue
-            planned = self._search(c.name, c.name, DOOR_ANGLES, 0.0)[1]
-            if planned is not None:
-                out += [(c.name, a) for a in sorted({planned, *(a for a in DOOR_ANGLES if a > planned)})]
+            if c.name != container and c.door is not None:
+                out += _left_at(c.name, self._search(c.name, c.name, DOOR_ANGLES, 0.0)[1])
         return out
 
     def _off_leaves(self, x: float, y: float, leaves: Sequence[tuple[str, float]]) -> bool:
