@@ -492,7 +492,7 @@ def _retreat_targets(hinge: DoorHinge, angle: float, T_hold: np.ndarray,
     """Tool poses of a piecewise straight retreat: 'back' along the tool axis, 'edge' past the door's free
     edge, 'down' along the bar; 4 points per piece."""
     leaf_x = door_pose(hinge, angle)[0][:3, 0]
-    dirs = {"back": -T_hold[:3, 2], "edge": leaf_x, "down": np.array([0.0, 0.0, -1.0]), "up": np.array([0.0, 0.0, 1.0])}
+    dirs = {"back": -T_hold[:3, 2], "edge": leaf_x, "down": np.array([0.0, 0.0, -1.0])}
     out, p = [], T_hold[:3, 3].copy()
     for direction, distance in moves:
         start = p.copy()
@@ -652,8 +652,8 @@ def door_open_plan(
             try:
                 # the same IK branch as opening from closed: trace the arc up to `start`, unless the closed
                 # door's handle is out of reach from here (a re-grasp from a second base pose)
-                with contextlib.suppress(Unreachable):
-                    if start > 0.0:
+                if start > 0.0:
+                    with contextlib.suppress(Unreachable):
                         seed = _trace_to(hinge, base_pose, seed, start, T_handle_tool, obstacles)
                 plan = _plan_from_seed(hinge, base_pose, q0, seed, start, goal, T_handle_tool, obstacles,
                                        None if close else at_least)

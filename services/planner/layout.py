@@ -74,7 +74,8 @@ class HomeLayout:
         self.clearance = clearance
         r = scene.room
         self.spec = GridSpec.covering(0.0, 0.0, r.size_x, r.size_y, FREE_RESOLUTION)
-        self._approach: dict[str, tuple[tuple[float, float, float] | None, float | None]] = {}
+        self._approach: dict[str, tuple[tuple[float, float, float] | None, float | None]] = {}  # by search key
+        self._planned: dict[str, tuple[tuple[float, float, float] | None, float | None]] = {}  # first, re-grasp
         self.unseeable: dict[str, str] = {}
         self.unreachable: dict[str, str] = {}
 
@@ -216,17 +217,22 @@ class HomeLayout:
         """The approach pose for the widest opening any pose allows, and that opening."""
         from services.manipulation.sequence import DOOR_ANGLES
 
-        return self._search_clear(container, container, DOOR_ANGLES, 0.0)
+        if container not in self._planned:
+            self._planned[container] = self._search_clear(container, container, DOOR_ANGLES, 0.0)
+        return self._planned[container]
 
     def _widening(self, container: str) -> tuple[tuple[float, float, float] | None, float | None]:
         """The re-grasp pose and the angle it opens the door to from the first opening, if that is narrow."""
         from services.manipulation.sequence import OPEN_ANGLES
 
-        first = self._approach_and_angle(container)[1]
-        if first is None or first >= WIDE_OPENING - 1e-9 or self._seen_at(container, first) >= WIDEN_BELOW_SHARE:
-            return None, None
-        wider = [a for a in OPEN_ANGLES if a >= WIDE_OPENING - 1e-9]
-        return self._search_clear(container + WIDEN_SUFFIX, container, wider, first)
+        key = container + WIDEN_SUFFIX
+        if key not in self._planned:
+            first = self._approach_and_angle(container)[1]
+            narrow = first is not None and first < WIDE_OPENING - 1e-9 \
+                and self._seen_at(container, first) < WIDEN_BELOW_SHARE
+            wider = [a for a in OPEN_ANGLES if a >= WIDE_OPENING - 1e-9]
+            self._planned[key] = self._search_clear(key, container, wider, first) if narrow else (None, None)
+        return self._planned[key]
 
     def _seen_at(self, container: str, angle: float) -> float:
         """The least share of a container's receptacle interiors its best viewpoint places see past the door
