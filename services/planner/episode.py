@@ -25,6 +25,7 @@ from services.planner.question import Question
 from services.planner.search_order import Place, Search, next_place
 from services.planner.settings import PlannerCoreSettings
 from services.planner.steps import MAX_STEPS, navigation_steps
+from services.sim_bridge.scene import Receptacle
 
 log = logging.getLogger(__name__)
 OPEN_ENOUGH = 0.6  # rad: a door open primitive that failed but left the door this wide still opened it
@@ -188,7 +189,7 @@ class EpisodeRunner:
             return obs.count(obj) >= 1 or all_seen
         if q.type == "counting":
             return obs.count(obj) >= self.settings.max_count or all_seen
-        return obs.contained_in(obj, class_id(q.container)) is True or all_seen
+        return obs.contained_in(obj, self._regions(q)) or all_seen
 
     def _answer(self, q: Question, obs: Observation) -> str:
         obj = class_id(q.object)
@@ -196,7 +197,11 @@ class EpisodeRunner:
             return "yes" if obs.count(obj) >= 1 else "no"
         if q.type == "counting":
             return str(min(obs.count(obj), self.settings.max_count))
-        return "yes" if obs.contained_in(obj, class_id(q.container)) is True else "no"
+        return "yes" if obs.contained_in(obj, self._regions(q)) else "no"
+
+    def _regions(self, q: Question) -> list[Receptacle]:
+        """The layout's receptacles of the question's container kind."""
+        return [self.layout.scene.receptacle(n) for n in self.layout.receptacles_of(q.container or "")]
 
     # ------------------------------------------------------------------ choosing where to look
 

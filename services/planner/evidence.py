@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from services.mapping.grid import GridSpec
-from services.mapping.semantic import ObjectTrack, SemanticMapSettings, confirmed_tracks, contained_in
+from services.mapping.semantic import ObjectTrack, SemanticMapSettings, confirmed_tracks
+from services.sim_bridge.scene import Receptacle
+
+BELOW_SUPPORT = 0.05  # m: an object's measured bottom this far below a receptacle's support surface still is on it
 
 
 @dataclass(frozen=True)
@@ -36,7 +41,19 @@ class Observation:
         """Distinct 3D instances of a class seen this task."""
         return len(self.confirmed(cls_id))
 
-    def contained_in(self, obj_cls: int, container_cls: int) -> bool | None:
-        """Whether an object of a class was seen in a receptacle of a class (None: not looked into)."""
-        recs = [t for t in self.tracks if t.cls_id == container_cls]
-        return contained_in(self.confirmed(obj_cls), recs, self.settings)
+    def contained_in(self, obj_cls: int, regions: Sequence[Receptacle]) -> bool:
+        """Whether a confirmed object of a class stands in one of the layout's receptacle regions (the
+        robot knows where its home's receptacles are: judged against their known boxes, not against
+        receptacle tracks, which merge a sink with the cabinet under it)."""
+        return any(stands_in(t, r, self.settings.xy_margin) for t in self.confirmed(obj_cls) for r in regions)
+
+
+def stands_in(track: ObjectTrack, region: Receptacle, margin: float) -> bool:
+    """Whether a track's bottom center lies in a receptacle's region: over its footprint (with margin),
+    between its support surface and its top."""
+    dx, dy = track.position[0] - region.center[0], track.position[1] - region.center[1]
+    c, s = math.cos(region.yaw), math.sin(region.yaw)
+    along, across = c * dx + s * dy, -s * dx + c * dy
+    height = float(track.bounds()[0][2]) - region.bottom
+    return (abs(along) <= region.size[0] / 2.0 + margin and abs(across) <= region.size[1] / 2.0 + margin
+            and -BELOW_SUPPORT <= height <= region.size[2])

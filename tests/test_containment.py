@@ -1,0 +1,56 @@
+"""Containment is judged against the layout's receptacle regions: an object in the sink is not in the cabinet."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from iqa.evaluation.dataset import generate_dataset, home_scene
+from iqa.vocabulary import class_id
+from services.mapping.grid import GridSpec
+from services.mapping.semantic import ObjectTrack
+from services.planner.evidence import Observation, stands_in
+from services.sim_bridge.scene import Receptacle
+
+SPEC = GridSpec(0.0, 0.0, 0.25, 8, 8)
+C = 1 + max(class_id(n) for n in ("container", "apple", "fridge", "sink", "cabinet"))
+
+
+def object_at(name: str, x: float, y: float, bottom: float, size: float = 0.08) -> ObjectTrack:
+    """A confirmed track of an object whose bottom is at `bottom`."""
+    return ObjectTrack(class_id(name), np.array([x, y, bottom + size / 2]), np.full(3, size), observations=8,
+                       weight=80.0)
+
+
+def observation(*tracks: ObjectTrack) -> Observation:
+    return Observation(SPEC, np.zeros(SPEC.shape, bool), np.zeros((*SPEC.shape, C), np.float32), tracks)
+
+
+def test_an_object_in_the_sink_is_not_in_the_cabinet_below() -> None:
+    scene = home_scene(generate_dataset(0).home("home_027"))
+    cabinets = [r for r in scene.receptacles if r.kind == "cabinet"]
+    sink = scene.receptacle("sink")
+    in_sink = object_at("container", sink.center[0] - 0.04, sink.center[1] + 0.21, sink.bottom)
+    obs = observation(in_sink)
+    assert obs.contained_in(class_id("container"), [sink])
+    assert not obs.contained_in(class_id("container"), cabinets)
+    cabinet = cabinets[0]
+    in_cabinet = object_at("container", cabinet.center[0], cabinet.center[1], cabinet.bottom + 0.01)
+    assert observation(in_cabinet).contained_in(class_id("container"), cabinets)
+    assert not observation(in_cabinet).contained_in(class_id("container"), [sink])
+
+
+def test_region_bounds_follow_the_receptacle_yaw() -> None:
+    shelf = Receptacle(name="shelf", center=(1.0, 1.0, 0.6), size=(0.6, 0.2, 0.3), yaw=np.pi / 2, kind="cabinet",
+                       container="shelf")
+    # turned by 90 degrees: 0.2 m along x, 0.6 m along y
+    assert stands_in(object_at("apple", 1.0, 1.25, 0.45), shelf, 0.0)
+    assert not stands_in(object_at("apple", 1.25, 1.0, 0.45), shelf, 0.0)
+    assert not stands_in(object_at("apple", 1.0, 1.0, 0.30), shelf, 0.0)  # below the support surface
+    assert not stands_in(object_at("apple", 1.0, 1.0, 0.80), shelf, 0.0)  # above the region
+
+
+def test_unconfirmed_tracks_do_not_count() -> None:
+    sink = Receptacle(name="sink", center=(1.0, 1.0, 0.97), size=(0.48, 0.68, 0.3), kind="sink")
+    glimpse = ObjectTrack(class_id("apple"), np.array([1.0, 1.0, 0.86]), np.full(3, 0.08), observations=1,
+                          weight=1.0)
+    assert not observation(glimpse).contained_in(class_id("apple"), [sink])
