@@ -13,6 +13,7 @@ from iqa.evaluation.dataset import generate_dataset, home_scene
 from services.manipulation.ik import ArmIK, BasePose, look_rotation, rotation_angle
 from services.manipulation.primitives import (
     MAX_JUMP,
+    OVER_RAISES,
     SCAN_ANGLES,
     DoorPlan,
     Trajectory,
@@ -148,13 +149,18 @@ def test_scan_configuration_camera_directions(direction: str) -> None:
     axis = T[:3, 2]
     np.testing.assert_allclose(axis, scan_direction(direction), atol=1e-2)  # type: ignore[arg-type]
     yaw, pitch = math.atan2(axis[1], axis[0]), math.asin(np.clip(axis[2], -1, 1))
-    expected = {"forward": (0, 0), "up": (0, 35), "down": (0, -45), "left": (60, 0), "right": (-60, 0)}[direction]
+    expected = {"forward": (0, 0), "up": (0, 35), "down": (0, -45), "left": (60, 0), "right": (-60, 0),
+                "over": (0, -30)}[direction]
     assert math.degrees(yaw) == pytest.approx(expected[0], abs=1.0)
     assert math.degrees(pitch) == pytest.approx(expected[1], abs=1.0)
     assert abs(T[2, 0]) < 1e-2  # upright image
     assert float(np.max(np.abs(q - np.array(ARM_TUCK)))) < math.pi  # a short move from the tucked rest
     tucked = camera_in_arm(np.array(ARM_TUCK))[:3, 3]
-    assert float(np.linalg.norm(T[:3, 3] - tucked)) < 0.1  # the camera stays near its tucked place
+    if direction == "over":  # raised straight over its tucked place, no further out
+        assert float(np.linalg.norm(T[:2, 3] - tucked[:2])) < 0.01
+        assert T[2, 3] - tucked[2] >= min(OVER_RAISES) - 0.01
+    else:
+        assert float(np.linalg.norm(T[:3, 3] - tucked)) < 0.1  # the camera stays near its tucked place
     if direction == "forward":
         np.testing.assert_allclose(q, ARM_TUCK)
 

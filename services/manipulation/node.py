@@ -29,7 +29,7 @@ from services.sim_bridge.robot import ARM_JOINTS
 from services.sim_bridge.scene import load_scene
 
 log = logging.getLogger(__name__)
-SCANS = ("scan_forward", "scan_up", "scan_down", "scan_left", "scan_right", "home", "tuck")
+SCANS = ("scan_forward", "scan_up", "scan_down", "scan_left", "scan_right", "scan_over", "home", "tuck")
 
 
 def trajectory_msg(traj: Trajectory) -> Any:

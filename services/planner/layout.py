@@ -31,8 +31,11 @@ VIEW_SIDES = (0.0, 0.15, -0.15, 0.3, -0.3, 0.45, -0.45, 0.6, -0.6)
 # Approach searches by (scene, clearance, container), shared by the layouts of one process (and, through
 # `approach_store`, of every process): a search takes seconds to a minute per home.
 _APPROACH_MEMO: dict[tuple[str, float, str], approach_store.Entry] = {}
-HIGH_SURFACE = 1.0  # regions above this are looked at straight ahead, below it from above
 TUCKED_CAMERA = camera_in_base(np.array(ARM_TUCK))[:3, 3]  # where the camera is at a viewpoint (base frame)
+# support surfaces higher than this under the tucked camera are looked onto from the raised camera ("over"): at
+# its tucked height (0.87 m) the camera sees them edge-on, the front objects hiding the rest; lower ones
+# (the cabinets' floors) are looked into from the tucked place, 45° down, under their tops
+OVER_DEPTH = 0.3
 WIDE_OPENING = 1.2  # rad: a door opened less is re-grasped from a second base pose to open it this wide or
 # wider (plan-view sight lines into the generated fridges: nothing at 0.9 rad, a quarter at 1.05, all at 1.2)...
 WIDEN_BELOW_SHARE = 0.9  # ...if the camera sees less than this share of the interior past the first opening
@@ -105,7 +108,7 @@ class HomeLayout:
     def viewpoint(self, rec: Receptacle) -> Viewpoint:
         """A free base pose facing a receptacle's front, and the scan that sees its region; in front of an
         open door, the pose that sees most of the interior past the leaf as planned, standing clear of it."""
-        scan = "forward" if rec.bottom > HIGH_SURFACE or rec.kind in ("microwave", "fridge") else "down"
+        scan = "over" if rec.bottom > TUCKED_CAMERA[2] - OVER_DEPTH else "down"
         openable = rec.kind in OPENABLE_RECEPTACLES
         best, best_share = None, -1.0
         for x, y in self._view_places(rec):

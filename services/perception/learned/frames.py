@@ -137,7 +137,7 @@ class CameraSampler:
         yaw = math.atan2(target[1] - y, target[0] - x) + rng.normal(0.0, 0.2)
         dist = math.hypot(target[0] - x, target[1] - y)
         pitch = {d: math.atan2(target[2] - h, dist) for d, h in self.camera_height.items()}
-        scan = min(("forward", "up", "down"), key=lambda d: abs(pitch[d] - SCAN_ANGLES[d][1]))
+        scan = min(("forward", "up", "down", "over"), key=lambda d: abs(pitch[d] - SCAN_ANGLES[d][1]))
         return (float(x), float(y), float(yaw)), scan
 
     def _base_pose(self, rng: np.random.Generator, targets: list[tuple[str, np.ndarray]]
