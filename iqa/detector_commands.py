@@ -54,6 +54,7 @@ def train_detector(
     stride: Annotated[int, typer.Option(help="grid of the box heads: 4, or 2 for thin and tiny objects")] = 4,
     workers: Annotated[int, typer.Option(min=1, help="processes rendering frames")] = 2,
     install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
+    init: Annotated[Path | None, typer.Option(help="weights to start from (fine-tuning)")] = None,
 ) -> None:
     """Render training frames (if needed) and train the YOLO-style detector; keeps the best validation mAP."""
     import shutil
@@ -66,7 +67,7 @@ def train_detector(
 
     _ensure_frames(frames, seed, train_homes, val_homes, frames_per_home, workers)
     s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads, stride=stride,
-                max_train_frames=max_train_frames)
+                max_train_frames=max_train_frames, init=str(init) if init else None)
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                TimeElapsedColumn(), TimeRemainingColumn())
     try:

@@ -170,3 +170,19 @@ def test_weights_carry_provenance_and_reject_garbage(tmp_path: Path) -> None:
         load_weights(tmp_path / "bad.pt")
     with pytest.raises(WeightsError, match="no detector weights"):
         load_weights(tmp_path / "missing.pt")
+
+
+def test_training_may_start_from_earlier_weights(tiny_frames: Path, tmp_path: Path) -> None:
+    # fine-tuning: with a zero learning rate the run keeps the weights it started from, and says so
+    start = DetectorNet(ModelConfig(width=8, stride=4))
+    save_weights(tmp_path / "start.pt", start, {"frames": "abc", "val_map50": 0.5, "epoch": 3})
+    s = TrainSettings(epochs=1, batch=8, warmup_steps=2, width=8, threads=1, lr=0.0, init=str(tmp_path / "start.pt"))
+    best = train(tiny_frames, tmp_path / "tuned", s)
+    loaded, prov = load_weights(tmp_path / "start.pt")
+    after = torch.load(tmp_path / "tuned" / "checkpoint.pt", weights_only=False)["model"]
+    for k, v in loaded.state_dict().items():
+        if v.is_floating_point() and "running" not in k:
+            assert torch.allclose(v, after[k].float(), atol=1e-3), k
+    assert load_weights(best)[1]["init"]["frames"] == "abc"
+    with pytest.raises(ValueError, match="width and stride"):
+        train(tiny_frames, tmp_path / "other", replace(s, stride=2))

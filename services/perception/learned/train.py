@@ -22,7 +22,7 @@ from services.perception.learned.loss import detection_loss
 from services.perception.learned.model import DetectorNet, ModelConfig, padded_size
 from services.perception.learned.store import FrameArrays, load_frames, load_manifest
 from services.perception.learned.targets import cell_targets, ground_truth, input_array, pixel_classes
-from services.perception.learned.weights import code_version, save_weights
+from services.perception.learned.weights import code_version, load_weights, save_weights
 
 CHECKPOINT = "checkpoint.pt"
 BEST = "detector.pt"
@@ -48,6 +48,7 @@ class TrainSettings:
     score_threshold: float = 0.35
     max_train_frames: int | None = None
     max_val_frames: int | None = None
+    init: str | None = None  # weights file the network starts from (fine-tuning); None: random
 
 
 @dataclass
@@ -130,6 +131,15 @@ def validate(net: DetectorNet, frames: FrameArrays, s: TrainSettings) -> EvalRep
     return report
 
 
+def _initialise(net: DetectorNet, path: str) -> dict[str, object]:
+    """Load a weights file into the network (same configuration); the provenance it brings along."""
+    start, provenance = load_weights(path)
+    if start.config != net.config:
+        raise ValueError(f"{path}: weights of {start.config}, not {net.config}: train with its width and stride")
+    net.load_state_dict(start.state_dict())
+    return {k: provenance.get(k) for k in ("frames", "code", "epoch", "val_map50")}
+
+
 def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainSettings(), resume: bool = False,
           on_step: Callable[[int, int, int, float], None] | None = None,
           on_epoch: Callable[[dict[str, float]], None] | None = None) -> Path:
@@ -142,6 +152,7 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
     data = prepare(_subset(load_frames(frames_dir, "train"), s.max_train_frames), s.stride)
     val = _subset(load_frames(frames_dir, "val"), s.max_val_frames)
     net = DetectorNet(ModelConfig(width=s.width, stride=s.stride))
+    start = _initialise(net, s.init) if s.init else None
     decay = [p for n, p in net.named_parameters() if p.ndim > 1]
     other = [p for n, p in net.named_parameters() if p.ndim <= 1]
     opt = torch.optim.AdamW([{"params": decay, "weight_decay": s.weight_decay}, {"params": other, "weight_decay": 0}],
@@ -159,7 +170,7 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
         sched.load_state_dict(blob["scheduler"])
         state = TrainState(**blob["state"])
     provenance = {"frames": manifest.fingerprint(), "frames_seed": manifest.seed, "code": code_version(),
-                  "train": asdict(s)}
+                  "train": asdict(s), **({"init": start} if start else {})}
     net.train()
     while state.epoch < s.epochs:
         rng = np.random.default_rng([s.seed, state.epoch])
