@@ -178,7 +178,7 @@ def test_training_may_start_from_earlier_weights(tiny_frames: Path, tmp_path: Pa
     save_weights(tmp_path / "start.pt", start, {"frames": "abc", "val_map50": 0.5, "epoch": 3})
     s = TrainSettings(epochs=1, batch=8, warmup_steps=2, width=8, threads=1, lr=0.0, init=str(tmp_path / "start.pt"))
     best = train(tiny_frames, tmp_path / "tuned", s)
-    loaded, prov = load_weights(tmp_path / "start.pt")
+    loaded, _ = load_weights(tmp_path / "start.pt")
     after = torch.load(tmp_path / "tuned" / "checkpoint.pt", weights_only=False)["model"]
     for k, v in loaded.state_dict().items():
         if v.is_floating_point() and "running" not in k:

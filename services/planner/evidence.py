@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -10,6 +9,7 @@ import numpy as np
 
 from services.mapping.grid import GridSpec
 from services.mapping.semantic import ObjectTrack, SemanticMapSettings, confirmed_tracks
+from services.sim_bridge.kitchen import point_box_distance
 from services.sim_bridge.scene import Receptacle
 
 BELOW_SUPPORT = 0.05  # m: an object's measured bottom this far below a receptacle's support surface still is on it
@@ -51,9 +51,6 @@ class Observation:
 def stands_in(track: ObjectTrack, region: Receptacle, margin: float) -> bool:
     """Whether a track's bottom center lies in a receptacle's region: over its footprint (with margin),
     between its support surface and its top."""
-    dx, dy = track.position[0] - region.center[0], track.position[1] - region.center[1]
-    c, s = math.cos(region.yaw), math.sin(region.yaw)
-    along, across = c * dx + s * dy, -s * dx + c * dy
-    height = float(track.bounds()[0][2]) - region.bottom
-    return (abs(along) <= region.size[0] / 2.0 + margin and abs(across) <= region.size[1] / 2.0 + margin
-            and -BELOW_SUPPORT <= height <= region.size[2])
+    bottom, top = region.z_range()
+    footprint = point_box_distance((track.position[0], track.position[1]), region.center, region.size, region.yaw)
+    return footprint <= margin and bottom - BELOW_SUPPORT <= float(track.bounds()[0][2]) <= top
