@@ -33,7 +33,7 @@ from services.sim_bridge.arrangement import Arrangement
 from services.sim_bridge.core import LASERS, JobResult, Readings, SimCore
 from services.sim_bridge.geometry import pose_xyz_yaw
 from services.sim_bridge.robot import BASE_LINK
-from services.sim_bridge.scene import Scene
+from services.sim_bridge.scene import Scene, scene_solids
 from services.sim_bridge.sensors import intrinsics, laser_angles
 from services.sim_bridge.settings import SimBridgeSettings
 
@@ -55,7 +55,7 @@ class LocalStack:
         mounts = {link: T_base_inv @ robot.frame_pose(link) for link in LASERS.values()}
         sem_spec, occ_spec = home_grids(self.mapping_settings, scene.room.size_x, scene.room.size_y)
         self.dock = pose_xyz_yaw(scene.dock.x, scene.dock.y, 0.0, scene.dock.yaw)
-        self.mapping = MappingCore(self.mapping_settings, sem_spec, occ_spec, mounts, self.dock)
+        self.mapping = MappingCore(self.mapping_settings, sem_spec, occ_spec, mounts, self.dock, scene_solids(scene))
         self.layout = layout or HomeLayout(scene)  # shared between stacks of one home: it caches door poses
         self.K = intrinsics(self.sim.camera_spec)
         self.angles = laser_angles(self.sim.laser_spec)

@@ -54,7 +54,9 @@ class PoseTracker:
             if not self._poses or self._poses[-1][0] < t - EPS:
                 return None
             T_odom_base = next((T for s, T in reversed(self._poses) if s <= t + EPS), self._poses[0][1])
-        T_map_odom = self.tf.lookup("map", "odom")  # fixed within a task
+        T_map_odom = self.tf.lookup("map", "odom", at=t)  # moved by the layout fixes
+        if T_map_odom is None:
+            T_map_odom = self.tf.lookup("map", "odom")
         return None if T_map_odom is None else T_map_odom @ T_odom_base
 
     def latest(self) -> np.ndarray | None:

@@ -1,23 +1,26 @@
-"""The mapping core: odometry, occupancy and the live semantic map of one task, with a sim-time barrier.
+"""The mapping core: odometry (fixed against the layout), occupancy and the live semantic map of one task,
+with a sim-time barrier.
 
 Numpy in, numpy out; the memorial store and the bus live in the node.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from iqa.vocabulary import CLASS_NAMES
 from services.mapping.grid import GridSpec
+from services.mapping.localise import Fix, LayoutLocaliser, layout_outline
 from services.mapping.occupancy import OccupancyGrid2D
 from services.mapping.odometry import LaserOdometry, OdometryEstimate
 from services.mapping.semantic import CameraView, SemanticMap
 from services.mapping.settings import MappingSettings
 from services.perception.detection import Detection
 from services.perception.geometry import backproject
+from services.sim_bridge.geometry import Solid
 
 HISTORY = 2000  # odometry poses kept for lookups by stamp
 EPS = 1e-6
@@ -44,10 +47,12 @@ class MappingCore:
     """Everything mapping knows about the current task."""
 
     def __init__(self, settings: MappingSettings, semantic_spec: GridSpec, occupancy_spec: GridSpec,
-                 T_base_lasers: Mapping[str, np.ndarray], T_map_dock: np.ndarray) -> None:
+                 T_base_lasers: Mapping[str, np.ndarray], T_map_dock: np.ndarray,
+                 layout: Sequence[Solid] = ()) -> None:
         self.settings = settings
         self.T_base_lasers = dict(T_base_lasers)
         self.odometry = LaserOdometry(settings.odometry, self.T_base_lasers, T_map_dock)
+        self.localiser = self._localiser(layout)
         self.occupancy = OccupancyGrid2D(occupancy_spec, settings.occupancy)
         self.semantic = SemanticMap(semantic_spec, len(CLASS_NAMES), settings.semantic.core())
         self.begin_task(T_map_dock, None)
@@ -64,13 +69,35 @@ class MappingCore:
         self.last_scan_t = -np.inf
         self.last_frame_t = -np.inf
         self.estimate: OdometryEstimate | None = None
+        self.next_fix = -np.inf
+        self.fixes: list[tuple[float, Fix]] = []
+
+    def _localiser(self, layout: Sequence[Solid]) -> LayoutLocaliser | None:
+        """The layout's outline in the lasers' plane, if localisation is on and a layout is given."""
+        s = self.settings.localisation
+        if not s.enabled or not layout:
+            return None
+        height = float(np.mean([T[2, 3] for T in self.T_base_lasers.values()]))
+        return LayoutLocaliser(layout_outline(layout, height, s.spacing), s)
+
+    def _localise(self, t: float, est: OdometryEstimate) -> OdometryEstimate:
+        """Correct the odometry's drift against the layout, once per `localisation.period` of sim time."""
+        if self.localiser is None or t < self.next_fix:
+            return est
+        self.next_fix = t + self.settings.localisation.period
+        cloud = self.odometry.last_cloud
+        fix = self.localiser.register(cloud[:, :2] @ est.T_map_base[:2, :2].T + est.T_map_base[:2, 3])
+        if fix is None:
+            return est
+        self.fixes.append((t, fix))
+        return self.odometry.correct(fix.T) or est
 
     def add_scans(self, t: float, scans: Mapping[str, Scan]) -> OdometryEstimate:
         """Odometry from the scans of one instant, then the occupancy grid from the estimated laser poses."""
         unknown = set(scans) - set(self.T_base_lasers)
         if unknown:
             raise ValueError(f"scans from unknown laser frames {sorted(unknown)}; known: {sorted(self.T_base_lasers)}")
-        est = self.odometry.add_scans(t, {f: (s.ranges, s.angles) for f, s in scans.items()})
+        est = self._localise(t, self.odometry.add_scans(t, {f: (s.ranges, s.angles) for f, s in scans.items()}))
         for frame, s in scans.items():
             self.occupancy.integrate(est.T_map_base @ self.T_base_lasers[frame], s.ranges, s.angles, s.range_max)
         self.poses.append((t, est.T_map_base))

@@ -26,7 +26,7 @@ from services.perception.messages import detections_from_msg, track_msgs
 from services.sim_bridge.geometry import pose_xyz_yaw
 from services.sim_bridge.robot import BASE_LINK as BASE
 from services.sim_bridge.robot import LASER_FRONT_LINK, LASER_REAR_LINK
-from services.sim_bridge.scene import load_scene
+from services.sim_bridge.scene import load_scene, scene_solids
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +40,7 @@ class MappingNode:
     def __init__(self, bus: Bus, settings: MappingSettings) -> None:
         self.bus, self.settings = bus, settings
         home = load_scene(settings.home_file)
+        self.layout = scene_solids(home)  # doors closed: what the lasers see of the home that never moves
         self.dock = pose_xyz_yaw(home.dock.x, home.dock.y, 0.0, home.dock.yaw)
         self.semantic_spec, self.occupancy_spec = home_grids(settings, home.room.size_x, home.room.size_y)
         settings.memory.store.parent.mkdir(parents=True, exist_ok=True)
@@ -82,7 +83,8 @@ class MappingNode:
                 if T is None:
                     return
                 mounts[frame] = T
-            self.core = MappingCore(self.settings, self.semantic_spec, self.occupancy_spec, mounts, self.dock)
+            self.core = MappingCore(self.settings, self.semantic_spec, self.occupancy_spec, mounts, self.dock,
+                                   self.layout)
             self._begin(self.dock, "startup")
             log.info("laser mounts known; odometry starts at the dock %s", self.dock[:2, 3])
 

@@ -1,15 +1,16 @@
 """Planar LiDAR odometry: both 2D lasers merged in base_link and registered with kiss-icp.
 
 Frames: `map` is the home's fixed frame; `odom` is the map pose of the base when the odometry
-started (each task starts at the dock, a known map pose), so T_map_odom is fixed and the
-odometry publishes T_odom_base. The pose is kept in SE(2): x, y, yaw, with z = 0.
+started (each task starts at the dock, a known map pose); the odometry publishes T_odom_base, and
+T_map_odom moves only when a fix against the home's layout corrects the drift (`localise.py`).
+The pose is kept in SE(2): x, y, yaw, with z = 0.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -151,6 +152,7 @@ class LaserOdometry:
         self.icp = KissICP(kiss_config(self.settings, self.mount_reach))
         self.frames = 0
         self.last: OdometryEstimate | None = None
+        self.last_cloud = np.zeros((0, 3))
 
     def cloud(self, scans: Mapping[str, ScanInput]) -> np.ndarray:
         """(N,3) merged points of the scans in base_link (z = 0)."""
@@ -165,6 +167,7 @@ class LaserOdometry:
     def add_scans(self, t: float, scans: Mapping[str, ScanInput]) -> OdometryEstimate:
         """Register the scans taken at time t (one per laser); with no valid point the pose is kept."""
         pts = self.cloud(scans)
+        self.last_cloud = pts
         if len(pts) > 0:
             self.icp.register_frame(np.ascontiguousarray(pts), np.array([]))
             self.frames += 1
@@ -173,4 +176,15 @@ class LaserOdometry:
                                                                       t - self.last.t)
         self.last = OdometryEstimate(t, self.T_map_odom @ T_odom_base, T_odom_base, self.T_map_odom.copy(),
                                      velocity, len(pts))
+        return self.last
+
+    def correct(self, T_fix: np.ndarray) -> OdometryEstimate | None:
+        """Move `map→odom` by a planar correction in `map` (a 3x3 or 4x4 transform); the last estimate follows."""
+        T = np.asarray(T_fix, dtype=np.float64)
+        if T.shape == (3, 3):
+            T = se2_matrix(float(T[0, 2]), float(T[1, 2]), math.atan2(T[1, 0], T[0, 0]))
+        self.T_map_odom = project_se2(T @ self.T_map_odom)
+        if self.last is not None:
+            self.last = replace(self.last, T_map_base=self.T_map_odom @ self.last.T_odom_base,
+                                T_map_odom=self.T_map_odom.copy())
         return self.last

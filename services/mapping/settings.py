@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from pydantic_settings import SettingsConfigDict
 
 from iqa.settings import ServiceSettings
+from services.mapping.localise import LocalisationSettings
 from services.mapping.occupancy import OccupancySettings
 from services.mapping.odometry import OdometrySettings
 from services.mapping.semantic import SemanticMapSettings
@@ -66,6 +67,7 @@ class MappingSettings(ServiceSettings):
     home_file: Path = Field(DEFAULT_SCENE, description="the home's static layout (walls, dock, containers)")
     grid: GridSettings = Field(default_factory=GridSettings)
     odometry: OdometrySettings = Field(default_factory=OdometrySettings)
+    localisation: LocalisationSettings = Field(default_factory=LocalisationSettings)
     occupancy: OccupancySettings = Field(default_factory=OccupancySettings)
     semantic: SemanticSettings = Field(default_factory=SemanticSettings)
     memory: MemorySettings = Field(default_factory=MemorySettings)

@@ -123,8 +123,10 @@ class HomeLayout:
         return Viewpoint(rec.name, rec.kind, best, scan, openable, rec.container)
 
     def _view_places(self, rec: Receptacle) -> list[tuple[float, float]]:
-        """Free base positions in front of a receptacle, nearest to the preferred distance first: those where
-        the base turns without the tucked arm touching anything (the door open as planned) if there are any."""
+        """Free base positions in front of a receptacle, nearest to the preferred distance first. Preferred:
+        off the other doors' leaves wherever those may be left open (a door the robot looked behind stays
+        open and would block the place), then where the base turns without the tucked arm touching anything
+        (the receptacle's own door open as planned)."""
         fx, fy = rec.front_xy()
         nx, ny = math.cos(rec.yaw), math.sin(rec.yaw)
         from services.manipulation.primitives import turn_clear
@@ -132,8 +134,13 @@ class HomeLayout:
         places = [(fx + d * nx - side * ny, fy + d * ny + side * nx) for d in VIEW_DISTANCES for side in VIEW_SIDES]
         free = [(x, y) for x, y in places if self.is_free(x, y)]
         leaves = self.open_leaves(rec.container) if rec.container else []
-        turnable = [(x, y) for x, y in free if turn_clear(x, y, self.scene, leaves)]
-        return turnable or free  # where no place lets the tucked arm turn, the free ones still may see
+        others = self._other_leaves(rec.container or "")
+        clear = [(x, y) for x, y in free if self._off_leaves(x, y, others)]
+        for group in (clear, free):  # where no place lets the tucked arm turn, the free ones still may see
+            turnable = [(x, y) for x, y in group if turn_clear(x, y, self.scene, leaves)]
+            if turnable or group:
+                return turnable or group
+        return []
 
     def open_leaves(self, container: str) -> list[tuple[str, float]]:
         """(container, angle) for each angle its door may be left at once opened: the first planned opening
