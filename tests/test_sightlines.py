@@ -159,3 +159,21 @@ def test_approach_poses_keep_off_the_other_doors_leaves(scene: Scene, narrow_fri
                     continue
                 for _, a in layout.open_leaves(other.name):
                     assert clear_of(leaf_corners(other, a), pose[:2], layout.clearance - 1e-6), (c.name, other.name, a)
+
+
+def test_viewpoints_keep_off_the_other_doors_leaves() -> None:
+    """home_028's cabinet_0 viewpoint stood in the swing of its fridge, left open once looked into: the robot
+    then opened the cabinet and found no path to look in. Every viewpoint now keeps the layout's clearance
+    from the other doors' leaves at the angles they may be left at, where its free places allow."""
+    scene = home_scene(generate_dataset(0).home("home_028"))
+    layout = HomeLayout(scene)
+    doors = [c for c in scene.containers if c.door is not None]
+    checked = 0
+    for name, vp in layout.viewpoints.items():
+        others = [(o, a) for o in doors if o.name != vp.container for _, a in layout.open_leaves(o.name)]
+        if name == "cabinet_0":
+            assert any(o.name == "fridge" for o, _ in others)
+        for other, a in others:
+            assert clear_of(leaf_corners(other, a), vp.pose[:2], layout.clearance - 1e-6), (name, other.name, a)
+        checked += 1
+    assert checked == len(scene.receptacles)
