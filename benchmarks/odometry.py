@@ -2,8 +2,10 @@
 
 Drives the base in the sim, records both scans at 10 Hz with the true poses, then runs
 LaserOdometry (started at the dock pose) and compares its map pose with the sim's truth:
-final, max and RMS position and yaw errors, and ms per scan pair. Also integrates every
-scan at the true laser poses into a 5 cm occupancy grid and reports ms per scan.
+final, max and RMS position and yaw errors, and ms per scan pair; then the same with a fix
+against the layout's outlines after every scan pair (services/mapping/localise.py) and its ms
+per fix. Also integrates every scan at the true laser poses into a 5 cm occupancy grid and
+reports ms per scan.
 """
 
 from __future__ import annotations
@@ -19,12 +21,13 @@ import numpy as np
 from common import command_line, machine
 
 from services.mapping.grid import GridSpec
+from services.mapping.localise import LayoutLocaliser, LocalisationSettings, layout_outline
 from services.mapping.occupancy import OccupancyGrid2D
 from services.mapping.odometry import LaserOdometry, OdometrySettings, se2_matrix, se2_of
 from services.sim_bridge.arrangement import sample_arrangement
 from services.sim_bridge.core import LASERS, SimCore
 from services.sim_bridge.robot import BASE_LINK
-from services.sim_bridge.scene import Scene, box_corners_xy, load_scene
+from services.sim_bridge.scene import Scene, box_corners_xy, load_scene, scene_solids
 from services.sim_bridge.sensors import laser_angles
 from services.sim_bridge.settings import SimBridgeSettings
 
@@ -117,18 +120,34 @@ def wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def run_odometry(core: SimCore, rec: Recording, settings: OdometrySettings) -> dict[str, float]:
-    """Errors of the odometry's map pose against the truth, and its cost per scan pair."""
+def layout_localiser(core: SimCore, rec: Recording) -> LayoutLocaliser:
+    """The localiser of the drive's home, at the lasers' height."""
+    height = float(np.mean([T[2, 3] for T in rec.T_lasers[0].values()]))
+    settings = LocalisationSettings()
+    return LayoutLocaliser(layout_outline(scene_solids(core.sim.scene), height, settings.spacing), settings)
+
+
+def run_odometry(core: SimCore, rec: Recording, settings: OdometrySettings,
+                 localiser: LayoutLocaliser | None = None) -> dict[str, float]:
+    """Errors of the odometry's map pose against the truth (fixed against the layout after every scan pair if
+    a localiser is given), and its cost per scan pair and per fix."""
     dock = core.sim.scene.dock
     T_bw = np.linalg.inv(rec.T_base[0])
     mounts = {k: T_bw @ T for k, T in rec.T_lasers[0].items()}
     odo = LaserOdometry(settings, mounts, se2_matrix(dock.x, dock.y, dock.yaw))
     spec = core.laser_spec
-    pos, yaw, cost = [], [], []
+    pos, yaw, cost, fix_cost, refused = [], [], [], [], 0
     for t, scans, T_true in zip(rec.times, rec.scans, rec.T_base, strict=True):
         t0 = time.perf_counter()
         est = odo.add_scans(t, {k: (r, spec) for k, r in scans.items()})
         cost.append(time.perf_counter() - t0)
+        if localiser is not None:
+            t0 = time.perf_counter()
+            T = est.T_map_base
+            fix = localiser.register(odo.last_cloud[:, :2] @ T[:2, :2].T + T[:2, 3])
+            est = odo.correct(fix.T) if fix is not None else est
+            fix_cost.append(time.perf_counter() - t0)
+            refused += fix is None
         x, y, a = est.pose2d
         tx, ty, ta = se2_of(T_true)
         pos.append(math.hypot(x - tx, y - ty))
@@ -140,6 +159,8 @@ def run_odometry(core: SimCore, rec: Recording, settings: OdometrySettings) -> d
         "rms_yaw_deg": math.degrees(math.sqrt(statistics.fmean(e * e for e in yaw))),
         "ms_per_scan_pair_mean": 1e3 * statistics.fmean(cost), "ms_per_scan_pair_median": 1e3 * statistics.median(cost),
         "points_per_frame": est.num_points,
+        **({"ms_per_fix_mean": 1e3 * statistics.fmean(fix_cost), "ms_per_fix_median": 1e3 * statistics.median(fix_cost),
+            "fixes_refused": refused} if fix_cost else {}),
     }
 
 
@@ -179,13 +200,15 @@ def main() -> None:
                   "path_m": round(path_length(rec.T_base), 3), "sim_wall_s": round(rec.sim_wall_s, 2),
                   "speed": args.speed},
         "odometry": run_odometry(core, rec, OdometrySettings(voxel_size=args.voxel)),
+        "odometry_fixed_to_layout": run_odometry(core, rec, OdometrySettings(voxel_size=args.voxel),
+                                                 layout_localiser(core, rec)),
         "occupancy": run_occupancy(core, rec, args.resolution),
     }
     if args.json:
         print(json.dumps(report, indent=2))
         return
     print(f"command: {report['command']}\nmachine: {report['machine']}\ndrive: {report['drive']}")
-    for section in ("odometry", "occupancy"):
+    for section in ("odometry", "odometry_fixed_to_layout", "occupancy"):
         print(f"{section}:")
         for key, value in report[section].items():
             print(f"  {key:<26} {value:.3f}" if isinstance(value, float) else f"  {key:<26} {value}")

@@ -161,19 +161,24 @@ def test_approach_poses_keep_off_the_other_doors_leaves(scene: Scene, narrow_fri
                     assert clear_of(leaf_corners(other, a), pose[:2], layout.clearance - 1e-6), (c.name, other.name, a)
 
 
-def test_viewpoints_keep_off_the_other_doors_leaves() -> None:
-    """home_028's cabinet_0 viewpoint stood in the swing of its fridge, left open once looked into: the robot
-    then opened the cabinet and found no path to look in. Every viewpoint now keeps the layout's clearance
-    from the other doors' leaves at the angles they may be left at, where its free places allow."""
+def test_viewpoints_have_a_fallback_off_the_other_doors_leaves() -> None:
+    """home_028's cabinet_0 viewpoint stands in the swing of its fridge, left open once looked into: the robot
+    then opened the cabinet and found no path to look in. A viewpoint in another door's swing now has a
+    fallback that keeps the layout's clearance from the other doors' leaves at every angle they may be left at;
+    one off them has none."""
     scene = home_scene(generate_dataset(0).home("home_028"))
     layout = HomeLayout(scene)
     doors = [c for c in scene.containers if c.door is not None]
-    checked = 0
+    fallbacks = set()
     for name, vp in layout.viewpoints.items():
         others = [(o, a) for o in doors if o.name != vp.container for _, a in layout.open_leaves(o.name)]
-        if name == "cabinet_0":
-            assert any(o.name == "fridge" for o, _ in others)
-        for other, a in others:
-            assert clear_of(leaf_corners(other, a), vp.pose[:2], layout.clearance - 1e-6), (name, other.name, a)
-        checked += 1
-    assert checked == len(scene.receptacles)
+
+        def clear(pose: tuple[float, float, float], others: list = others) -> bool:
+            return all(clear_of(leaf_corners(o, a), pose[:2], layout.clearance - 1e-6) for o, a in others)
+
+        if vp.fallback is None:
+            assert clear(vp.pose), name
+        else:
+            assert not clear(vp.pose) and clear(vp.fallback), name
+            fallbacks.add(name)
+    assert "cabinet_0" in fallbacks and len(layout.viewpoints) == len(scene.receptacles)

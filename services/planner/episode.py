@@ -293,8 +293,9 @@ class EpisodeRunner:
         return m.success or m.door_angle >= OPEN_ENOUGH
 
     def _visit(self, vp: Viewpoint) -> bool:
-        """Go and look: drive there, open the door if it has one (wider from a second pose if the first
-        leaves the leaf across the opening), look, tuck the arm, close the door.
+        """Go and look: drive there (to the fallback viewpoint if another door left open blocks the way),
+        open the door if it has one (wider from a second pose if the first leaves the leaf across the
+        opening), look, tuck the arm, close the door.
         Whether the camera saw into the receptacle (reached the viewpoint, its door, if any, open)."""
         opened = tried = False
         approach = self.x.approach_pose(vp.container) if vp.openable and vp.container else None
@@ -310,7 +311,7 @@ class EpisodeRunner:
             self._open(vp.container)  # a failed re-grasp leaves the door as the first opening did
         if tried:  # where turning would sweep the tucked hand through the open leaf, back off straight first
             self._leave(vp.container, at_door)
-        if not self._navigate(vp.pose):
+        if not self._navigate(vp.pose) and (vp.fallback is None or not self._navigate(vp.fallback)):
             return False
         scanned = self._arm(f"scan_{vp.scan}")
         self._arm("tuck")  # drive with the arm folded: at home the hand sweeps 0.75 m ahead at counter height

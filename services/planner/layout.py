@@ -18,7 +18,15 @@ from scipy import ndimage
 from iqa.vocabulary import OPENABLE_RECEPTACLES, class_id
 from services.mapping.grid import GridSpec
 from services.planner import approach_store
-from services.planner.sightlines import blockers, clear_of, interior_samples, leaf_corners, visible_share
+from services.planner.sightlines import (
+    Segment,
+    blockers,
+    clear_of,
+    interior_samples,
+    leaf_corners,
+    leaf_edges,
+    visible_share,
+)
 from services.sim_bridge.kitchen import ROBOT_RADIUS
 from services.sim_bridge.robot import ARM_TUCK, camera_in_base
 from services.sim_bridge.scene import Receptacle, Scene, box_corners_xy
@@ -45,7 +53,9 @@ CLEAR_SUFFIX = ">clear"  # ...and of a search that keeps the base off the other 
 
 @dataclass(frozen=True)
 class Viewpoint:
-    """Where the base stands (x, y, yaw) and how the camera points to see one receptacle."""
+    """Where the base stands (x, y, yaw) and how the camera points to see one receptacle; `fallback`, where
+    `pose` stands in another door's swing, is the best pose off every other door's leaves (None: none, or
+    not needed)."""
 
     receptacle: str
     kind: str
@@ -53,6 +63,7 @@ class Viewpoint:
     scan: str
     openable: bool
     container: str | None
+    fallback: tuple[float, float, float] | None = None
 
 
 def _left_at(container: str, planned: float | None) -> list[tuple[str, float]]:
@@ -109,24 +120,35 @@ class HomeLayout:
         """A free base pose facing a receptacle's front, and the scan that sees its region; in front of an
         open door, the pose that sees most of the interior past the leaf as planned, standing clear of it."""
         scan = "over" if rec.bottom > TUCKED_CAMERA[2] - OVER_DEPTH else "down"
-        openable = rec.kind in OPENABLE_RECEPTACLES
+        places = self._view_places(rec)
+        best = self._best_view(rec, places)
+        if best is None:
+            raise ValueError(f"no free viewpoint in front of {rec.name!r} (kind {rec.kind})")
+        others = self._other_leaves(rec.container or "")
+        fallback = None
+        if not self._off_leaves(best[0], best[1], others):  # past the other doors' leaves, wherever they are left
+            walls = [w for c, a in others for w in leaf_edges(self.scene.container(c), a)]
+            fallback = self._best_view(rec, [(x, y) for x, y in places if self._off_leaves(x, y, others)], walls)
+        return Viewpoint(rec.name, rec.kind, best, scan, rec.kind in OPENABLE_RECEPTACLES, rec.container, fallback)
+
+    def _best_view(self, rec: Receptacle, places: Sequence[tuple[float, float]], walls: Sequence[Segment] = ()
+                   ) -> tuple[float, float, float] | None:
+        """The place (facing the receptacle) that sees most of it past its own open door and the `walls`, first
+        of equals."""
+        openable = rec.kind in OPENABLE_RECEPTACLES and rec.container
         best, best_share = None, -1.0
-        for x, y in self._view_places(rec):
-            yaw = math.atan2(rec.center[1] - y, rec.center[0] - x)
-            share = self._open_view_share(rec, (x, y, yaw)) if openable and rec.container else 1.0
+        for x, y in places:
+            pose = (x, y, math.atan2(rec.center[1] - y, rec.center[0] - x))
+            share = self._open_view_share(rec, pose, walls=walls) if openable else self._view_share(rec, pose, walls)
             if share > best_share + 1e-9:
-                best, best_share = (x, y, yaw), share
+                best, best_share = pose, share
             if best_share >= 1.0:
                 break
-        if best is None or best_share < 0.0:
-            raise ValueError(f"no free viewpoint in front of {rec.name!r} (kind {rec.kind})")
-        return Viewpoint(rec.name, rec.kind, best, scan, openable, rec.container)
+        return best if best_share >= 0.0 else None
 
     def _view_places(self, rec: Receptacle) -> list[tuple[float, float]]:
-        """Free base positions in front of a receptacle, nearest to the preferred distance first. Preferred:
-        off the other doors' leaves wherever those may be left open (a door the robot looked behind stays
-        open and would block the place), then where the base turns without the tucked arm touching anything
-        (the receptacle's own door open as planned)."""
+        """Free base positions in front of a receptacle, nearest to the preferred distance first: those where
+        the base turns without the tucked arm touching anything (the door open as planned) if there are any."""
         fx, fy = rec.front_xy()
         nx, ny = math.cos(rec.yaw), math.sin(rec.yaw)
         from services.manipulation.primitives import turn_clear
@@ -134,13 +156,8 @@ class HomeLayout:
         places = [(fx + d * nx - side * ny, fy + d * ny + side * nx) for d in VIEW_DISTANCES for side in VIEW_SIDES]
         free = [(x, y) for x, y in places if self.is_free(x, y)]
         leaves = self.open_leaves(rec.container) if rec.container else []
-        others = self._other_leaves(rec.container or "")
-        clear = [(x, y) for x, y in free if self._off_leaves(x, y, others)]
-        for group in (clear, free):  # where no place lets the tucked arm turn, the free ones still may see
-            turnable = [(x, y) for x, y in group if turn_clear(x, y, self.scene, leaves)]
-            if turnable or group:
-                return turnable or group
-        return []
+        turnable = [(x, y) for x, y in free if turn_clear(x, y, self.scene, leaves)]
+        return turnable or free  # where no place lets the tucked arm turn, the free ones still may see
 
     def open_leaves(self, container: str) -> list[tuple[str, float]]:
         """(container, angle) for each angle its door may be left at once opened: the first planned opening
@@ -168,21 +185,29 @@ class HomeLayout:
                 return bx, by, yaw
         return None
 
-    def _open_view_share(self, rec: Receptacle, pose: tuple[float, float, float], angle: float | None = None) -> float:
-        """The share of the interior seen from a base pose past the door opened as planned (or to `angle`;
-        -1: the base would stand in the way of the leaf at the first planned or a wider opening)."""
+    def _open_view_share(self, rec: Receptacle, pose: tuple[float, float, float], angle: float | None = None,
+                         walls: Sequence[Segment] = ()) -> float:
+        """The share of the interior seen from a base pose past the door opened as planned (or to `angle`) and
+        the `walls` (-1: the base would stand in the way of the leaf at the first planned or a wider opening)."""
         angle = self.opening(rec.container) if angle is None else angle
         if angle is None:
             return 0.0
         container = self.scene.container(rec.container)
-        x, y, yaw = pose
         leaves = self.open_leaves(container.name)
-        if not all(clear_of(leaf_corners(container, a), (x, y), ROBOT_RADIUS) for _, a in leaves):
+        if not all(clear_of(leaf_corners(container, a), pose[:2], ROBOT_RADIUS) for _, a in leaves):
             return -1.0
+        return self._view_share(rec, pose, [*blockers(container, angle), *walls])
+
+    @staticmethod
+    def _view_share(rec: Receptacle, pose: tuple[float, float, float], walls: Sequence[Segment]) -> float:
+        """The share of a receptacle's footprint the tucked camera at a base pose sees past the walls."""
+        if not walls:
+            return 1.0
+        x, y, yaw = pose
         c, s = math.cos(yaw), math.sin(yaw)
         cx, cy = TUCKED_CAMERA[:2]
         camera = np.array([x + c * cx - s * cy, y + s * cx + c * cy])
-        return visible_share(camera, interior_samples(rec), blockers(container, angle))
+        return visible_share(camera, interior_samples(rec), walls)
 
     @cached_property
     def viewpoints(self) -> dict[str, Viewpoint]:

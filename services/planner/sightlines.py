@@ -37,10 +37,15 @@ def _edges(corners: np.ndarray, skip: Sequence[int] = ()) -> list[Segment]:
     return [(corners[i], corners[(i + 1) % n]) for i in range(n) if i not in skip]
 
 
+def leaf_edges(container: Container, angle: float) -> list[Segment]:
+    """The edges of a container's door leaf opened by `angle` rad (sight lines do not cross it)."""
+    return _edges(leaf_corners(container, angle))
+
+
 def blockers(container: Container, angle: float) -> list[Segment]:
     """Segments a sight line into the container must not cross: the open leaf and the body's back and sides."""
     body = box_corners_xy(container.center, container.size, container.yaw)
-    return [*_edges(leaf_corners(container, angle)), *_edges(body, skip=(3,))]  # edge 3 (+x side) is the front
+    return [*leaf_edges(container, angle), *_edges(body, skip=(3,))]  # edge 3 (+x side) is the front
 
 
 def _crosses(p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
