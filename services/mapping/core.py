@@ -93,7 +93,8 @@ class MappingCore:
         return self.odometry.correct(fix.T) or est
 
     def add_scans(self, t: float, scans: Mapping[str, Scan]) -> OdometryEstimate:
-        """Odometry from the scans of one instant, then the occupancy grid from the estimated laser poses."""
+        """Odometry from the scans of one instant (fixed against the layout), then the occupancy grid from the
+        estimated laser poses."""
         unknown = set(scans) - set(self.T_base_lasers)
         if unknown:
             raise ValueError(f"scans from unknown laser frames {sorted(unknown)}; known: {sorted(self.T_base_lasers)}")
