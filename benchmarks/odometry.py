@@ -21,7 +21,7 @@ import numpy as np
 from common import command_line, machine
 
 from services.mapping.grid import GridSpec
-from services.mapping.localise import LayoutLocaliser, LocalisationSettings, layout_outline
+from services.mapping.localise import LayoutLocaliser, LocalisationSettings
 from services.mapping.occupancy import OccupancyGrid2D
 from services.mapping.odometry import LaserOdometry, OdometrySettings, se2_matrix, se2_of
 from services.sim_bridge.arrangement import sample_arrangement
@@ -120,11 +120,10 @@ def wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def layout_localiser(core: SimCore, rec: Recording) -> LayoutLocaliser:
-    """The localiser of the drive's home, at the lasers' height."""
-    height = float(np.mean([T[2, 3] for T in rec.T_lasers[0].values()]))
-    settings = LocalisationSettings()
-    return LayoutLocaliser(layout_outline(scene_solids(core.sim.scene), height, settings.spacing), settings)
+def mounts_of(rec: Recording) -> dict[str, np.ndarray]:
+    """T_base_laser of each laser, from the first recorded poses."""
+    T_bw = np.linalg.inv(rec.T_base[0])
+    return {k: T_bw @ T for k, T in rec.T_lasers[0].items()}
 
 
 def run_odometry(core: SimCore, rec: Recording, settings: OdometrySettings,
@@ -132,9 +131,7 @@ def run_odometry(core: SimCore, rec: Recording, settings: OdometrySettings,
     """Errors of the odometry's map pose against the truth (fixed against the layout after every scan pair if
     a localiser is given), and its cost per scan pair and per fix."""
     dock = core.sim.scene.dock
-    T_bw = np.linalg.inv(rec.T_base[0])
-    mounts = {k: T_bw @ T for k, T in rec.T_lasers[0].items()}
-    odo = LaserOdometry(settings, mounts, se2_matrix(dock.x, dock.y, dock.yaw))
+    odo = LaserOdometry(settings, mounts_of(rec), se2_matrix(dock.x, dock.y, dock.yaw))
     spec = core.laser_spec
     pos, yaw, cost, fix_cost, refused = [], [], [], [], 0
     for t, scans, T_true in zip(rec.times, rec.scans, rec.T_base, strict=True):
@@ -143,11 +140,9 @@ def run_odometry(core: SimCore, rec: Recording, settings: OdometrySettings,
         cost.append(time.perf_counter() - t0)
         if localiser is not None:
             t0 = time.perf_counter()
-            T = est.T_map_base
-            fix = localiser.register(odo.last_cloud[:, :2] @ T[:2, :2].T + T[:2, 3])
-            est = odo.correct(fix.T) if fix is not None else est
+            refused += localiser.fix(odo) is None
             fix_cost.append(time.perf_counter() - t0)
-            refused += fix is None
+            est = odo.last or est
         x, y, a = est.pose2d
         tx, ty, ta = se2_of(T_true)
         pos.append(math.hypot(x - tx, y - ty))
@@ -201,7 +196,8 @@ def main() -> None:
                   "speed": args.speed},
         "odometry": run_odometry(core, rec, OdometrySettings(voxel_size=args.voxel)),
         "odometry_fixed_to_layout": run_odometry(core, rec, OdometrySettings(voxel_size=args.voxel),
-                                                 layout_localiser(core, rec)),
+                                                 LayoutLocaliser.at_lasers(scene_solids(core.sim.scene),
+                                                                           mounts_of(rec), LocalisationSettings())),
         "occupancy": run_occupancy(core, rec, args.resolution),
     }
     if args.json:

@@ -13,7 +13,7 @@ import numpy as np
 
 from iqa.vocabulary import CLASS_NAMES
 from services.mapping.grid import GridSpec
-from services.mapping.localise import Fix, LayoutLocaliser, layout_outline
+from services.mapping.localise import Fix, LayoutLocaliser
 from services.mapping.occupancy import OccupancyGrid2D
 from services.mapping.odometry import LaserOdometry, OdometryEstimate
 from services.mapping.semantic import CameraView, SemanticMap
@@ -77,20 +77,18 @@ class MappingCore:
         s = self.settings.localisation
         if not s.enabled or not layout:
             return None
-        height = float(np.mean([T[2, 3] for T in self.T_base_lasers.values()]))
-        return LayoutLocaliser(layout_outline(layout, height, s.spacing), s)
+        return LayoutLocaliser.at_lasers(layout, self.T_base_lasers, s)
 
     def _localise(self, t: float, est: OdometryEstimate) -> OdometryEstimate:
         """Correct the odometry's drift against the layout, once per `localisation.period` of sim time."""
         if self.localiser is None or t < self.next_fix:
             return est
         self.next_fix = t + self.settings.localisation.period
-        cloud = self.odometry.last_cloud
-        fix = self.localiser.register(cloud[:, :2] @ est.T_map_base[:2, :2].T + est.T_map_base[:2, 3])
+        fix = self.localiser.fix(self.odometry)
         if fix is None:
             return est
         self.fixes.append((t, fix))
-        return self.odometry.correct(fix.T) or est
+        return self.odometry.last or est
 
     def add_scans(self, t: float, scans: Mapping[str, Scan]) -> OdometryEstimate:
         """Odometry from the scans of one instant (fixed against the layout), then the occupancy grid from the

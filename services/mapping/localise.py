@@ -11,13 +11,14 @@ open, people, clutter) or when the outlines seen do not pin every direction (one
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.spatial import cKDTree
 
+from services.mapping.odometry import LaserOdometry
 from services.sim_bridge.geometry import Solid
 
 UPRIGHT = 0.999  # |z axis · world z| of a box that stands upright
@@ -102,6 +103,23 @@ class LayoutLocaliser:
         self.outline = outline
         self.settings = settings
         self.tree = cKDTree(outline.points)
+
+    @classmethod
+    def at_lasers(cls, solids: Iterable[Solid], T_base_lasers: Mapping[str, np.ndarray],
+                  settings: LocalisationSettings) -> LayoutLocaliser:
+        """The localiser of a layout cut at the lasers' mean height above the base."""
+        height = float(np.mean([np.asarray(T)[2, 3] for T in T_base_lasers.values()]))
+        return cls(layout_outline(solids, height, settings.spacing), settings)
+
+    def fix(self, odometry: LaserOdometry) -> Fix | None:
+        """Register the odometry's last cloud, where it places it in `map`, and correct `map→odom` by the fix."""
+        if odometry.last is None:
+            return None
+        T = odometry.last.T_map_base
+        fix = self.register(odometry.last_cloud[:, :2] @ T[:2, :2].T + T[:2, 3])
+        if fix is not None:
+            odometry.correct(*fix.shift)
+        return fix
 
     def register(self, points: np.ndarray) -> Fix | None:
         """The correction that moves the (N, 2) cloud onto the outline, or None if it is not trusted."""

@@ -178,12 +178,9 @@ class LaserOdometry:
                                      velocity, len(pts))
         return self.last
 
-    def correct(self, T_fix: np.ndarray) -> OdometryEstimate | None:
-        """Move `map→odom` by a planar correction in `map` (a 3x3 or 4x4 transform); the last estimate follows."""
-        T = np.asarray(T_fix, dtype=np.float64)
-        if T.shape == (3, 3):
-            T = se2_matrix(float(T[0, 2]), float(T[1, 2]), math.atan2(T[1, 0], T[0, 0]))
-        self.T_map_odom = project_se2(T @ self.T_map_odom)
+    def correct(self, dx: float, dy: float, dyaw: float) -> OdometryEstimate | None:
+        """Move `map→odom` by a planar correction in `map`; the last estimate follows."""
+        self.T_map_odom = project_se2(se2_matrix(dx, dy, dyaw) @ self.T_map_odom)
         if self.last is not None:
             self.last = replace(self.last, T_map_base=self.T_map_odom @ self.last.T_odom_base,
                                 T_map_odom=self.T_map_odom.copy())

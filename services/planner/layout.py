@@ -135,7 +135,7 @@ class HomeLayout:
                    ) -> tuple[float, float, float] | None:
         """The place (facing the receptacle) that sees most of it past its own open door and the `walls`, first
         of equals."""
-        openable = rec.kind in OPENABLE_RECEPTACLES and rec.container
+        openable = rec.kind in OPENABLE_RECEPTACLES and bool(rec.container)
         best, best_share = None, -1.0
         for x, y in places:
             pose = (x, y, math.atan2(rec.center[1] - y, rec.center[0] - x))
