@@ -300,6 +300,9 @@ def bench(
                                                   "stop), oracle, learned")] = None,
     lambdas: Annotated[str | None, typer.Option(help="the default suite's λ values, comma-separated "
                                                      "(default: 1, 0.75, 0.5, 0.25)")] = None,
+    policy: Annotated[str | None, typer.Option(help="planner policy settings changed for every configuration, "
+                                                    "name=value comma-separated (e.g. early_stop_counting=true)")
+                      ] = None,
 ) -> None:
     """Run the evaluation suite on the fast path: accuracy and episode length per configuration."""
     import platform
@@ -314,6 +317,7 @@ def bench(
         Config,
         default_configs,
         learned_configs,
+        parse_policy,
         run_bench,
         select_configs,
         select_tasks,
@@ -368,6 +372,12 @@ def bench(
             fail(str(exc))
         if not configs:
             fail(f"--only {only!r} leaves no configuration (with --perception {perception})")
+    if policy is not None:
+        try:
+            changes = parse_policy(policy)
+        except ValueError as exc:
+            fail(str(exc))
+        configs = [c if c.agent == "oracle" else replace(c, policy=changes) for c in configs]
     splits = ["reordered", "static"]
     n_eps = sum(1 for sp in splits for t in ds.splits[sp]) * len(configs)
     with Progress() as progress:

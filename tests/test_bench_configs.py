@@ -1,10 +1,12 @@
-"""Choosing which benchmark configurations run (`iqa bench --only`, `--lambdas`)."""
+"""Choosing which benchmark configurations run (`iqa bench --only`, `--lambdas`, `--policy`)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
-from iqa.evaluation.bench import default_configs, learned_configs, select_configs
+from iqa.evaluation.bench import Config, default_configs, learned_configs, parse_policy, select_configs
 from stack import iqa
 
 
@@ -41,3 +43,30 @@ def test_bench_rejects_bad_lambdas(lambdas: str, message: str) -> None:
 def test_the_default_suite_over_chosen_lambdas() -> None:
     names = [c.name for c in default_configs((1.0, 0.5))]
     assert names == ["λ=1 ES=off thesis", "λ=0.5 ES=off thesis", "λ=0.5 ES=on thesis", "oracle floor"]
+
+
+def test_policy_changes_reach_the_planner_settings_and_the_names() -> None:
+    changes = parse_policy("early_stop_counting=true, theta=0.9")
+    cfg = replace(Config(0.25, True), policy=changes)
+    settings = cfg.planner_settings()
+    assert settings.early_stop_counting is True and settings.theta == 0.9
+    assert settings.use_memory and settings.decay_lambda == 0.25 and settings.early_stop
+    assert cfg.name == "λ=0.25 ES=on thesis early_stop_counting=true theta=0.9"
+    assert not Config(1.0, False).planner_settings().use_memory
+
+
+@pytest.mark.parametrize("text, message", [
+    ("early_stop_counting", "name=value"),
+    ("decay_lambda=0.5", "set by each configuration"),
+    ("thetta=0.9", "unknown planner policy setting 'thetta'"),
+    ("theta=2", "bad planner policy: theta"),
+])
+def test_bad_policy_changes_are_refused(text: str, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        parse_policy(text)
+
+
+def test_bench_rejects_a_bad_policy() -> None:
+    run = iqa("bench", "--policy", "k=-1", "--out", "/nonexistent/never-written", timeout=300)
+    assert run.returncode != 0
+    assert "bad planner policy: k" in run.stdout + run.stderr

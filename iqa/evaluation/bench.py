@@ -17,8 +17,11 @@ from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from pydantic import ValidationError
+
 from iqa.evaluation.dataset import Dataset, Task, home_scene, task_arrangement
 from services.planner.approach_store import Entry
+from services.planner.settings import PlannerCoreSettings
 
 if TYPE_CHECKING:
     from services.perception.detector import Detector
@@ -37,6 +40,7 @@ class Config:
     decay_mode: str = "uniform"
     perception: str = "oracle"
     agent: str = "semantic"
+    policy: tuple[tuple[str, str], ...] = ()  # planner policy settings changed from their defaults
 
     @property
     def name(self) -> str:
@@ -44,7 +48,41 @@ class Config:
         if self.agent == "oracle":
             return "oracle floor"
         name = f"λ={self.decay_lambda:g} ES={'on' if self.early_stop else 'off'} {self.memory_mode}"
-        return name if self.perception == "oracle" else f"{name} {self.perception}"
+        name = name if self.perception == "oracle" else f"{name} {self.perception}"
+        return " ".join([name, *(f"{k}={v}" for k, v in self.policy)])
+
+    def planner_settings(self) -> PlannerCoreSettings:
+        """The planner's policy of this configuration: its memory and early stop, and the changed settings."""
+        use_memory = self.decay_lambda < 1.0 and self.memory_mode != "none"
+        return PlannerCoreSettings.model_validate({**dict(self.policy), "use_memory": use_memory,
+                                                   "decay_lambda": self.decay_lambda,
+                                                   "early_stop": self.early_stop})
+
+
+CONFIG_FIELDS = frozenset({"use_memory", "decay_lambda", "early_stop"})  # set by a configuration, not by --policy
+
+
+def parse_policy(text: str) -> tuple[tuple[str, str], ...]:
+    """`name=value,...` planner policy changes; ValueError naming what is wrong (unknown name, bad value)."""
+    pairs = []
+    for item in (i.strip() for i in text.split(",")):
+        if not item:
+            continue
+        key, sep, value = item.partition("=")
+        key, value = key.strip(), value.strip()
+        if not sep or not key or not value:
+            raise ValueError(f"policy changes are name=value, got {item!r}")
+        if key in CONFIG_FIELDS:
+            raise ValueError(f"{key} is set by each configuration (--lambdas, --only), not by --policy")
+        if key not in PlannerCoreSettings.model_fields:
+            raise ValueError(f"unknown planner policy setting {key!r}; known: "
+                             f"{', '.join(sorted(set(PlannerCoreSettings.model_fields) - CONFIG_FIELDS))}")
+        pairs.append((key, value))
+    try:
+        PlannerCoreSettings.model_validate(dict(pairs))
+    except ValidationError as exc:
+        raise ValueError(f"bad planner policy: {exc.errors()[0]['loc'][0]}: {exc.errors()[0]['msg']}") from exc
+    return tuple(pairs)
 
 
 def default_configs(lambdas: Iterable[float] = LAMBDAS, memory_mode: str = "thesis") -> list[Config]:
@@ -132,7 +170,6 @@ def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
     from services.planner.layout import HomeLayout
     from services.planner.oracle import OracleRunner
     from services.planner.question import parse_question
-    from services.planner.settings import PlannerCoreSettings
 
     logging.getLogger("services").setLevel(logging.ERROR)
     entry = ds.home(home)
@@ -145,10 +182,9 @@ def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
         mapping = MappingSettings(memory=MemorySettings(mode=cfg.memory_mode, decay_lambda=cfg.decay_lambda,
                                                         decay_mode=cfg.decay_mode))
         stack = LocalStack(scene, mapping_settings=mapping, layout=layout, detector=detector_for(cfg.perception))
-        use_memory = cfg.decay_lambda < 1.0 and cfg.memory_mode != "none"
+        core = cfg.planner_settings()
         stack.use_memory(MemorialMap.empty(stack.mapping.semantic.probs.shape, cfg.decay_lambda, cfg.decay_mode)
-                         if use_memory else None)
-        core = PlannerCoreSettings(use_memory=use_memory, decay_lambda=cfg.decay_lambda, early_stop=cfg.early_stop)
+                         if core.use_memory else None)
         for task in tasks:
             arrangement = task_arrangement(ds, split, task, scene)
             stack.load(arrangement)
