@@ -101,13 +101,14 @@ class PathFollower:
         if abs(heading_err) > self.turn_in_place_above:
             return 0.0, w
         slow_down = dist if self.index == last else max(dist, 0.3)
-        v = max(min(self.max_linear, 1.5 * slow_down) * math.cos(heading_err), 0.0)
+        v = max(min(self.max_linear, _stopping_speed(slow_down, self.linear_accel, dt)) * math.cos(heading_err), 0.0)
         return (-v if backward else v), w
 
     def _turn(self, err: float, dt: float) -> float:
-        """Saturated proportional turn rate that does not overshoot within one step."""
-        w = float(np.clip(self.heading_gain * err, -self.max_angular, self.max_angular))
-        return float(np.clip(w, -abs(err) / dt, abs(err) / dt))
+        """Turn rate toward a heading: proportional, but never slower than a stop at `angular_accel`
+        allows (a proportional turn creeps through its last degrees), saturated, no overshoot within a step."""
+        rate = max(self.heading_gain * abs(err), _stopping_speed(abs(err), self.angular_accel, dt))
+        return math.copysign(min(rate, self.max_angular), err)
 
     def _account(self, x: float, y: float, yaw: float) -> None:
         if self._last is not None:
@@ -115,6 +116,11 @@ class PathFollower:
             self.distance += math.hypot(x - lx, y - ly)
             self.turned += abs(wrap(yaw - lyaw))
         self._last = (x, y, yaw)
+
+
+def _stopping_speed(distance: float, decel: float, dt: float) -> float:
+    """The speed from which braking at `decel` stops within `distance`, and that does not pass it in one step."""
+    return min(math.sqrt(2.0 * decel * distance), distance / dt)
 
 
 def _ramp(current: float, wanted: float, step: float) -> float:
