@@ -67,12 +67,28 @@ def test_moving_average_in_the_footprint_only() -> None:
     assert footprint[:, :4].all() and not footprint[:, 4:].any()
     assert m.probs[..., APPLE].sum() == pytest.approx(m.probs[2, 1, APPLE])
     assert np.array_equal(m.coverage, footprint)
-    m.update([], floor_points(0.0, 2.0, 0.0, 1.5))  # seen again, no apple: decays
+    m.update([], floor_points(0.0, 2.0, 0.0, 1.5), looking_at(apple.position, 1.5))  # in view, no apple: decays
     assert m.probs[2, 1, APPLE] == pytest.approx(0.5 * (1 - 0.5**3))
     m.probs[1, 6, MUG] = 0.7
     m.update([], seen)  # cell (1, 6) not seen: unchanged
     assert m.probs[1, 6, MUG] == pytest.approx(0.7)
     assert m.coverage.all()
+
+
+def test_a_frame_that_did_not_see_an_object_keeps_its_class_in_its_cells() -> None:
+    m = SemanticMap(GRID, C, SemanticMapSettings(alpha=0.5))
+    seen = floor_points(0.0, 1.0, 0.0, 1.5)
+    apple = det(APPLE, (0.375, 0.625, 0.05))
+    for _ in range(3):
+        m.update([apple], seen, looking_at(apple.position, 1.0))
+    before = m.probs.copy()
+    m.update([], seen, looking_at(apple.position, 0.5))  # something 0.5 m in front of the camera hides it
+    assert m.probs[2, 1, APPLE] == pytest.approx(before[2, 1, APPLE])  # not seen: no evidence it left
+    assert m.probs[2, 1, MUG] == before[2, 1, MUG] == 0.0
+    m.update([], seen)  # without a view nothing is known to be in view either
+    assert m.probs[2, 1, APPLE] == pytest.approx(before[2, 1, APPLE])
+    m.update([], seen, looking_at(apple.position, 1.5))  # in view, unoccluded, not detected: it decays
+    assert m.probs[2, 1, APPLE] == pytest.approx(0.5 * before[2, 1, APPLE])
 
 
 def test_scores_and_box_footprints() -> None:

@@ -8,8 +8,11 @@ F and every class c:
     probs[cell, c] <- (1 - alpha) * probs[cell, c] + alpha * s[cell, c]
 
 where s is the highest score of the frame's class-c detections whose 3D box covers the cell, and 0
-where the cell was seen but c was not detected there. Cells outside F keep their values. With
-alpha = 0.5 a cell seen with a detection in n consecutive frames reaches 1 - 0.5^n.
+where the cell was seen but c was not detected there. Cells outside F keep their values, and so do
+the cells under an object track of class c for class c when the frame did not have the track in view
+(see "in view" below): a frame whose depth points in a cell hit a cabinet's side, a counter above a
+shelf or an open door's leaf says nothing of the bowl seen on that shelf before. With alpha = 0.5 a
+cell seen with a detection in n consecutive frames reaches 1 - 0.5^n.
 
 Coverage: a cell is covered once it has been in a frame's footprint. Depth points are hits of the
 camera's rays, so a covered cell is one the camera had line of sight to (at some height).
@@ -349,19 +352,33 @@ class SemanticMap:
         points = np.asarray(depth_points_map, dtype=np.float64).reshape(-1, 3)
         seen = self.seen_cells(points)
         scores = np.zeros_like(self.probs)
+        told = np.repeat(seen[..., None], self.num_classes, axis=2)  # (cell, class) pairs this frame informs
+        for t in self._out_of_view(view):  # a frame that could not see an object says nothing of its class there
+            rows, cols = self.footprint_cells(t.bounds())
+            told[rows, cols, t.cls_id] = False
         for d in detections:
-            rows, cols = self.box_cells(d)
+            rows, cols = self.footprint_cells(d.bounds())
             seen[rows, cols] = True
+            told[rows, cols, d.cls_id] = True
             cell = scores[rows, cols, d.cls_id]
             scores[rows, cols, d.cls_id] = np.maximum(cell, d.score)
         a = np.float32(self.settings.alpha)
-        self.probs[seen] = (1 - a) * self.probs[seen] + a * scores[seen]
+        self.probs[told] = (1 - a) * self.probs[told] + a * scores[told]
         self.coverage |= seen
         self._update_tracks([d for d in detections if d.score >= self.settings.min_score])
         self._count_in_view(view)
         self._count_inner(points)
         self.frame_count += 1
         return seen
+
+    def _out_of_view(self, view: CameraView | None) -> list[ObjectTrack]:
+        """The object tracks a frame did not have in view (all of them without a view)."""
+        objects = [t for t in self._tracks if not t.is_receptacle]
+        if view is None or not objects:
+            return objects
+        sizes = np.array([max(float(np.max(t.extent)), 0.03) for t in objects])
+        shown = in_view(view, np.array([t.position for t in objects]), sizes, self.settings)
+        return [t for t, s in zip(objects, shown, strict=True) if not s]
 
     def _count_in_view(self, view: CameraView | None) -> None:
         """Count this frame for the object tracks it detected or had in view."""
@@ -384,9 +401,9 @@ class SemanticMap:
         n = np.bincount(flat, minlength=self.spec.width * self.spec.height)
         return (n >= self.settings.min_points_seen).reshape(self.spec.shape)
 
-    def box_cells(self, det: Detection) -> tuple[slice, slice]:
-        """Row and column slices of the cells under a detection's 3D box (empty if off the grid)."""
-        lo, hi = det.bounds()
+    def footprint_cells(self, bounds: tuple[np.ndarray, np.ndarray]) -> tuple[slice, slice]:
+        """Row and column slices of the cells under a 3D box's footprint (empty if off the grid)."""
+        lo, hi = bounds
         r0, c0, _ = self.spec.cells_of(lo[:2])
         r1, c1, _ = self.spec.cells_of(hi[:2])
         s = self.spec
