@@ -56,3 +56,22 @@ def test_the_choice_is_deterministic_and_empty_without_places() -> None:
     assert next_place(0.0, 0.0, twins).name == "x"
     assert next_place(0.0, 0.0, list(reversed(twins))).name == "x"
     assert next_place(0.0, 0.0, []) is None
+
+
+def test_a_count_that_ends_with_the_region_heads_through_the_region_the_shortest_way() -> None:
+    # only seeing all of a, e and f ends the search: a (a door) first and then down to f and e is
+    # 34 steps; e first, as the nearest-place completions rated it, is 41
+    xy = {"a": (-0.3, 0.9), "b": (1.4, 1.6), "c": (0.0, -0.3), "d": (0.8, 0.3), "e": (0.8, -1.6),
+          "f": (0.3, -1.4), "g": (-1.7, 1.0)}
+    places = [Place(n, x, y, n == "a", 0.0) for n, (x, y) in xy.items()]
+    ends, x, y, tour = {"a", "e", "f"}, 0.0, 0.0, []
+    while ends:
+        place = next_place(x, y, places, Search(1.0, frozenset(ends)))
+        tour.append(place.name)
+        places.remove(place)
+        ends.discard(place.name)
+        x, y = place.x, place.y
+    assert tour == ["a", "f", "e"]
+    assert greedy_order(0.0, 0.0, places, rule="region") == greedy_order(0.0, 0.0, places, rule="nearest")
+    with pytest.raises(ValueError, match="unknown greedy rule"):
+        greedy_order(0.0, 0.0, places, rule="random")

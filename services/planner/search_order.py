@@ -3,9 +3,9 @@
 Each place still to be seen holds the target with some probability (its `mass`); with probability
 `absent` the target is at none of them, and the search ends only when every place is seen, or when
 early stop fires (once the places holding the critical region are all seen). Going to place c first
-and then on by a greedy rule (highest chance of ending per step, or nearest; the better of the two)
-costs, in expectation, the sum of each visit's steps times the probability that the search is still
-going when it starts; the next place is the c with the least such sum. With equal masses this is a
+and then on by a greedy rule (highest chance of ending per step, nearest, or the region's places first;
+the best of the three) costs, in expectation, the sum of each visit's steps times the probability that
+the search is still going when it starts; the next place is the c with the least such sum. With equal masses this is a
 one-step look-ahead on the nearest-neighbour tour (it does not start at a near place that leaves a
 long way back); a place the memory marks as likely goes first only when the detour pays for itself,
 given the chance that the target is not there at all.
@@ -88,16 +88,24 @@ def expected_steps(x: float, y: float, order: Sequence[Place], search: Search = 
     return total
 
 
+GREEDY_RULES = ("chance", "nearest", "region")
+
+
 def greedy_order(x: float, y: float, places: Sequence[Place], search: Search = Search(),
-                 by_chance: bool = True) -> list[Place]:
-    """The places by a greedy rule: highest chance of ending per step next (or, with by_chance off,
-    nearest next), nearest and then name on ties."""
+                 rule: str = "chance") -> list[Place]:
+    """The places by a greedy rule: highest chance of ending per step next ("chance"), nearest next
+    ("nearest"), or the nearest place of the early-stop region next while any is left ("region": a count
+    ends only once the whole region is seen, which no single place's chance shows); nearest and then name
+    on ties."""
+    if rule not in GREEDY_RULES:
+        raise ValueError(f"unknown greedy rule {rule!r}; known: {', '.join(GREEDY_RULES)}")
     rest = sorted(places, key=lambda p: p.name)
     progress = _Progress(rest, search)
     out: list[Place] = []
     while rest:
         costs = [visit_steps(x, y, p) for p in rest]
-        chance = [progress.hazard(p) if by_chance else 1.0 for p in rest]
+        chance = [progress.hazard(p) if rule == "chance" else float(rule == "nearest" or p.name in progress.ends)
+                  for p in rest]
         best = max(range(len(rest)), key=lambda i: (round(chance[i] / costs[i], 12), -costs[i]))
         place = rest.pop(best)
         progress.see(place)
@@ -107,13 +115,13 @@ def greedy_order(x: float, y: float, places: Sequence[Place], search: Search = S
 
 
 def next_place(x: float, y: float, places: Sequence[Place], search: Search = Search()) -> Place | None:
-    """The place to see next from (x, y): least expected steps over it and the better of the two greedy
-    orders of the rest (ties: by name)."""
+    """The place to see next from (x, y): least expected steps over it and the best of the greedy orders
+    of the rest (ties: by name)."""
     best: tuple[float, Place] | None = None
     for place in sorted(places, key=lambda p: p.name):
         rest = [p for p in places if p.name != place.name]
-        e = min(expected_steps(x, y, [place, *greedy_order(place.x, place.y, rest, search, by_chance)], search)
-                for by_chance in (True, False))
+        e = min(expected_steps(x, y, [place, *greedy_order(place.x, place.y, rest, search, rule)], search)
+                for rule in GREEDY_RULES)
         if best is None or e < best[0] - 1e-9:
             best = (e, place)
     return None if best is None else best[1]
