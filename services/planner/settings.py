@@ -36,7 +36,8 @@ class PlannerCoreSettings(BaseModel):
                                       "stop may fire: fewer arrangements do not yet show every place a class goes "
                                       "to (benchmarks/early_stop_risk.py)")
     early_stop_counting: bool = Field(False, description="let early stop end counting searches too (the thesis's "
-                                      "rule): a count needs every instance, and one outside the region loses it")
+                                      "rule): a count needs every instance, and one outside the region loses it "
+                                      "(docs/results.md: no loss on reordered, 0.02 lost on static)")
     max_steps: int = Field(MAX_STEPS, ge=1, le=MAX_STEPS)
     max_count: int = Field(3, ge=1, description="largest count asked (IQUAD: 0..3)")
     close_doors: bool = Field(False, description="close a container after looking inside (see README)")
