@@ -120,3 +120,13 @@ def test_counting_searches_run_to_the_end_unless_asked() -> None:
     assert counted is not None and counted[1, 1]
     found = region(Question("existence", "apple"))
     assert found is not None and found[1, 1] and found.sum() == 1
+
+
+def test_a_count_stops_early_only_once_all_of_the_region_is_seen() -> None:
+    from services.planner.question import Question
+
+    runner = EpisodeRunner(None, None, PlannerCoreSettings(early_stop_counting=True))  # type: ignore[arg-type]
+    assert runner._stop_share(Question("counting", "apple")) == 1.0
+    assert runner._stop_share(Question("existence", "apple")) == runner.settings.theta == 0.95
+    looser = EpisodeRunner(None, None, PlannerCoreSettings(count_theta=0.9))  # type: ignore[arg-type]
+    assert looser._stop_share(Question("counting", "apple")) == 0.9

@@ -83,6 +83,7 @@ class EpisodeRunner:
         memory = recalled.probs if recalled is not None else None
         targets = self._targets(question)
         region = self._critical_region(question, recalled, targets)
+        theta = self._stop_share(question)
         region_receptacles = self._region_receptacles(targets, region)
         visited: list[str] = []
         looked: set[str] = set()  # receptacles the camera saw into (doors opened)
@@ -93,7 +94,7 @@ class EpisodeRunner:
                 break
             trust = self._memory_trust(memory, obs)
             if region is not None and region.any() and trust == "trusted" \
-                    and observed_share(region, self._region_view(obs, looked)) >= self.settings.theta:
+                    and observed_share(region, self._region_view(obs, looked)) >= theta:
                 early = True
                 break
             # the search heads for the region's receptacles unless the memory is already seen to be wrong
@@ -150,6 +151,11 @@ class EpisodeRunner:
                 inside |= self.layout.receptacle_cells(vp.receptacle, spec)
             region &= inside
         return region
+
+    def _stop_share(self, q: Question) -> float:
+        """The share of the critical region that must be seen for early stop: all of it for a count by
+        default (`count_theta`), as one instance in the share left unseen loses the count."""
+        return self.settings.count_theta if q.type == "counting" else self.settings.theta
 
     def _memory_trust(self, memory: np.ndarray | None, obs: Observation) -> str:
         """What the objects seen so far this task say of the memory: "trusted" (enough of them stand where

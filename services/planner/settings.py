@@ -20,6 +20,8 @@ class PlannerCoreSettings(BaseModel):
     decay_lambda: float = Field(0.5, gt=0, le=1, description="λ of the memorial map (1 = no memory)")
     early_stop: bool = True
     theta: float = Field(0.95, gt=0, le=1, description="share of the critical region that must be seen")
+    count_theta: float = Field(1.0, gt=0, le=1, description="the same for a count (with early_stop_counting): "
+                               "every instance counts, so the share of the region left unseen is where one may be")
     k: float = Field(3.0, gt=0, description="duration constant: the region is M* > λ^k")
     exploration: float = Field(0.05, ge=0, description="uniform prior mixed into the memory prior")
     presence_prior: float = Field(0.5, ge=0, le=1, description="probability, before looking, that the target of "
