@@ -371,26 +371,23 @@ class SemanticMap:
         self.frame_count += 1
         return seen
 
-    def _out_of_view(self, view: CameraView | None) -> list[ObjectTrack]:
-        """The object tracks a frame did not have in view (all of them without a view)."""
+    def _objects_in_view(self, view: CameraView | None) -> tuple[list[ObjectTrack], np.ndarray]:
+        """The object tracks and which of them a frame had in view (none without a view)."""
         objects = [t for t in self._tracks if not t.is_receptacle]
         if view is None or not objects:
-            return objects
+            return objects, np.zeros(len(objects), dtype=bool)
         sizes = np.array([max(float(np.max(t.extent)), 0.03) for t in objects])
-        shown = in_view(view, np.array([t.position for t in objects]), sizes, self.settings)
+        return objects, in_view(view, np.array([t.position for t in objects]), sizes, self.settings)
+
+    def _out_of_view(self, view: CameraView | None) -> list[ObjectTrack]:
+        """The object tracks a frame did not have in view (all of them without a view)."""
+        objects, shown = self._objects_in_view(view)
         return [t for t, s in zip(objects, shown, strict=True) if not s]
 
     def _count_in_view(self, view: CameraView | None) -> None:
         """Count this frame for the object tracks it detected or had in view."""
-        objects = [t for t in self._tracks if not t.is_receptacle]
-        if not objects:
-            return
+        objects, shown = self._objects_in_view(view)
         frame = self.frame_count
-        if view is None:
-            shown = np.zeros(len(objects), dtype=bool)
-        else:
-            sizes = np.array([max(float(np.max(t.extent)), 0.03) for t in objects])
-            shown = in_view(view, np.array([t.position for t in objects]), sizes, self.settings)
         for t, s in zip(objects, shown, strict=True):
             t.in_view += bool(s or frame in t.frames)
 

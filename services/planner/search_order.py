@@ -5,9 +5,9 @@ Each place still to be seen holds the target with some probability (its `mass`);
 early stop fires (once the places holding the critical region are all seen). Going to place c first
 and then on by a greedy rule (highest chance of ending per step, nearest, or the region's places first;
 the best of the three) costs, in expectation, the sum of each visit's steps times the probability that
-the search is still going when it starts; the next place is the c with the least such sum. With equal masses this is a
-one-step look-ahead on the nearest-neighbour tour (it does not start at a near place that leaves a
-long way back); a place the memory marks as likely goes first only when the detour pays for itself,
+the search is still going when it starts; the next place is the c with the least such sum. With equal
+masses this is a one-step look-ahead on the nearest-neighbour tour (it does not start at a near place
+that leaves a long way back); a place the memory marks as likely goes first only when the detour pays for itself,
 given the chance that the target is not there at all.
 """
 
