@@ -220,19 +220,17 @@ class EpisodeRunner:
         return float(memory[..., obj][cells].max(initial=0.0)) + self.settings.exploration * base
 
     def _region_receptacles(self, targets: list[Viewpoint], region: np.ndarray | None) -> set[str]:
-        """The receptacles whose cells hold the critical region, if together they hold enough of it for
-        early stop to fire once they are all seen (else none: seeing them does not predict the stop)."""
+        """The receptacles that hold the critical region (`HomeLayout.region_holders`), if together they hold
+        enough of it for early stop to fire once they are all seen (else none: seeing them does not predict
+        the stop)."""
         if region is None or not region.any():
             return set()
-        spec = self.x.observe().spec
+        holders = self.layout.region_holders(region, [vp.receptacle for vp in targets], self.x.observe().spec,
+                                             self.settings.region_margin)
         held = np.zeros_like(region)
-        names = set()
-        for vp in targets:
-            cells = self.layout.receptacle_cells(vp.receptacle, spec) & region
-            if cells.any():
-                names.add(vp.receptacle)
-                held |= cells
-        return names if held.sum() >= self.settings.theta * region.sum() else set()
+        for cells in holders.values():
+            held |= cells
+        return set(holders) if held.sum() >= self.settings.theta * region.sum() else set()
 
     def _choose(self, q: Question, targets: list[Viewpoint], visited: list[str], memory: np.ndarray | None,
                 region_receptacles: set[str]) -> Viewpoint | None:

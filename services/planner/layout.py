@@ -233,6 +233,31 @@ class HomeLayout:
             cells[r[0], c[0]] = True
         return cells
 
+    def receptacle_distance(self, name: str, spec: GridSpec) -> np.ndarray:
+        """(H, W) plan distance (m) from each cell's center to a receptacle's region (0 under it)."""
+        rec = self.scene.receptacle(name)
+        corners = box_corners_xy(rec.center, rec.size, rec.yaw)
+        lo, hi = corners.min(axis=0), corners.max(axis=0)
+        xs, ys = spec.centers()
+        dx = np.maximum(np.maximum(lo[0] - xs, xs - hi[0]), 0.0)
+        dy = np.maximum(np.maximum(lo[1] - ys, ys - hi[1]), 0.0)
+        return np.where(self.receptacle_cells(name, spec), 0.0, np.hypot(dx, dy))
+
+    def region_holders(self, region: np.ndarray, names: Sequence[str], spec: GridSpec,
+                       margin: float) -> dict[str, np.ndarray]:
+        """The cells of a region each receptacle holds: those under it (a cell under several, e.g. a sink
+        over a cabinet, is held by each), and each cell under none by the nearest receptacle within
+        `margin` (an object near a small receptacle's edge spills into the next cell). Receptacles that
+        hold none are left out."""
+        if not names or not region.any():
+            return {}
+        dist = np.stack([self.receptacle_distance(n, spec) for n in names])
+        under = dist == 0.0
+        spill = region & ~under.any(axis=0) & (dist.min(axis=0) <= margin)
+        nearest = dist.argmin(axis=0)
+        held = {n: (under[i] & region) | (spill & (nearest == i)) for i, n in enumerate(names)}
+        return {n: cells for n, cells in held.items() if cells.any()}
+
     def approach_pose(self, container: str) -> tuple[float, float, float] | None:
         """Where the base stands to open a container's door widest (None: no pose opens it at all)."""
         return self._approach_and_angle(container)[0]

@@ -23,6 +23,9 @@ class PlannerCoreSettings(BaseModel):
     count_theta: float = Field(1.0, gt=0, le=1, description="the same for a count (with early_stop_counting): "
                                "every instance counts, so the share of the region left unseen is where one may be")
     k: float = Field(3.0, gt=0, description="duration constant: the region is M* > λ^k")
+    region_margin: float = Field(0.25, ge=0, description="a critical-region cell under no receptacle but this "
+                                 "close to one (m) counts as its for steering the search to the region "
+                                 "(objects by a small receptacle's edge spill into the next cell)")
     exploration: float = Field(0.05, ge=0, description="uniform prior mixed into the memory prior")
     presence_prior: float = Field(0.5, ge=0, le=1, description="probability, before looking, that the target of "
                                   "an existence or containment question is there at all (IQUAD: balanced answers)")

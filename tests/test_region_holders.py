@@ -1,0 +1,74 @@
+"""The receptacles that hold a critical region steer the search; cells spilled past a receptacle's edge count."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from services.mapping.grid import GridSpec
+from services.planner.episode import EpisodeRunner
+from services.planner.layout import HomeLayout
+from services.planner.settings import PlannerCoreSettings
+from services.sim_bridge.scene import load_scene
+from services.sim_bridge.settings import DEFAULT_SCENE
+
+SPEC = GridSpec(-0.5, -0.5, 0.25, 26, 24)
+
+
+@pytest.fixture(scope="module")
+def layout() -> HomeLayout:
+    """The default home's layout."""
+    return HomeLayout(load_scene(DEFAULT_SCENE))
+
+
+def cell_at(x: float, y: float) -> tuple[int, int]:
+    r, c, inside = SPEC.cells_of(np.array([[x, y]]))
+    assert inside[0]
+    return int(r[0]), int(c[0])
+
+
+def table_region(layout: HomeLayout) -> tuple[np.ndarray, tuple[int, int], tuple[int, int]]:
+    """The table top's cells plus one cell just past its +x edge and one in the middle of the floor."""
+    under = layout.receptacle_cells("table_top", SPEC)
+    rows, cols = np.nonzero(under)
+    spill = (int(rows.min()), int(cols.max()) + 1)  # the next column: its center is 0.125 m or less past the edge
+    far = cell_at(3.9, 2.9)
+    region = under.copy()
+    region[spill] = region[far] = True
+    return region, spill, far
+
+
+def test_receptacle_distance_is_zero_under_it_and_grows_away(layout: HomeLayout) -> None:
+    dist = layout.receptacle_distance("sink", SPEC)
+    assert (dist[layout.receptacle_cells("sink", SPEC)] == 0.0).all()
+    _, y = SPEC.center_of(*cell_at(4.04, 3.2))  # straight in front of the sink (its region ends at y 3.86)
+    assert dist[cell_at(4.04, 3.2)] == pytest.approx(3.86 - y, abs=0.01)
+    assert dist[cell_at(1.0, 1.0)] > 2.0
+
+
+def test_a_cell_past_the_edge_is_held_by_the_nearest_receptacle_within_the_margin(layout: HomeLayout) -> None:
+    region, spill, far = table_region(layout)
+    names = [r.name for r in layout.scene.receptacles]
+    holders = layout.region_holders(region, names, SPEC, margin=0.25)
+    assert set(holders) == {"table_top"}
+    assert holders["table_top"][spill] and not holders["table_top"][far]
+    assert holders["table_top"].sum() == region.sum() - 1
+    assert not layout.region_holders(region, names, SPEC, margin=0.0)["table_top"][spill]
+    assert layout.region_holders(np.zeros_like(region), names, SPEC, margin=0.25) == {}
+
+
+def test_spilled_cells_let_the_search_head_for_the_region(layout: HomeLayout) -> None:
+    region, _, far = table_region(layout)
+    region[far] = False  # the table's cells and one spilled: held below θ without the margin
+    executor = SimpleNamespace(observe=lambda: SimpleNamespace(spec=SPEC))
+    targets = [SimpleNamespace(receptacle=r.name) for r in layout.scene.receptacles]
+
+    def steered(margin: float) -> set[str]:
+        runner = EpisodeRunner(layout, executor, PlannerCoreSettings(region_margin=margin))  # type: ignore[arg-type]
+        return runner._region_receptacles(targets, region)  # type: ignore[arg-type]
+
+    assert region.sum() * 0.95 > region.sum() - 1
+    assert steered(0.25) == {"table_top"}
+    assert steered(0.0) == set()
