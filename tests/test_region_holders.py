@@ -72,23 +72,3 @@ def test_spilled_cells_let_the_search_head_for_the_region(layout: HomeLayout) ->
     assert region.sum() * 0.95 > region.sum() - 1
     assert steered(0.25) == {"table_top"}
     assert steered(0.0) == set()
-
-
-def test_early_stop_waits_for_receptacles_the_memory_never_looked_into(layout: HomeLayout) -> None:
-    from iqa.vocabulary import CLASS_NAMES, class_id
-
-    region = layout.receptacle_cells("table_top", SPEC)
-    memory = np.zeros((*SPEC.shape, len(CLASS_NAMES)), dtype=np.float32)
-    memory[region, class_id("apple")] = 0.5
-    memory[layout.receptacle_cells("sink", SPEC), class_id("mug")] = 0.5  # the sink was looked into: no apple
-    memory[layout.receptacle_cells("fridge", SPEC), class_id("fridge")] = 1.0  # its body, not what is inside
-    executor = SimpleNamespace(observe=lambda: SimpleNamespace(spec=SPEC))
-    targets = [SimpleNamespace(receptacle=r.name) for r in layout.scene.receptacles]
-
-    def blind(check: bool) -> set[str]:
-        runner = EpisodeRunner(layout, executor, PlannerCoreSettings(check_blind_spots=check))  # type: ignore[arg-type]
-        return runner._blind_spots(memory, targets, region)  # type: ignore[arg-type]
-
-    names = {r.name for r in layout.scene.receptacles}
-    assert blind(True) == names - {"table_top", "sink"}
-    assert blind(False) == set()

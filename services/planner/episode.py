@@ -14,7 +14,7 @@ from typing import Protocol
 import numpy as np
 
 from iqa.motion import Motion
-from iqa.vocabulary import OBJECT_CLASSES, class_id
+from iqa.vocabulary import class_id
 from services.mapping.grid import GridSpec
 from services.mapping.memory import critical_region, observed_share, region_agreement
 from services.mapping.semantic import confirmed_tracks
@@ -85,8 +85,6 @@ class EpisodeRunner:
         region = self._critical_region(question, recalled, targets)
         theta = self._stop_share(question)
         region_receptacles = self._region_receptacles(targets, region)
-        blind = self._blind_spots(memory, targets, region)
-        region_receptacles |= blind if region_receptacles else set()
         visited: list[str] = []
         looked: set[str] = set()  # receptacles the camera saw into (doors opened)
         early = False
@@ -95,7 +93,7 @@ class EpisodeRunner:
             if self._settled(question, obs, visited, targets) or self.steps >= self.settings.max_steps:
                 break
             trust = self._memory_trust(memory, obs)
-            if region is not None and region.any() and trust == "trusted" and blind <= looked \
+            if region is not None and region.any() and trust == "trusted" \
                     and observed_share(region, self._region_view(obs, looked)) >= theta:
                 early = True
                 break
@@ -233,22 +231,6 @@ class EpisodeRunner:
         for cells in holders.values():
             held |= cells
         return set(holders) if held.sum() >= self.settings.theta * region.sum() else set()
-
-    def _blind_spots(self, memory: np.ndarray | None, targets: list[Viewpoint], region: np.ndarray | None
-                     ) -> set[str]:
-        """With `check_blind_spots`: the receptacles off the critical region where the memory holds no object
-        of any class (not looked into within its span: it cannot say the target is not there); early stop
-        waits until the robot has looked into them."""
-        if not self.settings.check_blind_spots or memory is None or region is None or not region.any():
-            return set()
-        spec = self.x.observe().spec
-        objects = memory[..., 1:1 + len(OBJECT_CLASSES)].max(axis=-1) > self.settings.decay_lambda ** self.settings.k
-        blind = set()
-        for vp in targets:
-            cells = self.layout.receptacle_cells(vp.receptacle, spec)
-            if not (cells & region).any() and not (cells & objects).any():
-                blind.add(vp.receptacle)
-        return blind
 
     def _choose(self, q: Question, targets: list[Viewpoint], visited: list[str], memory: np.ndarray | None,
                 region_receptacles: set[str]) -> Viewpoint | None:

@@ -43,9 +43,6 @@ class PlannerCoreSettings(BaseModel):
     early_stop_counting: bool = Field(False, description="let early stop end counting searches too (the thesis's "
                                       "rule): a count needs every instance, and one outside the region loses it "
                                       "(docs/results.md: no loss on reordered, 0.02 lost on static)")
-    check_blind_spots: bool = Field(False, description="early stop also waits for the receptacles off the critical "
-                                    "region where the memory holds no object at all (not looked into within its "
-                                    "span, so it cannot say the target is not there)")
     max_steps: int = Field(MAX_STEPS, ge=1, le=MAX_STEPS)
     max_count: int = Field(3, ge=1, description="largest count asked (IQUAD: 0..3)")
     close_doors: bool = Field(False, description="close a container after looking inside (see README)")
