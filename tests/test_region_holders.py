@@ -72,3 +72,21 @@ def test_spilled_cells_let_the_search_head_for_the_region(layout: HomeLayout) ->
     assert region.sum() * 0.95 > region.sum() - 1
     assert steered(0.25) == {"table_top"}
     assert steered(0.0) == set()
+
+
+def test_a_count_does_not_stop_early_on_a_region_spread_over_most_receptacles(layout: HomeLayout) -> None:
+    from services.planner.question import parse_question
+
+    executor = SimpleNamespace(observe=lambda: SimpleNamespace(spec=SPEC))
+    targets = [SimpleNamespace(receptacle=r.name) for r in layout.scene.receptacles]
+    runner = EpisodeRunner(layout, executor, PlannerCoreSettings(count_region_share=0.5))  # type: ignore[arg-type]
+    count, exists = parse_question("How many apples are there?"), parse_question("Is there an apple in the room?")
+    table = layout.receptacle_cells("table_top", SPEC)
+    spread = table.copy()
+    for name in ("sink", "stove_burner", "fridge", "microwave"):
+        spread |= layout.receptacle_cells(name, SPEC)
+    assert runner._habitless_count(count, targets, spread)  # type: ignore[arg-type]
+    assert not runner._habitless_count(count, targets, table)  # type: ignore[arg-type]
+    assert not runner._habitless_count(exists, targets, spread)  # type: ignore[arg-type]
+    assert not EpisodeRunner(layout, executor, PlannerCoreSettings())._habitless_count(  # type: ignore[arg-type]
+        count, targets, spread)  # type: ignore[arg-type]

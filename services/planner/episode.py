@@ -83,6 +83,8 @@ class EpisodeRunner:
         memory = recalled.probs if recalled is not None else None
         targets = self._targets(question)
         region = self._critical_region(question, recalled, targets)
+        if self._habitless_count(question, targets, region):
+            region = None
         theta = self._stop_share(question)
         region_receptacles = self._region_receptacles(targets, region)
         visited: list[str] = []
@@ -151,6 +153,16 @@ class EpisodeRunner:
                 inside |= self.layout.receptacle_cells(vp.receptacle, spec)
             region &= inside
         return region
+
+    def _habitless_count(self, q: Question, targets: list[Viewpoint], region: np.ndarray | None) -> bool:
+        """Whether a count's critical region spreads over more than `count_region_share` of the receptacles:
+        the memory has found the class almost anywhere, so the few receptacles left unseen are as likely to
+        hold an instance as the ones seen, and a count that stopped early would miss it."""
+        if q.type != "counting" or region is None or not region.any() or not targets:
+            return False
+        holders = self.layout.region_holders(region, [vp.receptacle for vp in targets], self.x.observe().spec,
+                                             self.settings.region_margin)
+        return len(holders) > self.settings.count_region_share * len(targets)
 
     def _stop_share(self, q: Question) -> float:
         """The share of the critical region that must be seen for early stop: all of it for a count by
