@@ -33,7 +33,7 @@ def table_region(layout: HomeLayout) -> tuple[np.ndarray, tuple[int, int], tuple
     """The table top's cells plus one cell just past its +x edge and one in the middle of the floor."""
     under = layout.receptacle_cells("table_top", SPEC)
     rows, cols = np.nonzero(under)
-    spill = (int(rows.min()), int(cols.max()) + 1)  # the next column: its center is 0.125 m or less past the edge
+    spill = (int(rows.min()), int(cols.max()) + 1)  # the next column: its center is under a cell past the edge
     far = cell_at(3.9, 2.9)
     region = under.copy()
     region[spill] = region[far] = True
@@ -59,15 +59,29 @@ def test_a_cell_past_the_edge_is_held_by_the_nearest_receptacle_within_the_margi
     assert layout.region_holders(np.zeros_like(region), names, SPEC, margin=0.25) == {}
 
 
+def test_a_spilled_cell_goes_to_the_nearest_of_two_neighbours(layout: HomeLayout) -> None:
+    names = [r.name for r in layout.scene.receptacles]
+    fridge, cabinet = layout.receptacle_distance("fridge", SPEC), layout.receptacle_distance("cabinet_0", SPEC)
+    between = (fridge > 0) & (cabinet > 0) & (np.minimum(fridge, cabinet) <= 0.25)
+    for name in names:
+        between &= layout.receptacle_distance(name, SPEC) >= np.minimum(fridge, cabinet)
+    rows, cols = np.nonzero(between & (np.abs(fridge - cabinet) > 0.02))
+    assert len(rows) >= 2, "the default home has cells by both the fridge and cabinet_0"
+    for r, c in zip(rows, cols, strict=True):
+        region = np.zeros(SPEC.shape, dtype=bool)
+        region[r, c] = True
+        holders = layout.region_holders(region, names, SPEC, margin=0.25)
+        assert list(holders) == ["fridge" if fridge[r, c] < cabinet[r, c] else "cabinet_0"]
+
+
 def test_spilled_cells_let_the_search_head_for_the_region(layout: HomeLayout) -> None:
     region, _, far = table_region(layout)
     region[far] = False  # the table's cells and one spilled: held below θ without the margin
-    executor = SimpleNamespace(observe=lambda: SimpleNamespace(spec=SPEC))
     targets = [SimpleNamespace(receptacle=r.name) for r in layout.scene.receptacles]
 
     def steered(margin: float) -> set[str]:
-        runner = EpisodeRunner(layout, executor, PlannerCoreSettings(region_margin=margin))  # type: ignore[arg-type]
-        return runner._region_receptacles(targets, region)  # type: ignore[arg-type]
+        runner = EpisodeRunner(layout, None, PlannerCoreSettings(region_margin=margin))  # type: ignore[arg-type]
+        return runner._region_receptacles(runner._region_holders(targets, region, SPEC), region)  # type: ignore[arg-type]
 
     assert region.sum() * 0.95 > region.sum() - 1
     assert steered(0.25) == {"table_top"}
@@ -77,16 +91,18 @@ def test_spilled_cells_let_the_search_head_for_the_region(layout: HomeLayout) ->
 def test_a_count_does_not_stop_early_on_a_region_spread_over_most_receptacles(layout: HomeLayout) -> None:
     from services.planner.question import parse_question
 
-    executor = SimpleNamespace(observe=lambda: SimpleNamespace(spec=SPEC))
     targets = [SimpleNamespace(receptacle=r.name) for r in layout.scene.receptacles]
-    runner = EpisodeRunner(layout, executor, PlannerCoreSettings(count_region_share=0.5))  # type: ignore[arg-type]
+    runner = EpisodeRunner(layout, None, PlannerCoreSettings(count_region_share=0.5))  # type: ignore[arg-type]
     count, exists = parse_question("How many apples are there?"), parse_question("Is there an apple in the room?")
     table = layout.receptacle_cells("table_top", SPEC)
     spread = table.copy()
     for name in ("sink", "stove_burner", "fridge", "microwave"):
         spread |= layout.receptacle_cells(name, SPEC)
-    assert runner._habitless_count(count, targets, spread)  # type: ignore[arg-type]
-    assert not runner._habitless_count(count, targets, table)  # type: ignore[arg-type]
-    assert not runner._habitless_count(exists, targets, spread)  # type: ignore[arg-type]
-    assert not EpisodeRunner(layout, executor, PlannerCoreSettings())._habitless_count(  # type: ignore[arg-type]
-        count, targets, spread)  # type: ignore[arg-type]
+
+    def habitless(q: object, region: np.ndarray) -> bool:
+        holders = runner._region_holders(targets, region, SPEC)  # type: ignore[arg-type]
+        return runner._habitless_count(q, targets, holders)  # type: ignore[arg-type]
+
+    assert habitless(count, spread)  # 5 of 7 receptacles
+    assert not habitless(count, table)
+    assert not habitless(exists, spread)

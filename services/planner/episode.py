@@ -83,14 +83,15 @@ class EpisodeRunner:
         memory = recalled.probs if recalled is not None else None
         targets = self._targets(question)
         region = self._critical_region(question, recalled, targets)
-        if self._habitless_count(question, targets, region):
-            region = None
+        obs = self.x.observe()
+        holders = self._region_holders(targets, region, obs.spec)
+        if self._habitless_count(question, targets, holders):
+            region, holders = None, {}
         theta = self._stop_share(question)
-        region_receptacles = self._region_receptacles(targets, region)
+        region_receptacles = self._region_receptacles(holders, region)
         visited: list[str] = []
         looked: set[str] = set()  # receptacles the camera saw into (doors opened)
         early = False
-        obs = self.x.observe()
         while True:
             if self._settled(question, obs, visited, targets) or self.steps >= self.settings.max_steps:
                 break
@@ -154,15 +155,11 @@ class EpisodeRunner:
             region &= inside
         return region
 
-    def _habitless_count(self, q: Question, targets: list[Viewpoint], region: np.ndarray | None) -> bool:
+    def _habitless_count(self, q: Question, targets: list[Viewpoint], holders: dict[str, np.ndarray]) -> bool:
         """Whether a count's critical region spreads over more than `count_region_share` of the receptacles:
         the memory has found the class almost anywhere, so the few receptacles left unseen are as likely to
         hold an instance as the ones seen, and a count that stopped early would miss it."""
-        if q.type != "counting" or region is None or not region.any() or not targets:
-            return False
-        holders = self.layout.region_holders(region, [vp.receptacle for vp in targets], self.x.observe().spec,
-                                             self.settings.region_margin)
-        return len(holders) > self.settings.count_region_share * len(targets)
+        return q.type == "counting" and len(holders) > self.settings.count_region_share * len(targets)
 
     def _stop_share(self, q: Question) -> float:
         """The share of the critical region that must be seen for early stop: all of it for a count by
@@ -231,14 +228,18 @@ class EpisodeRunner:
         cells = self.layout.receptacle_cells(vp.receptacle, spec)
         return float(memory[..., obj][cells].max(initial=0.0)) + self.settings.exploration * base
 
-    def _region_receptacles(self, targets: list[Viewpoint], region: np.ndarray | None) -> set[str]:
-        """The receptacles that hold the critical region (`HomeLayout.region_holders`), if together they hold
-        enough of it for early stop to fire once they are all seen (else none: seeing them does not predict
-        the stop)."""
-        if region is None or not region.any():
+    def _region_holders(self, targets: list[Viewpoint], region: np.ndarray | None, spec: GridSpec
+                        ) -> dict[str, np.ndarray]:
+        """The cells of the critical region each target receptacle holds (`HomeLayout.region_holders`)."""
+        if region is None:
+            return {}
+        return self.layout.region_holders(region, [vp.receptacle for vp in targets], spec, self.settings.region_margin)
+
+    def _region_receptacles(self, holders: dict[str, np.ndarray], region: np.ndarray | None) -> set[str]:
+        """The receptacles that hold the critical region, if together they hold enough of it for early stop
+        to fire once they are all seen (else none: seeing them does not predict the stop)."""
+        if region is None or not holders:
             return set()
-        holders = self.layout.region_holders(region, [vp.receptacle for vp in targets], self.x.observe().spec,
-                                             self.settings.region_margin)
         held = np.zeros_like(region)
         for cells in holders.values():
             held |= cells

@@ -245,15 +245,15 @@ class HomeLayout:
 
     def region_holders(self, region: np.ndarray, names: Sequence[str], spec: GridSpec,
                        margin: float) -> dict[str, np.ndarray]:
-        """The cells of a region each receptacle holds: those under it (a cell under several, e.g. a sink
-        over a cabinet, is held by each), and each cell under none by the nearest receptacle within
-        `margin` (an object near a small receptacle's edge spills into the next cell). Receptacles that
-        hold none are left out."""
+        """The cells of a region each of the named receptacles holds: those under it (a cell under several,
+        e.g. a sink over a cabinet, is held by each), and each cell under none of them by the nearest one
+        within `margin` (the first named on a tie: an object near a small receptacle's edge spills into the
+        next cell). Receptacles that hold none are left out."""
         if not names or not region.any():
             return {}
         dist = np.stack([self.receptacle_distance(n, spec) for n in names])
         under = dist == 0.0
-        spill = region & ~under.any(axis=0) & (dist.min(axis=0) <= margin)
+        spill = region & ~under.any(axis=0) & (dist.min(axis=0) <= margin + 1e-9)
         nearest = dist.argmin(axis=0)
         held = {n: (under[i] & region) | (spill & (nearest == i)) for i, n in enumerate(names)}
         return {n: cells for n, cells in held.items() if cells.any()}
