@@ -115,7 +115,7 @@ def test_counting_searches_run_to_the_end_unless_asked() -> None:
         runner = EpisodeRunner(None, None, PlannerCoreSettings(decay_lambda=0.5, **kw))  # type: ignore[arg-type]
         return runner._critical_region(q, recalled, [])
 
-    assert region(Question("counting", "apple")) is None  # a count needs every instance
+    assert region(Question("counting", "apple"), early_stop_counting=False) is None  # a count needs every instance
     counted = region(Question("counting", "apple"), early_stop_counting=True)
     assert counted is not None and counted[1, 1]
     found = region(Question("existence", "apple"))

@@ -92,7 +92,7 @@ def test_a_count_does_not_stop_early_on_a_region_spread_over_most_receptacles(la
     from services.planner.question import parse_question
 
     targets = [SimpleNamespace(receptacle=r.name) for r in layout.scene.receptacles]
-    runner = EpisodeRunner(layout, None, PlannerCoreSettings(count_region_share=0.5))  # type: ignore[arg-type]
+    runner = EpisodeRunner(layout, None, PlannerCoreSettings())  # type: ignore[arg-type]
     count, exists = parse_question("How many apples are there?"), parse_question("Is there an apple in the room?")
     table = layout.receptacle_cells("table_top", SPEC)
     spread = table.copy()
@@ -103,6 +103,7 @@ def test_a_count_does_not_stop_early_on_a_region_spread_over_most_receptacles(la
         holders = runner._region_holders(targets, region, SPEC)  # type: ignore[arg-type]
         return runner._habitless_count(q, targets, holders)  # type: ignore[arg-type]
 
+    assert runner.settings.count_region_share == 0.5
     assert habitless(count, spread)  # 5 of 7 receptacles
     assert not habitless(count, table)
     assert not habitless(exists, spread)

@@ -22,7 +22,7 @@ class PlannerCoreSettings(BaseModel):
     theta: float = Field(0.95, gt=0, le=1, description="share of the critical region that must be seen")
     count_theta: float = Field(1.0, gt=0, le=1, description="the same for a count (with early_stop_counting): "
                                "every instance counts, so the share of the region left unseen is where one may be")
-    count_region_share: float = Field(1.0, gt=0, le=1, description="a count stops early only while the receptacles "
+    count_region_share: float = Field(0.5, gt=0, le=1, description="a count stops early only while the receptacles "
                                       "holding its critical region are at most this share of all: a class the "
                                       "memory finds almost anywhere follows no habit the unseen rest can be "
                                       "judged by")
@@ -44,9 +44,9 @@ class PlannerCoreSettings(BaseModel):
     early_stop_min_tasks: int = Field(4, ge=0, description="finished tasks the memory must fold in before early "
                                       "stop may fire: fewer arrangements do not yet show every place a class goes "
                                       "to (benchmarks/early_stop_risk.py)")
-    early_stop_counting: bool = Field(False, description="let early stop end counting searches too (the thesis's "
-                                      "rule): a count needs every instance, and one outside the region loses it "
-                                      "(docs/results.md: no loss on reordered, 0.02 lost on static)")
+    early_stop_counting: bool = Field(True, description="let early stop end counting searches too (the thesis's "
+                                      "rule), within count_theta and count_region_share: a count needs every "
+                                      "instance (docs/results.md, 2026-12-19)")
     max_steps: int = Field(MAX_STEPS, ge=1, le=MAX_STEPS)
     max_count: int = Field(3, ge=1, description="largest count asked (IQUAD: 0..3)")
     close_doors: bool = Field(False, description="close a container after looking inside (see README)")
