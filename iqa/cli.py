@@ -301,7 +301,7 @@ def bench(
     lambdas: Annotated[str | None, typer.Option(help="the default suite's λ values, comma-separated "
                                                      "(default: 1, 0.75, 0.5, 0.25)")] = None,
     policy: Annotated[str | None, typer.Option(help="planner policy settings changed for every configuration, "
-                                                    "name=value comma-separated (e.g. early_stop_counting=true)")
+                                                    "name=value comma-separated (e.g. early_stop_counting=false)")
                       ] = None,
 ) -> None:
     """Run the evaluation suite on the fast path: accuracy and episode length per configuration."""
