@@ -223,25 +223,22 @@ class HomeLayout:
 
     def receptacle_cells(self, name: str, spec: GridSpec) -> np.ndarray:
         """(H, W) cells of a grid under a receptacle's region (at least its center cell)."""
-        rec = self.scene.receptacle(name)
-        xs, ys = spec.centers()
-        corners = box_corners_xy(rec.center, rec.size, rec.yaw)
-        lo, hi = corners.min(axis=0), corners.max(axis=0)
-        cells = (xs >= lo[0]) & (xs <= hi[0]) & (ys >= lo[1]) & (ys <= hi[1])
-        r, c, inside = spec.cells_of(np.array([rec.center[:2]]))
-        if inside[0]:
-            cells[r[0], c[0]] = True
-        return cells
+        return self.receptacle_distance(name, spec) == 0.0
 
     def receptacle_distance(self, name: str, spec: GridSpec) -> np.ndarray:
-        """(H, W) plan distance (m) from each cell's center to a receptacle's region (0 under it)."""
+        """(H, W) plan distance (m) from each cell's center to a receptacle's region: 0 under it, and at
+        its center cell."""
         rec = self.scene.receptacle(name)
         corners = box_corners_xy(rec.center, rec.size, rec.yaw)
         lo, hi = corners.min(axis=0), corners.max(axis=0)
         xs, ys = spec.centers()
         dx = np.maximum(np.maximum(lo[0] - xs, xs - hi[0]), 0.0)
         dy = np.maximum(np.maximum(lo[1] - ys, ys - hi[1]), 0.0)
-        return np.where(self.receptacle_cells(name, spec), 0.0, np.hypot(dx, dy))
+        dist = np.hypot(dx, dy)
+        r, c, inside = spec.cells_of(np.array([rec.center[:2]]))
+        if inside[0]:
+            dist[r[0], c[0]] = 0.0
+        return dist
 
     def region_holders(self, region: np.ndarray, names: Sequence[str], spec: GridSpec,
                        margin: float) -> dict[str, np.ndarray]:
