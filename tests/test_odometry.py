@@ -107,6 +107,32 @@ def test_no_valid_points_keeps_the_pose() -> None:
     assert est.num_points == 0 and odo.frames == 0
 
 
+def test_still_scans_keep_the_pose_and_moves_register() -> None:
+    """With `still_median`, noisy scans from the same place keep the pose unregistered once the base is at
+    rest; 2 cm of motion or half a degree of turn since the last registered scan is registered again, and
+    so is every scan while the last registered ones still showed motion (a slow final approach)."""
+    spec = LaserSpec(num_rays=720, angle_min=-math.pi, angle_max=math.pi)
+    rng = np.random.default_rng(0)
+
+    def noisy(x: float, y: float, yaw: float = 0.0) -> np.ndarray:
+        turned = LaserSpec(num_rays=720, angle_min=-math.pi + yaw, angle_max=math.pi + yaw)
+        return box_scan(turned, x, y) + rng.normal(0.0, 0.005, 720).astype(np.float32)
+
+    odo = LaserOdometry(OdometrySettings(still_median=0.008), {"scan": np.eye(4)}, se2_matrix(2.0, 1.5, 0.0))
+    first = odo.add_scans(0.0, {"scan": (noisy(2.0, 1.5), spec)})
+    still = [odo.add_scans(0.1 * k, {"scan": (noisy(2.0, 1.5), spec)}) for k in range(1, 6)]
+    assert first.registered and not any(e.registered for e in still) and odo.frames == 1
+    assert still[-1].t == pytest.approx(0.5) and still[-1].velocity == (0.0, 0.0)
+    np.testing.assert_array_equal(still[-1].T_map_base, first.T_map_base)
+    moved = odo.add_scans(0.6, {"scan": (noisy(2.02, 1.5), spec)})
+    assert moved.registered and moved.velocity[0] > 0.1  # 2 cm in 0.1 s
+    assert odo.add_scans(0.7, {"scan": (noisy(2.02, 1.5), spec)}).registered  # it was moving: not yet at rest
+    assert not odo.add_scans(0.8, {"scan": (noisy(2.02, 1.5), spec)}).registered
+    assert odo.add_scans(0.9, {"scan": (noisy(2.02, 1.5, math.radians(0.5)), spec)}).registered
+    always = LaserOdometry(OdometrySettings(), {"scan": np.eye(4)}, se2_matrix(2.0, 1.5, 0.0))
+    assert all(always.add_scans(0.1 * k, {"scan": (noisy(2.0, 1.5), spec)}).registered for k in range(3))
+
+
 # ---------------------------------------------------------------------------------------- sim drive
 
 

@@ -80,8 +80,9 @@ class MappingCore:
         return LayoutLocaliser.at_lasers(layout, self.T_base_lasers, s)
 
     def _localise(self, t: float, est: OdometryEstimate) -> OdometryEstimate:
-        """Correct the odometry's drift against the layout, once per `localisation.period` of sim time."""
-        if self.localiser is None or t < self.next_fix:
+        """Correct the odometry's drift against the layout, once per `localisation.period` of sim time (not
+        from scans the odometry found unmoved)."""
+        if self.localiser is None or t < self.next_fix or not est.registered:
             return est
         self.next_fix = t + self.settings.localisation.period
         fix = self.localiser.fix(self.odometry)

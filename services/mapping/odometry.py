@@ -43,6 +43,11 @@ class OdometrySettings(BaseModel):
     max_iterations: int = Field(500, ge=1)
     convergence: float = Field(1e-4, gt=0)
     max_threads: int = Field(0, ge=0, description="0: automatic")
+    still_median: float = Field(0.0, ge=0, description="once the base has come to rest, a scan whose ranges "
+                                "differ from the last registered scan's by at most this in the median (m) is taken "
+                                "from the same pose and not registered (the arm works); 0: register every scan")
+    rest_speed: float = Field(0.02, ge=0, description="the base is at rest when its last registered speed is "
+                              "below this (m/s) and its turn rate below this (rad/s)")
 
 
 @dataclass(frozen=True)
@@ -55,6 +60,7 @@ class OdometryEstimate:
     T_map_odom: np.ndarray
     velocity: tuple[float, float]
     num_points: int
+    registered: bool = True  # False: the scans matched the last registered ones, the pose was kept
 
     @property
     def pose2d(self) -> tuple[float, float, float]:
@@ -153,6 +159,8 @@ class LaserOdometry:
         self.frames = 0
         self.last: OdometryEstimate | None = None
         self.last_cloud = np.zeros((0, 3))
+        self.key_ranges = np.zeros(0)  # the ranges of the last registered scans, lasers in name order
+        self.key_velocity = (np.inf, np.inf)  # the velocity the last registered scans gave
 
     def cloud(self, scans: Mapping[str, ScanInput]) -> np.ndarray:
         """(N,3) merged points of the scans in base_link (z = 0)."""
@@ -167,6 +175,11 @@ class LaserOdometry:
     def add_scans(self, t: float, scans: Mapping[str, ScanInput]) -> OdometryEstimate:
         """Register the scans taken at time t (one per laser); with no valid point the pose is kept."""
         pts = self.cloud(scans)
+        ranges = np.concatenate([np.asarray(scans[k][0], dtype=np.float64).ravel() for k in sorted(scans)])
+        if self._same_pose(ranges):
+            self.last = replace(self.last, t=t, velocity=(0.0, 0.0), num_points=len(pts), registered=False)
+            return self.last
+        self.key_ranges = ranges
         self.last_cloud = pts
         if len(pts) > 0:
             self.icp.register_frame(np.ascontiguousarray(pts), np.array([]))
@@ -174,9 +187,22 @@ class LaserOdometry:
         T_odom_base = project_se2(self.icp.last_pose)
         velocity = (0.0, 0.0) if self.last is None else body_velocity(self.last.T_odom_base, T_odom_base,
                                                                       t - self.last.t)
+        self.key_velocity = velocity
         self.last = OdometryEstimate(t, self.T_map_odom @ T_odom_base, T_odom_base, self.T_map_odom.copy(),
                                      velocity, len(pts))
         return self.last
+
+    def _same_pose(self, ranges: np.ndarray) -> bool:
+        """Whether scans with these ranges were taken where the last registered ones were (`still_median`)."""
+        limit = self.settings.still_median
+        if limit <= 0 or ranges.shape != self.key_ranges.shape or self.last is None:
+            return False
+        if max(abs(v) for v in self.key_velocity) >= self.settings.rest_speed:
+            return False
+        both = np.isfinite(ranges) & np.isfinite(self.key_ranges)
+        if both.sum() < 0.5 * len(ranges):
+            return False
+        return float(np.median(np.abs(ranges[both] - self.key_ranges[both]))) <= limit
 
     def correct(self, dx: float, dy: float, dyaw: float) -> OdometryEstimate | None:
         """Move `map→odom` by a planar correction in `map`; the last estimate follows."""
