@@ -102,8 +102,8 @@ def test_registration_refuses_what_it_cannot_pin_down() -> None:
 
 
 def test_mapping_core_corrects_a_wrong_start() -> None:
-    """Started 3 cm and 0.6° off the robot's true pose, the core's pose is within 5 mm after a second of scans,
-    and without the layout it stays off."""
+    """Started 3 cm and 0.6° off the robot's true pose, the core's pose is within 5 mm after a second of scans
+    (the base at rest: fixed until the fixes settle), and without the layout it stays off."""
     settings = SimBridgeSettings()
     scene = load_scene(settings.scene_file)
     sim = SimCore(settings, scene, None)
@@ -124,7 +124,7 @@ def test_mapping_core_corrects_a_wrong_start() -> None:
     x, y, yaw = sim.sim.robot.base_pose()
     ex, ey, eyaw = est.pose2d
     assert math.hypot(ex - x, ey - y) < 0.005 and abs(eyaw - yaw) < math.radians(0.1)
-    assert len(fixed.fixes) >= 5 and not unfixed.fixes
+    assert fixed.fixes and fixed.fix_settled and not unfixed.fixes  # at rest the fixes stop once they settle
     assert math.hypot(raw.pose2d[0] - x, raw.pose2d[1] - y) > 0.02
     np.testing.assert_allclose(fixed.pose_at(t_scan), est.T_map_base)
     assert se2_of(est.T_map_odom) != pytest.approx(se2_of(wrong))

@@ -129,7 +129,7 @@ def test_still_scans_keep_the_pose_and_moves_register() -> None:
     assert odo.add_scans(0.7, {"scan": (noisy(2.02, 1.5), spec)}).registered  # it was moving: not yet at rest
     assert not odo.add_scans(0.8, {"scan": (noisy(2.02, 1.5), spec)}).registered
     assert odo.add_scans(0.9, {"scan": (noisy(2.02, 1.5, math.radians(0.5)), spec)}).registered
-    always = LaserOdometry(OdometrySettings(), {"scan": np.eye(4)}, se2_matrix(2.0, 1.5, 0.0))
+    always = LaserOdometry(OdometrySettings(still_median=0.0), {"scan": np.eye(4)}, se2_matrix(2.0, 1.5, 0.0))
     assert all(always.add_scans(0.1 * k, {"scan": (noisy(2.0, 1.5), spec)}).registered for k in range(3))
 
 

@@ -71,6 +71,7 @@ class MappingCore:
         self.estimate: OdometryEstimate | None = None
         self.next_fix = -np.inf
         self.fixes: list[tuple[float, Fix]] = []
+        self.fix_settled = False  # the last fix moved the pose by less than `localisation.settled_shift`
 
     def _localiser(self, layout: Sequence[Solid]) -> LayoutLocaliser | None:
         """The layout's outline in the lasers' plane, if localisation is on and a layout is given."""
@@ -80,12 +81,13 @@ class MappingCore:
         return LayoutLocaliser.at_lasers(layout, self.T_base_lasers, s)
 
     def _localise(self, t: float, est: OdometryEstimate) -> OdometryEstimate:
-        """Correct the odometry's drift against the layout, once per `localisation.period` of sim time (not
-        from scans the odometry found unmoved)."""
-        if self.localiser is None or t < self.next_fix or not est.registered:
+        """Correct the odometry's drift against the layout, once per `localisation.period` of sim time; while
+        the base rests (scans unregistered) only until the fixes settle."""
+        if self.localiser is None or t < self.next_fix or (self.fix_settled and not est.registered):
             return est
         self.next_fix = t + self.settings.localisation.period
         fix = self.localiser.fix(self.odometry)
+        self.fix_settled = fix is None or fix.within(self.settings.localisation.settled_shift)
         if fix is None:
             return est
         self.fixes.append((t, fix))

@@ -44,6 +44,8 @@ class LocalisationSettings(BaseModel):
                                   "a direction is not pinned down")
     max_correction: float = Field(0.2, gt=0, description="a fix that moves the pose farther than this (m) is refused")
     max_rotation: float = Field(0.1, gt=0, description="the same for the heading (rad)")
+    settled_shift: float = Field(0.001, ge=0, description="while the base rests (its scans unregistered), fixes "
+                                 "go on only until one moves the pose by less than this (m, and rad)")
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,11 @@ class Fix:
     def shift(self) -> tuple[float, float, float]:
         """(dx, dy, dyaw) of the correction."""
         return float(self.T[0, 2]), float(self.T[1, 2]), math.atan2(self.T[1, 0], self.T[0, 0])
+
+    def within(self, limit: float) -> bool:
+        """Whether the correction moves the pose by at most `limit` (m of the origin's shift, and rad)."""
+        dx, dy, dyaw = self.shift
+        return math.hypot(dx, dy) <= limit and abs(dyaw) <= limit
 
 
 def layout_outline(solids: Iterable[Solid], height: float, spacing: float) -> Outline:

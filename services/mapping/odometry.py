@@ -43,7 +43,7 @@ class OdometrySettings(BaseModel):
     max_iterations: int = Field(500, ge=1)
     convergence: float = Field(1e-4, gt=0)
     max_threads: int = Field(0, ge=0, description="0: automatic")
-    still_median: float = Field(0.0, ge=0, description="once the base has come to rest, a scan whose ranges "
+    still_median: float = Field(0.008, ge=0, description="once the base has come to rest, a scan whose ranges "
                                 "differ from the last registered scan's by at most this in the median (m) is taken "
                                 "from the same pose and not registered (the arm works); 0: register every scan")
     rest_speed: float = Field(0.02, ge=0, description="the base is at rest when its last registered speed is "
