@@ -173,7 +173,8 @@ class LaserOdometry:
         return np.vstack(parts) if parts else np.zeros((0, 3))
 
     def add_scans(self, t: float, scans: Mapping[str, ScanInput]) -> OdometryEstimate:
-        """Register the scans taken at time t (one per laser); with no valid point the pose is kept."""
+        """Register the scans taken at time t (one per laser); with no valid point, or unmoved while the base
+        rests (`still_median`), the pose is kept."""
         pts = self.cloud(scans)
         ranges = np.concatenate([np.asarray(scans[k][0], dtype=np.float64).ravel() for k in sorted(scans)])
         if self._same_pose(ranges):
