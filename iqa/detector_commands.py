@@ -52,6 +52,8 @@ def train_detector(
     max_train_frames: Annotated[int | None, typer.Option(help="use only the first N training frames")] = None,
     threads: Annotated[int, typer.Option(min=1)] = 2,
     stride: Annotated[int, typer.Option(help="grid of the box heads: 4, or 2 for thin and tiny objects")] = 4,
+    input_scale: Annotated[int, typer.Option(help="2: frames at twice the trunk's resolution (a stride-2 "
+                                                  "pre-stem), e.g. a 320x240 camera")] = 1,
     workers: Annotated[int, typer.Option(min=1, help="processes rendering frames")] = 2,
     install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
     init: Annotated[Path | None, typer.Option(help="weights to start from (fine-tuning)")] = None,
@@ -67,7 +69,7 @@ def train_detector(
 
     _ensure_frames(frames, seed, train_homes, val_homes, frames_per_home, workers)
     s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads, stride=stride,
-                max_train_frames=max_train_frames, init=str(init) if init else None)
+                input_scale=input_scale, max_train_frames=max_train_frames, init=str(init) if init else None)
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                TimeElapsedColumn(), TimeRemainingColumn())
     try:

@@ -102,7 +102,7 @@ def test_frame_store_round_trip_and_errors(tiny_frames: Path, tmp_path: Path) ->
 
 
 def test_flip_keeps_boxes_on_their_pixels(tiny_frames: Path) -> None:
-    data = prepare(load_frames(tiny_frames, "train"), STRIDE)
+    data = prepare(load_frames(tiny_frames, "train"), ModelConfig(stride=STRIDE))
     s = replace(TrainSettings(), flip=True, photometric=0.0)
     idx = np.arange(len(data))
     rng = np.random.default_rng(0)
@@ -119,15 +119,16 @@ def test_flip_keeps_boxes_on_their_pixels(tiny_frames: Path) -> None:
     assert flipped > 0
 
 
-@pytest.mark.parametrize("stride", [2, 4])
-def test_a_few_steps_lower_the_loss(tiny_frames: Path, stride: int) -> None:
+@pytest.mark.parametrize(("stride", "input_scale"), [(2, 1), (4, 1), (2, 2)])
+def test_a_few_steps_lower_the_loss(tiny_frames: Path, stride: int, input_scale: int) -> None:
     torch.manual_seed(0)
-    data = prepare(load_frames(tiny_frames, "train"), stride)
-    net = DetectorNet(ModelConfig(width=8, stride=stride))
+    config = ModelConfig(width=8, stride=stride, input_scale=input_scale)
+    data = prepare(load_frames(tiny_frames, "train"), config)
+    net = DetectorNet(config)
     opt = torch.optim.AdamW(net.parameters(), lr=3e-3)
     s = replace(TrainSettings(), flip=False, photometric=0.0)
     batch = batch_tensors(data, np.arange(8), np.random.default_rng(0), s)
-    assert net(batch[0])[0].shape[-2:] == (128 // stride, 160 // stride)
+    assert net(batch[0])[0].shape[-2:] == (128 // config.head_stride, 160 // config.head_stride)
     losses = []
     for _ in range(25):
         loss = detection_loss(net(batch[0]), *batch[1:])["total"]
@@ -186,3 +187,19 @@ def test_training_may_start_from_earlier_weights(tiny_frames: Path, tmp_path: Pa
     assert load_weights(best)[1]["init"]["frames"] == "abc"
     with pytest.raises(ValueError, match="width and stride"):
         train(tiny_frames, tmp_path / "other", replace(s, stride=2))
+
+
+def test_a_finer_camera_starts_from_weights_without_the_pre_stem(tiny_frames: Path, tmp_path: Path) -> None:
+    # the trunk and heads carry over; the new pre-stem and the stem it feeds start fresh, and say so
+    start = DetectorNet(ModelConfig(width=8, stride=2))
+    save_weights(tmp_path / "start.pt", start, {"frames": "abc"})
+    s = TrainSettings(epochs=1, batch=8, warmup_steps=2, width=8, stride=2, input_scale=2, threads=1, lr=0.0,
+                      init=str(tmp_path / "start.pt"))
+    best = train(tiny_frames, tmp_path / "fine", s)
+    loaded, provenance = load_weights(best)
+    assert loaded.config.input_scale == 2 and provenance["init"]["new_layers"] == ["pre", "stem"]
+    before = start.state_dict()
+    for k, v in loaded.state_dict().items():
+        if k.startswith(("stage8.", "cls.", "box.")) and v.is_floating_point() and "running" not in k:
+            assert torch.allclose(before[k], v.float(), atol=1e-2), k
+    assert loaded.pre[0].weight.shape == (8, 4, 3, 3) and loaded.stem[0].weight.shape == (8, 8, 3, 3)

@@ -23,7 +23,7 @@ from services.perception.detection import Detection
 from services.perception.detector import CameraImages
 from services.perception.geometry import pixel_points
 from services.perception.learned.decode import BoxPrediction, decode
-from services.perception.learned.model import SEG_STRIDE, DetectorNet
+from services.perception.learned.model import DetectorNet
 from services.perception.learned.targets import input_array
 from services.perception.learned.weights import DEFAULT_WEIGHTS, load_weights
 from services.perception.masks import RECEPTACLE_IDS, mask_box, mask_detection
@@ -80,12 +80,14 @@ class LearnedDetector:
         if torch.get_num_threads() != self.threads:
             torch.set_num_threads(self.threads)
         h, w = depth.shape
-        cls_logits, distances, seg_logits = self.net(torch.from_numpy(input_array(color, depth))[None])
+        config = self.net.config
+        x = torch.from_numpy(input_array(color, depth, config.input_multiple))[None]
+        cls_logits, distances, seg_logits = self.net(x)
         thr = self.score_threshold if score_threshold is None else score_threshold
-        boxes = decode(cls_logits[0], distances[0], (h, w), self.net.config.stride, thr, self.nms_iou)
-        rows = -(-h // SEG_STRIDE)
-        probs = seg_logits[:, :, :rows].softmax(1)  # softmax on the grid, then upsampled: 4x cheaper
-        score, cls = F.interpolate(probs, scale_factor=float(SEG_STRIDE), mode="bilinear",
+        boxes = decode(cls_logits[0], distances[0], (h, w), config.head_stride, thr, self.nms_iou)
+        rows = -(-h // config.seg_stride)
+        probs = seg_logits[:, :, :rows].softmax(1)  # softmax on the grid, then upsampled: cheaper
+        score, cls = F.interpolate(probs, scale_factor=float(config.seg_stride), mode="bilinear",
                                    align_corners=False)[0, :, :h, :w].max(0)
         return Prediction(boxes, cls.numpy().astype(np.uint8), score.numpy())
 

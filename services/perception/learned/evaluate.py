@@ -2,6 +2,8 @@
 
 Object instances with fewer than `min_pixels` visible pixels are "difficult": a prediction that
 matches one is neither a hit nor a false alarm, and they are not counted as misses (as VOC does).
+Pixel counts (the difficulty floor and the size bins) are counted as on a 160x120 frame, so that
+frames of a finer camera are scored on the same instances.
 AP is the area under the all-points interpolated precision-recall curve (VOC 2010+).
 """
 
@@ -21,6 +23,7 @@ from services.perception.learned.targets import ground_truth
 
 EVAL_MIN_PIXELS = 12
 SIZE_BINS = (12, 25, 50, 100)  # visible pixels: bins [12, 25), [25, 50), [50, 100), [100, ...)
+REFERENCE_AREA = 160 * 120  # pixel counts are scaled to a frame of this many pixels
 AP_THRESHOLD = 0.01  # score floor of the predictions ranked for AP
 
 
@@ -112,12 +115,13 @@ def evaluate(predict: Callable[[np.ndarray, np.ndarray, float], Prediction], fra
         pred = predict(frames.color[i], frames.depth[i], AP_THRESHOLD)
         infer += time.perf_counter() - t0
         gt = ground_truth(frames.labels[i])
-        difficult = gt.pixels < min_pixels
+        pixels = gt.pixels * (REFERENCE_AREA / frames.labels[i].size)
+        difficult = pixels < min_pixels
         np.add.at(n_gt, gt.classes[~difficult], 1)
         rows, taken_score = match_frame(pred.boxes, gt.classes, gt.boxes, difficult, iou)
         ranked += rows
         for g in np.nonzero(~difficult)[0]:
-            tally = by_size.setdefault((int(gt.classes[g]), size_bin(int(gt.pixels[g]))), [0, 0])
+            tally = by_size.setdefault((int(gt.classes[g]), size_bin(int(pixels[g]))), [0, 0])
             tally[0] += bool(taken_score[g] >= score_threshold)
             tally[1] += 1
         truth = frames.labels[i] // 256

@@ -5,14 +5,13 @@ from __future__ import annotations
 import torch
 from torch.nn import functional as F
 
-from services.perception.learned.model import SEG_STRIDE
 from services.perception.learned.targets import IGNORE
 
 FOCAL_ALPHA = 0.25
 FOCAL_GAMMA = 2.0
 BOX_WEIGHT = 2.0
 SEG_WEIGHT = 1.0
-SEG_LOSS_STRIDE = 2
+SEG_LOSS_SHARE = 2  # the seg loss scores labels on a grid this many times finer than the seg head's
 
 
 def cell_centers(gh: int, gw: int, stride: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -67,10 +66,11 @@ def detection_loss(outputs: tuple[torch.Tensor, torch.Tensor, torch.Tensor], cel
         box = (1.0 - giou(boxes_from_distances(distances, stride)[pos], cell_box[pos])).sum() / n_pos
     else:
         box = distances.sum() * 0.0
-    # pixel classes scored at stride 2 (every other pixel's label): 4x cheaper than full resolution
-    seg_half = F.interpolate(seg_logits, scale_factor=SEG_STRIDE / SEG_LOSS_STRIDE, mode="bilinear",
-                             align_corners=False)
-    half = pixels[:, SEG_LOSS_STRIDE // 2::SEG_LOSS_STRIDE, SEG_LOSS_STRIDE // 2::SEG_LOSS_STRIDE]
+    # pixel classes scored at half the seg grid's stride (every other or every fourth pixel's label)
+    seg_stride = pixels.shape[-1] // seg_logits.shape[-1]
+    step = seg_stride // SEG_LOSS_SHARE
+    seg_half = F.interpolate(seg_logits, scale_factor=float(SEG_LOSS_SHARE), mode="bilinear", align_corners=False)
+    half = pixels[:, step // 2::step, step // 2::step]
     seg = F.cross_entropy(seg_half, half.long(), ignore_index=IGNORE)
     total = cls + BOX_WEIGHT * box + SEG_WEIGHT * seg
     return {"total": total, "cls": cls.detach(), "box": box.detach(), "seg": seg.detach()}

@@ -1,6 +1,7 @@
 """A small YOLO-style single-stage detector with a semantic segmentation head (torch, CPU).
 
-Backbone: strided 3x3 convolutions with CSP blocks down to stride 16, an SPPF block; neck: a top-down
+Backbone (after an optional stride-2 pre-stem for a camera at twice the trunk's resolution): strided
+3x3 convolutions with CSP blocks down to stride 16, an SPPF block; neck: a top-down
 path (FPN) back to stride 4, optionally on to stride 2 for thin and tiny objects. Box heads on the
 finest grid, anchor-free and decoupled as in YOLOX/YOLOv8: per cell and object class a score, per cell
 a box as distances to its left, top, right and bottom edges; and a per-pixel class map over objects
@@ -20,7 +21,8 @@ MODEL_VERSION = 1
 STRIDE = 4  # default stride of the box heads
 SEG_STRIDE = 4  # stride of the pixel class head
 HEAD_STRIDES = (2, 4)
-INPUT_MULTIPLE = 16  # input height and width are padded to a multiple of this
+INPUT_SCALES = (1, 2)
+INPUT_MULTIPLE = 16  # input height and width are padded to a multiple of this (times the input scale)
 
 
 @dataclass(frozen=True)
@@ -31,11 +33,29 @@ class ModelConfig:
     num_classes: int = 13  # object classes (boxes)
     num_seg_classes: int = 21  # background, objects and receptacles (pixels)
     width: int = 16  # channels of the stem; stages use 2x, 4x, 8x
-    stride: int = STRIDE  # grid of the box heads: 4, or 2 for thin and tiny objects
+    stride: int = STRIDE  # grid of the box heads in trunk pixels: 4, or 2 for thin and tiny objects
+    input_scale: int = 1  # 2: a stride-2 pre-stem takes a camera at twice the trunk's resolution
 
     def __post_init__(self) -> None:
         if self.stride not in HEAD_STRIDES:
             raise ValueError(f"head stride must be one of {HEAD_STRIDES}, got {self.stride}")
+        if self.input_scale not in INPUT_SCALES:
+            raise ValueError(f"input scale must be one of {INPUT_SCALES}, got {self.input_scale}")
+
+    @property
+    def head_stride(self) -> int:
+        """Input pixels per cell of the box heads' grid."""
+        return self.stride * self.input_scale
+
+    @property
+    def seg_stride(self) -> int:
+        """Input pixels per cell of the pixel class head's grid."""
+        return SEG_STRIDE * self.input_scale
+
+    @property
+    def input_multiple(self) -> int:
+        """Input height and width are padded to a multiple of this."""
+        return INPUT_MULTIPLE * self.input_scale
 
     def to_dict(self) -> dict[str, int]:
         """Plain dict for a checkpoint."""
@@ -100,13 +120,14 @@ def _head(c: int, out: int) -> nn.Sequential:
 
 
 class DetectorNet(nn.Module):
-    """Image (B,C,H,W) in; class scores (B,K,H/s,W/s), box distances (B,4,H/s,W/s), pixel classes (H/4,W/4) out."""
+    """Image (B,C,H,W) in; class scores and box distances on the head grid, pixel class logits on the seg grid out."""
 
     def __init__(self, config: ModelConfig = ModelConfig()) -> None:
         super().__init__()
         self.config = config
         w = config.width
-        self.stem = ConvBNAct(config.in_channels, w, 3, 2)
+        self.pre = ConvBNAct(config.in_channels, w, 3, 2) if config.input_scale == 2 else None
+        self.stem = ConvBNAct(w if self.pre is not None else config.in_channels, w, 3, 2)
         self.stage4 = nn.Sequential(ConvBNAct(w, 2 * w, 3, 2), CSP(2 * w, 2 * w))
         self.stage8 = nn.Sequential(ConvBNAct(2 * w, 4 * w, 3, 2), CSP(4 * w, 4 * w))
         self.stage16 = nn.Sequential(ConvBNAct(4 * w, 8 * w, 3, 2), CSP(8 * w, 8 * w), SPPF(8 * w))
@@ -121,8 +142,8 @@ class DetectorNet(nn.Module):
         nn.init.constant_(self.cls[-1].bias, float(torch.log(torch.tensor(prior / (1 - prior)))))
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Class logits and box distances (pixels) on the head grid; pixel class logits at stride 4."""
-        c2 = self.stem(x)
+        """Class logits and box distances (input pixels) on the head grid; pixel class logits on the seg grid."""
+        c2 = self.stem(x if self.pre is None else self.pre(x))
         c4 = self.stage4(c2)
         c8 = self.stage8(c4)
         c16 = self.stage16(c8)
@@ -130,11 +151,10 @@ class DetectorNet(nn.Module):
         p4 = self.top4(torch.cat([F.interpolate(p8, scale_factor=2.0, mode="nearest"), c4], dim=1))
         fine = p4 if self.top2 is None else self.top2(
             torch.cat([F.interpolate(p4, scale_factor=2.0, mode="nearest"), c2], dim=1))
-        distances = F.softplus(self.box(fine)) * self.config.stride
+        distances = F.softplus(self.box(fine)) * self.config.head_stride
         return self.cls(fine), distances, self.seg(p4)
 
 
-def padded_size(height: int, width: int) -> tuple[int, int]:
-    """Input size after padding to the network's multiple."""
-    m = INPUT_MULTIPLE
+def padded_size(height: int, width: int, m: int = INPUT_MULTIPLE) -> tuple[int, int]:
+    """Input size after padding to a multiple `m` (the network's `input_multiple`)."""
     return -(-height // m) * m, -(-width // m) * m

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from iqa.vocabulary import LABEL_STRIDE, OBJECT_CLASSES
-from services.perception.learned.model import STRIDE, padded_size
+from services.perception.learned.model import INPUT_MULTIPLE, STRIDE, padded_size
 from services.perception.masks import mask_box
 
 CENTER_RADIUS = 2.5  # cells
@@ -41,10 +41,10 @@ def ground_truth(labels: np.ndarray, min_pixels: int = 1) -> GroundTruth:
                        np.array(boxes, dtype=np.float32).reshape(-1, 4), np.array([c for _, c in keep], dtype=np.int64))
 
 
-def input_array(color: np.ndarray, depth: np.ndarray) -> np.ndarray:
+def input_array(color: np.ndarray, depth: np.ndarray, multiple: int = INPUT_MULTIPLE) -> np.ndarray:
     """(4,Hp,Wp) float32 network input: normalised RGB and scaled depth, zero-padded to the input multiple."""
     h, w = depth.shape
-    hp, wp = padded_size(h, w)
+    hp, wp = padded_size(h, w, multiple)
     out = np.zeros((4, hp, wp), dtype=np.float32)
     out[:3, :h, :w] = (np.moveaxis(color, -1, 0).astype(np.float32) / 255.0 - 0.5) / 0.25
     d = np.nan_to_num(np.asarray(depth, dtype=np.float32), nan=0.0)
@@ -52,10 +52,10 @@ def input_array(color: np.ndarray, depth: np.ndarray) -> np.ndarray:
     return out
 
 
-def pixel_classes(labels: np.ndarray) -> np.ndarray:
-    """(Hp,Wp) uint8 class id per pixel (0: none), IGNORE on padding."""
+def pixel_classes(labels: np.ndarray, multiple: int = INPUT_MULTIPLE) -> np.ndarray:
+    """(Hp,Wp) uint8 class id per pixel (0: none), IGNORE on padding to the input multiple."""
     h, w = labels.shape
-    hp, wp = padded_size(h, w)
+    hp, wp = padded_size(h, w, multiple)
     out = np.full((hp, wp), IGNORE, dtype=np.uint8)
     out[:h, :w] = labels // LABEL_STRIDE
     return out

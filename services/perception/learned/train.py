@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +42,8 @@ class TrainSettings:
     seed: int = 0
     threads: int = 2
     width: int = 16
-    stride: int = 4  # grid of the box heads (2: finer, for cutlery and eggs)
+    stride: int = 4  # grid of the box heads in trunk pixels (2: finer, for cutlery and eggs)
+    input_scale: int = 1  # 2: frames at twice the trunk's resolution, through a stride-2 pre-stem
     flip: bool = True
     photometric: float = 0.15
     score_threshold: float = 0.35
@@ -59,6 +60,7 @@ class TrainingData:
     cell_cls: np.ndarray  # (N,gh,gw) int8
     cell_box: np.ndarray  # (N,gh,gw,4) float32
     pixels: np.ndarray  # (N,Hp,Wp) uint8
+    multiple: int  # the network's input multiple the targets are padded to
 
     def __len__(self) -> int:
         return len(self.frames)
@@ -74,12 +76,14 @@ class TrainState:
     history: list[dict[str, float]] = field(default_factory=list)
 
 
-def prepare(frames: FrameArrays, stride: int) -> TrainingData:
-    """Targets of every frame on the head grid of `stride`."""
-    hp, wp = padded_size(*frames.depth.shape[1:])
-    cls, box = zip(*(cell_targets(ground_truth(lab), (hp, wp), stride) for lab in frames.labels), strict=True)
+def prepare(frames: FrameArrays, config: ModelConfig) -> TrainingData:
+    """Targets of every frame on the head grid of the network `config`."""
+    m = config.input_multiple
+    hp, wp = padded_size(*frames.depth.shape[1:], m)
+    cls, box = zip(*(cell_targets(ground_truth(lab), (hp, wp), config.head_stride) for lab in frames.labels),
+                   strict=True)
     return TrainingData(frames, np.stack(cls).astype(np.int8), np.stack(box),
-                        np.stack([pixel_classes(lab) for lab in frames.labels]))
+                        np.stack([pixel_classes(lab, m) for lab in frames.labels]), m)
 
 
 def _subset(frames: FrameArrays, n: int | None) -> FrameArrays:
@@ -91,7 +95,7 @@ def batch_tensors(data: TrainingData, idx: np.ndarray, rng: np.random.Generator,
                   ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """Inputs and targets of a batch, augmented."""
     f = data.frames
-    x = np.stack([input_array(f.color[i], f.depth[i]) for i in idx])
+    x = np.stack([input_array(f.color[i], f.depth[i], data.multiple) for i in idx])
     cls, box, pix = data.cell_cls[idx].astype(np.int64), data.cell_box[idx].copy(), data.pixels[idx]
     h, w = f.depth.shape[1:]
     x[:, :3, :h] = x[:, :3, :h] * rng.uniform(1 - s.photometric, 1 + s.photometric, (len(idx), 3, 1, 1)) \
@@ -132,12 +136,19 @@ def validate(net: DetectorNet, frames: FrameArrays, s: TrainSettings) -> EvalRep
 
 
 def _initialise(net: DetectorNet, path: str) -> dict[str, object]:
-    """Load a weights file into the network (same configuration); the provenance it brings along."""
+    """Load a weights file into the network; the provenance it brings along. The configurations must match
+    but for the input scale: weights of a network without the pre-stem start one with it (every layer
+    but the new pre-stem and the stem, whose input it changes)."""
     start, provenance = load_weights(path)
-    if start.config != net.config:
+    if replace(start.config, input_scale=net.config.input_scale) != net.config:
         raise ValueError(f"{path}: weights of {start.config}, not {net.config}: train with its width and stride")
-    net.load_state_dict(start.state_dict())
-    return {k: provenance.get(k) for k in ("frames", "code", "epoch", "val_map50")}
+    own = net.state_dict()
+    taken = {k: v for k, v in start.state_dict().items() if k in own and own[k].shape == v.shape
+             and (start.config == net.config or not k.startswith("stem."))}
+    net.load_state_dict({**own, **taken})
+    origin: dict[str, object] = {k: provenance.get(k) for k in ("frames", "code", "epoch", "val_map50")}
+    fresh = sorted({k.split(".")[0] for k in own if k not in taken})
+    return {**origin, "new_layers": fresh} if fresh else origin
 
 
 def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainSettings(), resume: bool = False,
@@ -149,9 +160,9 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
     torch.manual_seed(s.seed)
     torch.set_num_threads(s.threads)
     manifest = load_manifest(frames_dir)
-    data = prepare(_subset(load_frames(frames_dir, "train"), s.max_train_frames), s.stride)
+    net = DetectorNet(ModelConfig(width=s.width, stride=s.stride, input_scale=s.input_scale))
+    data = prepare(_subset(load_frames(frames_dir, "train"), s.max_train_frames), net.config)
     val = _subset(load_frames(frames_dir, "val"), s.max_val_frames)
-    net = DetectorNet(ModelConfig(width=s.width, stride=s.stride))
     start = _initialise(net, s.init) if s.init else None
     decay = [p for n, p in net.named_parameters() if p.ndim > 1]
     other = [p for n, p in net.named_parameters() if p.ndim <= 1]
@@ -170,6 +181,7 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
         sched.load_state_dict(blob["scheduler"])
         state = TrainState(**blob["state"])
     provenance = {"frames": manifest.fingerprint(), "frames_seed": manifest.seed, "code": code_version(),
+                  "frame_size": [manifest.height, manifest.width],
                   "train": asdict(s), **({"init": start} if start else {})}
     net.train()
     while state.epoch < s.epochs:
