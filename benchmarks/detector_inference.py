@@ -39,7 +39,7 @@ def measure(weights: Path, runs: int, threads: int) -> dict[str, object]:
     K = intrinsics(core.camera_spec)
     det = LearnedDetector.load(weights, threads=threads)
     torch.set_num_threads(threads)
-    x = torch.from_numpy(input_array(frame.color, frame.depth))[None]
+    x = torch.from_numpy(input_array(frame.color, frame.depth, det.net.config.input_multiple))[None]
     with torch.inference_mode():
         net_ms = median_ms(lambda: det.net(x), runs)
     results = {

@@ -12,6 +12,7 @@ import torch
 
 from iqa.vocabulary import class_id, encode_label
 from services.perception.learned.decode import BoxPrediction, decode, nms
+from services.perception.learned.detector import LearnedDetector
 from services.perception.learned.evaluate import average_precision, match_frame, size_bin
 from services.perception.learned.frames import FrameSettings
 from services.perception.learned.loss import detection_loss
@@ -203,3 +204,11 @@ def test_a_finer_camera_starts_from_weights_without_the_pre_stem(tiny_frames: Pa
         if k.startswith(("stage8.", "cls.", "box.")) and v.is_floating_point() and "running" not in k:
             assert torch.allclose(before[k], v.float(), atol=1e-2), k
     assert loaded.pre[0].weight.shape == (8, 4, 3, 3) and loaded.stem[0].weight.shape == (8, 8, 3, 3)
+
+
+def test_weights_refuse_frames_of_another_camera() -> None:
+    det = LearnedDetector(DetectorNet(ModelConfig(width=8, input_scale=2)).eval(), {"frame_size": [240, 320]})
+    with pytest.raises(ValueError, match="trained on 320x240 frames, not 160x120"):
+        det.predict(np.zeros((120, 160, 3), np.uint8), np.ones((120, 160), np.float32))
+    pred = det.predict(np.zeros((240, 320, 3), np.uint8), np.ones((240, 320), np.float32))
+    assert pred.pixel_class.shape == (240, 320)

@@ -77,6 +77,10 @@ class LearnedDetector:
         """Boxes and pixel classes of one frame."""
         if color.shape[:2] != depth.shape:
             raise ValueError(f"color {color.shape} and depth {depth.shape} differ in size")
+        trained = self.provenance.get("frame_size")
+        if trained is not None and list(depth.shape) != list(trained):
+            raise ValueError(f"the detector was trained on {trained[1]}x{trained[0]} frames, not "
+                             f"{depth.shape[1]}x{depth.shape[0]}: set the camera to its resolution")
         if torch.get_num_threads() != self.threads:
             torch.set_num_threads(self.threads)
         h, w = depth.shape
