@@ -9,7 +9,7 @@ import pytest
 
 from iqa.vocabulary import class_id, encode_label
 from services.mapping.grid import GridSpec
-from services.perception.geometry import backproject, object_center, pixel_points
+from services.perception.geometry import backproject, object_center, pixel_points, reference_stride, scaled_pixels
 from services.perception.oracle import oracle_detections
 from services.sim_bridge.arrangement import Arrangement, ObjectInstance
 from services.sim_bridge.core import Readings, SimCore
@@ -166,3 +166,20 @@ def test_oracle_positions_match_sim_truth(table_core: SimCore) -> None:
         assert d.bounds()[0][2] == pytest.approx(0.75, abs=0.03), o.name  # bottom on the table
     table = next(d for d in dets if d.cls_id == class_id("table top"))
     assert table.bounds()[1][2] == pytest.approx(0.75, abs=0.01)
+
+
+def test_a_finer_camera_detects_by_the_same_pixel_rules() -> None:
+    # thresholds are set for 160x120: a 5-pixel sliver is seen, a 3-pixel one is not, at either resolution
+    labels = np.zeros((SPEC.height, SPEC.width), dtype=np.uint16)
+    labels[40:45, 70] = encode_label(class_id("fork"), 1)
+    labels[40:43, 100] = encode_label(class_id("knife"), 2)
+    fine = CameraSpec(width=2 * SPEC.width, height=2 * SPEC.height)
+    K_fine = intrinsics(fine)
+    for spec, k, lab in ((SPEC, K, labels), (fine, K_fine, labels.repeat(2, 0).repeat(2, 1))):
+        depth = np.full((spec.height, spec.width), 2.0, dtype=np.float32)
+        dets = {d.cls_id: d for d in oracle_detections(lab, depth, k, T_LOOK_X, min_pixels=4)}
+        assert set(dets) == {class_id("fork")}, spec
+        assert dets[class_id("fork")].position == pytest.approx(
+            oracle_detections(labels, wall(2.0), K, T_LOOK_X)[0].position, abs=0.01)
+    assert scaled_pixels(4, (240, 320)) == 16
+    assert reference_stride((240, 320)) == 2 and reference_stride((120, 160)) == 1

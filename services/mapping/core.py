@@ -19,7 +19,7 @@ from services.mapping.odometry import LaserOdometry, OdometryEstimate
 from services.mapping.semantic import CameraView, SemanticMap
 from services.mapping.settings import MappingSettings
 from services.perception.detection import Detection
-from services.perception.geometry import backproject
+from services.perception.geometry import backproject, reference_stride
 from services.sim_bridge.geometry import Solid
 
 HISTORY = 2000  # odometry poses kept for lookups by stamp
@@ -120,7 +120,7 @@ class MappingCore:
     def add_frame(self, t: float, detections: list[Detection], T_map_optical: np.ndarray, depth: np.ndarray,
                   K: np.ndarray) -> np.ndarray:
         """Integrate one camera frame's detections and its depth (for coverage); returns its footprint."""
-        points = backproject(depth, K, T_map_optical)
+        points = backproject(depth, K, T_map_optical, reference_stride(depth.shape))  # 160x120 density
         near = np.linalg.norm(points - T_map_optical[:3, 3], axis=1) <= self.settings.coverage_range
         footprint = self.semantic.update(detections, points[near], CameraView(depth, K, T_map_optical))
         self.last_frame_t = max(self.last_frame_t, t)

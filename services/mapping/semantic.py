@@ -44,6 +44,7 @@ box has no inside.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -52,6 +53,7 @@ import numpy as np
 from iqa.vocabulary import CLASS_IDS, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES
 from services.mapping.grid import GridSpec
 from services.perception.detection import Detection
+from services.perception.geometry import pixel_scale
 
 RECEPTACLE_IDS = frozenset(CLASS_IDS[n] for n in RECEPTACLE_CLASSES)
 OPENABLE_IDS = frozenset(CLASS_IDS[n] for n in OPENABLE_RECEPTACLES)
@@ -69,8 +71,8 @@ class SemanticMapSettings:
     receptacle_merge_gap: float = 0.5  # max gap between same-class receptacle boxes that are joined
     min_observations: int = 2  # observations before a track counts
     min_detection_rate: float = 0.5  # share of the frames that had a track in view that must have detected it
-    view_min_pixels: float = 6.0  # a track smaller than this in an image is not in view there
-    view_margin_px: int = 2  # a track centered nearer the image border than this is not in view
+    view_min_pixels: float = 6.0  # a track smaller than this in an image is not in view there (160x120 pixels)
+    view_margin_px: int = 2  # a track centered nearer the image border than this is not in view (160x120 pixels)
     view_depth_tolerance: float = 0.03  # depth this much (plus half the track's size) short of it: occluded
     exclusive_radius: float = 0.035  # object tracks of two classes closer than this (xy) are one object: the
     # better-supported class holds it (no two objects' centers are this close: the thinnest, a knife and a
@@ -259,8 +261,9 @@ def in_view(view: CameraView, positions: np.ndarray, sizes: np.ndarray, settings
         u = fx * p[:, 0] / z + cx
         v = fy * p[:, 1] / z + cy
         span = fx * np.asarray(sizes, dtype=float) / z
-    m = settings.view_margin_px
-    ok = (z > 0.05) & (u >= m) & (u < w - m) & (v >= m) & (v < h - m) & (span >= settings.view_min_pixels)
+    linear = math.sqrt(pixel_scale((h, w)))  # the pixel settings are set for a 160x120 frame
+    m = settings.view_margin_px * linear
+    ok = (z > 0.05) & (u >= m) & (u < w - m) & (v >= m) & (v < h - m) & (span >= settings.view_min_pixels * linear)
     out = np.zeros(len(positions), dtype=bool)
     for i in np.flatnonzero(ok):
         d = view.depth[int(round(v[i])), int(round(u[i]))]

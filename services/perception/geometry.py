@@ -1,8 +1,32 @@
-"""Camera geometry shared by the detectors and the maps: depth images back-projected to the map frame."""
+"""Camera geometry shared by the detectors and the maps: depth images back-projected to the map frame.
+
+Pixel-count thresholds (smallest detection, a cell's depth points, a track's span in view) are set
+for a 160x120 frame and scale with the camera's resolution, so that a finer camera sees the same
+things by the same rules.
+"""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+REFERENCE_SHAPE = (120, 160)  # (rows, columns) of the frame pixel-count thresholds are set for
+
+
+def pixel_scale(shape: tuple[int, ...]) -> float:
+    """Pixels of a frame of `shape` per pixel of the 160x120 reference frame."""
+    return shape[0] * shape[1] / (REFERENCE_SHAPE[0] * REFERENCE_SHAPE[1])
+
+
+def scaled_pixels(count: float, shape: tuple[int, ...]) -> int:
+    """A pixel-count threshold set for the reference frame, for a frame of `shape` (at least 1)."""
+    return max(1, round(count * pixel_scale(shape)))
+
+
+def reference_stride(shape: tuple[int, ...]) -> int:
+    """Every how many rows and columns a frame of `shape` is sampled at the reference frame's density."""
+    return max(1, round(math.sqrt(pixel_scale(shape))))
 
 
 def pixel_rays(shape: tuple[int, int], K: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ import numpy as np
 
 from iqa.vocabulary import LABEL_STRIDE, decode_label
 from services.perception.detection import Detection
-from services.perception.geometry import pixel_points
+from services.perception.geometry import pixel_points, scaled_pixels
 from services.perception.masks import EXTENT_PERCENTILES, mask_box, mask_detection
 
 ORACLE_SCORE = 1.0
@@ -27,17 +27,19 @@ def oracle_detections(
     min_pixels: int = MIN_PIXELS,
     percentiles: tuple[float, float] = EXTENT_PERCENTILES,
 ) -> list[Detection]:
-    """Detections of every labelled class instance with at least `min_pixels` pixels of valid depth."""
+    """Detections of every labelled class instance with at least `min_pixels` pixels of valid depth
+    (pixels of a 160x120 frame: scaled with the labels' resolution)."""
     labels = np.asarray(labels)
     if labels.shape != np.shape(depth):
         raise ValueError(f"labels {labels.shape} and depth {np.shape(depth)} differ in shape")
     points = pixel_points(depth, K, T_map_optical)
+    need = scaled_pixels(min_pixels, labels.shape)
     cam_xy = np.asarray(T_map_optical, dtype=np.float64)[:2, 3]
     out: list[Detection] = []
     for value in np.unique(labels[labels >= LABEL_STRIDE]):
         cls_id, instance = decode_label(int(value))
         mask = labels == value
-        det = mask_detection(cls_id, ORACLE_SCORE, mask_box(mask), mask, points, cam_xy, min_pixels, percentiles,
+        det = mask_detection(cls_id, ORACLE_SCORE, mask_box(mask), mask, points, cam_xy, need, percentiles,
                              instance)
         if det is not None:
             out.append(det)

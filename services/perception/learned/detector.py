@@ -21,7 +21,7 @@ from torch.nn import functional as F
 from iqa.vocabulary import CLASS_IDS, OBJECT_CLASSES
 from services.perception.detection import Detection
 from services.perception.detector import CameraImages
-from services.perception.geometry import pixel_points
+from services.perception.geometry import pixel_points, scaled_pixels
 from services.perception.learned.decode import BoxPrediction, decode
 from services.perception.learned.model import DetectorNet
 from services.perception.learned.targets import input_array
@@ -31,7 +31,7 @@ from services.sim_bridge.objects import OBJECT_SHAPES
 
 OBJECT_DEPTH = {CLASS_IDS[n]: max(OBJECT_SHAPES[n].height, 2 * max(OBJECT_SHAPES[n].half_xy)) for n in OBJECT_CLASSES}
 NEAR_PERCENTILE = 10.0
-RECEPTACLE_MIN_PIXELS = 40  # a receptacle part smaller than this in the pixel classes is taken as misread
+RECEPTACLE_MIN_PIXELS = 40  # a receptacle part smaller than this (160x120 pixels) is taken as misread
 
 
 @dataclass(frozen=True)
@@ -103,10 +103,11 @@ class LearnedDetector:
         points = pixel_points(frame.depth, K, T_map_optical)
         cam_xy = np.asarray(T_map_optical, dtype=np.float64)[:2, 3]
         out = [d for b in pred.boxes if (d := self._object(b, pred, frame.depth, points, cam_xy)) is not None]
+        need = scaled_pixels(self.min_pixels, frame.depth.shape)
         for cls_id in sorted(RECEPTACLE_IDS):
-            for mask in blobs(pred.pixel_class == cls_id, RECEPTACLE_MIN_PIXELS):
+            for mask in blobs(pred.pixel_class == cls_id, scaled_pixels(RECEPTACLE_MIN_PIXELS, frame.depth.shape)):
                 det = mask_detection(cls_id, float(pred.pixel_score[mask].mean()), mask_box(mask), mask, points,
-                                     cam_xy, self.min_pixels)
+                                     cam_xy, need)
                 if det is not None:
                     out.append(det)
         return out
@@ -119,14 +120,14 @@ class LearnedDetector:
         u1, v1 = max(int(np.ceil(b.box[2])), u0 + 1), max(int(np.ceil(b.box[3])), v0 + 1)
         inside = np.zeros(depth.shape, dtype=bool)
         inside[v0:v1, u0:u1] = True
+        need = scaled_pixels(self.min_pixels, depth.shape)
         mask = inside & (pred.pixel_class == cls_id) & np.isfinite(depth)
-        if mask.sum() >= self.min_pixels:  # drop pixels bled onto what lies nearer or farther than the object
+        if mask.sum() >= need:  # drop pixels bled onto what lies nearer or farther than the object
             mask &= np.abs(depth - np.median(depth[mask])) <= OBJECT_DEPTH[cls_id] / 2
-        if mask.sum() < self.min_pixels:
+        if mask.sum() < need:
             d = np.where(inside & np.isfinite(depth), depth, np.nan)
             if not np.isfinite(d).any():
                 return None
             near = np.nanpercentile(d, NEAR_PERCENTILE)
             mask = np.isfinite(d) & (d <= near + OBJECT_DEPTH[cls_id])
-        return mask_detection(cls_id, b.score, (u0, v0, u1, v1), largest_component(mask), points, cam_xy,
-                              self.min_pixels)
+        return mask_detection(cls_id, b.score, (u0, v0, u1, v1), largest_component(mask), points, cam_xy, need)

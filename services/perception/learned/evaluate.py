@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from iqa.vocabulary import CLASS_NAMES, OBJECT_CLASSES
+from services.perception.geometry import pixel_scale
 from services.perception.learned.decode import BoxPrediction, box_iou
 from services.perception.learned.detector import Prediction
 from services.perception.learned.store import FrameArrays
@@ -23,7 +24,6 @@ from services.perception.learned.targets import ground_truth
 
 EVAL_MIN_PIXELS = 12
 SIZE_BINS = (12, 25, 50, 100)  # visible pixels: bins [12, 25), [25, 50), [50, 100), [100, ...)
-REFERENCE_AREA = 160 * 120  # pixel counts are scaled to a frame of this many pixels
 AP_THRESHOLD = 0.01  # score floor of the predictions ranked for AP
 
 
@@ -115,7 +115,7 @@ def evaluate(predict: Callable[[np.ndarray, np.ndarray, float], Prediction], fra
         pred = predict(frames.color[i], frames.depth[i], AP_THRESHOLD)
         infer += time.perf_counter() - t0
         gt = ground_truth(frames.labels[i])
-        pixels = gt.pixels * (REFERENCE_AREA / frames.labels[i].size)
+        pixels = gt.pixels / pixel_scale(frames.labels[i].shape)
         difficult = pixels < min_pixels
         np.add.at(n_gt, gt.classes[~difficult], 1)
         rows, taken_score = match_frame(pred.boxes, gt.classes, gt.boxes, difficult, iou)
