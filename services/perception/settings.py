@@ -21,5 +21,6 @@ class PerceptionSettings(ServiceSettings):
     weights: Path = Field(DEFAULT_WEIGHTS, description="the learned detector's weights file")
     score_threshold: float = Field(0.35, gt=0, lt=1, description="smallest score of a learned detection")
     threads: int = Field(1, ge=1, description="torch threads of the learned detector")
-    min_pixels: int = Field(4, ge=1, description="smallest detection (pixels with depth)")
+    min_pixels: int = Field(4, ge=1, description="smallest detection (pixels with depth, counted as on a "
+                            "160x120 frame: scaled with the camera's resolution)")
     pending_frames: int = Field(20, ge=1, description="frames kept while waiting for their pose")
