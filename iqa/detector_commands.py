@@ -51,9 +51,10 @@ def train_detector(
     frames_per_home: Annotated[int, typer.Option(min=1)] = 400,
     max_train_frames: Annotated[int | None, typer.Option(help="use only the first N training frames")] = None,
     threads: Annotated[int, typer.Option(min=1)] = 2,
-    stride: Annotated[int, typer.Option(help="grid of the box heads: 4, or 2 for thin and tiny objects")] = 4,
-    input_scale: Annotated[int, typer.Option(help="2: frames at twice the trunk's resolution (a stride-2 "
-                                                  "pre-stem), e.g. a 320x240 camera")] = 1,
+    stride: Annotated[int, typer.Option(help="grid of the box heads in trunk pixels: 2 (for thin and tiny "
+                                             "objects), or 4")] = 2,
+    input_scale: Annotated[int | None, typer.Option(help="2: frames at twice the trunk's 160x120 (a stride-2 "
+                                                         "pre-stem); default: from the frames' resolution")] = None,
     workers: Annotated[int, typer.Option(min=1, help="processes rendering frames")] = 2,
     install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
     init: Annotated[Path | None, typer.Option(help="weights to start from (fine-tuning)")] = None,
@@ -63,11 +64,16 @@ def train_detector(
 
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-    from services.perception.learned.store import FramesError
+    from services.perception.learned.store import FramesError, load_manifest
     from services.perception.learned.train import TrainSettings, train
     from services.perception.learned.weights import DEFAULT_WEIGHTS
 
     _ensure_frames(frames, seed, train_homes, val_homes, frames_per_home, workers)
+    if input_scale is None:
+        try:
+            input_scale = 2 if load_manifest(frames).width >= 320 else 1
+        except FramesError as exc:
+            _fail(str(exc))
     s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads, stride=stride,
                 input_scale=input_scale, max_train_frames=max_train_frames, init=str(init) if init else None)
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
