@@ -50,8 +50,18 @@ def largest_component(mask: np.ndarray) -> np.ndarray:
 
 def blobs(mask: np.ndarray, min_pixels: int) -> list[np.ndarray]:
     """The 8-connected parts of a mask with at least `min_pixels` pixels (stray misread pixels dropped)."""
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-    return [labels == i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_pixels]
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0 or mask.sum() < min_pixels:
+        return []
+    window = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))  # labelled on the mask's bounds only
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask[window].astype(np.uint8), connectivity=8)
+    out = []
+    for i in range(1, n):
+        if stats[i, cv2.CC_STAT_AREA] >= min_pixels:
+            part = np.zeros(mask.shape, dtype=bool)
+            part[window] = labels == i
+            out.append(part)
+    return out
 
 
 class LearnedDetector:
