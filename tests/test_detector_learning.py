@@ -12,7 +12,7 @@ import torch
 
 from iqa.vocabulary import class_id, encode_label
 from services.perception.learned.decode import BoxPrediction, decode, nms
-from services.perception.learned.detector import LearnedDetector
+from services.perception.learned.detector import LearnedDetector, blobs, largest_component
 from services.perception.learned.evaluate import average_precision, match_frame, size_bin
 from services.perception.learned.frames import FrameSettings
 from services.perception.learned.loss import detection_loss
@@ -212,3 +212,14 @@ def test_weights_refuse_frames_of_another_camera() -> None:
         det.predict(np.zeros((120, 160, 3), np.uint8), np.ones((120, 160), np.float32))
     pred = det.predict(np.zeros((240, 320, 3), np.uint8), np.ones((240, 320), np.float32))
     assert pred.pixel_class.shape == (240, 320)
+
+
+def test_blobs_are_the_connected_parts_in_the_whole_frame() -> None:
+    mask = np.zeros((240, 320), dtype=bool)
+    mask[100:110, 200:205] = True  # 50 pixels
+    mask[120:122, 210:212] = True  # 4 pixels, apart from the first
+    mask[110, 205] = True  # touches the first part diagonally: 8-connected to it
+    parts = blobs(mask, 5)
+    assert [int(p.sum()) for p in parts] == [51] and parts[0].shape == mask.shape and parts[0][110, 205]
+    assert sorted(int(p.sum()) for p in blobs(mask, 1)) == [4, 51]
+    assert blobs(np.zeros_like(mask), 1) == [] and int(largest_component(mask).sum()) == 51
