@@ -110,6 +110,8 @@ def eval_detector(
                                                       "light, no jitter, texture or noise)")] = False,
     seed: Annotated[int, typer.Option(help="seed of the frames, if they are made")] = 0,
     threads: Annotated[int, typer.Option(min=1, help="torch threads for inference")] = 1,
+    subsample: Annotated[int, typer.Option(min=1, help="every N-th row and column of the frames: a coarser "
+                                                       "camera's view of the same scenes (2: 160x120 of 320x240)")] = 1,
     as_json: Annotated[bool, typer.Option("--json", help="print the report as JSON")] = False,
 ) -> None:
     """mAP@0.5 and per-class AP, precision and recall on held-out homes; pixel-class IoU."""
@@ -125,16 +127,18 @@ def eval_detector(
             _ensure_frames(frames, seed, 25, 5, 400, 2, varied=False, splits=("val",))
         else:
             _ensure_frames(frames, seed, 25, 5, 400, 2)
-        data = load_frames(frames, split)
+        data = load_frames(frames, split).subsampled(subsample)
     except (WeightsError, FramesError) as exc:
         _fail(str(exc))
     report = evaluate(det.predict, data, det.score_threshold)
     report.extra = {"weights": str(weights or DEFAULT_WEIGHTS), "provenance": det.provenance, "split": split,
-                    "frames": str(frames)}
+                    "frames": str(frames), "subsample": subsample}
     if as_json:
         typer.echo(json.dumps(report.to_dict(), indent=1))
         return
-    typer.echo(f"{report.frames} frames of {frames} ({split}); instances with >= {report.min_pixels} pixels")
+    size = f"{data.depth.shape[2]}x{data.depth.shape[1]}"
+    typer.echo(f"{report.frames} {size} frames of {frames} ({split}); instances with >= {report.min_pixels} pixels "
+               "(as on a 160x120 frame)")
     typer.echo(f"mAP@0.5 {report.map50:.3f}; inference {report.ms_per_frame:.1f} ms/frame ({threads} thread(s))")
     typer.echo(f"| class | instances | AP@0.5 | precision | recall (score >= {report.score_threshold:g}) |")
     typer.echo("|---|---|---|---|---|")

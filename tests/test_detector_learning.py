@@ -17,7 +17,7 @@ from services.perception.learned.evaluate import average_precision, match_frame,
 from services.perception.learned.frames import FrameSettings
 from services.perception.learned.loss import detection_loss
 from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig
-from services.perception.learned.store import FramesError, generate_frames, load_frames, load_manifest
+from services.perception.learned.store import FrameArrays, FramesError, generate_frames, load_frames, load_manifest
 from services.perception.learned.targets import cell_targets, ground_truth
 from services.perception.learned.train import TrainSettings, batch_tensors, prepare, train
 from services.perception.learned.weights import WeightsError, load_weights, save_weights
@@ -223,3 +223,12 @@ def test_blobs_are_the_connected_parts_in_the_whole_frame() -> None:
     assert [int(p.sum()) for p in parts] == [51] and parts[0].shape == mask.shape and parts[0][110, 205]
     assert sorted(int(p.sum()) for p in blobs(mask, 1)) == [4, 51]
     assert blobs(np.zeros_like(mask), 1) == [] and int(largest_component(mask).sum()) == 51
+
+
+def test_subsampled_frames_are_a_coarser_camera_of_the_same_scene() -> None:
+    labels = np.zeros((4, 240, 320), dtype=np.uint16)
+    labels[:, 100:140, 60:80] = encode_label(class_id("mug"), 1)
+    frames = FrameArrays(np.zeros((4, 240, 320, 3), np.uint8), np.ones((4, 240, 320), np.float32), labels)
+    coarse = frames.subsampled(2)
+    assert coarse.color.shape == (4, 120, 160, 3) and coarse.depth.shape == (4, 120, 160)
+    assert int((coarse.labels[0] > 0).sum()) == 20 * 10 and frames.subsampled(1) is frames

@@ -69,6 +69,13 @@ class FrameArrays:
     def __len__(self) -> int:
         return len(self.color)
 
+    def subsampled(self, step: int) -> FrameArrays:
+        """Every `step`-th row and column: what a camera of 1/step the resolution sees of the same scenes."""
+        if step == 1:
+            return self
+        return FrameArrays(*(np.ascontiguousarray(a[:, step // 2::step, step // 2::step])
+                             for a in (self.color, self.depth, self.labels)))
+
 
 def _sha256(path: Path) -> str:
     h = hashlib.sha256()
