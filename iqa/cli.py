@@ -303,6 +303,9 @@ def bench(
     policy: Annotated[str | None, typer.Option(help="planner policy settings changed for every configuration, "
                                                     "name=value comma-separated (e.g. early_stop_counting=false)")
                       ] = None,
+    oracle_camera: Annotated[str, typer.Option(help="camera WxH of the configurations that see through the "
+                                                    "oracle (its pixel rules are set for 160x120 and scale); "
+                                                    "'robot': the sim bridge's camera")] = "160x120",
 ) -> None:
     """Run the evaluation suite on the fast path: accuracy and episode length per configuration."""
     import platform
@@ -317,6 +320,7 @@ def bench(
         Config,
         default_configs,
         learned_configs,
+        parse_camera,
         parse_policy,
         run_bench,
         select_configs,
@@ -378,6 +382,12 @@ def bench(
         except ValueError as exc:
             fail(str(exc))
         configs = [c if c.agent == "oracle" else replace(c, policy=changes) for c in configs]
+    if oracle_camera != "robot":
+        try:
+            parse_camera(oracle_camera)
+        except ValueError as exc:
+            fail(f"--oracle-camera: {exc}")
+        configs = [replace(c, camera=oracle_camera) if c.perception == "oracle" else c for c in configs]
     splits = ["reordered", "static"]
     n_eps = sum(1 for sp in splits for t in ds.splits[sp]) * len(configs)
     with Progress() as progress:

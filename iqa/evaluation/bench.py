@@ -22,12 +22,23 @@ from pydantic import ValidationError
 from iqa.evaluation.dataset import Dataset, Task, home_scene, task_arrangement
 from services.planner.approach_store import Entry
 from services.planner.settings import PlannerCoreSettings
+from services.sim_bridge.settings import CameraSettings, SimBridgeSettings
 
 if TYPE_CHECKING:
     from services.perception.detector import Detector
 
 log = logging.getLogger(__name__)
 LAMBDAS = (1.0, 0.75, 0.5, 0.25)
+
+
+def parse_camera(text: str) -> tuple[int, int]:
+    """ "WxH" as (width, height); ValueError on anything else."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+        CameraSettings(width=width, height=height)
+    except (ValueError, ValidationError):
+        raise ValueError(f"a camera is WIDTHxHEIGHT (each at least 8), got {text!r}") from None
+    return width, height
 
 
 @dataclass(frozen=True)
@@ -41,6 +52,7 @@ class Config:
     perception: str = "oracle"
     agent: str = "semantic"
     policy: tuple[tuple[str, str], ...] = ()  # planner policy settings changed from their defaults
+    camera: str = ""  # "WxH" of the simulated camera ("": the robot's, as the sim bridge's settings say)
 
     @property
     def name(self) -> str:
@@ -50,6 +62,13 @@ class Config:
         name = f"λ={self.decay_lambda:g} ES={'on' if self.early_stop else 'off'} {self.memory_mode}"
         name = name if self.perception == "oracle" else f"{name} {self.perception}"
         return " ".join([name, *(f"{k}={v}" for k, v in self.policy)])
+
+    def sim_settings(self) -> SimBridgeSettings:
+        """The lockstep simulator of this configuration, with its camera."""
+        if not self.camera:
+            return SimBridgeSettings(mode="lockstep")
+        width, height = parse_camera(self.camera)
+        return SimBridgeSettings(mode="lockstep", camera=CameraSettings(width=width, height=height))
 
     def planner_settings(self) -> PlannerCoreSettings:
         """The planner's policy of this configuration: its memory and early stop, and the changed settings."""
@@ -181,7 +200,8 @@ def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
     for cfg in configs:
         mapping = MappingSettings(memory=MemorySettings(mode=cfg.memory_mode, decay_lambda=cfg.decay_lambda,
                                                         decay_mode=cfg.decay_mode))
-        stack = LocalStack(scene, mapping_settings=mapping, layout=layout, detector=detector_for(cfg.perception))
+        stack = LocalStack(scene, cfg.sim_settings(), mapping_settings=mapping, layout=layout,
+                           detector=detector_for(cfg.perception))
         core = cfg.planner_settings()
         stack.use_memory(MemorialMap.empty(stack.mapping.semantic.probs.shape, cfg.decay_lambda, cfg.decay_mode)
                          if core.use_memory else None)
@@ -210,6 +230,7 @@ class Summary:
     early_stop: bool
     memory_mode: str
     perception: str
+    camera: str
     episodes: int
     accuracy: float
     accuracy_by_type: dict[str, float]
@@ -230,7 +251,9 @@ def summarise(cfg: Config, split: str, eps: list[Episode], seconds: float) -> Su
     fired = [e for e in eps if e.early_stop]
     by_type = {t: acc([e for e in eps if e.type == t]) for t in ("existence", "counting", "contains")}
     steps = [e.steps for e in eps]
-    return Summary(cfg.name, split, cfg.decay_lambda, cfg.early_stop, cfg.memory_mode, cfg.perception, len(eps),
+    camera = cfg.camera or "{width}x{height}".format(**SimBridgeSettings().camera.model_dump())
+    return Summary(cfg.name, split, cfg.decay_lambda, cfg.early_stop, cfg.memory_mode, cfg.perception, camera,
+                   len(eps),
                    acc(eps), by_type, round(statistics.fmean(steps), 2), float(statistics.median(steps)),
                    round(statistics.fmean(e.path_length for e in eps), 3), round(len(fired) / len(eps), 4),
                    acc(fired) if fired else None, round(seconds, 1))

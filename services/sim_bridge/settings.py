@@ -36,8 +36,8 @@ class CameraSettings(BaseModel):
     """The wrist RGB-D camera's resolution, field of view, depth range and rate."""
 
     model_config = ConfigDict(extra="forbid")
-    width: int = Field(160, ge=8)
-    height: int = Field(120, ge=8)
+    width: int = Field(320, ge=8)
+    height: int = Field(240, ge=8)
     hfov_deg: float = Field(70.0, gt=1, lt=179)
     near: float = Field(0.05, gt=0)
     far: float = Field(8.0, gt=0)
