@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import pytest
 
-from iqa.evaluation.bench import Config, default_configs, learned_configs, parse_policy, select_configs
+from iqa.evaluation.bench import Config, default_configs, learned_configs, parse_camera, parse_policy, select_configs
 from stack import iqa
 
 
@@ -70,3 +70,20 @@ def test_bench_rejects_a_bad_policy() -> None:
     run = iqa("bench", "--policy", "k=-1", "--out", "/nonexistent/never-written", timeout=300)
     assert run.returncode != 0
     assert "bad planner policy: k" in run.stdout + run.stderr
+
+
+def test_a_configuration_names_its_camera() -> None:
+    robot = Config(1.0, False).sim_settings()
+    assert robot.mode == "lockstep" and (robot.camera.width, robot.camera.height) == (320, 240)
+    coarse = replace(Config(1.0, False), camera="160x120").sim_settings().camera
+    assert (coarse.width, coarse.height) == (160, 120)
+    assert parse_camera("640X480") == (640, 480)
+    for bad in ("160", "ax120", "4x4"):
+        with pytest.raises(ValueError, match="WIDTHxHEIGHT"):
+            parse_camera(bad)
+
+
+def test_bench_rejects_a_bad_oracle_camera() -> None:
+    run = iqa("bench", "--oracle-camera", "huge", "--out", "/nonexistent/never-written", timeout=300)
+    assert run.returncode != 0
+    assert "--oracle-camera: a camera is WIDTHxHEIGHT" in run.stdout + run.stderr
