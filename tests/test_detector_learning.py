@@ -16,11 +16,12 @@ from services.perception.learned.detector import LearnedDetector, blobs, largest
 from services.perception.learned.evaluate import average_precision, match_frame, size_bin
 from services.perception.learned.frames import FrameSettings
 from services.perception.learned.loss import detection_loss
-from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig
+from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig, padded_size
 from services.perception.learned.store import FrameArrays, FramesError, generate_frames, load_frames, load_manifest
 from services.perception.learned.targets import cell_targets, ground_truth
 from services.perception.learned.train import TrainSettings, batch_tensors, prepare, train
 from services.perception.learned.weights import WeightsError, load_weights, save_weights
+from services.sim_bridge.settings import SimBridgeSettings
 
 TINY = FrameSettings(frames=12, frames_per_arrangement=6)
 
@@ -86,7 +87,8 @@ def test_frame_store_round_trip_and_errors(tiny_frames: Path, tmp_path: Path) ->
     m = load_manifest(tiny_frames)
     assert [s.split for s in m.shards] == ["train", "train", "val"]
     train_set = load_frames(tiny_frames, "train")
-    assert train_set.color.shape == (24, 120, 160, 3) and train_set.labels.dtype == np.uint16
+    camera = SimBridgeSettings().camera
+    assert train_set.color.shape == (24, camera.height, camera.width, 3) and train_set.labels.dtype == np.uint16
     assert np.isnan(train_set.depth).any() or np.nanmax(train_set.depth) < 65.0
     again = tmp_path / "again"
     generate_frames(again, seed=3, train_homes=2, val_homes=1, settings=TINY, workers=1)
@@ -129,7 +131,8 @@ def test_a_few_steps_lower_the_loss(tiny_frames: Path, stride: int, input_scale:
     opt = torch.optim.AdamW(net.parameters(), lr=3e-3)
     s = replace(TrainSettings(), flip=False, photometric=0.0)
     batch = batch_tensors(data, np.arange(8), np.random.default_rng(0), s)
-    assert net(batch[0])[0].shape[-2:] == (128 // config.head_stride, 160 // config.head_stride)
+    hp, wp = padded_size(*data.frames.depth.shape[1:], config.input_multiple)
+    assert net(batch[0])[0].shape[-2:] == (hp // config.head_stride, wp // config.head_stride)
     losses = []
     for _ in range(25):
         loss = detection_loss(net(batch[0]), *batch[1:])["total"]
