@@ -251,7 +251,7 @@ def summarise(cfg: Config, split: str, eps: list[Episode], seconds: float) -> Su
     fired = [e for e in eps if e.early_stop]
     by_type = {t: acc([e for e in eps if e.type == t]) for t in ("existence", "counting", "contains")}
     steps = [e.steps for e in eps]
-    camera = cfg.camera or "{width}x{height}".format(**SimBridgeSettings().camera.model_dump())
+    camera = "{width}x{height}".format(**cfg.sim_settings().camera.model_dump())
     return Summary(cfg.name, split, cfg.decay_lambda, cfg.early_stop, cfg.memory_mode, cfg.perception, camera,
                    len(eps),
                    acc(eps), by_type, round(statistics.fmean(steps), 2), float(statistics.median(steps)),

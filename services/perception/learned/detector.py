@@ -114,8 +114,9 @@ class LearnedDetector:
         cam_xy = np.asarray(T_map_optical, dtype=np.float64)[:2, 3]
         out = [d for b in pred.boxes if (d := self._object(b, pred, frame.depth, points, cam_xy)) is not None]
         need = scaled_pixels(self.min_pixels, frame.depth.shape)
+        part = scaled_pixels(RECEPTACLE_MIN_PIXELS, frame.depth.shape)
         for cls_id in sorted(RECEPTACLE_IDS):
-            for mask in blobs(pred.pixel_class == cls_id, scaled_pixels(RECEPTACLE_MIN_PIXELS, frame.depth.shape)):
+            for mask in blobs(pred.pixel_class == cls_id, part):
                 det = mask_detection(cls_id, float(pred.pixel_score[mask].mean()), mask_box(mask), mask, points,
                                      cam_xy, need)
                 if det is not None:
