@@ -41,7 +41,7 @@ def measure(weights: Path, runs: int, threads: int) -> dict[str, object]:
     torch.set_num_threads(threads)
     x = torch.from_numpy(input_array(frame.color, frame.depth, det.net.config.input_multiple))[None]
     with torch.inference_mode():
-        net_ms = median_ms(lambda: det.net(x), runs)
+        net_ms = median_ms(lambda: det.inference_net(x), runs)
     results = {
         "network_ms": net_ms,
         "predict_ms": median_ms(lambda: det.predict(frame.color, frame.depth), runs),

@@ -58,6 +58,8 @@ def train_detector(
     workers: Annotated[int, typer.Option(min=1, help="processes rendering frames")] = 2,
     install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
     init: Annotated[Path | None, typer.Option(help="weights to start from (fine-tuning)")] = None,
+    lr: Annotated[float | None, typer.Option(min=0.0, help="peak learning rate (lower to fine-tune from --init); "
+                                                          "default: the training settings'")] = None,
 ) -> None:
     """Render training frames (if needed) and train the YOLO-style detector; keeps the best validation mAP."""
     import shutil
@@ -75,7 +77,8 @@ def train_detector(
         except FramesError as exc:
             _fail(str(exc))
     s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads, stride=stride,
-                input_scale=input_scale, max_train_frames=max_train_frames, init=str(init) if init else None)
+                input_scale=input_scale, max_train_frames=max_train_frames, init=str(init) if init else None,
+                lr=TrainSettings.lr if lr is None else lr)
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                TimeElapsedColumn(), TimeRemainingColumn())
     try:

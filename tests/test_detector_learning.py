@@ -9,14 +9,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from torch.nn import functional as F
 
 from iqa.vocabulary import class_id, encode_label
-from services.perception.learned.decode import BoxPrediction, decode, nms
-from services.perception.learned.detector import LearnedDetector, blobs, largest_component
+from services.perception.learned.decode import BoxPrediction, decode, nms, peaks
+from services.perception.learned.detector import LearnedDetector, blobs, components, largest_component, pixel_classes
 from services.perception.learned.evaluate import average_precision, match_frame, size_bin
 from services.perception.learned.frames import FrameSettings
 from services.perception.learned.loss import detection_loss
-from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig, padded_size
+from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig, inference_copy, padded_size
 from services.perception.learned.store import FrameArrays, FramesError, generate_frames, load_frames, load_manifest
 from services.perception.learned.targets import cell_targets, ground_truth
 from services.perception.learned.train import TrainSettings, batch_tensors, prepare, train
@@ -81,6 +82,40 @@ def test_decode_and_nms(stride: int) -> None:
     assert out[0].box == pytest.approx(((5.5 * stride) - 6, (3.5 * stride) - 6, (5.5 * stride) + 6, (3.5 * stride) + 6))
     boxes = np.array([[0, 0, 10, 10], [1, 1, 10, 10], [20, 20, 30, 30]], dtype=float)
     assert nms(boxes, np.array([0.5, 0.9, 0.4]), 0.5) == [1, 2]
+
+
+def test_peaks_are_the_maxima_of_their_neighbourhood() -> None:
+    scores = torch.rand(13, 16, 20, generator=torch.Generator().manual_seed(0))
+    scores[2, 0, 0] = 2.0  # a corner peak: the border never wins
+    expected = scores == F.max_pool2d(scores[None], 3, 1, 1)[0]
+    assert torch.equal(peaks(scores), expected) and bool(peaks(scores)[2, 0, 0])
+
+
+@pytest.mark.parametrize("kept", [1, 3, 21])
+def test_pixel_classes_equal_the_argmax_of_all_classes_upsampled(kept: int) -> None:
+    g = torch.Generator().manual_seed(kept)
+    logits = torch.full((21, 30, 40), -30.0)
+    logits[:kept] = 4.0 * torch.randn(kept, 30, 40, generator=g)  # the rest never reaches 1/21
+    probs = logits.softmax(0)
+    score, cls = F.interpolate(probs[None], scale_factor=8.0, mode="bilinear", align_corners=False)[0].max(0)
+    got_cls, got_score = pixel_classes(probs, 8, (235, 317))
+    assert got_cls.shape == (235, 317) and got_cls.dtype == np.uint8
+    assert np.array_equal(got_cls, cls[:235, :317].numpy().astype(np.uint8))
+    assert np.allclose(got_score, score[:235, :317].numpy(), atol=1e-6)
+
+
+def test_the_inference_copy_gives_the_network_outputs() -> None:
+    torch.manual_seed(0)
+    net = DetectorNet(ModelConfig(width=8, stride=2, input_scale=2))
+    net.train()
+    net(torch.randn(2, 4, 64, 64))  # batch-norm statistics away from their start
+    net.eval()
+    fast = inference_copy(net)
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.modules())
+    x = torch.randn(1, 4, 96, 128)
+    with torch.inference_mode():
+        for a, b in zip(net(x), fast(x), strict=True):
+            assert torch.allclose(a, b, atol=1e-4)
 
 
 def test_frame_store_round_trip_and_errors(tiny_frames: Path, tmp_path: Path) -> None:
@@ -226,6 +261,8 @@ def test_blobs_are_the_connected_parts_in_the_whole_frame() -> None:
     assert [int(p.sum()) for p in parts] == [51] and parts[0].shape == mask.shape and parts[0][110, 205]
     assert sorted(int(p.sum()) for p in blobs(mask, 1)) == [4, 51]
     assert blobs(np.zeros_like(mask), 1) == [] and int(largest_component(mask).sum()) == 51
+    (rows, cols), part = components(mask, 5)[0]
+    assert (rows.start, rows.stop, cols.start, cols.stop) == (100, 111, 200, 206) and part.shape == (11, 6)
 
 
 def test_subsampled_frames_are_a_coarser_camera_of_the_same_scene() -> None:

@@ -7,6 +7,7 @@ things by the same rules.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -30,10 +31,17 @@ def reference_stride(shape: tuple[int, ...]) -> int:
 
 
 def pixel_rays(shape: tuple[int, int], K: np.ndarray) -> np.ndarray:
-    """(H,W,3) optical-frame rays with z = 1 through every pixel centre (x right, y down, z forward)."""
-    h, w = shape
+    """(H,W,3) optical-frame rays with z = 1 through every pixel centre (x right, y down, z forward); read-only."""
+    return _rays(int(shape[0]), int(shape[1]), float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]))
+
+
+@functools.lru_cache(maxsize=8)
+def _rays(h: int, w: int, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
+    """The rays of one camera, computed once (a camera's frames all share them)."""
     u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    return np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u)], axis=-1)
+    rays = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u)], axis=-1)
+    rays.flags.writeable = False
+    return rays
 
 
 def pixel_points(depth: np.ndarray, K: np.ndarray, T_map_optical: np.ndarray) -> np.ndarray:

@@ -16,17 +16,16 @@ from typing import Any
 import cv2
 import numpy as np
 import torch
-from torch.nn import functional as F
 
 from iqa.vocabulary import CLASS_IDS, OBJECT_CLASSES
 from services.perception.detection import Detection
 from services.perception.detector import CameraImages
 from services.perception.geometry import pixel_points, scaled_pixels
 from services.perception.learned.decode import BoxPrediction, decode
-from services.perception.learned.model import DetectorNet
+from services.perception.learned.model import DetectorNet, inference_copy
 from services.perception.learned.targets import input_array
 from services.perception.learned.weights import DEFAULT_WEIGHTS, load_weights
-from services.perception.masks import RECEPTACLE_IDS, mask_box, mask_detection
+from services.perception.masks import RECEPTACLE_IDS, mask_detection
 from services.sim_bridge.objects import OBJECT_SHAPES
 
 OBJECT_DEPTH = {CLASS_IDS[n]: max(OBJECT_SHAPES[n].height, 2 * max(OBJECT_SHAPES[n].half_xy)) for n in OBJECT_CLASSES}
@@ -43,25 +42,62 @@ class Prediction:
     pixel_score: np.ndarray  # (H,W) float32
 
 
+Window = tuple[slice, slice]
+
+
 def largest_component(mask: np.ndarray) -> np.ndarray:
     """The largest 8-connected part of a mask (a box's stray pixels of a neighbouring object dropped)."""
-    return max(blobs(mask, 1), key=np.count_nonzero, default=mask)
+    parts = components(mask, 1)
+    if not parts:
+        return mask
+    window, part = max(parts, key=lambda p: np.count_nonzero(p[1]))
+    out = np.zeros(mask.shape, dtype=bool)
+    out[window] = part
+    return out
 
 
 def blobs(mask: np.ndarray, min_pixels: int) -> list[np.ndarray]:
-    """The 8-connected parts of a mask with at least `min_pixels` pixels (stray misread pixels dropped)."""
+    """The 8-connected parts of a mask with at least `min_pixels` pixels, each as a mask of the whole frame."""
+    out = []
+    for window, part in components(mask, min_pixels):
+        full = np.zeros(mask.shape, dtype=bool)
+        full[window] = part
+        out.append(full)
+    return out
+
+
+def components(mask: np.ndarray, min_pixels: int) -> list[tuple[Window, np.ndarray]]:
+    """The 8-connected parts of a mask with at least `min_pixels` pixels, each as its bounding window and its
+    mask there (stray misread pixels dropped; labelled on the mask's bounds only)."""
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
     if len(rows) == 0 or mask.sum() < min_pixels:
         return []
-    window = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))  # labelled on the mask's bounds only
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask[window].astype(np.uint8), connectivity=8)
+    r0, c0 = int(rows[0]), int(cols[0])
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(
+        mask[r0:rows[-1] + 1, c0:cols[-1] + 1].astype(np.uint8), connectivity=8)
     out = []
     for i in range(1, n):
-        if stats[i, cv2.CC_STAT_AREA] >= min_pixels:
-            part = np.zeros(mask.shape, dtype=bool)
-            part[window] = labels == i
-            out.append(part)
+        x, y, w, h, area = (int(v) for v in stats[i])
+        if area >= min_pixels:
+            window = (slice(r0 + y, r0 + y + h), slice(c0 + x, c0 + x + w))
+            out.append((window, labels[y:y + h, x:x + w] == i))
     return out
+
+
+def pixel_classes(probs: torch.Tensor, stride: int, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Per pixel of a (h, w) frame the class and probability of (C,gh,gw) grid probabilities upsampled bilinearly.
+
+    Only classes that reach 1/C somewhere on the grid are upsampled: an upsampled pixel's classes still sum
+    to one, so its most likely class has at least 1/C, which a class below that on every cell cannot reach.
+    """
+    h, w = size
+    n = probs.shape[0]
+    keep = torch.nonzero(probs.amax(dim=(1, 2)) >= 1.0 / n).flatten()
+    grid = probs[keep].permute(1, 2, 0).contiguous().numpy()
+    up = cv2.resize(grid, (grid.shape[1] * stride, grid.shape[0] * stride), interpolation=cv2.INTER_LINEAR)
+    up = up.reshape(up.shape[0], up.shape[1], -1)[:h, :w]  # one kept class: cv2 drops the channel axis
+    score, best = torch.from_numpy(up).max(dim=2)
+    return keep.numpy().astype(np.uint8)[best.numpy()], score.numpy()
 
 
 class LearnedDetector:
@@ -73,6 +109,7 @@ class LearnedDetector:
     def __init__(self, net: DetectorNet, provenance: dict[str, Any] | None = None, score_threshold: float = 0.35,
                  nms_iou: float = 0.5, min_pixels: int = 4, threads: int = 1) -> None:
         self.net, self.provenance = net, dict(provenance or {})
+        self.inference_net = inference_copy(net)
         self.score_threshold, self.nms_iou, self.min_pixels = score_threshold, nms_iou, min_pixels
         self.threads = threads
 
@@ -96,14 +133,12 @@ class LearnedDetector:
         h, w = depth.shape
         config = self.net.config
         x = torch.from_numpy(input_array(color, depth, config.input_multiple))[None]
-        cls_logits, distances, seg_logits = self.net(x)
+        cls_logits, distances, seg_logits = (t.contiguous() for t in self.inference_net(x))
         thr = self.score_threshold if score_threshold is None else score_threshold
         boxes = decode(cls_logits[0], distances[0], (h, w), config.head_stride, thr, self.nms_iou)
-        rows = -(-h // config.seg_stride)
-        probs = seg_logits[:, :, :rows].softmax(1)  # softmax on the grid, then upsampled: cheaper
-        score, cls = F.interpolate(probs, scale_factor=float(config.seg_stride), mode="bilinear",
-                                   align_corners=False)[0, :, :h, :w].max(0)
-        return Prediction(boxes, cls.numpy().astype(np.uint8), score.numpy())
+        rows, cols = -(-h // config.seg_stride), -(-w // config.seg_stride)
+        probs = seg_logits[0, :, :rows, :cols].softmax(0)  # softmax on the grid, then upsampled: cheaper
+        return Prediction(boxes, *pixel_classes(probs, config.seg_stride, (h, w)))
 
     def detect(self, frame: CameraImages, K: np.ndarray, T_map_optical: np.ndarray) -> list[Detection]:
         """Detections of one frame in the map frame."""
@@ -116,9 +151,10 @@ class LearnedDetector:
         need = scaled_pixels(self.min_pixels, frame.depth.shape)
         part = scaled_pixels(RECEPTACLE_MIN_PIXELS, frame.depth.shape)
         for cls_id in sorted(RECEPTACLE_IDS):
-            for mask in blobs(pred.pixel_class == cls_id, part):
-                det = mask_detection(cls_id, float(pred.pixel_score[mask].mean()), mask_box(mask), mask, points,
-                                     cam_xy, need)
+            for (rows, cols), mask in components(pred.pixel_class == cls_id, part):
+                box = (cols.start, rows.start, cols.stop, rows.stop)
+                score = float(pred.pixel_score[rows, cols][mask].mean())
+                det = mask_detection(cls_id, score, box, mask, points[rows, cols], cam_xy, need)
                 if det is not None:
                     out.append(det)
         return out
@@ -129,16 +165,17 @@ class LearnedDetector:
         cls_id = b.cls + 1
         u0, v0 = int(np.floor(b.box[0])), int(np.floor(b.box[1]))
         u1, v1 = max(int(np.ceil(b.box[2])), u0 + 1), max(int(np.ceil(b.box[3])), v0 + 1)
-        inside = np.zeros(depth.shape, dtype=bool)
-        inside[v0:v1, u0:u1] = True
+        window = (slice(v0, v1), slice(u0, u1))  # all the evidence lies inside the box
+        d = depth[window]
+        finite = np.isfinite(d)
         need = scaled_pixels(self.min_pixels, depth.shape)
-        mask = inside & (pred.pixel_class == cls_id) & np.isfinite(depth)
+        mask = (pred.pixel_class[window] == cls_id) & finite
         if mask.sum() >= need:  # drop pixels bled onto what lies nearer or farther than the object
-            mask &= np.abs(depth - np.median(depth[mask])) <= OBJECT_DEPTH[cls_id] / 2
+            mask &= np.abs(d - np.median(d[mask])) <= OBJECT_DEPTH[cls_id] / 2
         if mask.sum() < need:
-            d = np.where(inside & np.isfinite(depth), depth, np.nan)
-            if not np.isfinite(d).any():
+            if not finite.any():
                 return None
-            near = np.nanpercentile(d, NEAR_PERCENTILE)
-            mask = np.isfinite(d) & (d <= near + OBJECT_DEPTH[cls_id])
-        return mask_detection(cls_id, b.score, (u0, v0, u1, v1), largest_component(mask), points, cam_xy, need)
+            near = np.percentile(d[finite], NEAR_PERCENTILE)
+            mask = finite & (d <= near + OBJECT_DEPTH[cls_id])
+        return mask_detection(cls_id, b.score, (u0, v0, u1, v1), largest_component(mask), points[window], cam_xy,
+                              need)
