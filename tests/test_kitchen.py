@@ -179,3 +179,17 @@ def test_soften_and_uniform_habits() -> None:
     assert len(uni["egg"]) == len(scene.receptacles)
     with pytest.raises(ValueError):
         soften_habits(scene.habits, 1.5)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_every_door_swings_open_in_the_physics(seed: int) -> None:
+    """Pushed at its hinge, each closed door opens wide in DART (flush neighbours' leaves must not lock it)."""
+    from services.sim_bridge.world import build_world
+
+    world = build_world(kitchen(seed), None, 0.01)
+    world.robot.set_base_pose(-20.0, -20.0, 0.0)  # out of every door's way (the dock may stand in a swing)
+    for name, joint in world.door_joints.items():
+        for _ in range(60):
+            joint.setForce(0, 5.0)
+            world.world.step()
+        assert world.door_angles()[name] > 1.0, f"{name} of kitchen {seed} stuck at {world.door_angles()[name]:.3f}"

@@ -13,6 +13,7 @@ import yaml
 from iqa.vocabulary import class_id, decode_label
 from services.sim_bridge.kitchen import generate_kitchen
 from services.sim_bridge.scene import (
+    DOOR_REVEAL,
     SceneError,
     door_hinge,
     door_pose,
@@ -168,12 +169,14 @@ def test_door_opens_outward(scene_dict: dict, hinge: str) -> None:
     h = door_hinge(c)
     leaf0, handle0 = door_pose(h, 0.0)
     p0 = _local(c, leaf0)
-    assert p0 == pytest.approx([c.size[0] / 2 - c.wall / 2, 0.0, 0.0], abs=1e-9)
+    side = -1 if hinge == "left" else 1
+    # closed, the leaf covers the front but for the reveal at its free edge
+    assert p0 == pytest.approx([c.size[0] / 2 - c.wall / 2, side * DOOR_REVEAL / 2, 0.0], abs=1e-9)
+    assert h.leaf_size[0] == pytest.approx(c.size[1] - DOOR_REVEAL)
     assert _local(c, handle0)[0] > c.size[0] / 2  # the handle stands off the outer face
     leaf90, _ = door_pose(h, math.pi / 2)
     p90 = _local(c, leaf90)
-    assert p90[0] == pytest.approx(c.size[0] / 2 + c.size[1] / 2, abs=1e-9)  # swung out in front
-    side = -1 if hinge == "left" else 1
+    assert p90[0] == pytest.approx(c.size[0] / 2 + h.leaf_size[0] / 2, abs=1e-9)  # swung out in front
     assert side * p90[1] > c.size[1] / 2 - c.wall - 1e-9  # the leaf stays on the hinge side
     assert np.linalg.det(h.T_world_hinge[:3, :3]) == pytest.approx(1.0)
 

@@ -31,7 +31,8 @@ ROOM_TOLERANCE = 1e-4
 FLOOR_THICKNESS = 0.05
 HANDLE_SIZE = (0.02, 0.03, 0.15)  # along the door's width, its normal, and the hinge axis
 HANDLE_GAP = 0.04  # free space between the door's outer face and the bar
-HANDLE_EDGE_INSET = 0.05  # from the door's free edge to the bar's center
+HANDLE_EDGE_INSET = 0.05  # from the container's side at the door's free edge to the bar's center
+DOOR_REVEAL = 0.004  # gap at a door's free edge: flush neighbours' closed leaves must not touch (see door_hinge)
 
 Vec3 = tuple[float, float, float]
 FurnitureKind = Literal["counter", "table", "sink", "stove", "garbage_can", "shelf"]
@@ -376,14 +377,16 @@ def door_hinge(c: Container) -> DoorHinge:
     T[:3, 1] = (1.0, 0.0, 0.0)  # outward, away from the interior
     T[:3, 2] = (0.0, 0.0, sign)
     T[:3, 3] = (sx / 2.0, sign * sy / 2.0, 0.0)
-    w = sy
+    # Opening, the back corner of the free edge first swings ~t²/4w further across: where two free edges
+    # meet (a double door), leaves the full width would lock each other shut. Real doors have this reveal.
+    w = sy - DOOR_REVEAL
     gx, gy, gz = HANDLE_SIZE
     return DoorHinge(
         container=c.name,
         T_world_hinge=container_pose(c) @ T,
         T_hinge_leaf=_translation(w / 2.0, -t / 2.0, 0.0),
         leaf_size=(w, t, sz),
-        T_hinge_handle=_translation(w - HANDLE_EDGE_INSET, HANDLE_GAP + gy / 2.0, sign * c.door.handle_z),
+        T_hinge_handle=_translation(sy - HANDLE_EDGE_INSET, HANDLE_GAP + gy / 2.0, sign * c.door.handle_z),
         handle_size=(gx, gy, gz),
         max_angle=c.door.max_angle,
         label=container_label(c),
