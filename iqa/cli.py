@@ -325,6 +325,7 @@ def bench(
         run_bench,
         select_configs,
         select_tasks,
+        write_episodes,
         write_outputs,
     )
     from iqa.evaluation.dataset import DatasetError, generate_dataset, load_dataset
@@ -392,15 +393,19 @@ def bench(
     n_eps = sum(1 for sp in splits for t in ds.splits[sp]) * len(configs)
     with Progress() as progress:
         job = progress.add_task(f"{n_eps} episodes over {len(homes)} homes", total=len(homes) * len(splits))
-        summaries, episodes, wall = run_bench(ds, configs, splits, homes, workers,
-                                              lambda i, n: progress.update(job, completed=i))
+        run = run_bench(ds, configs, splits, homes, workers, lambda i, n: progress.update(job, completed=i),
+                        lambda eps: write_episodes(out / "episodes.json", eps))  # kept as they come
+    episodes, wall = run.episodes, run.wall
     meta = {"command": "iqa " + " ".join(sys.argv[1:]), "date": _time.strftime("%Y-%m-%d"),
             "machine": f"{platform.machine()}, {__import__('os').cpu_count()} cpus", "dataset_seed": ds.seed,
             "episodes": len(episodes), "seconds": round(wall, 1),
-            "episodes_per_second": round(len(episodes) / wall, 3)}
-    write_outputs(out, summaries, episodes, meta)
+            "episodes_per_second": round(len(episodes) / wall, 3), "failed_jobs": run.failed_jobs}
+    write_outputs(out, run.summaries, episodes, meta)
     typer.echo((out / "tables.md").read_text())
     typer.echo(f"{len(episodes)} episodes in {wall:.0f} s ({len(episodes) / wall:.2f} per second); outputs in {out}")
+    if run.failed_jobs:
+        fail(f"{len(run.failed_jobs)} of {len(homes) * len(splits)} jobs failed (their homes' episodes are missing "
+             "from the results):\n  " + "\n  ".join(run.failed_jobs))
 
 
 @app.command()

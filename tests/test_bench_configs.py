@@ -1,12 +1,22 @@
-"""Choosing which benchmark configurations run (`iqa bench --only`, `--lambdas`, `--policy`)."""
+"""Choosing which benchmark configurations run (`iqa bench --only`, `--lambdas`, `--policy`); failed jobs."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import pytest
 
-from iqa.evaluation.bench import Config, default_configs, learned_configs, parse_camera, parse_policy, select_configs
+from iqa.evaluation import bench
+from iqa.evaluation.bench import (
+    Config,
+    Episode,
+    default_configs,
+    learned_configs,
+    parse_camera,
+    parse_policy,
+    select_configs,
+)
 from stack import iqa
 
 
@@ -87,3 +97,26 @@ def test_bench_rejects_a_bad_oracle_camera() -> None:
     run = iqa("bench", "--oracle-camera", "huge", "--out", "/nonexistent/never-written", timeout=300)
     assert run.returncode != 0
     assert "--oracle-camera: a camera is WIDTHxHEIGHT" in run.stdout + run.stderr
+
+
+def _job_that_fails_in_one_home(ds, split, home, configs, approach):
+    """A stand-in for a home's job: home "bad" raises, the others answer one task."""
+    if home == "bad":
+        raise RuntimeError("the simulation of this home blew up")
+    return [Episode("λ=1 ES=off thesis", split, home, 0, "existence", "yes", "yes", 5, 1.0, 10.0, False)], {}
+
+
+def test_a_job_that_fails_loses_only_its_home(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
+    monkeypatch.setattr(bench, "home_job", _job_that_fails_in_one_home)
+    kept: list[int] = []
+
+    def keep(eps: list[Episode]) -> None:
+        kept.append(len(eps))
+        bench.write_episodes(tmp_path / "e.json", eps)
+
+    run = bench.run_bench(None, [Config(1.0, False)], ["static"], ["a", "bad", "c"], 2, on_episodes=keep)
+    assert sorted(e.home for e in run.episodes) == ["a", "c"]
+    assert len(run.failed_jobs) == 1 and run.failed_jobs[0].startswith("static bad: RuntimeError: the simulation")
+    assert kept == sorted(kept) and kept[-1] == 2 and len(kept) == 3
+    assert len(json.loads((tmp_path / "e.json").read_text())) == 2
+    assert [s.episodes for s in run.summaries] == [2]

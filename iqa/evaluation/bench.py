@@ -12,6 +12,7 @@ import statistics
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
 from functools import cache
 from pathlib import Path
@@ -259,20 +260,34 @@ def summarise(cfg: Config, split: str, eps: list[Episode], seconds: float) -> Su
                    acc(fired) if fired else None, round(seconds, 1))
 
 
+@dataclass
+class BenchRun:
+    """What a bench run produced: summaries, episodes, wall seconds and the jobs that died (with why)."""
+
+    summaries: list[Summary]
+    episodes: list[Episode]
+    wall: float
+    failed_jobs: list[str]
+
+
 def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: list[str], workers: int,
-              on_done: Callable[[int, int], None] | None = None) -> tuple[list[Summary], list[Episode], float]:
-    """Run every (split, home) job over the workers; returns summaries, episodes and wall seconds."""
+              on_done: Callable[[int, int], None] | None = None,
+              on_episodes: Callable[[list[Episode]], None] | None = None) -> BenchRun:
+    """Run every (split, home) job over the workers. A job that raises (or whose worker dies) loses only its own
+    episodes; `on_episodes` gets all episodes so far after each job (to keep them on disk as they come)."""
+    splits = list(splits)
     jobs = [(split, home) for split in splits for home in homes]
     t0 = time.perf_counter()
     episodes: list[Episode] = []
+    failed: list[str] = []
     approach: dict[str, ApproachCache] = {home: {} for home in homes}
     with ProcessPoolExecutor(max_workers=workers) as pool:
         queue = list(jobs)
-        running: dict[Future, str] = {}
+        running: dict[Future, tuple[str, str]] = {}
 
         def submit() -> None:
             split, home = queue.pop(0)
-            running[pool.submit(home_job, ds, split, home, configs, dict(approach[home]))] = home
+            running[pool.submit(home_job, ds, split, home, configs, dict(approach[home]))] = (split, home)
 
         for _ in range(min(workers, len(queue))):
             submit()
@@ -280,13 +295,24 @@ def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: 
         while running:
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:
-                home = running.pop(fut)
-                eps, cache = fut.result()
+                split, home = running.pop(fut)
+                try:
+                    eps, cache = fut.result()
+                except BrokenProcessPool as exc:  # a worker died: the pool takes no more jobs
+                    failed += [f"{sp} {h}: {exc}" for sp, h in [(split, home), *running.values(), *queue]]
+                    running.clear()
+                    queue.clear()
+                    break
+                except Exception as exc:  # any error in one home's job must not end the others
+                    failed.append(f"{split} {home}: {type(exc).__name__}: {exc}")
+                    eps, cache = [], {}
                 episodes.extend(eps)
                 approach[home].update(cache)
                 finished += 1
                 if on_done:
                     on_done(finished, len(jobs))
+                if on_episodes:
+                    on_episodes(episodes)
                 if queue:
                     submit()
     wall = time.perf_counter() - t0
@@ -296,7 +322,15 @@ def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: 
             eps = [e for e in episodes if e.split == split and e.config == cfg.name]
             if eps:
                 summaries.append(summarise(cfg, split, eps, wall))
-    return summaries, episodes, wall
+    return BenchRun(summaries, episodes, wall, failed)
+
+
+def write_episodes(path: Path, episodes: list[Episode]) -> None:
+    """Episodes as JSON, replaced atomically (a killed run leaves the last complete file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps([asdict(e) for e in episodes]))
+    tmp.replace(path)
 
 
 def write_outputs(out: Path, summaries: list[Summary], episodes: list[Episode], meta: dict) -> None:
@@ -304,7 +338,7 @@ def write_outputs(out: Path, summaries: list[Summary], episodes: list[Episode], 
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps({"meta": meta, "configurations": [asdict(s) for s in summaries]},
                                                  indent=2))
-    (out / "episodes.json").write_text(json.dumps([asdict(e) for e in episodes]))
+    write_episodes(out / "episodes.json", episodes)
     (out / "tables.md").write_text(tables(summaries, meta))
     plot(out, summaries)
 
