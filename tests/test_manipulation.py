@@ -18,6 +18,7 @@ from services.manipulation.primitives import (
     DoorPlan,
     Trajectory,
     Unreachable,
+    arm_obstacles,
     base_clear,
     door_approach_pose,
     door_open_plan,
@@ -338,6 +339,28 @@ def test_a_door_open_narrow_is_regrasped_from_a_second_pose_and_opened_wider(set
                            opened.end_time)
     assert sim.door_angles()["fridge"] >= WIDE_OPENING, wider.message
     np.testing.assert_allclose(sim.robot.arm_positions(), ARM_TUCK, atol=0.05)  # tucked to drive on
+
+
+def test_both_leaves_of_a_double_door_open_in_dart(settings: SimBridgeSettings) -> None:
+    """Two flush cabinets whose free edges meet (a double door; its handles 10 cm apart): each leaf opens
+    wide from its approach pose without the hand catching the other leaf's handle, and closes again."""
+    scene = home_scene(generate_dataset(0, train_homes=1, test_homes=2, tasks_per_home=4).home("home_001"))
+    core = SimCore(settings, scene, sample_arrangement(scene, 0))
+    layout, sim, doors, t = HomeLayout(scene), core.sim, {}, 0.0
+    for name in ("cabinet_0", "cabinet_1"):
+        other = door_hinge(scene.container("cabinet_1" if name == "cabinet_0" else "cabinet_0"))
+        handle = door_pose(other, 0.0)[1]
+        pose = layout.approach_pose(name)
+        assert pose is not None
+        obstacles = arm_obstacles(scene, door_hinge(scene.container(name)), pose)
+        assert any(np.allclose(T, handle) for T, _ in obstacles)  # the neighbour's handle is one
+        sim.robot.set_base_pose(*pose)
+        opened = door_primitive(CoreDriver(core), scene, name, False, pose, sim.robot.arm_positions(), doors, t)
+        assert opened.success and sim.door_angles()[name] >= 1.0, opened.message
+        closed = door_primitive(CoreDriver(core), scene, name, True, pose, sim.robot.arm_positions(), doors,
+                                opened.end_time)
+        assert sim.door_angles()[name] < 0.1, closed.message
+        t = closed.end_time
 
 
 def test_an_opening_may_stop_short_where_the_arm_still_holds_the_door(scene: Scene,

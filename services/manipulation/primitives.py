@@ -235,6 +235,20 @@ def scene_boxes(scene: Scene) -> list[tuple[np.ndarray, tuple[float, float, floa
     return out
 
 
+def arm_obstacles(scene: Scene | None, hinge: DoorHinge, base_pose: BasePose
+                  ) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
+    """What the arm must keep clear of while it works a door: walls, bodies, and the other doors' handles
+    (closed: they stand off the fronts, and a double door's two handles are a hand's width apart)."""
+    if scene is None:
+        return []
+    handles = []
+    for c in scene.containers:
+        if c.name != hinge.container:
+            other = door_hinge(c)
+            handles.append((door_pose(other, 0.0)[1], other.handle_size))
+    return _near(scene_boxes(scene) + handles, base_pose)
+
+
 @cache
 def _hand_points(opening: float) -> np.ndarray:
     """Points filling the palm and the two fingers at an opening, in the last arm link (N x 3)."""
@@ -565,7 +579,7 @@ def retreat_from(hinge: DoorHinge, base_pose: BasePose, q_now: np.ndarray, angle
     door's measured angle: the held arm settles a little off its plan, and a retreat planned from the plan
     would drag the door with the fingers."""
     q = np.asarray(q_now, dtype=float)
-    obstacles = _near(scene_boxes(scene), base_pose) if scene is not None else []
+    obstacles = arm_obstacles(scene, hinge, base_pose)
     T_handle_tool = np.linalg.inv(door_pose(hinge, angle)[1]) @ arm_ik().forward(q, base_pose)
     back_q, home = _retreat(hinge, base_pose, q, angle, T_handle_tool, obstacles)
     return timed([*back_q, *home], q, [0.3] * len(back_q) + [0.0] * len(home))
@@ -650,7 +664,7 @@ def door_open_plan(
         start, goal = (target if current_angle is None else float(current_angle)), 0.0
     else:
         start, goal = (0.0 if current_angle is None else float(current_angle)), target
-    obstacles = _near(scene_boxes(scene), base_pose) if scene is not None else []
+    obstacles = arm_obstacles(scene, hinge, base_pose)
     q0 = np.asarray(q_start, dtype=float)
     failures: list[Unreachable] = []
     short: DoorPlan | None = None  # the widest plan that stopped short past `at_least`
