@@ -16,8 +16,9 @@ from services.perception.learned.decode import BoxPrediction, decode, nms, peaks
 from services.perception.learned.detector import LearnedDetector, blobs, components, largest_component, pixel_classes
 from services.perception.learned.evaluate import average_precision, match_frame, size_bin
 from services.perception.learned.frames import FrameSettings
+from services.perception.learned.inference import inference_copy
 from services.perception.learned.loss import detection_loss
-from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig, inference_copy, padded_size
+from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig, padded_size
 from services.perception.learned.store import FrameArrays, FramesError, generate_frames, load_frames, load_manifest
 from services.perception.learned.targets import cell_targets, ground_truth
 from services.perception.learned.train import TrainSettings, batch_tensors, prepare, train

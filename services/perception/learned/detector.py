@@ -22,7 +22,8 @@ from services.perception.detection import Detection
 from services.perception.detector import CameraImages
 from services.perception.geometry import pixel_points, scaled_pixels
 from services.perception.learned.decode import BoxPrediction, decode
-from services.perception.learned.model import DetectorNet, inference_copy
+from services.perception.learned.inference import inference_copy
+from services.perception.learned.model import DetectorNet
 from services.perception.learned.targets import input_array
 from services.perception.learned.weights import DEFAULT_WEIGHTS, load_weights
 from services.perception.masks import RECEPTACLE_IDS, mask_detection

@@ -11,13 +11,11 @@ and gives receptacles their extent.
 
 from __future__ import annotations
 
-import copy
 from dataclasses import asdict, dataclass
 
 import torch
 from torch import nn
 from torch.nn import functional as F
-from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 MODEL_VERSION = 1
 STRIDE = 4  # default stride of the box heads
@@ -155,19 +153,6 @@ class DetectorNet(nn.Module):
             torch.cat([F.interpolate(p4, scale_factor=2.0, mode="nearest"), c2], dim=1))
         distances = F.softplus(self.box(fine)) * self.config.head_stride
         return self.cls(fine), distances, self.seg(p4)
-
-
-def inference_copy(net: DetectorNet) -> DetectorNet:
-    """A copy of an eval-mode network for inference: batch norms folded into their convolutions, channels last.
-
-    Same outputs to float rounding, ~10% faster on one CPU core; not for training (no batch norms left).
-    """
-    fast = copy.deepcopy(net).eval()
-    for block in fast.modules():
-        if isinstance(block, ConvBNAct) and isinstance(block[1], nn.BatchNorm2d):
-            block[0] = fuse_conv_bn_eval(block[0], block[1])
-            block[1] = nn.Identity()
-    return fast.to(memory_format=torch.channels_last)
 
 
 def padded_size(height: int, width: int, m: int = INPUT_MULTIPLE) -> tuple[int, int]:
