@@ -13,7 +13,7 @@ from torch.nn import functional as F
 
 from iqa.vocabulary import class_id, encode_label
 from services.perception.learned.decode import BoxPrediction, decode, nms, peaks
-from services.perception.learned.detector import LearnedDetector, blobs, components, largest_component, pixel_classes
+from services.perception.learned.detector import LearnedDetector, components, largest_component, pixel_classes
 from services.perception.learned.evaluate import average_precision, match_frame, size_bin
 from services.perception.learned.frames import FrameSettings
 from services.perception.learned.inference import inference_copy
@@ -253,17 +253,20 @@ def test_weights_refuse_frames_of_another_camera() -> None:
     assert pred.pixel_class.shape == (240, 320)
 
 
-def test_blobs_are_the_connected_parts_in_the_whole_frame() -> None:
+def test_components_are_the_connected_parts_with_their_windows() -> None:
     mask = np.zeros((240, 320), dtype=bool)
     mask[100:110, 200:205] = True  # 50 pixels
     mask[120:122, 210:212] = True  # 4 pixels, apart from the first
     mask[110, 205] = True  # touches the first part diagonally: 8-connected to it
-    parts = blobs(mask, 5)
-    assert [int(p.sum()) for p in parts] == [51] and parts[0].shape == mask.shape and parts[0][110, 205]
-    assert sorted(int(p.sum()) for p in blobs(mask, 1)) == [4, 51]
-    assert blobs(np.zeros_like(mask), 1) == [] and int(largest_component(mask).sum()) == 51
-    (rows, cols), part = components(mask, 5)[0]
+    parts = components(mask, 5)
+    assert len(parts) == 1
+    (rows, cols), part = parts[0]
     assert (rows.start, rows.stop, cols.start, cols.stop) == (100, 111, 200, 206) and part.shape == (11, 6)
+    assert int(part.sum()) == 51 and part[10, 5] and np.array_equal(mask[rows, cols] & part, part)
+    assert sorted(int(p.sum()) for _, p in components(mask, 1)) == [4, 51]
+    assert components(np.zeros_like(mask), 1) == []
+    biggest = largest_component(mask)
+    assert biggest.shape == mask.shape and int(biggest.sum()) == 51 and not biggest[120, 210]
 
 
 def test_subsampled_frames_are_a_coarser_camera_of_the_same_scene() -> None:

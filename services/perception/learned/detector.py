@@ -57,16 +57,6 @@ def largest_component(mask: np.ndarray) -> np.ndarray:
     return out
 
 
-def blobs(mask: np.ndarray, min_pixels: int) -> list[np.ndarray]:
-    """The 8-connected parts of a mask with at least `min_pixels` pixels, each as a mask of the whole frame."""
-    out = []
-    for window, part in components(mask, min_pixels):
-        full = np.zeros(mask.shape, dtype=bool)
-        full[window] = part
-        out.append(full)
-    return out
-
-
 def components(mask: np.ndarray, min_pixels: int) -> list[tuple[Window, np.ndarray]]:
     """The 8-connected parts of a mask with at least `min_pixels` pixels, each as its bounding window and its
     mask there (stray misread pixels dropped; labelled on the mask's bounds only)."""
@@ -93,7 +83,7 @@ def pixel_classes(probs: torch.Tensor, stride: int, size: tuple[int, int]) -> tu
     """
     h, w = size
     n = probs.shape[0]
-    keep = torch.nonzero(probs.amax(dim=(1, 2)) >= 1.0 / n).flatten()
+    keep = torch.nonzero(probs.amax(dim=(1, 2)) >= 1.0 / n - 1e-6).flatten()  # (a little slack for rounding)
     grid = probs[keep].permute(1, 2, 0).contiguous().numpy()
     up = cv2.resize(grid, (grid.shape[1] * stride, grid.shape[0] * stride), interpolation=cv2.INTER_LINEAR)
     up = up.reshape(up.shape[0], up.shape[1], -1)[:h, :w]  # one kept class: cv2 drops the channel axis
