@@ -42,10 +42,11 @@ class StackClient:
         return Motion(resp.success, resp.message, to_seconds(resp.end_time), resp.distance_travelled,
                       resp.angle_turned)
 
-    def arm_primitive(self, primitive: str, container: str = "") -> Motion:
-        """Run an arm primitive (scan_*, home, open, close) through the manipulation service."""
+    def arm_primitive(self, primitive: str, container: str = "", max_angle: float = 0.0) -> Motion:
+        """Run an arm primitive (scan_*, home, open, close) through the manipulation service; an opening goes
+        no wider than `max_angle` (rad) if it is positive."""
         resp = self.bus.call("manipulation/primitive", _req(registry.ARM_PRIMITIVE, primitive=primitive,
-                             container=container), self.timeout)
+                             container=container, max_angle=float(max_angle)), self.timeout)
         return Motion(resp.success, resp.message, to_seconds(resp.end_time), door_angle=float(resp.door_angle))
 
     def begin_task(self, home: str, task_id: str, T_map_dock: np.ndarray) -> int:

@@ -140,12 +140,12 @@ class LocalStack:
         r = self._command(lambda done: self.sim.follow_path(np.array(waypoints), 0.5, 1.5, done))
         return Motion(r.success, r.message, r.end_time, r.values.get("distance", 0.0), r.values.get("turned", 0.0))
 
-    def arm(self, primitive: str, container: str = "") -> Motion:
-        """Scan, home, open or close, through the manipulation sequences."""
+    def arm(self, primitive: str, container: str = "", max_angle: float = 0.0) -> Motion:
+        """Scan, home, open (no wider than `max_angle` if positive) or close, through the manipulation sequences."""
         driver = _SimDriver(self)
         if primitive in ("open", "close"):
             res = door_primitive(driver, self.scene, container, primitive == "close", self.base_pose(),
-                                 self.sim.sim.robot.arm_positions(), self.doors, self.sim.time)
+                                 self.sim.sim.robot.arm_positions(), self.doors, self.sim.time, max_angle)
         else:
             res = run_scan(driver, primitive.removeprefix("scan_"))
         return Motion(res.success, res.message, res.end_time, door_angle=float(res.door_angle or 0.0))

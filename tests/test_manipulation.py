@@ -328,17 +328,37 @@ def test_a_door_open_narrow_is_regrasped_from_a_second_pose_and_opened_wider(set
     layout = HomeLayout(scene)
     first, second = layout.approach_pose("fridge"), layout.widen_pose("fridge")
     assert first is not None and second is not None
+    limit = layout.first_opening("fridge")  # the angle the re-grasp was planned from
+    assert 0.5 < limit < WIDE_OPENING
     sim, doors = core.sim, {}
     sim.robot.set_base_pose(*first)
-    opened = door_primitive(CoreDriver(core), scene, "fridge", False, first, sim.robot.arm_positions(), doors, 0.0)
+    opened = door_primitive(CoreDriver(core), scene, "fridge", False, first, sim.robot.arm_positions(), doors, 0.0,
+                            max_angle=limit)
     narrow = sim.door_angles()["fridge"]
-    assert 0.5 < narrow < WIDE_OPENING, opened.message
+    assert 0.5 < narrow <= limit + DOOR_TOLERANCE, opened.message
     assert doors["fridge"].angle == pytest.approx(narrow, abs=0.03)
     sim.robot.set_base_pose(*second)
     wider = door_primitive(CoreDriver(core), scene, "fridge", False, second, sim.robot.arm_positions(), doors,
                            opened.end_time)
     assert sim.door_angles()["fridge"] >= WIDE_OPENING, wider.message
     np.testing.assert_allclose(sim.robot.arm_positions(), ARM_TUCK, atol=0.05)  # tucked to drive on
+
+
+def test_an_opening_goes_no_wider_than_asked(core: SimCore, approach: dict[str, BasePose | str]) -> None:
+    """The microwave, which opens to 1.5 rad from its approach pose, stops at the widest planned angle within
+    the one asked; an angle below every planned one is refused with the reason and leaves the door shut."""
+    pose = approach["microwave"]
+    assert not isinstance(pose, str)
+    sim, doors = core.sim, {}
+    sim.robot.set_base_pose(*pose)
+    refused = door_primitive(CoreDriver(core), core.sim.scene, "microwave", False, pose, sim.robot.arm_positions(),
+                             doors, 0.0, max_angle=0.3)
+    assert not refused.success and "at most the 0.30 rad asked" in refused.message
+    assert sim.door_angles()["microwave"] < 0.02 and "microwave" not in doors
+    opened = door_primitive(CoreDriver(core), core.sim.scene, "microwave", False, pose, sim.robot.arm_positions(),
+                            doors, 0.0, max_angle=1.0)
+    assert opened.success, opened.message
+    assert 0.9 - DOOR_TOLERANCE <= sim.door_angles()["microwave"] <= 1.0 + DOOR_TOLERANCE
 
 
 def test_both_leaves_of_a_double_door_open_in_dart(settings: SimBridgeSettings) -> None:

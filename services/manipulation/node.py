@@ -104,7 +104,7 @@ class ManipulationNode:
         if req.primitive in SCANS:
             res = run_scan(self.driver, req.primitive.removeprefix("scan_"))
         elif req.primitive in ("open", "close"):
-            res = self._door(req.primitive, req.container)
+            res = self._door(req.primitive, req.container, float(req.max_angle))
         else:
             raise ValueError(f"unknown primitive {req.primitive!r}; known: {', '.join((*SCANS, 'open', 'close'))}")
         if not res.success:
@@ -112,7 +112,7 @@ class ManipulationNode:
         return new(f"{registry.ARM_PRIMITIVE}_Response", success=res.success, message=res.message,
                    end_time=time_msg(res.end_time), door_angle=float(res.door_angle or 0.0))
 
-    def _door(self, primitive: str, container: str) -> PrimitiveResult:
+    def _door(self, primitive: str, container: str, max_angle: float) -> PrimitiveResult:
         base = self.poses.latest_planar()
         if base is None or self.arm_q is None:
             return PrimitiveResult(False, "no odometry or joint states yet", 0.0)
@@ -120,7 +120,7 @@ class ManipulationNode:
             names = ", ".join(c.name for c in self.scene.containers)
             raise ValueError(f"no container {container!r} with a door; known: {names}")
         return door_primitive(self.driver, self.scene, container, primitive == "close", base, self.arm_q,
-                              self.doors, 0.0)
+                              self.doors, 0.0, max_angle)
 
 
 def setup(settings: ManipulationSettings):

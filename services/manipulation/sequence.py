@@ -167,14 +167,16 @@ def _retreat(driver: ArmDriver, plan: DoorPlan, replan: RetreatPlanner | None, a
 
 
 def door_primitive(driver: ArmDriver, scene: Scene, container: str, close: bool, base_pose: tuple[float, float, float],
-                   q_arm: np.ndarray, doors: dict[str, DoorState], now: float) -> PrimitiveResult:
-    """Plan and run "open" or "close" for a container from the base pose the robot believes it has;
-    `doors` remembers each moved door (closing uses the grasp and the angle that opening left)."""
+                   q_arm: np.ndarray, doors: dict[str, DoorState], now: float, max_angle: float = 0.0
+                   ) -> PrimitiveResult:
+    """Plan and run "open" (no wider than `max_angle` if it is positive) or "close" for a container from the
+    base pose the robot believes it has; `doors` remembers each moved door (closing uses the grasp and the
+    angle that opening left)."""
     state = doors.get(container)
     if close and state is None:
         return PrimitiveResult(False, f"{container}: not opened by this robot, nothing to close", now)
     try:
-        plan = _door_plan(scene, container, close, base_pose, q_arm, state)
+        plan = _door_plan(scene, container, close, base_pose, q_arm, state, max_angle)
     except (Unreachable, KeyError, ValueError) as exc:
         return PrimitiveResult(False, str(exc), now)
     hinge = door_hinge(scene.container(container))
@@ -189,8 +191,9 @@ def door_primitive(driver: ArmDriver, scene: Scene, container: str, close: bool,
 
 
 def _door_plan(scene: Scene, container: str, close: bool, base_pose: tuple[float, float, float], q_arm: np.ndarray,
-               state: DoorState | None) -> DoorPlan:
-    """The widest opening (or the closing) plannable from this base pose; raises Unreachable."""
+               state: DoorState | None, max_angle: float = 0.0) -> DoorPlan:
+    """The widest opening (up to `max_angle` if positive) or the closing plannable from this base pose; raises
+    Unreachable."""
     hinge = door_hinge(scene.container(container))
     if close:
         return door_open_plan(hinge, base_pose, q_arm, state.angle, close=True, current_angle=state.angle,
@@ -198,7 +201,11 @@ def _door_plan(scene: Scene, container: str, close: bool, base_pose: tuple[float
     start = state.angle if state is not None else None
     failure: Unreachable | None = None
     tried: list[str] = []
-    targets = [a for a in DOOR_ANGLES if start is None or a > start]
+    targets = [a for a in DOOR_ANGLES if (start is None or a > start) and (max_angle <= 0.0 or a <= max_angle + 1e-9)]
+    if not targets:
+        where = "closed" if start is None else f"already open to {start:.2f} rad"
+        limit = f", and no opening angle is at most the {max_angle:.2f} rad asked" if max_angle > 0.0 else ""
+        raise Unreachable(f"{container}: {where}{limit}")
     for target in targets:
         try:
             # any grasp: a door opened further may be held from another base pose than the one that opened it;
@@ -208,6 +215,4 @@ def _door_plan(scene: Scene, container: str, close: bool, base_pose: tuple[float
         except Unreachable as exc:
             failure = failure or exc
             tried.append(f"{target:.2f} rad: reached {exc.reached:.2f}")
-    if failure is None:
-        raise Unreachable(f"{container}: already open to {start:.2f} rad")
     raise Unreachable(f"{failure} (tried {', '.join(tried)})", failure.reached)

@@ -85,9 +85,9 @@ class BusExecutor:
         """The bridge's base controller along a path."""
         return self._motion(self.client.follow_path(waypoints))
 
-    def arm(self, primitive: str, container: str = "") -> Motion:
+    def arm(self, primitive: str, container: str = "", max_angle: float = 0.0) -> Motion:
         """The manipulation service."""
-        return self._motion(self.client.arm_primitive(primitive, container))
+        return self._motion(self.client.arm_primitive(primitive, container, max_angle))
 
     def observe(self) -> Observation:
         """The live semantic map's evidence."""

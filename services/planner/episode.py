@@ -38,7 +38,7 @@ class Executor(Protocol):
     def base_pose(self) -> tuple[float, float, float]: ...
     def occupancy(self) -> tuple[object, np.ndarray]: ...
     def navigate(self, waypoints: list[tuple[float, float, float]]) -> Motion: ...
-    def arm(self, primitive: str, container: str = "") -> Motion: ...
+    def arm(self, primitive: str, container: str = "", max_angle: float = 0.0) -> Motion: ...
     def observe(self) -> Observation: ...
     def memorial(self) -> Recollection | None: ...
     def approach_pose(self, container: str) -> tuple[float, float, float] | None: ...
@@ -295,18 +295,19 @@ class EpisodeRunner:
     def _arm(self, primitive: str, container: str = "") -> bool:
         return self._arm_motion(primitive, container).success
 
-    def _arm_motion(self, primitive: str, container: str = "") -> Motion:
-        m = self.x.arm(primitive, container)
+    def _arm_motion(self, primitive: str, container: str = "", max_angle: float = 0.0) -> Motion:
+        m = self.x.arm(primitive, container, max_angle)
         self.t_end = max(self.t_end, m.end_time)
         self._count(f"{primitive}({container})" if container else primitive, 1)
         if not m.success:
             log.warning("%s %s failed: %s", primitive, container, m.message)
         return m
 
-    def _open(self, container: str) -> bool:
-        """Open a door; whether it stands open enough to look in (an opening that stopped short of its
-        goal, e.g. the held arm lagging near its reach, may still have left it wide)."""
-        m = self._arm_motion("open", container)
+    def _open(self, container: str, max_angle: float = 0.0) -> bool:
+        """Open a door (no wider than `max_angle` if positive); whether it stands open enough to look in (an
+        opening that stopped short of its goal, e.g. the held arm lagging near its reach, may still have left
+        it wide)."""
+        m = self._arm_motion("open", container, max_angle)
         return m.success or m.door_angle >= OPEN_ENOUGH
 
     def _visit(self, vp: Viewpoint) -> bool:
@@ -320,7 +321,7 @@ class EpisodeRunner:
             log.warning("the %s door cannot be opened from any base pose; looking from outside", vp.container)
         if approach is not None and self._navigate(approach):
             tried = True
-            opened = self._open(vp.container)
+            opened = self._open(vp.container, self.layout.first_opening(vp.container))
         at_door = approach
         widen = self.layout.widen_pose(vp.container) if opened and vp.container else None
         if widen is not None and self._leave(vp.container, at_door) and self._navigate(widen):

@@ -264,6 +264,14 @@ class HomeLayout:
         first opening is wide enough, or no pose opens it further)."""
         return self._widening(container)[0]
 
+    def first_opening(self, container: str) -> float:
+        """How wide the first opening of a door may go (rad; 0: as wide as the base pose allows): the angle
+        its re-grasp was planned from, if it has one (a first opening that went further, the base standing a
+        centimetre off the searched pose, can leave the held door where the re-grasp locks the wrist)."""
+        if self.widen_pose(container) is None:
+            return 0.0
+        return self._approach_and_angle(container)[1] or 0.0
+
     def opening(self, container: str) -> float | None:
         """The widest angle the door is planned to open to, with the re-grasp if it has one (None: it cannot be)."""
         first = self._approach_and_angle(container)[1]
