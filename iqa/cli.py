@@ -303,6 +303,9 @@ def bench(
     policy: Annotated[str | None, typer.Option(help="planner policy settings changed for every configuration, "
                                                     "name=value comma-separated (e.g. early_stop_counting=false)")
                       ] = None,
+    semantic: Annotated[str | None, typer.Option(help="semantic map settings changed for every configuration, "
+                                                      "name=value comma-separated (e.g. min_detection_rate=0.6)")
+                        ] = None,
     oracle_camera: Annotated[str, typer.Option(help="camera WxH of the configurations that see through the "
                                                     "oracle (its pixel rules are set for 160x120 and scale); "
                                                     "'robot': the sim bridge's camera")] = "160x120",
@@ -322,6 +325,7 @@ def bench(
         learned_configs,
         parse_camera,
         parse_policy,
+        parse_semantic,
         run_bench,
         select_configs,
         select_tasks,
@@ -383,6 +387,12 @@ def bench(
         except ValueError as exc:
             fail(str(exc))
         configs = [c if c.agent == "oracle" else replace(c, policy=changes) for c in configs]
+    if semantic is not None:
+        try:
+            map_changes = parse_semantic(semantic)
+        except ValueError as exc:
+            fail(str(exc))
+        configs = [c if c.agent == "oracle" else replace(c, semantic=map_changes) for c in configs]
     if oracle_camera != "robot":
         try:
             parse_camera(oracle_camera)

@@ -1,4 +1,5 @@
-"""Choosing which benchmark configurations run (`iqa bench --only`, `--lambdas`, `--policy`); failed jobs."""
+"""Choosing which benchmark configurations run (`iqa bench --only`, `--lambdas`, `--policy`, `--semantic`);
+failed jobs."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from iqa.evaluation.bench import (
     learned_configs,
     parse_camera,
     parse_policy,
+    parse_semantic,
     select_configs,
 )
 from stack import iqa
@@ -80,6 +82,17 @@ def test_bench_rejects_a_bad_policy() -> None:
     run = iqa("bench", "--policy", "k=-1", "--out", "/nonexistent/never-written", timeout=300)
     assert run.returncode != 0
     assert "bad planner policy: k" in run.stdout + run.stderr
+
+
+def test_semantic_map_changes_reach_the_map_settings_and_the_names() -> None:
+    cfg = replace(Config(0.25, True, perception="learned"), semantic=parse_semantic("min_detection_rate=0.6"))
+    assert cfg.semantic_settings().core().min_detection_rate == 0.6
+    assert cfg.name == "λ=0.25 ES=on thesis learned min_detection_rate=0.6"
+    assert Config(1.0, False).semantic_settings().min_detection_rate == 0.5
+    with pytest.raises(ValueError, match="unknown semantic map setting 'min_rate'"):
+        parse_semantic("min_rate=0.6")
+    with pytest.raises(ValueError, match="bad semantic map: min_detection_rate"):
+        parse_semantic("min_detection_rate=1.5")
 
 
 def test_a_configuration_names_its_camera() -> None:

@@ -18,9 +18,10 @@ from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from iqa.evaluation.dataset import Dataset, Task, home_scene, task_arrangement
+from services.mapping.settings import SemanticSettings
 from services.planner.approach_store import Entry
 from services.planner.settings import PlannerCoreSettings
 from services.sim_bridge.settings import CameraSettings, SimBridgeSettings
@@ -53,6 +54,7 @@ class Config:
     perception: str = "oracle"
     agent: str = "semantic"
     policy: tuple[tuple[str, str], ...] = ()  # planner policy settings changed from their defaults
+    semantic: tuple[tuple[str, str], ...] = ()  # semantic map settings changed from their defaults
     camera: str = ""  # "WxH" of the simulated camera ("": the robot's, as the sim bridge's settings say)
 
     @property
@@ -62,7 +64,7 @@ class Config:
             return "oracle floor"
         name = f"λ={self.decay_lambda:g} ES={'on' if self.early_stop else 'off'} {self.memory_mode}"
         name = name if self.perception == "oracle" else f"{name} {self.perception}"
-        return " ".join([name, *(f"{k}={v}" for k, v in self.policy)])
+        return " ".join([name, *(f"{k}={v}" for k, v in (*self.policy, *self.semantic))])
 
     def sim_settings(self) -> SimBridgeSettings:
         """The lockstep simulator of this configuration, with its camera."""
@@ -79,11 +81,18 @@ class Config:
                                                    "early_stop": self.early_stop})
 
 
+    def semantic_settings(self) -> SemanticSettings:
+        """The live semantic map's settings of this configuration (its changed confirmation rules)."""
+        return SemanticSettings.model_validate(dict(self.semantic))
+
+
 CONFIG_FIELDS = frozenset({"use_memory", "decay_lambda", "early_stop"})  # set by a configuration, not by --policy
 
 
-def parse_policy(text: str) -> tuple[tuple[str, str], ...]:
-    """`name=value,...` planner policy changes; ValueError naming what is wrong (unknown name, bad value)."""
+def parse_changes(text: str, model: type[BaseModel], what: str, option: str,
+                  fixed: frozenset[str] = frozenset()) -> tuple[tuple[str, str], ...]:
+    """`name=value,...` changes to a settings model's fields; ValueError naming what is wrong (unknown name,
+    a field each configuration sets, a bad value)."""
     pairs = []
     for item in (i.strip() for i in text.split(",")):
         if not item:
@@ -91,18 +100,28 @@ def parse_policy(text: str) -> tuple[tuple[str, str], ...]:
         key, sep, value = item.partition("=")
         key, value = key.strip(), value.strip()
         if not sep or not key or not value:
-            raise ValueError(f"policy changes are name=value, got {item!r}")
-        if key in CONFIG_FIELDS:
-            raise ValueError(f"{key} is set by each configuration (--lambdas, --only), not by --policy")
-        if key not in PlannerCoreSettings.model_fields:
-            raise ValueError(f"unknown planner policy setting {key!r}; known: "
-                             f"{', '.join(sorted(set(PlannerCoreSettings.model_fields) - CONFIG_FIELDS))}")
+            raise ValueError(f"{what} changes are name=value, got {item!r}")
+        if key in fixed:
+            raise ValueError(f"{key} is set by each configuration (--lambdas, --only), not by {option}")
+        if key not in model.model_fields:
+            raise ValueError(f"unknown {what} setting {key!r}; known: "
+                             f"{', '.join(sorted(set(model.model_fields) - fixed))}")
         pairs.append((key, value))
     try:
-        PlannerCoreSettings.model_validate(dict(pairs))
+        model.model_validate(dict(pairs))
     except ValidationError as exc:
-        raise ValueError(f"bad planner policy: {exc.errors()[0]['loc'][0]}: {exc.errors()[0]['msg']}") from exc
+        raise ValueError(f"bad {what}: {exc.errors()[0]['loc'][0]}: {exc.errors()[0]['msg']}") from exc
     return tuple(pairs)
+
+
+def parse_policy(text: str) -> tuple[tuple[str, str], ...]:
+    """`name=value,...` planner policy changes (`iqa bench --policy`)."""
+    return parse_changes(text, PlannerCoreSettings, "planner policy", "--policy", CONFIG_FIELDS)
+
+
+def parse_semantic(text: str) -> tuple[tuple[str, str], ...]:
+    """`name=value,...` semantic map changes (`iqa bench --semantic`), e.g. its confirmation rules."""
+    return parse_changes(text, SemanticSettings, "semantic map", "--semantic")
 
 
 def default_configs(lambdas: Iterable[float] = LAMBDAS, memory_mode: str = "thesis") -> list[Config]:
@@ -199,7 +218,8 @@ def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
     layout = HomeLayout(scene)
     layout.seed_approach(approach or {})
     for cfg in configs:
-        mapping = MappingSettings(memory=MemorySettings(mode=cfg.memory_mode, decay_lambda=cfg.decay_lambda,
+        mapping = MappingSettings(semantic=cfg.semantic_settings(),
+                                  memory=MemorySettings(mode=cfg.memory_mode, decay_lambda=cfg.decay_lambda,
                                                         decay_mode=cfg.decay_mode))
         stack = LocalStack(scene, cfg.sim_settings(), mapping_settings=mapping, layout=layout,
                            detector=detector_for(cfg.perception))
