@@ -28,6 +28,8 @@ def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     oracle = next(c for c in results["configurations"] if c["config"] == "oracle floor" and c["split"] == "static")
     baseline = next(c for c in results["configurations"] if c["config"].startswith("λ=1 ") and c["split"] == "static")
     assert oracle["mean_steps"] <= baseline["mean_steps"]
-    assert "| configuration |" in (out / "tables.md").read_text()
+    tables = (out / "tables.md").read_text()
+    assert "| configuration |" in tables
+    assert "### reordered: λ=0.5 ES=on thesis against λ=1 ES=off thesis" in tables and "### wrong answers" in tables
     assert (out / "accuracy_steps_vs_lambda.png").read_bytes()[:4] == b"\x89PNG"
     assert results["meta"]["episodes_per_second"] > 0

@@ -21,12 +21,12 @@ from typing import TYPE_CHECKING
 from pydantic import BaseModel, ValidationError
 
 from iqa.evaluation.dataset import Dataset, Task, home_scene, task_arrangement
-from services.mapping.settings import SemanticSettings
 from services.planner.approach_store import Entry
 from services.planner.settings import PlannerCoreSettings
 from services.sim_bridge.settings import CameraSettings, SimBridgeSettings
 
 if TYPE_CHECKING:
+    from services.mapping.settings import SemanticSettings
     from services.perception.detector import Detector
 
 log = logging.getLogger(__name__)
@@ -83,6 +83,8 @@ class Config:
 
     def semantic_settings(self) -> SemanticSettings:
         """The live semantic map's settings of this configuration (its changed confirmation rules)."""
+        from services.mapping.settings import SemanticSettings
+
         return SemanticSettings.model_validate(dict(self.semantic))
 
 
@@ -121,6 +123,8 @@ def parse_policy(text: str) -> tuple[tuple[str, str], ...]:
 
 def parse_semantic(text: str) -> tuple[tuple[str, str], ...]:
     """`name=value,...` semantic map changes (`iqa bench --semantic`), e.g. its confirmation rules."""
+    from services.mapping.settings import SemanticSettings
+
     return parse_changes(text, SemanticSettings, "semantic map", "--semantic")
 
 
@@ -359,7 +363,7 @@ def write_outputs(out: Path, summaries: list[Summary], episodes: list[Episode], 
     (out / "results.json").write_text(json.dumps({"meta": meta, "configurations": [asdict(s) for s in summaries]},
                                                  indent=2))
     write_episodes(out / "episodes.json", episodes)
-    (out / "tables.md").write_text(tables(summaries, meta))
+    (out / "tables.md").write_text(tables(summaries, meta) + breakdown(summaries, episodes))
     plot(out, summaries)
 
 
@@ -378,6 +382,29 @@ def tables(summaries: list[Summary], meta: dict) -> str:
                          f"{s.accuracy:.3f} | {s.mean_steps:.1f} | {s.median_steps:.0f} | {s.mean_path_length:.2f} | "
                          f"{s.early_stop_rate:.2f} | {fired} | {s.episodes} |")
     return "\n".join(lines) + "\n"
+
+
+def baselines_of(summaries: list[Summary]) -> dict[tuple[str, str], str]:
+    """(split, memory configuration) -> the memoryless baseline seen through the same perception."""
+    out = {}
+    for s in summaries:
+        if s.config == "oracle floor" or s.decay_lambda >= 1.0:
+            continue
+        base = next((b.config for b in summaries if b.split == s.split and b.perception == s.perception
+                     and b.decay_lambda >= 1.0 and b.config != "oracle floor"), None)
+        if base is not None:
+            out[s.split, s.config] = base
+    return out
+
+
+def breakdown(summaries: list[Summary], episodes: list[Episode]) -> str:
+    """Markdown: each memory configuration's steps against its baseline by task position and by question type
+    and answer (`iqa.evaluation.breakdown`), and the wrong answers."""
+    from iqa.evaluation.breakdown import breakdown_tables
+
+    first = PlannerCoreSettings().early_stop_min_tasks
+    return "\n## Steps against the baseline, by task position and by question\n" + \
+        breakdown_tables(episodes, baselines_of(summaries), first)
 
 
 def plot(out: Path, summaries: list[Summary]) -> None:
