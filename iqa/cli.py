@@ -318,6 +318,7 @@ def bench(
 
     from rich.progress import Progress
 
+    from iqa.evaluation import memories
     from iqa.evaluation.bench import (
         LAMBDAS,
         Config,
@@ -403,14 +404,17 @@ def bench(
     n_eps = sum(1 for sp in splits for t in ds.splits[sp]) * len(configs)
     with Progress() as progress:
         job = progress.add_task(f"{n_eps} episodes over {len(homes)} homes", total=len(homes) * len(splits))
+        memories.clear(out)
         run = run_bench(ds, configs, splits, homes, workers, lambda i, n: progress.update(job, completed=i),
-                        lambda eps: write_episodes(out / "episodes.json", eps))  # kept as they come
+                        lambda eps: write_episodes(out / "episodes.json", eps),  # kept as they come
+                        lambda maps: memories.record(out, maps))
     episodes, wall = run.episodes, run.wall
     meta = {"command": "iqa " + " ".join(sys.argv[1:]), "date": _time.strftime("%Y-%m-%d"),
             "machine": f"{platform.machine()}, {__import__('os').cpu_count()} cpus", "dataset_seed": ds.seed,
             "episodes": len(episodes), "seconds": round(wall, 1),
             "episodes_per_second": round(len(episodes) / wall, 3), "failed_jobs": run.failed_jobs}
     write_outputs(out, run.summaries, episodes, meta)
+    memories.pictures(out, {c.name: (c.decay_lambda, c.decay_mode) for c in configs})
     typer.echo((out / "tables.md").read_text())
     typer.echo(f"{len(episodes)} episodes in {wall:.0f} s ({len(episodes) / wall:.2f} per second); outputs in {out}")
     if run.failed_jobs:

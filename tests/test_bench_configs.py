@@ -116,7 +116,8 @@ def _job_that_fails_in_one_home(ds, split, home, configs, approach):
     """A stand-in for a home's job: home "bad" raises, the others answer one task."""
     if home == "bad":
         raise RuntimeError("the simulation of this home blew up")
-    return [Episode("λ=1 ES=off thesis", split, home, 0, "existence", "yes", "yes", 5, 1.0, 10.0, False)], {}
+    return bench.HomeJob([Episode("λ=1 ES=off thesis", split, home, 0, "existence", "yes", "yes", 5, 1.0, 10.0,
+                                  False)], {})
 
 
 def test_a_job_that_fails_loses_only_its_home(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:

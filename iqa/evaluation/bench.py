@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 from pydantic import BaseModel, ValidationError
 
 from iqa.evaluation.dataset import Dataset, Task, home_scene, task_arrangement
+from iqa.evaluation.memories import TaskMap
 from services.planner.approach_store import Entry
 from services.planner.settings import PlannerCoreSettings
 from services.sim_bridge.settings import CameraSettings, SimBridgeSettings
@@ -197,15 +198,26 @@ class Episode:
 ApproachCache = dict[str, Entry]  # see HomeLayout.approach_cache
 
 
+@dataclass
+class HomeJob:
+    """What one (split, home) job produced: its episodes, the door approach poses searched in the home, and
+    the task maps its memory configurations folded in."""
+
+    episodes: list[Episode]
+    approach: ApproachCache
+    maps: list[TaskMap] = field(default_factory=list)
+
+
 def run_home(ds: Dataset, split: str, home: str, configs: list[Config],
              approach: ApproachCache | None = None) -> list[Episode]:
     """Every configuration's episodes of one home, tasks in order (a worker's job)."""
-    return home_job(ds, split, home, configs, approach)[0]
+    return home_job(ds, split, home, configs, approach).episodes
 
 
 def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
-             approach: ApproachCache | None = None) -> tuple[list[Episode], ApproachCache]:
-    """run_home, starting from door approach poses already searched in this home, and returning them all."""
+             approach: ApproachCache | None = None) -> HomeJob:
+    """run_home, starting from door approach poses already searched in this home, and returning them all with
+    the memory configurations' task maps."""
     from iqa.localstack import LocalStack
     from services.mapping.memory import MemorialMap
     from services.mapping.settings import MappingSettings, MemorySettings
@@ -219,6 +231,7 @@ def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
     scene = home_scene(entry)
     tasks = [t for t in ds.splits[split] if t.home == home]
     out: list[Episode] = []
+    maps: list[TaskMap] = []
     layout = HomeLayout(scene)
     layout.seed_approach(approach or {})
     for cfg in configs:
@@ -239,10 +252,13 @@ def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
             if cfg.agent == "oracle":
                 runner.arrangement = arrangement
             r = runner.run(question, task.question, f"{home}-{task.index}")
-            stack.finish()
+            probs, coverage = stack.finish()
             out.append(Episode(cfg.name, split, home, task.index, task.type, r.answer, task.answer, r.steps,
                                r.path_length, r.sim_time, r.early_stop))
-    return out, layout.approach_cache()
+            if core.use_memory and cfg.agent != "oracle":
+                maps.append(TaskMap(cfg.name, split, home, task.index, task.question, question.object, probs,
+                                    coverage, stack.mapping.semantic.spec))
+    return HomeJob(out, layout.approach_cache(), maps)
 
 
 @dataclass
@@ -296,9 +312,11 @@ class BenchRun:
 
 def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: list[str], workers: int,
               on_done: Callable[[int, int], None] | None = None,
-              on_episodes: Callable[[list[Episode]], None] | None = None) -> BenchRun:
+              on_episodes: Callable[[list[Episode]], None] | None = None,
+              on_maps: Callable[[list[TaskMap]], None] | None = None) -> BenchRun:
     """Run every (split, home) job over the workers. A job that raises (or whose worker dies) loses only its own
-    episodes; `on_episodes` gets all episodes so far after each job (to keep them on disk as they come)."""
+    episodes; `on_episodes` gets all episodes so far after each job (to keep them on disk as they come), `on_maps`
+    each job's task maps of its memory configurations."""
     splits = list(splits)
     jobs = [(split, home) for split in splits for home in homes]
     t0 = time.perf_counter()
@@ -321,7 +339,8 @@ def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: 
             for fut in done:
                 split, home = running.pop(fut)
                 try:
-                    eps, cache = fut.result()
+                    job = fut.result()
+                    eps, cache = job.episodes, job.approach
                 except BrokenProcessPool as exc:  # a worker died: the pool takes no more jobs
                     failed += [f"{sp} {h}: {exc}" for sp, h in [(split, home), *running.values(), *queue]]
                     running.clear()
@@ -329,8 +348,10 @@ def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: 
                     break
                 except Exception as exc:  # any error in one home's job must not end the others
                     failed.append(f"{split} {home}: {type(exc).__name__}: {exc}")
-                    eps, cache = [], {}
+                    eps, cache, job = [], {}, None
                 episodes.extend(eps)
+                if on_maps and job is not None and job.maps:
+                    on_maps(job.maps)
                 approach[home].update(cache)
                 finished += 1
                 if on_done:
