@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 import threading
+from dataclasses import asdict
 from pathlib import Path
 from typing import Annotated
 
@@ -420,6 +421,34 @@ def bench(
     if run.failed_jobs:
         fail(f"{len(run.failed_jobs)} of {len(homes) * len(splits)} jobs failed (their homes' episodes are missing "
              "from the results):\n  " + "\n  ".join(run.failed_jobs))
+
+
+@app.command()
+def replay(
+    run: Annotated[Path, typer.Argument(help="an iqa bench output folder (with memory/*.sqlite)")],
+    split: Annotated[str, typer.Option(help="reordered or static")] = "reordered",
+    home: Annotated[str, typer.Option(help="a test home, e.g. home_025")] = "home_025",
+    task: Annotated[int, typer.Option(min=0, help="the task's index in the home's sequence")] = 0,
+    config: Annotated[str | None, typer.Option(help="a memory configuration's name or file slug (default: the "
+                                                    "split's first store)")] = None,
+    dataset: Annotated[Path | None, typer.Option(help="the run's dataset file (default: generated from --seed)")
+                       ] = None,
+    seed: Annotated[int, typer.Option(help="the run's dataset seed")] = 0,
+) -> None:
+    """Run one bench task again from the memory it started with, printing the planner's log."""
+    import logging
+
+    from iqa.evaluation.dataset import DatasetError, generate_dataset, load_dataset
+    from iqa.evaluation.replay import replay as replay_task
+
+    logging.basicConfig(level=logging.WARNING, format="%(name)s %(levelname)s %(message)s")
+    logging.getLogger("services.planner").setLevel(logging.INFO)
+    try:
+        ds = load_dataset(dataset) if dataset is not None else generate_dataset(seed)
+        episode = replay_task(ds, run, split, home, task, config)
+    except (DatasetError, OSError, ValueError) as exc:
+        fail(str(exc))
+    typer.echo(json.dumps(asdict(episode), ensure_ascii=False))
 
 
 @app.command()

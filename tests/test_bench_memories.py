@@ -53,3 +53,27 @@ def test_pictures_show_the_first_home_s_most_asked_class(tmp_path) -> None:
     written = memories.pictures(tmp_path, {CONFIG: (0.25, "uniform"), "λ=0.5 ES=off thesis": (0.5, "uniform")})
     assert [p.name for p in written] == ["memorial_reordered_lambda0.25-ESon-thesis_home_a_apple.png"]
     assert written[0].read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_replay_starts_from_the_memory_and_configuration_of_its_task(tmp_path) -> None:
+    from dataclasses import asdict, replace
+
+    from iqa.evaluation.bench import Config
+    from iqa.evaluation.replay import find_store, memory_before
+
+    cfg = replace(Config(0.25, True, camera="160x120"), policy=(("theta", "0.9"),))
+    maps = [replace(task_map("home_a", i, "apple", (1, i)), settings=asdict(cfg)) for i in range(3)]
+    record(tmp_path, maps)
+    path = find_store(tmp_path, "reordered", CONFIG)
+    assert path == find_store(tmp_path, "reordered", None) == find_store(tmp_path, "reordered", slug(CONFIG))
+    again, memory = memory_before(path, "home_a", 2)
+    assert again == cfg and memory.n == 2  # tasks 0 and 1 folded in, not task 2
+    assert memory.value()[1, 1, class_id("apple")] > 0 and memory.value()[1, 2, class_id("apple")] == 0
+    with pytest.raises(ValueError, match="no task 7 of home_a"):
+        memory_before(path, "home_a", 7)
+    with pytest.raises(ValueError, match="no home 'home_z'"):
+        memory_before(path, "home_z", 0)
+    with pytest.raises(ValueError, match="no store for configuration 'λ=0.5 ES=on thesis'; there are: "):
+        find_store(tmp_path, "reordered", "λ=0.5 ES=on thesis")
+    with pytest.raises(ValueError, match="no memorial store of the static split"):
+        find_store(tmp_path, "static", None)

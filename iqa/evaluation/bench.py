@@ -27,8 +27,12 @@ from services.planner.settings import PlannerCoreSettings
 from services.sim_bridge.settings import CameraSettings, SimBridgeSettings
 
 if TYPE_CHECKING:
+    from iqa.localstack import LocalStack
+    from services.mapping.memory import MemorialMap
     from services.mapping.settings import SemanticSettings
     from services.perception.detector import Detector
+    from services.planner.layout import HomeLayout
+    from services.sim_bridge.scene import Scene
 
 log = logging.getLogger(__name__)
 LAMBDAS = (1.0, 0.75, 0.5, 0.25)
@@ -214,50 +218,64 @@ def run_home(ds: Dataset, split: str, home: str, configs: list[Config],
     return home_job(ds, split, home, configs, approach).episodes
 
 
+def config_stack(scene: Scene, layout: HomeLayout, cfg: Config, memory: MemorialMap | None = None) -> LocalStack:
+    """The fast path's stack of one configuration in one home, starting from `memory` (default: an empty one if
+    the configuration has memory)."""
+    from iqa.localstack import LocalStack
+    from services.mapping.memory import MemorialMap
+    from services.mapping.settings import MappingSettings, MemorySettings
+
+    mapping = MappingSettings(semantic=cfg.semantic_settings(),
+                              memory=MemorySettings(mode=cfg.memory_mode, decay_lambda=cfg.decay_lambda,
+                                                    decay_mode=cfg.decay_mode))
+    stack = LocalStack(scene, cfg.sim_settings(), mapping_settings=mapping, layout=layout,
+                       detector=detector_for(cfg.perception))
+    if memory is None and cfg.planner_settings().use_memory:
+        memory = MemorialMap.empty(stack.mapping.semantic.probs.shape, cfg.decay_lambda, cfg.decay_mode)
+    stack.use_memory(memory)
+    return stack
+
+
+def run_task(ds: Dataset, split: str, task: Task, cfg: Config, stack: LocalStack) -> tuple[Episode, TaskMap]:
+    """One task on a configuration's stack: its episode, and the task map the memory folded in."""
+    from services.planner.episode import EpisodeRunner
+    from services.planner.oracle import OracleRunner
+    from services.planner.question import parse_question
+
+    arrangement = task_arrangement(ds, split, task, stack.scene)
+    stack.load(arrangement)
+    question = parse_question(task.question)
+    runner = (OracleRunner if cfg.agent == "oracle" else EpisodeRunner)(stack.layout, stack, cfg.planner_settings())
+    if cfg.agent == "oracle":
+        runner.arrangement = arrangement
+    r = runner.run(question, task.question, f"{task.home}-{task.index}")
+    probs, coverage = stack.finish()
+    episode = Episode(cfg.name, split, task.home, task.index, task.type, r.answer, task.answer, r.steps,
+                      r.path_length, r.sim_time, r.early_stop)
+    return episode, TaskMap(cfg.name, split, task.home, task.index, task.question, question.object, probs, coverage,
+                            stack.mapping.semantic.spec, asdict(cfg))
+
+
 def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
              approach: ApproachCache | None = None) -> HomeJob:
     """run_home, starting from door approach poses already searched in this home, and returning them all with
     the memory configurations' task maps."""
-    from iqa.localstack import LocalStack
-    from services.mapping.memory import MemorialMap
-    from services.mapping.settings import MappingSettings, MemorySettings
-    from services.planner.episode import EpisodeRunner
     from services.planner.layout import HomeLayout
-    from services.planner.oracle import OracleRunner
-    from services.planner.question import parse_question
 
     logging.getLogger("services").setLevel(logging.ERROR)
-    entry = ds.home(home)
-    scene = home_scene(entry)
+    scene = home_scene(ds.home(home))
     tasks = [t for t in ds.splits[split] if t.home == home]
     out: list[Episode] = []
     maps: list[TaskMap] = []
     layout = HomeLayout(scene)
     layout.seed_approach(approach or {})
     for cfg in configs:
-        mapping = MappingSettings(semantic=cfg.semantic_settings(),
-                                  memory=MemorySettings(mode=cfg.memory_mode, decay_lambda=cfg.decay_lambda,
-                                                        decay_mode=cfg.decay_mode))
-        stack = LocalStack(scene, cfg.sim_settings(), mapping_settings=mapping, layout=layout,
-                           detector=detector_for(cfg.perception))
-        core = cfg.planner_settings()
-        stack.use_memory(MemorialMap.empty(stack.mapping.semantic.probs.shape, cfg.decay_lambda, cfg.decay_mode)
-                         if core.use_memory else None)
+        stack = config_stack(scene, layout, cfg)
         for task in tasks:
-            arrangement = task_arrangement(ds, split, task, scene)
-            stack.load(arrangement)
-            question = parse_question(task.question)
-            runner_cls = OracleRunner if cfg.agent == "oracle" else EpisodeRunner
-            runner = runner_cls(stack.layout, stack, core)
-            if cfg.agent == "oracle":
-                runner.arrangement = arrangement
-            r = runner.run(question, task.question, f"{home}-{task.index}")
-            probs, coverage = stack.finish()
-            out.append(Episode(cfg.name, split, home, task.index, task.type, r.answer, task.answer, r.steps,
-                               r.path_length, r.sim_time, r.early_stop))
-            if core.use_memory and cfg.agent != "oracle":
-                maps.append(TaskMap(cfg.name, split, home, task.index, task.question, question.object, probs,
-                                    coverage, stack.mapping.semantic.spec))
+            episode, task_map = run_task(ds, split, task, cfg, stack)
+            out.append(episode)
+            if stack.memory is not None and cfg.agent != "oracle":
+                maps.append(task_map)
     return HomeJob(out, layout.approach_cache(), maps)
 
 

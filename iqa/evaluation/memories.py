@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import re
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +34,7 @@ class TaskMap:
     probs: np.ndarray  # float32 (H, W, C)
     coverage: np.ndarray  # bool (H, W)
     spec: GridSpec
+    settings: dict = field(default_factory=dict)  # the configuration's fields (`Config`), to replay its tasks
 
 
 def slug(text: str) -> str:
@@ -66,7 +67,8 @@ def record(out: Path, maps: list[TaskMap]) -> None:
             for m in items:
                 store.add_home(m.home, m.spec, m.probs.shape[2])
                 store.add_task(m.home, m.probs, m.coverage, {"index": m.index, "question": m.question,
-                                                              "object": m.object, "config": m.config})
+                                                              "object": m.object, "config": m.config,
+                                                              "settings": m.settings})
 
 
 def most_asked(store: MemoryStore, home: str) -> str:
