@@ -334,7 +334,7 @@ def bench(
         write_episodes,
         write_outputs,
     )
-    from iqa.evaluation.dataset import DatasetError, generate_dataset, load_dataset
+    from iqa.evaluation.dataset import DatasetError, generate_dataset, load_dataset, save_dataset
 
     if suite not in ("smoke", "default"):
         fail(f"--suite must be smoke or default, got {suite!r}")
@@ -365,7 +365,7 @@ def bench(
         return values
 
     per_home = tasks_per_home if tasks_per_home is not None else (2 if suite == "smoke" else None)
-    ds = select_tasks(ds, per_home)
+    full, ds = ds, select_tasks(ds, per_home)
     homes = [h.name for h in ds.homes if h.split == "test"]
     if suite == "smoke":
         configs = [Config(1.0, False, memory_mode), Config(0.5, True, memory_mode),
@@ -401,6 +401,8 @@ def bench(
         except ValueError as exc:
             fail(f"--oracle-camera: {exc}")
         configs = [replace(c, camera=oracle_camera) if c.perception == "oracle" else c for c in configs]
+    out.mkdir(parents=True, exist_ok=True)
+    save_dataset(full, out / "dataset.json")  # what `iqa replay` runs a task of again
     splits = ["reordered", "static"]
     n_eps = sum(1 for sp in splits for t in ds.splits[sp]) * len(configs)
     with Progress() as progress:
@@ -431,20 +433,18 @@ def replay(
     task: Annotated[int, typer.Option(min=0, help="the task's index in the home's sequence")] = 0,
     config: Annotated[str | None, typer.Option(help="a memory configuration's name or file slug (default: the "
                                                     "split's first store)")] = None,
-    dataset: Annotated[Path | None, typer.Option(help="the run's dataset file (default: generated from --seed)")
-                       ] = None,
-    seed: Annotated[int, typer.Option(help="the run's dataset seed")] = 0,
+    dataset: Annotated[Path | None, typer.Option(help="the run's dataset file (default: RUN/dataset.json)")] = None,
 ) -> None:
     """Run one bench task again from the memory it started with, printing the planner's log."""
     import logging
 
-    from iqa.evaluation.dataset import DatasetError, generate_dataset, load_dataset
+    from iqa.evaluation.dataset import DatasetError, load_dataset
     from iqa.evaluation.replay import replay as replay_task
 
     logging.basicConfig(level=logging.WARNING, format="%(name)s %(levelname)s %(message)s")
     logging.getLogger("services.planner").setLevel(logging.INFO)
     try:
-        ds = load_dataset(dataset) if dataset is not None else generate_dataset(seed)
+        ds = load_dataset(dataset or run / "dataset.json")
         episode = replay_task(ds, run, split, home, task, config)
     except (DatasetError, OSError, ValueError) as exc:
         fail(str(exc))

@@ -12,7 +12,7 @@ from stack import iqa
 pytestmark = pytest.mark.integration
 
 
-@pytest.mark.timeout(1800)
+@pytest.mark.timeout(2700)
 def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     out = tmp_path / "bench"
     run = iqa("bench", "--suite", "smoke", "--perception", "both", "--out", str(out), "--workers", "2", timeout=1800)
@@ -33,3 +33,17 @@ def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     assert "### reordered: λ=0.5 ES=on thesis against λ=1 ES=off thesis" in tables and "### wrong answers" in tables
     assert (out / "accuracy_steps_vs_lambda.png").read_bytes()[:4] == b"\x89PNG"
     assert results["meta"]["episodes_per_second"] > 0
+    stores = sorted(p.name for p in (out / "memory").glob("*.sqlite"))
+    assert {"reordered--lambda0.5-ESon-thesis.sqlite", "static--lambda0.5-ESon-thesis-learned.sqlite"} <= set(stores)
+    assert any(p.read_bytes()[:4] == b"\x89PNG" for p in out.glob("memorial_reordered_lambda0.5-ESon-thesis_*.png"))
+    # a task run again from the memory it started with (the run's dataset and memorial store)
+    episodes = json.loads((out / "episodes.json").read_text())
+    first = next(e for e in episodes if e["config"] == "λ=0.5 ES=on thesis" and e["split"] == "reordered"
+                 and e["index"] == 1)
+    again = iqa("replay", str(out), "--split", "reordered", "--home", first["home"], "--task", "1",
+                "--config", "λ=0.5 ES=on thesis", timeout=900)
+    assert again.returncode == 0, again.stdout[-2000:] + again.stderr[-2000:]
+    replayed = json.loads(again.stdout.strip().splitlines()[-1])
+    assert (replayed["config"], replayed["home"], replayed["index"], replayed["truth"]) == \
+        (first["config"], first["home"], 1, first["truth"])
+    assert replayed["steps"] >= 1 and "episode " in again.stderr  # the planner's log
