@@ -1,5 +1,6 @@
 """A smoke run of `iqa bench`: two homes, two tasks each, the baseline, one λ with early stop, the oracle floor,
-and the baseline and λ=0.5 with early stop again through the learned detector."""
+and the baseline and λ=0.5 with early stop again through the learned detector; then one task replayed from the
+memory it started with."""
 
 from __future__ import annotations
 
