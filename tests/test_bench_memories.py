@@ -77,3 +77,12 @@ def test_a_replay_starts_from_the_memory_and_configuration_of_its_task(tmp_path)
         find_store(tmp_path, "reordered", "λ=0.5 ES=on thesis")
     with pytest.raises(ValueError, match="no memorial store of the static split"):
         find_store(tmp_path, "static", None)
+
+
+def test_the_picture_shows_a_class_the_memory_holds(tmp_path) -> None:
+    from dataclasses import replace
+
+    unseen = [replace(task_map("home_a", i, "apple", (1, i)), object="fork") for i in range(2)]  # forks asked, not seen
+    record(tmp_path, [*unseen, task_map("home_a", 2, "apple", (2, 2))])
+    written = memories.pictures(tmp_path, {CONFIG: (0.25, "uniform")})
+    assert [p.name for p in written] == ["memorial_reordered_lambda0.25-ESon-thesis_home_a_apple.png"]

@@ -71,15 +71,25 @@ def record(out: Path, maps: list[TaskMap]) -> None:
                                                               "settings": m.settings})
 
 
-def most_asked(store: MemoryStore, home: str) -> str:
-    """The object class a home's questions asked about most (first asked on a tie)."""
-    asked = [rec.meta["object"] for rec in store.iter_tasks(home)]
-    return Counter(asked).most_common(1)[0][0]
+def most_asked(store: MemoryStore, home: str, lam: float, decay: str) -> str:
+    """The object class a home's questions asked about most among those its final memory holds (first asked on
+    a tie; the most asked of all if the memory holds none of them)."""
+    from iqa.vocabulary import class_id
+    from services.mapping.memory import MemorialMap
+
+    records = store.tasks(home)
+    memory = MemorialMap.empty(store.home(home).map_shape, lam, decay)
+    for rec in records:
+        memory.add(rec.probs, rec.coverage)
+    final = memory.value()
+    ranked = [cls for cls, _ in Counter(rec.meta["object"] for rec in records).most_common()]
+    return next((cls for cls in ranked if final[..., class_id(cls)].max() > 0.0), ranked[0])
 
 
 def pictures(out: Path, decay_of: dict[str, tuple[float, str]], last: int = 6) -> list[Path]:
-    """For each store, the memorial map of the first home's most asked class after each of its last `last`
-    tasks, as `memorial_<split>_<configuration>_<home>_<class>.png` (`decay_of`: configuration -> (λ, decay))."""
+    """For each store, the memorial map of the first home's most asked class (of those it remembers) after each
+    of its last `last` tasks, as `memorial_<split>_<configuration>_<home>_<class>.png` (`decay_of`:
+    configuration -> (λ, decay))."""
     from iqa.memoryviz import memorial_sequence_png
 
     written = []
@@ -88,12 +98,12 @@ def pictures(out: Path, decay_of: dict[str, tuple[float, str]], last: int = 6) -
         config = next((c for c in decay_of if slug(c) == config_slug), None)
         if config is None:
             continue
+        lam, decay = decay_of[config]
         with MemoryStore(path) as store:
             homes = store.homes()
             if not homes:
                 continue
-            home, cls = homes[0], most_asked(store, homes[0])
-        lam, decay = decay_of[config]
+            home, cls = homes[0], most_asked(store, homes[0], lam, decay)
         png = out / f"memorial_{split}_{config_slug}_{home}_{cls.replace(' ', '-')}.png"
         written.append(memorial_sequence_png(path, home, cls, lam, png, decay, last))
     return written
