@@ -85,7 +85,6 @@ class Config:
                                                    "decay_lambda": self.decay_lambda,
                                                    "early_stop": self.early_stop})
 
-
     def semantic_settings(self) -> SemanticSettings:
         """The live semantic map's settings of this configuration (its changed confirmation rules)."""
         from services.mapping.settings import SemanticSettings
