@@ -7,21 +7,10 @@ from __future__ import annotations
 import statistics
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING
 
-
-class EpisodeLike(Protocol):
-    """The fields of a bench episode the breakdown reads."""
-
-    config: str
-    split: str
-    home: str
-    index: int
-    type: str
-    answer: str
-    truth: str
-    steps: int
-    early_stop: bool
+if TYPE_CHECKING:
+    from iqa.evaluation.bench import Episode
 
 
 @dataclass(frozen=True)
@@ -48,18 +37,18 @@ def position_block(index: int, first: int) -> str:
     return f"tasks {first}–15" if index < 16 else "tasks 16+"
 
 
-def answer_group(ep: EpisodeLike) -> str:
+def answer_group(ep: Episode) -> str:
     """The question type and its true answer ("counting 2", "existence no")."""
     return f"{ep.type} {ep.truth}"
 
 
-def compare(episodes: Sequence[EpisodeLike], config: str, baseline: str, split: str, first: int) -> list[Row]:
+def compare(episodes: Sequence[Episode], config: str, baseline: str, split: str, first: int) -> list[Row]:
     """Rows for all tasks, each position block and each type and answer of one split, where both ran."""
     base = {(e.home, e.index): e for e in episodes if e.config == baseline and e.split == split}
     pairs = [(base[e.home, e.index], e) for e in episodes
              if e.config == config and e.split == split and (e.home, e.index) in base]
-    blocks: dict[str, list[tuple[EpisodeLike, EpisodeLike]]] = {}
-    answers: dict[str, list[tuple[EpisodeLike, EpisodeLike]]] = {}
+    blocks: dict[str, list[tuple[Episode, Episode]]] = {}
+    answers: dict[str, list[tuple[Episode, Episode]]] = {}
     for b, c in sorted(pairs, key=lambda p: p[0].index):
         blocks.setdefault(position_block(b.index, first), []).append((b, c))
         answers.setdefault(answer_group(b), []).append((b, c))
@@ -67,19 +56,19 @@ def compare(episodes: Sequence[EpisodeLike], config: str, baseline: str, split: 
     return [row(name, items) for name, items in groups.items() if items]
 
 
-def row(group: str, pairs: Sequence[tuple[EpisodeLike, EpisodeLike]]) -> Row:
+def row(group: str, pairs: Sequence[tuple[Episode, Episode]]) -> Row:
     """Mean steps and right answers of (baseline, configuration) episode pairs."""
     return Row(group, len(pairs), statistics.fmean(b.steps for b, _ in pairs),
                statistics.fmean(c.steps for _, c in pairs), sum(b.answer == b.truth for b, _ in pairs),
                sum(c.answer == c.truth for _, c in pairs))
 
 
-def wrong_answers(episodes: Sequence[EpisodeLike]) -> list[EpisodeLike]:
+def wrong_answers(episodes: Sequence[Episode]) -> list[Episode]:
     """The episodes answered wrong, by split, configuration, home and task."""
     return sorted((e for e in episodes if e.answer != e.truth), key=lambda e: (e.split, e.config, e.home, e.index))
 
 
-def breakdown_tables(episodes: Sequence[EpisodeLike], baselines: dict[tuple[str, str], str], first: int) -> str:
+def breakdown_tables(episodes: Sequence[Episode], baselines: dict[tuple[str, str], str], first: int) -> str:
     """Markdown: per (split, configuration) with a baseline (`baselines`), its rows; then the wrong answers."""
     lines = []
     for (split, config), baseline in baselines.items():
