@@ -48,9 +48,11 @@ def stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
 
 @pytest.fixture(scope="module")
 def learned_stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
-    """The stack in lockstep mode with its default (learned) detector."""
+    """The stack in lockstep mode with its default (learned) detector (the planner waits longer for mapping:
+    one torch inference per frame on a machine that other tests share can lag far behind the lockstep sim)."""
     run_dir = tmp_path_factory.mktemp("qa-learned")
-    with running_stack(free_endpoint(), run_dir, {"IQA_SIM_BRIDGE_MODE": "lockstep"}) as s:
+    env = {"IQA_SIM_BRIDGE_MODE": "lockstep", "IQA_PLANNER_BARRIER_TIMEOUT": "120"}
+    with running_stack(free_endpoint(), run_dir, env) as s:
         yield s
 
 
