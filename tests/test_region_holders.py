@@ -88,7 +88,7 @@ def test_spilled_cells_let_the_search_head_for_the_region(layout: HomeLayout) ->
     assert steered(0.0) == set()
 
 
-def test_a_count_does_not_stop_early_on_a_region_spread_over_most_receptacles(layout: HomeLayout) -> None:
+def test_no_early_stop_on_a_region_spread_over_most_receptacles(layout: HomeLayout) -> None:
     from services.planner.question import parse_question
 
     targets = [SimpleNamespace(receptacle=r.name) for r in layout.scene.receptacles]
@@ -101,9 +101,14 @@ def test_a_count_does_not_stop_early_on_a_region_spread_over_most_receptacles(la
 
     def habitless(q: object, region: np.ndarray) -> bool:
         holders = runner._region_holders(targets, region, SPEC)  # type: ignore[arg-type]
-        return runner._habitless_count(q, targets, holders)  # type: ignore[arg-type]
+        return runner._habitless(q, targets, holders)  # type: ignore[arg-type]
 
-    assert runner.settings.count_region_share == 0.5
+    four = table | layout.receptacle_cells("sink", SPEC) | layout.receptacle_cells("fridge", SPEC) \
+        | layout.receptacle_cells("microwave", SPEC)
+    assert (runner.settings.count_region_share, runner.settings.existence_region_share) == (0.45, 0.6)
     assert habitless(count, spread)  # 5 of 7 receptacles
+    assert habitless(count, four)  # 4 of 7
     assert not habitless(count, table)
-    assert not habitless(exists, spread)
+    assert habitless(exists, spread)
+    assert not habitless(exists, four)
+    assert not habitless(exists, table)

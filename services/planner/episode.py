@@ -85,7 +85,7 @@ class EpisodeRunner:
         region = self._critical_region(question, recalled, targets)
         obs = self.x.observe()
         holders = self._region_holders(targets, region, obs.spec)
-        if self._habitless_count(question, targets, holders):
+        if self._habitless(question, targets, holders):
             region, holders = None, {}
         theta = self._stop_share(question)
         region_receptacles = self._region_receptacles(holders, region)
@@ -155,11 +155,15 @@ class EpisodeRunner:
             region &= inside
         return region
 
-    def _habitless_count(self, q: Question, targets: list[Viewpoint], holders: dict[str, np.ndarray]) -> bool:
-        """Whether a count's critical region spreads over more than `count_region_share` of the receptacles:
-        the memory has found the class almost anywhere, so the few receptacles left unseen are as likely to
-        hold an instance as the ones seen, and a count that stopped early would miss it."""
-        return q.type == "counting" and len(holders) > self.settings.count_region_share * len(targets)
+    def _habitless(self, q: Question, targets: list[Viewpoint], holders: dict[str, np.ndarray]) -> bool:
+        """Whether the critical region of a count or an existence question spreads over more than
+        `count_region_share` or `existence_region_share` of the receptacles: the memory has found the class
+        almost anywhere, so the few receptacles left unseen are as likely to hold an instance as the ones
+        seen, and a search that stopped early would miss it. (A containment question's region lies in the
+        receptacles of one kind, which it must all see.)"""
+        share = {"counting": self.settings.count_region_share,
+                 "existence": self.settings.existence_region_share}.get(q.type)
+        return share is not None and len(holders) > share * len(targets)
 
     def _stop_share(self, q: Question) -> float:
         """The share of the critical region that must be seen for early stop: all of it for a count by
