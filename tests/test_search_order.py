@@ -75,3 +75,30 @@ def test_a_count_that_ends_with_the_region_heads_through_the_region_the_shortest
     assert greedy_order(0.0, 0.0, places, rule="region") == greedy_order(0.0, 0.0, places, rule="nearest")
     with pytest.raises(ValueError, match="unknown greedy rule"):
         greedy_order(0.0, 0.0, places, rule="random")
+
+
+def test_the_exact_order_starts_the_best_of_all_orders() -> None:
+    import itertools
+    import random
+
+    from services.planner.search_order import optimal_next_place
+
+    rng = random.Random(7)
+    for trial in range(40):
+        n = rng.randint(1, 6)
+        places = [Place(f"p{i}", rng.uniform(0, 5), rng.uniform(0, 4), rng.random() < 0.4, rng.random() * 0.3)
+                  for i in range(n)]
+        ends = frozenset(p.name for p in places if rng.random() < 0.3) if trial % 2 else frozenset()
+        search = Search(absent=rng.choice([0.0, 0.5, 1.0]), ends_after=ends)
+        best = min(expected_steps(1.0, 1.0, list(order), search) for order in itertools.permutations(places))
+        first = optimal_next_place(1.0, 1.0, places, search)
+        rest = [p for p in places if p is not first]
+        # the best order that starts at the chosen place costs the optimum, and no greedy order does better
+        assert min(expected_steps(1.0, 1.0, [first, *order], search)
+                   for order in itertools.permutations(rest)) == pytest.approx(best)
+        chosen = next_place(1.0, 1.0, places, search)
+        assert best <= min(expected_steps(1.0, 1.0, [chosen, *greedy_order(chosen.x, chosen.y,
+                                                                           [p for p in places if p is not chosen],
+                                                                           search, rule)], search)
+                           for rule in ("chance", "nearest", "region")) + 1e-9
+    assert optimal_next_place(0.0, 0.0, []) is None

@@ -22,7 +22,7 @@ from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout, Viewpoint
 from services.planner.navigator import NoPath, plan_path, traversable
 from services.planner.question import Question
-from services.planner.search_order import Place, Search, next_place
+from services.planner.search_order import Place, Search, next_place, optimal_next_place
 from services.planner.settings import PlannerCoreSettings
 from services.planner.steps import MAX_STEPS, navigation_steps
 from services.sim_bridge.scene import Receptacle
@@ -82,11 +82,12 @@ class EpisodeRunner:
         recalled = self.x.memorial() if self.settings.use_memory else None
         memory = recalled.probs if recalled is not None else None
         targets = self._targets(question)
-        region = self._critical_region(question, recalled, targets)
         obs = self.x.observe()
+        # a class the memory finds almost anywhere: no early stop, and its memory says nothing of where to look
+        habitless = self._habitless(question, targets, self._class_holders(question, recalled, targets, obs.spec))
+        region = None if habitless else self._critical_region(question, recalled, targets)
+        steer = None if habitless else memory
         holders = self._region_holders(targets, region, obs.spec)
-        if self._habitless(question, targets, holders):
-            region, holders = None, {}
         theta = self._stop_share(question)
         region_receptacles = self._region_receptacles(holders, region)
         visited: list[str] = []
@@ -102,7 +103,7 @@ class EpisodeRunner:
                 break
             # the search heads for the region's receptacles unless the memory is already seen to be wrong
             ends = region_receptacles if trust != "distrusted" else set()
-            nxt = self._choose(question, targets, visited, memory, ends)
+            nxt = self._choose(question, targets, visited, steer, ends)
             if nxt is None:
                 break
             visited.append(nxt.receptacle)
@@ -155,12 +156,22 @@ class EpisodeRunner:
             region &= inside
         return region
 
+    def _class_holders(self, q: Question, recalled: Recollection | None, targets: list[Viewpoint],
+                       spec: GridSpec) -> dict[str, np.ndarray]:
+        """The receptacles holding the critical region of a count's or an existence question's class (none
+        without memory or for containment), whether or not early stop may fire."""
+        if recalled is None or q.type == "contains":
+            return {}
+        region = critical_region(recalled.probs, class_id(q.object), self.settings.decay_lambda, self.settings.k)
+        return self._region_holders(targets, region, spec)
+
     def _habitless(self, q: Question, targets: list[Viewpoint], holders: dict[str, np.ndarray]) -> bool:
         """Whether the critical region of a count or an existence question spreads over more than
         `count_region_share` or `existence_region_share` of the receptacles: the memory has found the class
         almost anywhere, so the few receptacles left unseen are as likely to hold an instance as the ones
-        seen, and a search that stopped early would miss it. (A containment question's region lies in the
-        receptacles of one kind, which it must all see.)"""
+        seen (a search that stopped early would miss it), and its memory is no guide to where to look first
+        (on the static split, a search steered by it went back and forth: 162 steps where the nearest tour
+        took 146). A containment question's region lies in the receptacles of one kind, which it must all see."""
         share = {"counting": self.settings.count_region_share,
                  "existence": self.settings.existence_region_share}.get(q.type)
         return share is not None and len(holders) > share * len(targets)
@@ -268,7 +279,8 @@ class EpisodeRunner:
             places.append(Place(vp.receptacle, vp.pose[0], vp.pose[1], vp.openable, mass, regrasp))
             by_name[vp.receptacle] = vp
         x, y, _ = self.x.base_pose()
-        best = next_place(x, y, places, Search(1.0 - present, frozenset(region_receptacles)))
+        choose = optimal_next_place if self.settings.search_order == "exact" else next_place
+        best = choose(x, y, places, Search(1.0 - present, frozenset(region_receptacles)))
         return None if best is None else by_name[best.name]
 
     # ------------------------------------------------------------------ primitives

@@ -8,7 +8,8 @@ the best of the three) costs, in expectation, the sum of each visit's steps time
 the search is still going when it starts; the next place is the c with the least such sum. With equal
 masses this is a one-step look-ahead on the nearest-neighbour tour (it does not start at a near place
 that leaves a long way back); a place the memory marks as likely goes first only when the detour pays for itself,
-given the chance that the target is not there at all.
+given the chance that the target is not there at all. `optimal_next_place` finds the first place of the
+best of all orders instead (exact for up to EXACT_MAX_PLACES places; `policy.search_order` "exact").
 """
 
 from __future__ import annotations
@@ -125,3 +126,49 @@ def next_place(x: float, y: float, places: Sequence[Place], search: Search = Sea
         if best is None or e < best[0] - 1e-9:
             best = (e, place)
     return None if best is None else best[1]
+
+
+EXACT_MAX_PLACES = 12  # 2^12 sets of places seen × 12 × 12 moves: ~1.7 M visit estimates, still well under a second
+
+
+def _going_after(places: Sequence[Place], search: Search) -> list[float]:
+    """Per set of places seen (a bit mask over `places`), the probability that the search is still going."""
+    absent = max(search.absent, 0.0)
+    masses = [max(p.mass, 0.0) for p in places]
+    total = absent + sum(masses)
+    ends = [i for i, p in enumerate(places) if p.name in search.ends_after]
+    ends_mask = sum(1 << i for i in ends)
+    out = []
+    for seen in range(1 << len(places)):
+        if (ends and (seen & ends_mask) == ends_mask) or (total <= 0.0 and seen):
+            out.append(0.0)
+            continue
+        found = sum(m for i, m in enumerate(masses) if seen >> i & 1)
+        out.append((total - found) / total if total > 0.0 else 1.0)
+    return out
+
+
+def optimal_next_place(x: float, y: float, places: Sequence[Place], search: Search = Search()) -> Place | None:
+    """The first place of the order with the least expected steps of all orders (dynamic programming over
+    the sets of places seen and the place last seen); `next_place` above it for more than EXACT_MAX_PLACES
+    places. Ties: by name."""
+    places = sorted(places, key=lambda p: p.name)
+    n = len(places)
+    if n == 0:
+        return None
+    if n > EXACT_MAX_PLACES:
+        return next_place(x, y, places, search)
+    going = _going_after(places, search)
+    full = (1 << n) - 1
+    step = [[visit_steps(a.x, a.y, b) for b in places] for a in places]
+    # rest[seen][last]: least expected steps still to come, having seen `seen` and standing at place `last`
+    rest = [[0.0] * n for _ in range(1 << n)]
+    for seen in range(full - 1, 0, -1):
+        if going[seen] == 0.0:
+            continue
+        for last in range(n):
+            if seen >> last & 1:
+                rest[seen][last] = min(going[seen] * step[last][q] + rest[seen | 1 << q][q]
+                                       for q in range(n) if not seen >> q & 1)
+    first = min(range(n), key=lambda q: (round(visit_steps(x, y, places[q]) + rest[1 << q][q], 9), places[q].name))
+    return places[first]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic_settings import SettingsConfigDict
@@ -50,6 +51,9 @@ class PlannerCoreSettings(BaseModel):
     early_stop_counting: bool = Field(True, description="let early stop end counting searches too (the thesis's "
                                       "rule), within count_theta and count_region_share: a count needs every "
                                       "instance (docs/results.md, 2026-12-19)")
+    search_order: Literal["greedy", "exact"] = Field("greedy", description="how the next receptacle is chosen: "
+                                                     "one step ahead of greedy orders, or the first of the best "
+                                                     "of all orders (search_order.py)")
     max_steps: int = Field(MAX_STEPS, ge=1, le=MAX_STEPS)
     max_count: int = Field(3, ge=1, description="largest count asked (IQUAD: 0..3)")
     close_doors: bool = Field(False, description="close a container after looking inside (see README)")
