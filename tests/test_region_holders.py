@@ -105,7 +105,7 @@ def test_no_early_stop_on_a_region_spread_over_most_receptacles(layout: HomeLayo
 
     four = table | layout.receptacle_cells("sink", SPEC) | layout.receptacle_cells("fridge", SPEC) \
         | layout.receptacle_cells("microwave", SPEC)
-    assert (runner.settings.count_region_share, runner.settings.existence_region_share) == (0.45, 0.6)
+    assert (runner.settings.count_region_share, runner.settings.existence_region_share) == (0.5, 0.6)
     assert habitless(count, spread)  # 5 of 7 receptacles
     assert habitless(count, four)  # 4 of 7
     assert not habitless(count, table)

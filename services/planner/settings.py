@@ -23,7 +23,7 @@ class PlannerCoreSettings(BaseModel):
     theta: float = Field(0.95, gt=0, le=1, description="share of the critical region that must be seen")
     count_theta: float = Field(1.0, gt=0, le=1, description="the same for a count (with early_stop_counting): "
                                "every instance counts, so the share of the region left unseen is where one may be")
-    count_region_share: float = Field(0.45, gt=0, le=1, description="a count stops early only while the receptacles "
+    count_region_share: float = Field(0.5, gt=0, le=1, description="a count stops early only while the receptacles "
                                       "holding its critical region are at most this share of all: a class the "
                                       "memory finds almost anywhere follows no habit the unseen rest can be "
                                       "judged by")
