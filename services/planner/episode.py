@@ -158,9 +158,11 @@ class EpisodeRunner:
 
     def _class_holders(self, q: Question, recalled: Recollection | None, targets: list[Viewpoint],
                        spec: GridSpec) -> dict[str, np.ndarray]:
-        """The receptacles holding the critical region of a count's or an existence question's class (none
-        without memory or for containment), whether or not early stop may fire."""
-        if recalled is None or q.type == "contains":
+        """The receptacles holding the critical region of a count's or an existence question's class, whether
+        or not early stop may fire (none for containment, without memory, or while it folds in fewer than
+        `early_stop_min_tasks` tasks: a class seen in one arrangement at five places has no habits yet shown
+        either way)."""
+        if recalled is None or q.type == "contains" or recalled.tasks < self.settings.early_stop_min_tasks:
             return {}
         region = critical_region(recalled.probs, class_id(q.object), self.settings.decay_lambda, self.settings.k)
         return self._region_holders(targets, region, spec)
