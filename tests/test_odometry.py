@@ -229,3 +229,17 @@ def test_sim_drive_odometry_matches_truth(drive: Drive) -> None:
     assert max(speeds) == pytest.approx(0.3, abs=0.1) and min(speeds) > -0.05
     np.testing.assert_allclose(est.T_map_odom, dock)
     np.testing.assert_allclose(est.T_map_base, dock @ est.T_odom_base)
+
+
+def test_odometry_is_the_same_on_the_same_scans(drive: Drive) -> None:
+    """Two passes over the same scans give bit-identical poses (one registration thread; with kiss-icp's
+    automatic threads this fails: a bench run and its replay differ)."""
+    spec = drive.core.laser_spec
+    dock = se2_matrix(drive.core.sim.scene.dock.x, drive.core.sim.scene.dock.y, drive.core.sim.scene.dock.yaw)
+    passes = []
+    for _ in range(2):
+        odo = LaserOdometry(OdometrySettings(), mounts(drive.core), dock)
+        passes.append([odo.add_scans(t, {topic: (r, spec) for topic, r in scans.items()}).T_map_base
+                       for t, scans in zip(drive.times, drive.scans, strict=True)])
+    assert OdometrySettings().max_threads == 1
+    assert all(np.array_equal(a, b) for a, b in zip(*passes, strict=True))

@@ -42,7 +42,9 @@ class OdometrySettings(BaseModel):
     min_motion_th: float = Field(0.1, ge=0, description="kiss-icp motion needed to adapt the threshold (m)")
     max_iterations: int = Field(500, ge=1)
     convergence: float = Field(1e-4, gt=0)
-    max_threads: int = Field(0, ge=0, description="0: automatic")
+    max_threads: int = Field(1, ge=0, description="kiss-icp registration threads (0: automatic); with more than "
+                             "one its sums come in a varying order and the poses, so the maps and episodes, differ "
+                             "from run to run")
     still_median: float = Field(0.008, ge=0, description="once the base has come to rest, a scan whose ranges "
                                 "differ from the last registered scan's by at most this in the median (m) is taken "
                                 "from the same pose and not registered (the arm works); 0: register every scan")
