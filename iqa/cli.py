@@ -291,6 +291,8 @@ def bench(
     dataset: Annotated[Path | None, typer.Option(help="a dataset file (default: generated from --seed)")] = None,
     seed: Annotated[int, typer.Option(help="dataset seed")] = 0,
     tasks_per_home: Annotated[int | None, typer.Option(help="first N tasks of each test home")] = None,
+    homes: Annotated[str | None, typer.Option(help="only these test homes, comma-separated (default: all)")
+                     ] = None,
     workers: Annotated[int, typer.Option(min=1, help="worker processes (homes run in parallel)")] = 2,
     memory_mode: Annotated[str, typer.Option(help="thesis, prior or none")] = "thesis",
     perception: Annotated[str, typer.Option(help="oracle, learned (every configuration), or both (the oracle's "
@@ -366,7 +368,11 @@ def bench(
 
     per_home = tasks_per_home if tasks_per_home is not None else (2 if suite == "smoke" else None)
     full, ds = ds, select_tasks(ds, per_home)
-    homes = [h.name for h in ds.homes if h.split == "test"]
+    test_homes = [h.name for h in ds.homes if h.split == "test"]
+    wanted = test_homes if homes is None else [h.strip() for h in homes.split(",") if h.strip()]
+    unknown = [h for h in wanted if h not in test_homes]
+    if unknown or not wanted:
+        fail(f"--homes: not a test home: {', '.join(unknown) or repr(homes)}; there are {', '.join(test_homes)}")
     if suite == "smoke":
         configs = [Config(1.0, False, memory_mode), Config(0.5, True, memory_mode),
                    Config(1.0, False, memory_mode, agent="oracle")]
@@ -404,11 +410,11 @@ def bench(
     out.mkdir(parents=True, exist_ok=True)
     save_dataset(full, out / "dataset.json")  # what `iqa replay` runs a task of again
     splits = ["reordered", "static"]
-    n_eps = sum(1 for sp in splits for t in ds.splits[sp]) * len(configs)
+    n_eps = sum(1 for sp in splits for t in ds.splits[sp] if t.home in wanted) * len(configs)
     with Progress() as progress:
-        job = progress.add_task(f"{n_eps} episodes over {len(homes)} homes", total=len(homes) * len(splits))
+        job = progress.add_task(f"{n_eps} episodes over {len(wanted)} homes", total=len(wanted) * len(splits))
         memories.clear(out)
-        run = run_bench(ds, configs, splits, homes, workers, lambda i, n: progress.update(job, completed=i),
+        run = run_bench(ds, configs, splits, wanted, workers, lambda i, n: progress.update(job, completed=i),
                         lambda eps: write_episodes(out / "episodes.json", eps),  # kept as they come
                         lambda maps: memories.record(out, maps))
     episodes, wall = run.episodes, run.wall
@@ -421,7 +427,7 @@ def bench(
     typer.echo((out / "tables.md").read_text())
     typer.echo(f"{len(episodes)} episodes in {wall:.0f} s ({len(episodes) / wall:.2f} per second); outputs in {out}")
     if run.failed_jobs:
-        fail(f"{len(run.failed_jobs)} of {len(homes) * len(splits)} jobs failed (their homes' episodes are missing "
+        fail(f"{len(run.failed_jobs)} of {len(wanted) * len(splits)} jobs failed (their homes' episodes are missing "
              "from the results):\n  " + "\n  ".join(run.failed_jobs))
 
 

@@ -29,6 +29,7 @@ from services.sim_bridge.scene import Receptacle
 
 log = logging.getLogger(__name__)
 OPEN_ENOUGH = 0.6  # rad: a door open primitive that failed but left the door this wide still opened it
+BLOCKING_DETOUR = 1.0  # m: a door left open that lengthens the way on by more than this is closed first
 
 
 class Executor(Protocol):
@@ -90,6 +91,7 @@ class EpisodeRunner:
         holders = self._region_holders(targets, region, obs.spec)
         theta = self._stop_share(question)
         region_receptacles = self._region_receptacles(holders, region)
+        self.left_open: tuple[str, tuple[float, float, float]] | None = None  # the last door opened, where from
         visited: list[str] = []
         looked: set[str] = set()  # receptacles the camera saw into (doors opened)
         early = False
@@ -337,6 +339,7 @@ class EpisodeRunner:
         approach = self.x.approach_pose(vp.container) if vp.openable and vp.container else None
         if vp.openable and approach is None:
             log.warning("the %s door cannot be opened from any base pose; looking from outside", vp.container)
+        self._close_if_in_the_way(approach or vp.pose)
         if approach is not None and self._navigate(approach):
             tried = True
             opened = self._open(vp.container, self.layout.first_opening(vp.container))
@@ -351,10 +354,29 @@ class EpisodeRunner:
             return False
         scanned = self._arm(f"scan_{vp.scan}")
         self._arm("tuck")  # drive with the arm folded: at home the hand sweeps 0.75 m ahead at counter height
-        if opened and self.settings.close_doors and self._leave(vp.container, at_door) \
-                and self._navigate(at_door):
-            self._arm("close", vp.container)
+        if opened and self.settings.close_doors:
+            self._close(vp.container, at_door)
+        elif opened:
+            self.left_open = (vp.container, at_door)
         return scanned and (opened or not vp.openable)
+
+    def _close_if_in_the_way(self, goal: tuple[float, float, float]) -> None:
+        """Close the door last looked behind, before driving to `goal`, if its open leaf lengthens the way
+        there by more than BLOCKING_DETOUR (with `close_blocking_doors`); doors opened earlier stay open."""
+        if self.left_open is None or not self.settings.close_blocking_doors:
+            return
+        container, at_door = self.left_open
+        self.left_open = None
+        here = self.x.base_pose()
+        detour = self.layout.detour_by_leaf(here[:2], goal[:2], container)
+        if detour > BLOCKING_DETOUR:
+            log.info("closing %s: left open, it adds %.1f m to the way on", container, detour)
+            self._close(container, at_door)
+
+    def _close(self, container: str, at_door: tuple[float, float, float] | None) -> None:
+        """Go back to where the door was opened from and close it."""
+        if self._leave(container, at_door) and at_door is not None and self._navigate(at_door):
+            self._arm("close", container)
 
     def _leave(self, container: str, pose: tuple[float, float, float] | None) -> bool:
         """Back off straight from a pose at an open door where turning there would sweep the leaf."""

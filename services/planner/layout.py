@@ -18,6 +18,7 @@ from scipy import ndimage
 from iqa.vocabulary import OPENABLE_RECEPTACLES, class_id
 from services.mapping.grid import GridSpec
 from services.planner import approach_store
+from services.planner.navigator import START_FREE, route_lengths
 from services.planner.sightlines import (
     Segment,
     blockers,
@@ -49,6 +50,9 @@ WIDE_OPENING = 1.2  # rad: a door opened less is re-grasped from a second base p
 WIDEN_BELOW_SHARE = 0.9  # ...if the camera sees less than this share of the interior past the first opening
 WIDEN_SUFFIX = ">wider"  # approach-cache key of a container's re-grasp...
 CLEAR_SUFFIX = ">clear"  # ...and of a search that keeps the base off the other doors' leaves
+NEAR_SUFFIX = ">near"  # ...and of a re-grasp searched on the robot's side of the first opening's leaf
+REGRASP_DETOUR = 0.5  # m: a re-grasp pose whose route from the approach pose, round the first opening's leaf,
+# is longer than the straight line by more than this stands on the leaf's far side
 
 
 @dataclass(frozen=True)
@@ -296,8 +300,70 @@ class HomeLayout:
             narrow = first is not None and first < WIDE_OPENING - 1e-9 \
                 and self._seen_at(container, first) < WIDEN_BELOW_SHARE
             wider = [a for a in OPEN_ANGLES if a >= WIDE_OPENING - 1e-9]
-            self._planned[key] = self._search_clear(key, container, wider, first) if narrow else (None, None)
+            found = self._search_clear(key, container, wider, first) if narrow else (None, None)
+            if found[0] is not None:
+                found = self._near_side(key, container, wider, first, found)
+            self._planned[key] = found
         return self._planned[key]
+
+    def _near_side(self, key: str, container: str, angles: Sequence[float], first: float,
+                   found: tuple[tuple[float, float, float], float | None]
+                   ) -> tuple[tuple[float, float, float], float | None]:
+        """A re-grasp pose on the robot's side of the door opened to `first`, if the one found stands across
+        the leaf and one on this side opens the door to one of `angles`: in home_025 the widest re-grasp of
+        a cabinet stood beyond the leaf, which closed the way between the counter and a table, and each visit
+        drove 5 m round the table there and 5 m back (54 steps) to open it 1.5 rad instead of 1.2."""
+        approach = self.approach_pose(container)
+        assert approach is not None  # a re-grasp is only searched for a door that opens
+        near = self.reachable_near(approach[:2], [(container, first)], REGRASP_DETOUR)
+        if self._cell_of(near, found[0][:2]):
+            return found
+        closer = self._search_clear(key + NEAR_SUFFIX, container, angles, first, near)
+        return closer if closer[0] is not None else found
+
+    def reachable_near(self, start: tuple[float, float], leaves: Sequence[tuple[str, float]], slack: float
+                       ) -> np.ndarray:
+        """(H, W) free cells whose route from `start`, round furniture and these open leaves, is at most
+        `slack` longer than the straight line."""
+        free = self.free.copy()
+        for name, angle in leaves:
+            free &= self._farther_than(leaf_corners(self.scene.container(name), angle), self.clearance)
+        xs, ys = self.spec.centers()
+        free |= np.hypot(xs - start[0], ys - start[1]) <= START_FREE  # the robot got there (plan_path)
+        r, c, _ = self.spec.cells_of(np.array([start]))
+        route = route_lengths(free, (int(r[0]), int(c[0]))) * self.spec.resolution
+        return route <= np.hypot(xs - start[0], ys - start[1]) + slack
+
+    def detour_by_leaf(self, start: tuple[float, float], goal: tuple[float, float], container: str) -> float:
+        """How much longer (m) the route from `start` to `goal` round the furniture is with the container's door
+        left at its planned opening (inf: the leaf closes the way)."""
+        r, c, _ = self.spec.cells_of(np.array([start, goal]))
+        s, g = (int(r[0]), int(c[0])), (int(r[1]), int(c[1]))
+        xs, ys = self.spec.centers()
+        near_start = np.hypot(xs - start[0], ys - start[1]) <= START_FREE
+        near_goal = np.hypot(xs - goal[0], ys - goal[1]) <= START_FREE
+        free = self.free | near_start | near_goal
+        angle = self.opening(container)
+        leaf = free if angle is None else \
+            free & (self._farther_than(leaf_corners(self.scene.container(container), angle), self.clearance)
+                    | near_start | near_goal)
+        return float(route_lengths(leaf, s)[g] - route_lengths(free, s)[g]) * self.spec.resolution
+
+    def _farther_than(self, corners: np.ndarray, radius: float) -> np.ndarray:
+        """(H, W) cells whose centers lie farther than `radius` from a polygon's edges (a door leaf is too thin
+        for the cells it covers to stand for it)."""
+        xs, ys = self.spec.centers()
+        far = np.ones(self.spec.shape, dtype=bool)
+        for a, b in zip(corners, np.roll(corners, -1, axis=0), strict=True):
+            ab = b - a
+            t = np.clip(((xs - a[0]) * ab[0] + (ys - a[1]) * ab[1]) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+            far &= np.hypot(xs - a[0] - t * ab[0], ys - a[1] - t * ab[1]) > radius
+        return far
+
+    def _cell_of(self, cells: np.ndarray, xy: Sequence[float]) -> bool:
+        """Whether a point lies in a cell set of the layout's grid."""
+        r, c, inside = self.spec.cells_of(np.array([xy[:2]]))
+        return bool(inside[0] and cells[r[0], c[0]])
 
     def _seen_at(self, container: str, angle: float) -> float:
         """The least share of a container's receptacle interiors its best viewpoint places see past the door
@@ -311,15 +377,15 @@ class HomeLayout:
                                                      angle) for x, y in places), default=0.0))
         return min(shares, default=1.0)
 
-    def _search_clear(self, key_name: str, container: str, angles: Sequence[float],
-                      start: float) -> tuple[tuple[float, float, float] | None, float | None]:
+    def _search_clear(self, key_name: str, container: str, angles: Sequence[float], start: float,
+                      within: np.ndarray | None = None) -> tuple[tuple[float, float, float] | None, float | None]:
         """`_search`, and again with the base kept off the other doors' open leaves if the pose it found
         stands where one of them may be left open (the robot leaves doors open it looked behind)."""
-        pose, angle = self._search(key_name, container, angles, start)
+        pose, angle = self._search(key_name, container, angles, start, within=within)
         others = self._other_leaves(container)
         if pose is None or self._off_leaves(pose[0], pose[1], others):
             return pose, angle
-        return self._search(key_name + CLEAR_SUFFIX, container, angles, start, others)
+        return self._search(key_name + CLEAR_SUFFIX, container, angles, start, others, within)
 
     def _other_leaves(self, container: str) -> list[tuple[str, float]]:
         """The leaves of the other doors at every angle they may be left at (from their own first search)."""
@@ -336,9 +402,10 @@ class HomeLayout:
         return all(clear_of(leaf_corners(self.scene.container(c), a), (x, y), self.clearance) for c, a in leaves)
 
     def _search(self, key_name: str, container: str, angles: Sequence[float], start: float,
-                avoid: Sequence[tuple[str, float]] = ()) -> tuple[tuple[float, float, float] | None, float | None]:
-        """A door approach search (from the door at `start`, the base off the `avoid` leaves), memoised per
-        process and kept on disk."""
+                avoid: Sequence[tuple[str, float]] = (), within: np.ndarray | None = None
+                ) -> tuple[tuple[float, float, float] | None, float | None]:
+        """A door approach search (from the door at `start`, the base off the `avoid` leaves and, if given, on
+        the `within` cells), memoised per process and kept on disk by `key_name`."""
         from services.manipulation.primitives import Unreachable, door_approach
         from services.sim_bridge.scene import door_hinge
 
@@ -350,7 +417,8 @@ class HomeLayout:
                     hinge = door_hinge(self.scene.container(container))
 
                     def free(x: float, y: float) -> bool:
-                        return self.is_free(x, y) and self._off_leaves(x, y, avoid)
+                        return self.is_free(x, y) and self._off_leaves(x, y, avoid) \
+                            and (within is None or self._cell_of(within, (x, y)))
 
                     try:
                         entry = (*door_approach(hinge, angles, self.scene, free=free, start=start), "")

@@ -11,6 +11,7 @@ from scipy import ndimage
 from services.mapping.grid import GridSpec
 
 SQRT2 = math.sqrt(2.0)
+START_FREE = 0.2  # m: the robot's own surroundings count as free (it got there; it may stand in an inflation)
 NEIGHBOURS = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0),
               (-1, -1, SQRT2), (-1, 1, SQRT2), (1, -1, SQRT2), (1, 1, SQRT2)]
 
@@ -59,6 +60,26 @@ def astar(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> li
     raise NoPath(f"no path from cell {start} to {goal}")
 
 
+def route_lengths(free: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    """Length in cells of the shortest 8-connected path from `start` to every free cell (inf: unreachable)."""
+    h, w = free.shape
+    dist = np.full(free.shape, math.inf)
+    if not free[start]:
+        return dist
+    dist[start] = 0.0
+    frontier = [(0.0, start)]
+    while frontier:
+        d, (r, c) = heapq.heappop(frontier)
+        if d > dist[r, c]:
+            continue
+        for dr, dc, cost in NEIGHBOURS:
+            nr, nc = r + dr, c + dc
+            if 0 <= nr < h and 0 <= nc < w and free[nr, nc] and d + cost < dist[nr, nc]:
+                dist[nr, nc] = d + cost
+                heapq.heappush(frontier, (d + cost, (nr, nc)))
+    return dist
+
+
 def line_free(free: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> bool:
     """Whether the straight segment between two cells crosses only free cells."""
     n = int(max(abs(b[0] - a[0]), abs(b[1] - a[1]))) * 2 + 1
@@ -91,7 +112,7 @@ def plan_path(spec: GridSpec, free: np.ndarray, start: tuple[float, float, float
     grid = free.copy()
     s, g = (int(rs[0]), int(cs[0])), (int(rg[0]), int(cg[0]))
     rr, cc = np.ogrid[: grid.shape[0], : grid.shape[1]]
-    grid[(rr - s[0]) ** 2 + (cc - s[1]) ** 2 <= 16] = True  # 0.2 m around the robot's own position
+    grid[(rr - s[0]) ** 2 + (cc - s[1]) ** 2 <= (START_FREE / spec.resolution) ** 2] = True
     cells = shortcut(grid, astar(grid, s, g))
     points = [spec.center_of(r, c) for r, c in cells[1:-1]]
     out = []

@@ -57,6 +57,10 @@ class PlannerCoreSettings(BaseModel):
     max_steps: int = Field(MAX_STEPS, ge=1, le=MAX_STEPS)
     max_count: int = Field(3, ge=1, description="largest count asked (IQUAD: 0..3)")
     close_doors: bool = Field(False, description="close a container after looking inside (see README)")
+    close_blocking_doors: bool = Field(True, description="before driving on, close the door just looked behind "
+                                       "if its open leaf lengthens the way to the next receptacle by more than "
+                                       "episode.BLOCKING_DETOUR (a leaf across the gap between a counter and a "
+                                       "table sends the robot round the table)")
 
 
 class PlannerSettings(ServiceSettings):
