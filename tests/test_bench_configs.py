@@ -112,6 +112,13 @@ def test_bench_rejects_a_bad_oracle_camera() -> None:
     assert "--oracle-camera: a camera is WIDTHxHEIGHT" in run.stdout + run.stderr
 
 
+def test_bench_rejects_an_unknown_home() -> None:
+    run = iqa("bench", "--suite", "smoke", "--homes", "home_000,nowhere", "--out", "/nonexistent/never-written",
+              timeout=300)
+    assert run.returncode != 0
+    assert "--homes: not a test home: home_000, nowhere; there are " in run.stdout + run.stderr
+
+
 def _job_that_fails_in_one_home(ds, split, home, configs, approach):
     """A stand-in for a home's job: home "bad" raises, the others answer one task."""
     if home == "bad":
