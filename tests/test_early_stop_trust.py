@@ -30,8 +30,26 @@ def seen(*objects: tuple[str, float, float]) -> Observation:
     return Observation(SPEC, np.zeros(SPEC.shape, bool), np.zeros((*SPEC.shape, C), np.float32), tracks)
 
 
+class _Quadrants:
+    """A layout stand-in: four receptacles, one per quadrant of the 8 x 8 grid."""
+
+    viewpoints = {"q00": None, "q01": None, "q10": None, "q11": None}
+
+    def region_holders(self, region: np.ndarray, names: list[str], spec: GridSpec, margin: float
+                       ) -> dict[str, np.ndarray]:
+        out = {}
+        for name in names:
+            cells = np.zeros(spec.shape, bool)
+            r, c = int(name[1]), int(name[2])
+            cells[4 * r:4 * r + 4, 4 * c:4 * c + 4] = True
+            if (cells & region).any():
+                out[name] = cells & region
+        return out
+
+
 def trust(memory: np.ndarray | None, obs: Observation, **kw: float) -> str:
-    return EpisodeRunner(None, None, PlannerCoreSettings(**kw))._memory_trust(memory, obs)  # type: ignore[arg-type]
+    runner = EpisodeRunner(_Quadrants(), None, PlannerCoreSettings(**kw))  # type: ignore[arg-type]
+    return runner._memory_trust(memory, obs)
 
 
 def trusted(memory: np.ndarray | None, obs: Observation, **kw: float) -> bool:
@@ -49,6 +67,17 @@ def test_objects_away_from_their_memory_hold_early_stop_back() -> None:
     moved = seen(("apple", 1.9, 0.1), ("mug", 0.1, 0.1), ("bowl", 1.4, 1.4))
     assert trust(memory, moved) == "distrusted"
     assert trusted(memory, moved, trust_share=0.0)  # the thesis's rule
+
+
+def test_agreement_no_better_than_chance_holds_early_stop_back() -> None:
+    # apples have been found in three of the four receptacles: an arrangement that ignores the habits agrees
+    # with the memory for 3 in 4 apples by chance
+    memory = memory_with({"apple": (1, 1)})
+    memory[1, 5, class_id("apple")] = memory[5, 1, class_id("apple")] = 1.0
+    two_of_three = seen(("apple", 0.3, 0.3), ("apple", 1.4, 0.3), ("apple", 1.9, 1.9))
+    assert trust(memory, two_of_three) == "distrusted"
+    assert trusted(memory, two_of_three, trust_beyond_chance=0.0)  # the share alone (2/3 >= 0.6) trusts it
+    assert trusted(memory, seen(("apple", 0.3, 0.3), ("apple", 1.4, 0.3), ("apple", 0.3, 1.4)))
 
 
 def test_early_stop_waits_for_enough_judged_objects() -> None:

@@ -72,12 +72,14 @@ class EpisodeRunner:
 
     def __init__(self, layout: HomeLayout, executor: Executor, settings: PlannerCoreSettings) -> None:
         self.layout, self.x, self.settings = layout, executor, settings
+        self._spread: dict[int, float | None] = {}  # per class: the share of receptacles its region lies in
 
     # ------------------------------------------------------------------ the episode
 
     def run(self, question: Question, text: str, task_id: str) -> EpisodeResult:
         """Explore until the evidence settles the question, early stop fires, or the step cap."""
         start = self.x.begin(task_id)
+        self._spread = {}
         self.steps, self.path, self.t_end = 0, 0.0, start
         self.primitives: list[str] = []
         recalled = self.x.memorial() if self.settings.use_memory else None
@@ -198,10 +200,28 @@ class EpisodeRunner:
         rows, cols, _ = obs.spec.cells_of(np.array([t.position[:2] for t in tracks]))
         agree, judged = region_agreement(memory, [t.cls_id for t in tracks], rows.tolist(), cols.tolist(),
                                          self.settings.decay_lambda, self.settings.k)
-        log.debug("memory agreement: %d of %d objects seen lie in their class's critical region", agree, judged)
         if judged < self.settings.trust_min_objects:
             return "unknown"
-        return "trusted" if agree >= self.settings.trust_share * judged else "distrusted"
+        share, chance = agree / judged, self._chance_agreement(memory, [t.cls_id for t in tracks], obs.spec)
+        beyond = (share - chance) / (1.0 - chance) if chance < 1.0 else 0.0
+        log.debug("memory agreement: %d of %d objects seen lie in their class's critical region (by chance %.2f)",
+                  agree, judged, chance)
+        lift = self.settings.trust_beyond_chance
+        return "trusted" if share >= self.settings.trust_share and (lift <= 0.0 or beyond >= lift) else "distrusted"
+
+    def _chance_agreement(self, memory: np.ndarray, cls_ids: list[int], spec: GridSpec) -> float:
+        """The share of the judged objects expected to agree with the memory if the things were placed
+        without regard to it: per object, the share of receptacles that hold its class's critical region."""
+        names = list(self.layout.viewpoints)
+        shares = []
+        for cls in cls_ids:
+            if cls not in self._spread:
+                region = critical_region(memory, cls, self.settings.decay_lambda, self.settings.k)
+                held = self.layout.region_holders(region, names, spec, self.settings.region_margin)
+                self._spread[cls] = len(held) / len(names) if region.any() and names else None
+            if self._spread[cls] is not None:
+                shares.append(self._spread[cls])
+        return float(np.mean(shares)) if shares else 0.0
 
     def _region_view(self, obs: Observation, looked: set[str]) -> np.ndarray:
         """The cells that count as observed for early stop: those seen this task, less (unless

@@ -39,6 +39,10 @@ class PlannerCoreSettings(BaseModel):
                                   "an existence or containment question is there at all (IQUAD: balanced answers)")
     trust_share: float = Field(0.6, ge=0, le=1, description="early stop only while at least this share of the "
                                "objects seen this task lie in their class's critical region (0: the thesis's rule)")
+    trust_beyond_chance: float = Field(0.25, ge=0, le=1, description="...and the agreement must beat chance by "
+                                       "this share of the way to 1: (share - chance) / (1 - chance), chance being "
+                                       "the share of receptacles that hold each judged object's class region (a "
+                                       "class found almost anywhere agrees with any arrangement; 0: off)")
     trust_min_objects: int = Field(2, ge=1, description="objects of classes with a critical region that must be "
                                    "seen before early stop may fire (with trust_share > 0)")
     region_seen_from_afar: bool = Field(False, description="count the critical region's cells as observed once "
