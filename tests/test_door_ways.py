@@ -18,6 +18,7 @@ from services.mapping.grid import GridSpec
 from services.planner.episode import BLOCKING_DETOUR, EpisodeRunner
 from services.planner.layout import NEAR_SUFFIX, REGRASP_DETOUR, WIDEN_SUFFIX, HomeLayout
 from services.planner.navigator import route_lengths
+from services.planner.search_order import Place
 from services.planner.settings import PlannerCoreSettings
 from services.sim_bridge.scene import Scene
 
@@ -63,6 +64,16 @@ def test_an_open_leaf_across_the_gap_sends_the_way_round_the_table(layout: HomeL
     across = layout.detour_by_leaf(CABINET_1_VIEW[:2], CABINET_0_APPROACH[:2], "cabinet_1")
     assert across > BLOCKING_DETOUR
     assert layout.detour_by_leaf(CABINET_1_VIEW[:2], (4.46, 1.35), "cabinet_1") < 0.25  # the garbage can: this side
+
+
+def test_the_way_to_the_table_goes_round_it(layout: HomeLayout) -> None:
+    table = layout.viewpoints["table_top"]  # behind the table, seen from the counter's side
+    place = Place("table_top", table.pose[0], table.pose[1], False, 0.0)
+    straight = math.hypot(place.x - 2.26, place.y - 1.32)
+    assert layout.way_to(2.26, 1.32, place) > straight + 0.5
+    sink = layout.viewpoints["sink"]  # along the counter: no furniture between
+    along = Place("sink", sink.pose[0], sink.pose[1], False, 0.0)
+    assert layout.way_to(2.26, 1.32, along) == pytest.approx(math.hypot(along.x - 2.26, along.y - 1.32), rel=0.1)
 
 
 def test_a_re_grasp_stands_on_the_robots_side_of_the_leaf(layout: HomeLayout) -> None:

@@ -2,9 +2,19 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
-from services.planner.search_order import Place, Search, expected_steps, greedy_order, next_place, visit_steps
+from services.planner.search_order import (
+    Place,
+    Search,
+    expected_steps,
+    greedy_order,
+    next_place,
+    optimal_next_place,
+    visit_steps,
+)
 
 
 def row(*xs: float, mass: float = 0.0) -> list[Place]:
@@ -102,3 +112,15 @@ def test_the_exact_order_starts_the_best_of_all_orders() -> None:
                                                                            search, rule)], search)
                            for rule in ("chance", "nearest", "region")) + 1e-9
     assert optimal_next_place(0.0, 0.0, []) is None
+
+
+def test_a_place_behind_a_wall_is_as_far_as_the_way_round_it() -> None:
+    near, far = Place("near", 1.0, 0.0, False, 0.5), Place("far", 0.0, 2.0, False, 0.5)
+    assert next_place(0.0, 0.0, [near, far], Search(absent=0.0)).name == "near"
+
+    def round_a_wall(x: float, y: float, place: Place) -> float:  # a wall between the start and "near"
+        return 6.0 if place.name == "near" and x < 0.5 else math.hypot(place.x - x, place.y - y)
+
+    assert visit_steps(0.0, 0.0, near, round_a_wall) == pytest.approx(6 * 4 + 2 + 2)
+    assert next_place(0.0, 0.0, [near, far], Search(absent=0.0), round_a_wall).name == "far"
+    assert optimal_next_place(0.0, 0.0, [near, far], Search(absent=0.0), round_a_wall).name == "far"

@@ -22,7 +22,7 @@ from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout, Viewpoint
 from services.planner.navigator import NoPath, plan_path, traversable
 from services.planner.question import Question
-from services.planner.search_order import Place, Search, next_place, optimal_next_place
+from services.planner.search_order import Place, Search, next_place, optimal_next_place, straight
 from services.planner.settings import PlannerCoreSettings
 from services.planner.steps import MAX_STEPS, navigation_steps
 from services.sim_bridge.scene import Receptacle
@@ -304,7 +304,8 @@ class EpisodeRunner:
             by_name[vp.receptacle] = vp
         x, y, _ = self.x.base_pose()
         choose = optimal_next_place if self.settings.search_order == "exact" else next_place
-        best = choose(x, y, places, Search(1.0 - present, frozenset(region_receptacles)))
+        way = self.layout.way_to if self.settings.route_distances else straight
+        best = choose(x, y, places, Search(1.0 - present, frozenset(region_receptacles)), way)
         return None if best is None else by_name[best.name]
 
     # ------------------------------------------------------------------ primitives

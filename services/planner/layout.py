@@ -19,6 +19,7 @@ from iqa.vocabulary import OPENABLE_RECEPTACLES, class_id
 from services.mapping.grid import GridSpec
 from services.planner import approach_store
 from services.planner.navigator import START_FREE, route_lengths
+from services.planner.search_order import Place
 from services.planner.sightlines import (
     Segment,
     blockers,
@@ -95,6 +96,7 @@ class HomeLayout:
         self._approach: dict[str, tuple[tuple[float, float, float] | None, float | None]] = {}  # by search key
         self._planned: dict[str, tuple[tuple[float, float, float] | None, float | None]] = {}  # first, re-grasp
         self.unseeable: dict[str, str] = {}
+        self._routes: dict[tuple[float, float], np.ndarray] = {}  # route lengths to a point, by the point
         self.unreachable: dict[str, str] = {}
 
     @cached_property
@@ -348,6 +350,25 @@ class HomeLayout:
             free & (self._farther_than(leaf_corners(self.scene.container(container), angle), self.clearance)
                     | near_start | near_goal)
         return float(route_lengths(leaf, s)[g] - route_lengths(free, s)[g]) * self.spec.resolution
+
+    def way_to(self, x: float, y: float, place: Place) -> float:
+        """Metres of the shortest route round the furniture (doors shut) from (x, y) to a place's viewpoint,
+        on the layout's grid; the straight line from where the grid has no route (off the free space)."""
+        route = self._routes_to(place.x, place.y)
+        r, c, inside = self.spec.cells_of(np.array([[x, y]]))
+        metres = float(route[r[0], c[0]]) if inside[0] else math.inf
+        straight = math.hypot(place.x - x, place.y - y)
+        return metres if math.isfinite(metres) else straight
+
+    def _routes_to(self, x: float, y: float) -> np.ndarray:
+        """(H, W) metres of the shortest route from every free cell to (x, y) (kept per point)."""
+        key = (round(x, 3), round(y, 3))
+        if key not in self._routes:
+            xs, ys = self.spec.centers()
+            free = self.free | (np.hypot(xs - x, ys - y) <= START_FREE)
+            r, c, _ = self.spec.cells_of(np.array([[x, y]]))
+            self._routes[key] = route_lengths(free, (int(r[0]), int(c[0]))) * self.spec.resolution
+        return self._routes[key]
 
     def _farther_than(self, corners: np.ndarray, radius: float) -> np.ndarray:
         """(H, W) cells whose centers lie farther than `radius` from a polygon's edges (a door leaf is too thin

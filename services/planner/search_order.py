@@ -10,12 +10,13 @@ masses this is a one-step look-ahead on the nearest-neighbour tour (it does not 
 that leaves a long way back); a place the memory marks as likely goes first only when the detour pays for itself,
 given the chance that the target is not there at all. `optimal_next_place` finds the first place of the
 best of all orders instead (exact for up to EXACT_MAX_PLACES places; `policy.search_order` "exact").
+Distances are straight lines, or given a `way`, e.g. routes round the furniture (`HomeLayout.way_to`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 STEPS_PER_METRE = 4.0  # navigation counts a step per 0.25 m moved
@@ -48,9 +49,17 @@ class Search:
     ends_after: frozenset[str] = frozenset()
 
 
-def visit_steps(x: float, y: float, place: Place) -> float:
-    """Estimated primitive steps to go from (x, y) to a place and look at it."""
-    travel = math.hypot(place.x - x, place.y - y) * STEPS_PER_METRE + TURN_STEPS
+Way = Callable[[float, float, "Place"], float]  # metres the base drives from (x, y) to a place's viewpoint
+
+
+def straight(x: float, y: float, place: Place) -> float:
+    """The straight-line distance to a place's viewpoint."""
+    return math.hypot(place.x - x, place.y - y)
+
+
+def visit_steps(x: float, y: float, place: Place, way: Way = straight) -> float:
+    """Estimated primitive steps to go from (x, y) to a place (`way` metres away) and look at it."""
+    travel = way(x, y, place) * STEPS_PER_METRE + TURN_STEPS
     opening = OPEN_STEPS + OPEN_TRAVEL_SHARE * travel if place.openable else 0.0
     opening += REGRASP_STEPS if place.openable and place.regrasp else 0.0
     return travel + LOOK_STEPS + opening
@@ -77,12 +86,13 @@ class _Progress:
         self.ends.discard(place.name)
 
 
-def expected_steps(x: float, y: float, order: Sequence[Place], search: Search = Search()) -> float:
+def expected_steps(x: float, y: float, order: Sequence[Place], search: Search = Search(),
+                   way: Way = straight) -> float:
     """Expected steps until the search ends when the places are seen in this order from (x, y)."""
     total, going = 0.0, 1.0
     progress = _Progress(order, search)
     for place in order:
-        total += going * visit_steps(x, y, place)
+        total += going * visit_steps(x, y, place, way)
         going *= 1.0 - progress.hazard(place)
         progress.see(place)
         x, y = place.x, place.y
@@ -93,7 +103,7 @@ GREEDY_RULES = ("chance", "nearest", "region")
 
 
 def greedy_order(x: float, y: float, places: Sequence[Place], search: Search = Search(),
-                 rule: str = "chance") -> list[Place]:
+                 rule: str = "chance", way: Way = straight) -> list[Place]:
     """The places by a greedy rule: highest chance of ending per step next ("chance"), nearest next
     ("nearest"), or the nearest place of the early-stop region next while any is left ("region": a count
     ends only once the whole region is seen, which no single place's chance shows); nearest and then name
@@ -104,7 +114,7 @@ def greedy_order(x: float, y: float, places: Sequence[Place], search: Search = S
     progress = _Progress(rest, search)
     out: list[Place] = []
     while rest:
-        costs = [visit_steps(x, y, p) for p in rest]
+        costs = [visit_steps(x, y, p, way) for p in rest]
         chance = [progress.hazard(p) if rule == "chance" else float(rule == "nearest" or p.name in progress.ends)
                   for p in rest]
         best = max(range(len(rest)), key=lambda i: (round(chance[i] / costs[i], 12), -costs[i]))
@@ -115,13 +125,14 @@ def greedy_order(x: float, y: float, places: Sequence[Place], search: Search = S
     return out
 
 
-def next_place(x: float, y: float, places: Sequence[Place], search: Search = Search()) -> Place | None:
+def next_place(x: float, y: float, places: Sequence[Place], search: Search = Search(),
+               way: Way = straight) -> Place | None:
     """The place to see next from (x, y): least expected steps over it and the best of the greedy orders
     of the rest (ties: by name)."""
     best: tuple[float, Place] | None = None
     for place in sorted(places, key=lambda p: p.name):
         rest = [p for p in places if p.name != place.name]
-        e = min(expected_steps(x, y, [place, *greedy_order(place.x, place.y, rest, search, rule)], search)
+        e = min(expected_steps(x, y, [place, *greedy_order(place.x, place.y, rest, search, rule, way)], search, way)
                 for rule in GREEDY_RULES)
         if best is None or e < best[0] - 1e-9:
             best = (e, place)
@@ -148,7 +159,8 @@ def _going_after(places: Sequence[Place], search: Search) -> list[float]:
     return out
 
 
-def optimal_next_place(x: float, y: float, places: Sequence[Place], search: Search = Search()) -> Place | None:
+def optimal_next_place(x: float, y: float, places: Sequence[Place], search: Search = Search(),
+                       way: Way = straight) -> Place | None:
     """The first place of the order with the least expected steps of all orders (dynamic programming over
     the sets of places seen and the place last seen); `next_place` above it for more than EXACT_MAX_PLACES
     places. Ties: by name."""
@@ -157,10 +169,10 @@ def optimal_next_place(x: float, y: float, places: Sequence[Place], search: Sear
     if n == 0:
         return None
     if n > EXACT_MAX_PLACES:
-        return next_place(x, y, places, search)
+        return next_place(x, y, places, search, way)
     going = _going_after(places, search)
     full = (1 << n) - 1
-    step = [[visit_steps(a.x, a.y, b) for b in places] for a in places]
+    step = [[visit_steps(a.x, a.y, b, way) for b in places] for a in places]
     # rest[seen][last]: least expected steps still to come, having seen `seen` and standing at place `last`
     rest = [[0.0] * n for _ in range(1 << n)]
     for seen in range(full - 1, 0, -1):
@@ -170,5 +182,6 @@ def optimal_next_place(x: float, y: float, places: Sequence[Place], search: Sear
             if seen >> last & 1:
                 rest[seen][last] = min(going[seen] * step[last][q] + rest[seen | 1 << q][q]
                                        for q in range(n) if not seen >> q & 1)
-    first = min(range(n), key=lambda q: (round(visit_steps(x, y, places[q]) + rest[1 << q][q], 9), places[q].name))
+    first = min(range(n), key=lambda q: (round(visit_steps(x, y, places[q], way) + rest[1 << q][q], 9),
+                                         places[q].name))
     return places[first]

@@ -58,6 +58,8 @@ class PlannerCoreSettings(BaseModel):
     search_order: Literal["greedy", "exact"] = Field("greedy", description="how the next receptacle is chosen: "
                                                      "one step ahead of greedy orders, or the first of the best "
                                                      "of all orders (search_order.py)")
+    route_distances: bool = Field(False, description="weigh the search order by the routes round the furniture "
+                                  "(HomeLayout.way_to) instead of straight lines")
     max_steps: int = Field(MAX_STEPS, ge=1, le=MAX_STEPS)
     max_count: int = Field(3, ge=1, description="largest count asked (IQUAD: 0..3)")
     close_doors: bool = Field(False, description="close a container after looking inside (see README)")
