@@ -20,7 +20,7 @@ def task_map(home: str, index: int, obj: str, cell: tuple[int, int], split: str 
     probs = np.zeros((*SPEC.shape, 21), dtype=np.float32)
     probs[cell[0], cell[1], class_id(obj)] = 1.0
     return TaskMap(CONFIG, split, home, index, f"Is there a {obj} in the room?", obj, probs,
-                   np.ones(SPEC.shape, dtype=bool), SPEC)
+                   np.ones(SPEC.shape, dtype=bool), SPEC, visited=["fridge", f"cabinet_{index}"])
 
 
 def test_slugs_are_file_names() -> None:
@@ -37,6 +37,7 @@ def test_task_maps_land_in_order_and_rebuild_the_memory(tmp_path) -> None:
         assert store.homes() == ["home_a", "home_b"]
         tasks = store.tasks("home_a")
         assert [t.meta["index"] for t in tasks] == [0, 1] and tasks[1].meta["object"] == "mug"
+        assert tasks[1].meta["visited"] == ["fridge", "cabinet_1"]  # where the episode looked, in order
         memory = MemorialMap.empty((*SPEC.shape, 21), 0.25)
         for t in tasks:
             memory.add(t.probs, t.coverage)

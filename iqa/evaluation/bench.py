@@ -252,7 +252,7 @@ def run_task(ds: Dataset, split: str, task: Task, cfg: Config, stack: LocalStack
     episode = Episode(cfg.name, split, task.home, task.index, task.type, r.answer, task.answer, r.steps,
                       r.path_length, r.sim_time, r.early_stop)
     return episode, TaskMap(cfg.name, split, task.home, task.index, task.question, question.object, probs, coverage,
-                            stack.mapping.semantic.spec, asdict(cfg))
+                            stack.mapping.semantic.spec, asdict(cfg), list(r.visited))
 
 
 def home_job(ds: Dataset, split: str, home: str, configs: list[Config],

@@ -35,6 +35,7 @@ class TaskMap:
     coverage: np.ndarray  # bool (H, W)
     spec: GridSpec
     settings: dict = field(default_factory=dict)  # the configuration's fields (`Config`), to replay its tasks
+    visited: list[str] = field(default_factory=list)  # the receptacles the episode went to, in order
 
 
 def slug(text: str) -> str:
@@ -68,7 +69,7 @@ def record(out: Path, maps: list[TaskMap]) -> None:
                 store.add_home(m.home, m.spec, m.probs.shape[2])
                 store.add_task(m.home, m.probs, m.coverage, {"index": m.index, "question": m.question,
                                                               "object": m.object, "config": m.config,
-                                                              "settings": m.settings})
+                                                              "settings": m.settings, "visited": m.visited})
 
 
 def most_asked(store: MemoryStore, home: str, lam: float, decay: str) -> str:
