@@ -132,6 +132,8 @@ def test_the_door_just_looked_behind_is_closed_only_if_it_is_in_the_way(
     for setting in (True, False):
         runner = EpisodeRunner(layout, _Robot(CABINET_1_VIEW), PlannerCoreSettings(close_blocking_doors=setting))
         runner.steps, runner.path, runner.t_end, runner.primitives = 0, 0.0, 0.0, []
+        runner._close_if_in_the_way(goal)  # no door open yet: nothing to close
+        assert runner.primitives == []
         runner.left_open = ("cabinet_1", CABINET_1_APPROACH)
         runner._close_if_in_the_way(goal)
         assert ("close(cabinet_1)" in runner.primitives) == (closes and setting)

@@ -73,6 +73,7 @@ class EpisodeRunner:
     def __init__(self, layout: HomeLayout, executor: Executor, settings: PlannerCoreSettings) -> None:
         self.layout, self.x, self.settings = layout, executor, settings
         self._spread: dict[int, float | None] = {}  # per class: the share of receptacles its region lies in
+        self.left_open: tuple[str, tuple[float, float, float]] | None = None  # the last door opened, where from
 
     # ------------------------------------------------------------------ the episode
 
@@ -93,7 +94,7 @@ class EpisodeRunner:
         holders = self._region_holders(targets, region, obs.spec)
         theta = self._stop_share(question)
         region_receptacles = self._region_receptacles(holders, region)
-        self.left_open: tuple[str, tuple[float, float, float]] | None = None  # the last door opened, where from
+        self.left_open = None
         visited: list[str] = []
         looked: set[str] = set()  # receptacles the camera saw into (doors opened)
         early = False
