@@ -96,8 +96,8 @@ class HomeLayout:
         self._approach: dict[str, tuple[tuple[float, float, float] | None, float | None]] = {}  # by search key
         self._planned: dict[str, tuple[tuple[float, float, float] | None, float | None]] = {}  # first, re-grasp
         self.unseeable: dict[str, str] = {}
-        self._routes: dict[tuple[float, float], np.ndarray] = {}  # route lengths to a point, by the point
         self.unreachable: dict[str, str] = {}
+        self._routes: dict[tuple[float, float], np.ndarray] = {}  # route lengths to a point, by the point
 
     @cached_property
     def obstacles(self) -> np.ndarray:
@@ -330,10 +330,10 @@ class HomeLayout:
         free = self.free.copy()
         for name, angle in leaves:
             free &= self._farther_than(leaf_corners(self.scene.container(name), angle), self.clearance)
-        xs, ys = self.spec.centers()
-        free |= np.hypot(xs - start[0], ys - start[1]) <= START_FREE  # the robot got there (plan_path)
+        free |= self._around(*start)  # the robot got there (plan_path)
         r, c, _ = self.spec.cells_of(np.array([start]))
         route = route_lengths(free, (int(r[0]), int(c[0]))) * self.spec.resolution
+        xs, ys = self.spec.centers()
         return route <= np.hypot(xs - start[0], ys - start[1]) + slack
 
     def detour_by_leaf(self, start: tuple[float, float], goal: tuple[float, float], container: str) -> float:
@@ -341,14 +341,11 @@ class HomeLayout:
         left at its planned opening (inf: the leaf closes the way)."""
         r, c, _ = self.spec.cells_of(np.array([start, goal]))
         s, g = (int(r[0]), int(c[0])), (int(r[1]), int(c[1]))
-        xs, ys = self.spec.centers()
-        near_start = np.hypot(xs - start[0], ys - start[1]) <= START_FREE
-        near_goal = np.hypot(xs - goal[0], ys - goal[1]) <= START_FREE
-        free = self.free | near_start | near_goal
+        ends = self._around(*start) | self._around(*goal)
+        free = self.free | ends
         angle = self.opening(container)
         leaf = free if angle is None else \
-            free & (self._farther_than(leaf_corners(self.scene.container(container), angle), self.clearance)
-                    | near_start | near_goal)
+            free & (self._farther_than(leaf_corners(self.scene.container(container), angle), self.clearance) | ends)
         return float(route_lengths(leaf, s)[g] - route_lengths(free, s)[g]) * self.spec.resolution
 
     def way_to(self, x: float, y: float, place: Place) -> float:
@@ -364,11 +361,15 @@ class HomeLayout:
         """(H, W) metres of the shortest route from every free cell to (x, y) (kept per point)."""
         key = (round(x, 3), round(y, 3))
         if key not in self._routes:
-            xs, ys = self.spec.centers()
-            free = self.free | (np.hypot(xs - x, ys - y) <= START_FREE)
+            free = self.free | self._around(x, y)
             r, c, _ = self.spec.cells_of(np.array([[x, y]]))
             self._routes[key] = route_lengths(free, (int(r[0]), int(c[0]))) * self.spec.resolution
         return self._routes[key]
+
+    def _around(self, x: float, y: float) -> np.ndarray:
+        """(H, W) cells within START_FREE of a point: a base standing there got there, inflation or not."""
+        xs, ys = self.spec.centers()
+        return np.hypot(xs - x, ys - y) <= START_FREE
 
     def _farther_than(self, corners: np.ndarray, radius: float) -> np.ndarray:
         """(H, W) cells whose centers lie farther than `radius` from a polygon's edges (a door leaf is too thin
