@@ -293,6 +293,7 @@ def bench(
     tasks_per_home: Annotated[int | None, typer.Option(help="first N tasks of each test home")] = None,
     homes: Annotated[str | None, typer.Option(help="only these test homes, comma-separated (default: all)")
                      ] = None,
+    splits: Annotated[str, typer.Option(help="the evaluation splits to run, comma-separated")] = "reordered,static",
     workers: Annotated[int, typer.Option(min=1, help="worker processes (homes run in parallel)")] = 2,
     memory_mode: Annotated[str, typer.Option(help="thesis, prior or none")] = "thesis",
     perception: Annotated[str, typer.Option(help="oracle, learned (every configuration), or both (the oracle's "
@@ -344,6 +345,9 @@ def bench(
         fail(f"--memory-mode must be thesis, prior or none, got {memory_mode!r}")
     if perception not in ("oracle", "learned", "both"):
         fail(f"--perception must be oracle, learned or both, got {perception!r}")
+    run_splits = [sp.strip() for sp in splits.split(",") if sp.strip()]
+    if not run_splits or any(sp not in ("reordered", "static") for sp in run_splits):
+        fail(f"--splits must name reordered and/or static, got {splits!r}")
     if lambdas is not None and suite == "smoke":
         fail("--lambdas applies to the default suite (the smoke suite runs λ = 1 and 0.5)")
     try:
@@ -409,12 +413,11 @@ def bench(
         configs = [replace(c, camera=oracle_camera) if c.perception == "oracle" else c for c in configs]
     out.mkdir(parents=True, exist_ok=True)
     save_dataset(full, out / "dataset.json")  # what `iqa replay` runs a task of again
-    splits = ["reordered", "static"]
-    n_eps = sum(1 for sp in splits for t in ds.splits[sp] if t.home in wanted) * len(configs)
+    n_eps = sum(1 for sp in run_splits for t in ds.splits[sp] if t.home in wanted) * len(configs)
     with Progress() as progress:
-        job = progress.add_task(f"{n_eps} episodes over {len(wanted)} homes", total=len(wanted) * len(splits))
+        job = progress.add_task(f"{n_eps} episodes over {len(wanted)} homes", total=len(wanted) * len(run_splits))
         memories.clear(out)
-        run = run_bench(ds, configs, splits, wanted, workers, lambda i, n: progress.update(job, completed=i),
+        run = run_bench(ds, configs, run_splits, wanted, workers, lambda i, n: progress.update(job, completed=i),
                         lambda eps: write_episodes(out / "episodes.json", eps),  # kept as they come
                         lambda maps: memories.record(out, maps))
     episodes, wall = run.episodes, run.wall
@@ -427,8 +430,8 @@ def bench(
     typer.echo((out / "tables.md").read_text())
     typer.echo(f"{len(episodes)} episodes in {wall:.0f} s ({len(episodes) / wall:.2f} per second); outputs in {out}")
     if run.failed_jobs:
-        fail(f"{len(run.failed_jobs)} of {len(wanted) * len(splits)} jobs failed (their homes' episodes are missing "
-             "from the results):\n  " + "\n  ".join(run.failed_jobs))
+        fail(f"{len(run.failed_jobs)} of {len(wanted) * len(run_splits)} jobs failed (their homes' episodes are "
+             "missing from the results):\n  " + "\n  ".join(run.failed_jobs))
 
 
 @app.command()

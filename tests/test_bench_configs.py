@@ -141,3 +141,10 @@ def test_a_job_that_fails_loses_only_its_home(monkeypatch: pytest.MonkeyPatch, t
     assert kept == sorted(kept) and kept[-1] == 2 and len(kept) == 3
     assert len(json.loads((tmp_path / "e.json").read_text())) == 2
     assert [s.episodes for s in run.summaries] == [2]
+
+
+def test_bench_rejects_an_unknown_split() -> None:
+    run = iqa("bench", "--suite", "smoke", "--splits", "reordered,train", "--out", "/nonexistent/never-written",
+              timeout=300)
+    assert run.returncode != 0
+    assert "--splits must name reordered and/or static, got 'reordered,train'" in run.stdout + run.stderr
