@@ -7,7 +7,8 @@ import pytest
 
 from iqa.vocabulary import class_id
 from services.perception.detector import CameraImages, make_detector
-from services.perception.learned.detector import LearnedDetector
+from services.perception.detection import Detection
+from services.perception.learned.detector import LearnedDetector, too_large
 from services.perception.learned.targets import ground_truth
 from services.perception.learned.weights import DEFAULT_WEIGHTS, code_version
 from services.perception.oracle import oracle_detections
@@ -78,3 +79,16 @@ def test_learned_detector_refuses_a_frame_without_color(table_frame) -> None:
         det.detect(CameraImages(None, frame.depth, frame.labels), intrinsics(core.camera_spec), T)
     with pytest.raises(ValueError, match="differ in size"):
         det.predict(frame.color[:, :100], frame.depth)
+
+
+def test_a_detection_larger_than_its_class_can_be_is_dropped() -> None:
+    lettuce = class_id("lettuce")  # a 16 cm head: at most 16·√2 cm across, 16 cm high
+
+    def det(extent: tuple[float, float, float]) -> Detection:
+        return Detection(lettuce, 0.7, (0, 0, 4, 4), (1.0, 1.0, 0.9), extent, 40)
+
+    assert not too_large(det((0.11, 0.07, 0.12)), 1.25)  # a head seen from the side
+    assert not too_large(det((0.22, 0.22, 0.16)), 1.25)  # the most a head can span, turned 45°
+    assert too_large(det((0.31, 0.0, 0.01)), 1.25)  # a strip of a counter's front face
+    assert too_large(det((0.1, 0.1, 0.4)), 1.25)  # a column of something taller
+    assert not too_large(det((0.31, 0.0, 0.01)), 0.0)  # check off

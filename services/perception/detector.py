@@ -56,5 +56,6 @@ def make_detector(settings: PerceptionSettings) -> Detector:
         from services.perception.learned.detector import LearnedDetector
 
         return LearnedDetector.load(settings.weights, score_threshold=settings.score_threshold,
-                                    min_pixels=settings.min_pixels, threads=settings.threads)
+                                    min_pixels=settings.min_pixels, threads=settings.threads,
+                                    max_oversize=settings.max_oversize)
     raise ValueError(f"unknown detector {settings.detector!r}")

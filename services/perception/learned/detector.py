@@ -2,9 +2,10 @@
 
 Each predicted object box takes the largest connected part of the pixels inside it that the pixel-class
 head gives its class and whose depth lies within half the class's largest dimension of their median
-(or, if too few, of the nearest depth layer of the box, as thick as that dimension); receptacles
-come from the pixel classes alone, one detection per connected part of a receptacle class (the map joins
-the parts of one receptacle, as it joins the oracle's views).
+(or, if too few, of the nearest depth layer of the box, as thick as that dimension), and is dropped if the
+extent of that depth is larger than an object of its class can be (`too_large`: a box on a counter's front
+face or across two objects); receptacles come from the pixel classes alone, one detection per connected
+part of a receptacle class (the map joins the parts of one receptacle, as it joins the oracle's views).
 """
 
 from __future__ import annotations
@@ -30,6 +31,10 @@ from services.perception.masks import RECEPTACLE_IDS, mask_detection
 from services.sim_bridge.objects import OBJECT_SHAPES
 
 OBJECT_DEPTH = {CLASS_IDS[n]: max(OBJECT_SHAPES[n].height, 2 * max(OBJECT_SHAPES[n].half_xy)) for n in OBJECT_CLASSES}
+# the largest map-axis extent an object of a class shows: its footprint's diagonal (turned by 45°) and its height
+OBJECT_REACH = {CLASS_IDS[n]: (2.0 * float(np.hypot(*OBJECT_SHAPES[n].half_xy)), OBJECT_SHAPES[n].height)
+                for n in OBJECT_CLASSES}
+EXTENT_SLACK = 0.02  # metres of depth noise and bleed allowed on top of the oversize factor
 NEAR_PERCENTILE = 10.0
 RECEPTACLE_MIN_PIXELS = 40  # a receptacle part smaller than this (160x120 pixels) is taken as misread
 
@@ -75,6 +80,16 @@ def components(mask: np.ndarray, min_pixels: int) -> list[tuple[Window, np.ndarr
     return out
 
 
+def too_large(det: Detection, oversize: float) -> bool:
+    """Whether an object detection's 3D extent exceeds what its class can show by more than `oversize` times
+    (footprint diagonal across, height up) plus EXTENT_SLACK; 0 checks nothing."""
+    if oversize <= 0.0:
+        return False
+    across, height = OBJECT_REACH[det.cls_id]
+    return (max(det.extent[0], det.extent[1]) > oversize * across + EXTENT_SLACK
+            or det.extent[2] > oversize * height + EXTENT_SLACK)
+
+
 def pixel_classes(probs: torch.Tensor, stride: int, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """Per pixel of a (h, w) frame the class and probability of (C,gh,gw) grid probabilities upsampled bilinearly.
 
@@ -98,8 +113,9 @@ class LearnedDetector:
     images = frozenset({"color", "depth"})
 
     def __init__(self, net: DetectorNet, provenance: dict[str, Any] | None = None, score_threshold: float = 0.35,
-                 nms_iou: float = 0.5, min_pixels: int = 4, threads: int = 1) -> None:
+                 nms_iou: float = 0.5, min_pixels: int = 4, threads: int = 1, max_oversize: float = 1.25) -> None:
         self.net, self.provenance = net, dict(provenance or {})
+        self.max_oversize = max_oversize
         self.inference_net = inference_copy(net)
         self.score_threshold, self.nms_iou, self.min_pixels = score_threshold, nms_iou, min_pixels
         self.threads = threads
@@ -138,7 +154,8 @@ class LearnedDetector:
         pred = self.predict(frame.color, frame.depth)
         points = pixel_points(frame.depth, K, T_map_optical)
         cam_xy = np.asarray(T_map_optical, dtype=np.float64)[:2, 3]
-        out = [d for b in pred.boxes if (d := self._object(b, pred, frame.depth, points, cam_xy)) is not None]
+        out = [d for b in pred.boxes if (d := self._object(b, pred, frame.depth, points, cam_xy)) is not None
+               and not too_large(d, self.max_oversize)]
         need = scaled_pixels(self.min_pixels, frame.depth.shape)
         part = scaled_pixels(RECEPTACLE_MIN_PIXELS, frame.depth.shape)
         for cls_id in sorted(RECEPTACLE_IDS):
