@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from iqa.vocabulary import class_id
-from services.perception.detector import CameraImages, make_detector
 from services.perception.detection import Detection
+from services.perception.detector import CameraImages, make_detector
 from services.perception.learned.detector import LearnedDetector, too_large
 from services.perception.learned.targets import ground_truth
 from services.perception.learned.weights import DEFAULT_WEIGHTS, code_version
@@ -82,13 +82,15 @@ def test_learned_detector_refuses_a_frame_without_color(table_frame) -> None:
 
 
 def test_a_detection_larger_than_its_class_can_be_is_dropped() -> None:
-    lettuce = class_id("lettuce")  # a 16 cm head: at most 16·√2 cm across, 16 cm high
+    lettuce = class_id("lettuce")  # a 16 cm head: at most 16 cm across and high
 
     def det(extent: tuple[float, float, float]) -> Detection:
         return Detection(lettuce, 0.7, (0, 0, 4, 4), (1.0, 1.0, 0.9), extent, 40)
 
     assert not too_large(det((0.11, 0.07, 0.12)), 1.25)  # a head seen from the side
-    assert not too_large(det((0.22, 0.22, 0.16)), 1.25)  # the most a head can span, turned 45°
-    assert too_large(det((0.31, 0.0, 0.01)), 1.25)  # a strip of a counter's front face
+    assert not too_large(det((0.16, 0.16, 0.16)), 1.25)  # the most a head can span
+    assert too_large(det((0.24, 0.0, 0.02)), 1.25)  # a strip of a counter's front face
+    knife = Detection(class_id("knife"), 0.7, (0, 0, 4, 4), (1.0, 1.0, 0.9), (0.15, 0.15, 0.02), 40)
+    assert not too_large(knife, 1.25)  # a 20 cm blade turned 45° spans 14 cm along both axes
     assert too_large(det((0.1, 0.1, 0.4)), 1.25)  # a column of something taller
-    assert not too_large(det((0.31, 0.0, 0.01)), 0.0)  # check off
+    assert not too_large(det((0.24, 0.0, 0.02)), 0.0)  # check off

@@ -24,6 +24,7 @@ class PerceptionSettings(ServiceSettings):
     min_pixels: int = Field(4, ge=1, description="smallest detection (pixels with depth, counted as on a "
                             "160x120 frame: scaled with the camera's resolution)")
     max_oversize: float = Field(1.25, ge=0, description="a learned object detection whose depth spans more than "
-                                "this many times its class's footprint diagonal or height (plus 2 cm) is dropped "
+                                "this many times what its class can span across (a round one's diameter, a box's "
+                                "footprint diagonal) or up (plus 2 cm) is dropped "
                                 "(0: never)")
     pending_frames: int = Field(20, ge=1, description="frames kept while waiting for their pose")

@@ -31,9 +31,10 @@ from services.perception.masks import RECEPTACLE_IDS, mask_detection
 from services.sim_bridge.objects import OBJECT_SHAPES
 
 OBJECT_DEPTH = {CLASS_IDS[n]: max(OBJECT_SHAPES[n].height, 2 * max(OBJECT_SHAPES[n].half_xy)) for n in OBJECT_CLASSES}
-# the largest map-axis extent an object of a class shows: its footprint's diagonal (turned by 45°) and its height
-OBJECT_REACH = {CLASS_IDS[n]: (2.0 * float(np.hypot(*OBJECT_SHAPES[n].half_xy)), OBJECT_SHAPES[n].height)
-                for n in OBJECT_CLASSES}
+# the largest map-axis extent an upright object of a class shows across (a round one its diameter, a box its
+# footprint's diagonal, turned by 45°) and up (its height)
+OBJECT_REACH = {CLASS_IDS[n]: (2.0 * s.size[0] if s.kind != "box" else float(np.hypot(s.size[0], s.size[1])), s.height)
+                for n, s in OBJECT_SHAPES.items()}
 EXTENT_SLACK = 0.02  # metres of depth noise and bleed allowed on top of the oversize factor
 NEAR_PERCENTILE = 10.0
 RECEPTACLE_MIN_PIXELS = 40  # a receptacle part smaller than this (160x120 pixels) is taken as misread
@@ -81,8 +82,8 @@ def components(mask: np.ndarray, min_pixels: int) -> list[tuple[Window, np.ndarr
 
 
 def too_large(det: Detection, oversize: float) -> bool:
-    """Whether an object detection's 3D extent exceeds what its class can show by more than `oversize` times
-    (footprint diagonal across, height up) plus EXTENT_SLACK; 0 checks nothing."""
+    """Whether an object detection's 3D extent exceeds what its class can show (OBJECT_REACH) by more than
+    `oversize` times plus EXTENT_SLACK; 0 checks nothing."""
     if oversize <= 0.0:
         return False
     across, height = OBJECT_REACH[det.cls_id]
