@@ -8,7 +8,7 @@ import pytest
 from iqa.vocabulary import class_id
 from services.perception.detection import Detection
 from services.perception.detector import CameraImages, make_detector
-from services.perception.learned.detector import LearnedDetector, too_large
+from services.perception.learned.detector import LearnedDetector, one_per_object, too_large
 from services.perception.learned.targets import ground_truth
 from services.perception.learned.weights import DEFAULT_WEIGHTS, code_version
 from services.perception.oracle import oracle_detections
@@ -94,3 +94,16 @@ def test_a_detection_larger_than_its_class_can_be_is_dropped() -> None:
     assert not too_large(knife, 1.25)  # a 20 cm blade turned 45° spans 14 cm along both axes
     assert too_large(det((0.1, 0.1, 0.4)), 1.25)  # a column of something taller
     assert not too_large(det((0.24, 0.0, 0.02)), 0.0)  # check off
+
+
+def test_two_boxes_nearer_than_two_objects_can_stand_are_one() -> None:
+    lettuce, apple = class_id("lettuce"), class_id("apple")
+
+    def det(cls: int, score: float, x: float) -> Detection:
+        return Detection(cls, score, (0, 0, 4, 4), (x, 1.0, 0.9), (0.1, 0.1, 0.1), 40)
+
+    kept = one_per_object([det(lettuce, 0.6, 1.06), det(lettuce, 0.8, 1.0), det(apple, 0.5, 1.02),
+                           det(lettuce, 0.7, 1.17)])
+    # a head 6 cm from a better one is that one (heads are 16 cm across); one 17 cm away is another head;
+    # an apple between them is of another class
+    assert sorted((d.cls_id, d.score) for d in kept) == [(lettuce, 0.7), (lettuce, 0.8), (apple, 0.5)]

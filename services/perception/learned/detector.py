@@ -2,10 +2,12 @@
 
 Each predicted object box takes the largest connected part of the pixels inside it that the pixel-class
 head gives its class and whose depth lies within half the class's largest dimension of their median
-(or, if too few, of the nearest depth layer of the box, as thick as that dimension), and is dropped if the
-extent of that depth is larger than an object of its class can be (`too_large`: a box on a counter's front
-face or across two objects); receptacles come from the pixel classes alone, one detection per connected
-part of a receptacle class (the map joins the parts of one receptacle, as it joins the oracle's views).
+(or, if too few, of the nearest depth layer of the box, as thick as that dimension). A box whose depth spans
+more than an object of its class can is dropped (`too_large`: a box on a counter's front face or across two
+objects), and of two boxes of a class whose 3D centers stand nearer than two such objects can, the better
+scored is kept (`one_per_object`). Receptacles come from the pixel classes alone, one detection per
+connected part of a receptacle class (the map joins the parts of one receptacle, as it joins the oracle's
+views).
 """
 
 from __future__ import annotations
@@ -36,6 +38,10 @@ OBJECT_DEPTH = {CLASS_IDS[n]: max(OBJECT_SHAPES[n].height, 2 * max(OBJECT_SHAPES
 OBJECT_REACH = {CLASS_IDS[n]: (2.0 * s.size[0] if s.kind != "box" else float(np.hypot(s.size[0], s.size[1])), s.height)
                 for n, s in OBJECT_SHAPES.items()}
 EXTENT_SLACK = 0.02  # metres of depth noise and bleed allowed on top of the oversize factor
+# how close two instances of a class can stand, center to center, halved: solids do not pass through one another
+# (a round one's radius, half a box's width); nearer detections of one frame are one object seen twice
+SAME_OBJECT = {CLASS_IDS[n]: s.size[0] if s.kind != "box" else min(s.size[0], s.size[1]) / 2.0
+               for n, s in OBJECT_SHAPES.items()}
 NEAR_PERCENTILE = 10.0
 RECEPTACLE_MIN_PIXELS = 40  # a receptacle part smaller than this (160x120 pixels) is taken as misread
 
@@ -89,6 +95,17 @@ def too_large(det: Detection, oversize: float) -> bool:
     across, height = OBJECT_REACH[det.cls_id]
     return (max(det.extent[0], det.extent[1]) > oversize * across + EXTENT_SLACK
             or det.extent[2] > oversize * height + EXTENT_SLACK)
+
+
+def one_per_object(detections: list[Detection]) -> list[Detection]:
+    """The detections less those whose 3D center lies within SAME_OBJECT of a better-scored one of its class
+    (two boxes on one object, as when one covers only part of it: no two objects can stand that close)."""
+    kept: list[Detection] = []
+    for d in sorted(detections, key=lambda d: -d.score):
+        if not any(k.cls_id == d.cls_id and np.linalg.norm(np.subtract(k.position, d.position)) < SAME_OBJECT[d.cls_id]
+                   for k in kept):
+            kept.append(d)
+    return kept
 
 
 def pixel_classes(probs: torch.Tensor, stride: int, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -155,8 +172,8 @@ class LearnedDetector:
         pred = self.predict(frame.color, frame.depth)
         points = pixel_points(frame.depth, K, T_map_optical)
         cam_xy = np.asarray(T_map_optical, dtype=np.float64)[:2, 3]
-        out = [d for b in pred.boxes if (d := self._object(b, pred, frame.depth, points, cam_xy)) is not None
-               and not too_large(d, self.max_oversize)]
+        out = one_per_object([d for b in pred.boxes if (d := self._object(b, pred, frame.depth, points, cam_xy))
+                              is not None and not too_large(d, self.max_oversize)])
         need = scaled_pixels(self.min_pixels, frame.depth.shape)
         part = scaled_pixels(RECEPTACLE_MIN_PIXELS, frame.depth.shape)
         for cls_id in sorted(RECEPTACLE_IDS):
