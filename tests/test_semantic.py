@@ -190,6 +190,16 @@ def test_a_track_detected_in_few_of_the_frames_that_showed_it_does_not_count() -
     assert blind.count(APPLE) == 1
 
 
+def test_a_track_whose_detections_scored_low_does_not_count_with_a_score_floor() -> None:
+    floor = SemanticMap(GRID, C, SemanticMapSettings(min_observations=2, min_track_score=0.45))
+    plain = SemanticMap(GRID, C, SemanticMapSettings(min_observations=2))
+    for m in (floor, plain):
+        for score in (0.4, 0.42, 0.38):
+            m.update([det(APPLE, (1.0, 0.5, 0.8), score=score), det(MUG, (1.0, 0.9, 0.8), score=0.7)], np.zeros((0, 3)))
+    assert floor.count(APPLE) == 0 and floor.count(MUG) == 1
+    assert plain.count(APPLE) == 1 and plain.count(MUG) == 1
+
+
 def test_a_track_opened_by_a_partial_view_is_fused_later() -> None:
     m = SemanticMap(GRID, C, SemanticMapSettings(object_merge_radius=0.12, min_observations=1))
     m.update([det(MUG, (0.5, 0.5, 0.8), size=0.02)], np.zeros((0, 3)))  # a sliver of it

@@ -71,6 +71,7 @@ class SemanticMapSettings:
     receptacle_merge_gap: float = 0.5  # max gap between same-class receptacle boxes that are joined
     min_observations: int = 2  # observations before a track counts
     min_detection_rate: float = 0.5  # share of the frames that had a track in view that must have detected it
+    min_track_score: float = 0.0  # mean detection score a track needs to count (0: any; the oracle scores 1)
     view_min_pixels: float = 6.0  # a track smaller than this in an image is not in view there (160x120 pixels)
     view_margin_px: int = 2  # a track centered nearer the image border than this is not in view (160x120 pixels)
     view_depth_tolerance: float = 0.03  # depth this much (plus half the track's size) short of it: occluded
@@ -233,9 +234,10 @@ def detected_often(track: ObjectTrack, settings: SemanticMapSettings) -> bool:
 def confirmed_tracks(tracks: Sequence[ObjectTrack], cls_id: int | None,
                      settings: SemanticMapSettings) -> list[ObjectTrack]:
     """Tracks of a class (None: all) that count: `min_observations` seen, in enough of the frames that had
-    them in view, not outweighed at their place."""
+    them in view, scored `min_track_score` on average, not outweighed at their place."""
     return [t for t in tracks if (cls_id is None or t.cls_id == cls_id) and t.observations >= settings.min_observations
-            and detected_often(t, settings) and not outweighed(t, tracks, settings)]
+            and t.score >= settings.min_track_score and detected_often(t, settings)
+            and not outweighed(t, tracks, settings)]
 
 
 @dataclass(frozen=True)

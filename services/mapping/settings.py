@@ -38,13 +38,16 @@ class SemanticSettings(BaseModel):
     min_observations: int = 2
     min_detection_rate: float = Field(0.5, ge=0, le=1, description="share of the frames that had an object track "
                                       "in view that must have detected it for it to count")
+    min_track_score: float = Field(0.0, ge=0, le=1, description="mean detection score a track needs to count "
+                                   "(0: any)")
 
     def core(self) -> SemanticMapSettings:
         """The core's settings."""
         return SemanticMapSettings(alpha=self.alpha, min_points_seen=self.min_points_seen,
                                    object_merge_radius=self.object_merge_radius,
                                    min_observations=self.min_observations,
-                                   min_detection_rate=self.min_detection_rate)
+                                   min_detection_rate=self.min_detection_rate,
+                                   min_track_score=self.min_track_score)
 
 
 class MemorySettings(BaseModel):
