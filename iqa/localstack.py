@@ -153,8 +153,7 @@ class LocalStack:
     def observe(self) -> Observation:
         """This task's evidence."""
         sem = self.mapping.semantic
-        return Observation(sem.spec, sem.coverage.copy(), sem.probs, tuple(sem.tracks(confirmed=False)),
-                           sem.settings)
+        return Observation(sem.spec, sem.coverage.copy(), sem.probs, tuple(sem.tracks()), sem.settings.xy_margin)
 
     def memorial(self) -> Recollection | None:
         """The memorial map the task starts from (None without memory, with λ = 1, or before any task)."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from iqa.evaluation.dataset import generate_dataset, home_scene
 from iqa.vocabulary import class_id
@@ -49,8 +50,20 @@ def test_region_bounds_follow_the_receptacle_yaw() -> None:
     assert not stands_in(object_at("apple", 1.0, 1.0, 0.80), shelf, 0.0)  # above the region
 
 
-def test_unconfirmed_tracks_do_not_count() -> None:
+def test_the_planner_counts_the_tracks_the_map_counts_by_the_mappings_settings() -> None:
+    """Over the bus the planner reads the live map's tracks that count by mapping's own settings: a glimpse
+    counts when mapping lets one observation count, and never when it does not."""
+    from services.mapping.messages import live_layers, semantic_layers, semantic_msg
+    from services.mapping.semantic import SemanticMap, SemanticMapSettings
+    from services.perception.detection import Detection
+    from services.planner.bus_executor import observation_of
+
     sink = Receptacle(name="sink", center=(1.0, 1.0, 0.97), size=(0.48, 0.68, 0.3), kind="sink")
-    glimpse = ObjectTrack(class_id("apple"), np.array([1.0, 1.0, 0.86]), np.full(3, 0.08), observations=1,
-                          weight=1.0)
-    assert not observation(glimpse).contained_in(class_id("apple"), [sink])
+    apple = Detection(class_id("apple"), 0.9, (0, 0, 1, 1), (1.0, 1.0, 0.86), (0.08, 0.08, 0.08), 100)
+    for min_observations, counted in ((1, 1), (2, 0)):
+        m = SemanticMap(SPEC, C, SemanticMapSettings(min_observations=min_observations, xy_margin=0.05))
+        m.update([apple], np.zeros((0, 3)))
+        obs = observation_of(semantic_layers(semantic_msg(live_layers(m, "home", 0, 1.0))))
+        assert obs.count(class_id("apple")) == counted
+        assert obs.contained_in(class_id("apple"), [sink]) == bool(counted)
+        assert obs.containment_margin == pytest.approx(0.05)

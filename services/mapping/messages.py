@@ -12,6 +12,7 @@ from iqa.vocabulary import CLASS_NAMES
 from schemas import registry
 from schemas.types import new
 from services.mapping.grid import GridSpec
+from services.perception.messages import track_msgs
 
 
 def map_info(t: float, spec: GridSpec) -> Any:
@@ -56,8 +57,16 @@ class SemanticLayers:
     tasks: int = 0
     decay_lambda: float = 0.0
     decay_mode: str = ""
-    tracks: tuple[Any, ...] = ()
+    tracks: tuple[Any, ...] = ()  # the instances that count (live maps)
     stamp: float = 0.0
+    containment_margin: float = 0.0  # m: slack on a receptacle footprint in containment tests
+
+
+def live_layers(sem: Any, home: str, tasks: int, stamp: float) -> SemanticLayers:
+    """A live semantic map's layers: probabilities, coverage, the tracks that count by its own settings and
+    its containment slack (so that a client counts and judges containment as the map does)."""
+    return SemanticLayers(sem.spec, sem.probs, sem.coverage, "live", home, tasks, stamp=stamp,
+                          tracks=tuple(track_msgs(sem.tracks())), containment_margin=sem.settings.xy_margin)
 
 
 def semantic_msg(layers: SemanticLayers) -> Any:
@@ -72,6 +81,7 @@ def semantic_msg(layers: SemanticLayers) -> Any:
         tasks=layers.tasks, decay_lambda=float(layers.decay_lambda), decay_mode=layers.decay_mode,
         info=map_info(layers.stamp, layers.spec), class_names=list(CLASS_NAMES), data=data,
         coverage=np.asarray(layers.coverage, dtype=np.uint8).reshape(-1), tracks=list(layers.tracks),
+        containment_margin=float(layers.containment_margin),
     )
 
 
@@ -86,4 +96,5 @@ def semantic_layers(msg: Any) -> SemanticLayers:
     coverage = np.asarray(msg.coverage, dtype=np.uint8).reshape(spec.shape).astype(bool)
 
     return SemanticLayers(spec, probs, coverage, msg.kind, msg.home, msg.tasks, msg.decay_lambda, msg.decay_mode,
-                          tuple(msg.tracks), to_seconds(msg.header.stamp))
+                          tuple(msg.tracks), to_seconds(msg.header.stamp),
+                          float(msg.containment_margin))

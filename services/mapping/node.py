@@ -22,7 +22,7 @@ from services.mapping import messages
 from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.settings import MappingSettings
 from services.mapping.store import MemoryStore
-from services.perception.messages import detections_from_msg, track_msgs
+from services.perception.messages import detections_from_msg
 from services.sim_bridge.geometry import pose_xyz_yaw
 from services.sim_bridge.robot import BASE_LINK as BASE
 from services.sim_bridge.robot import LASER_FRONT_LINK, LASER_REAR_LINK
@@ -170,11 +170,8 @@ class MappingNode:
         return messages.occupancy_msg(t, self.occupancy_spec, self.core.occupancy.to_msg_data())
 
     def _semantic_msg(self, t: float) -> Any:
-        sem = self.core.semantic
-        return messages.semantic_msg(messages.SemanticLayers(
-            self.semantic_spec, sem.probs, sem.coverage, "live", self.settings.home,
-            self.store.count(self.settings.home), stamp=t, tracks=tuple(track_msgs(sem.tracks())),
-        ))
+        return messages.semantic_msg(messages.live_layers(self.core.semantic, self.settings.home,
+                                                          self.store.count(self.settings.home), t))
 
     def memorial(self, lam: float | None = None) -> np.ndarray:
         """The home's memorial map for a λ (default: the configured one)."""

@@ -13,7 +13,7 @@ from iqa.posetrack import PoseTracker
 from iqa.rosmsg import to_seconds
 from schemas import registry
 from schemas.types import new
-from services.mapping.messages import grid_spec, semantic_layers
+from services.mapping.messages import SemanticLayers, grid_spec, semantic_layers
 from services.perception.messages import tracks_from_msgs
 from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout
@@ -22,6 +22,12 @@ from services.sim_bridge.geometry import pose_xyz_yaw
 
 SETTLE_SECONDS = 0.3
 OCCUPIED = 65
+
+
+def observation_of(layers: SemanticLayers) -> Observation:
+    """The planner's evidence from a live semantic map's layers (their tracks count by mapping's settings)."""
+    return Observation(layers.spec, layers.coverage, layers.probs, tuple(tracks_from_msgs(layers.tracks)),
+                       layers.containment_margin)
 
 
 class BusExecutor:
@@ -90,9 +96,8 @@ class BusExecutor:
         return self._motion(self.client.arm_primitive(primitive, container, max_angle))
 
     def observe(self) -> Observation:
-        """The live semantic map's evidence."""
-        layers = semantic_layers(self.client.get_map("semantic").semantic)
-        return Observation(layers.spec, layers.coverage, layers.probs, tuple(tracks_from_msgs(layers.tracks)))
+        """The live semantic map's evidence (its tracks are those that count by mapping's settings)."""
+        return observation_of(semantic_layers(self.client.get_map("semantic").semantic))
 
     def memorial(self) -> Recollection | None:
         """The home's memorial map for the policy's λ (None without memory or before any task)."""

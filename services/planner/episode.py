@@ -17,7 +17,6 @@ from iqa.motion import Motion
 from iqa.vocabulary import class_id
 from services.mapping.grid import GridSpec
 from services.mapping.memory import critical_region, observed_share, region_agreement
-from services.mapping.semantic import confirmed_tracks
 from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout, Viewpoint
 from services.planner.navigator import NoPath, plan_path, traversable
@@ -125,7 +124,7 @@ class EpisodeRunner:
         return result
 
     def _evidence_summary(self, q: Question, obs: Observation) -> str:
-        """The tracks the answer rests on, one short text (for the log)."""
+        """The confirmed tracks the answer rests on, one short text (for the log)."""
         classes = [q.object] + ([q.container] if q.container else [])
         parts = []
         for name in classes:
@@ -195,7 +194,7 @@ class EpisodeRunner:
         before anything was looked at is no evidence). Without memory, or with trust_share 0, "trusted"."""
         if memory is None or self.settings.trust_share <= 0.0:
             return "trusted"
-        tracks = [t for t in confirmed_tracks(obs.tracks, None, obs.settings) if not t.is_receptacle]
+        tracks = [t for t in obs.tracks if not t.is_receptacle]
         if not tracks:
             return "unknown"
         rows, cols, _ = obs.spec.cells_of(np.array([t.position[:2] for t in tracks]))

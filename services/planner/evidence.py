@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.mapping.grid import GridSpec
-from services.mapping.semantic import ObjectTrack, SemanticMapSettings, confirmed_tracks
+from services.mapping.semantic import ObjectTrack, SemanticMapSettings
 from services.sim_bridge.kitchen import point_box_distance
 from services.sim_bridge.scene import Receptacle
 
@@ -25,17 +25,19 @@ class Recollection:
 
 @dataclass(frozen=True)
 class Observation:
-    """The live semantic map's evidence after the last primitive (mapping's barrier passed)."""
+    """The live semantic map's evidence after the last primitive (mapping's barrier passed): its coverage,
+    probabilities and the object instances that count by the map's own confirmation rule (so that the
+    planner counts as the map does, whatever the mapping's settings)."""
 
     spec: GridSpec
     coverage: np.ndarray  # (H, W) bool: seen this task
     probs: np.ndarray  # (H, W, C) live map
-    tracks: tuple[ObjectTrack, ...]
-    settings: SemanticMapSettings = SemanticMapSettings()
+    tracks: tuple[ObjectTrack, ...]  # confirmed tracks (`services.mapping.semantic.confirmed_tracks`)
+    containment_margin: float = SemanticMapSettings.xy_margin  # m: slack on a receptacle's footprint
 
     def confirmed(self, cls_id: int) -> list[ObjectTrack]:
-        """Tracks of a class that count (as the semantic map counts them)."""
-        return confirmed_tracks(self.tracks, cls_id, self.settings)
+        """Tracks of a class that count."""
+        return [t for t in self.tracks if t.cls_id == cls_id]
 
     def count(self, cls_id: int) -> int:
         """Distinct 3D instances of a class seen this task."""
@@ -45,7 +47,7 @@ class Observation:
         """Whether a confirmed object of a class stands in one of the layout's receptacle regions (the
         robot knows where its home's receptacles are: judged against their known boxes, not against
         receptacle tracks, which merge a sink with the cabinet under it)."""
-        return any(stands_in(t, r, self.settings.xy_margin) for t in self.confirmed(obj_cls) for r in regions)
+        return any(stands_in(t, r, self.containment_margin) for t in self.confirmed(obj_cls) for r in regions)
 
 
 def stands_in(track: ObjectTrack, region: Receptacle, margin: float) -> bool:
