@@ -25,7 +25,7 @@ def _fail(message: str) -> None:
 
 
 def _ensure_frames(frames: Path, seed: int, train_homes: int, val_homes: int, per_home: int, workers: int,
-                   varied: bool = True, splits: tuple[str, ...] = ("train", "val")) -> None:
+                   varied: bool = True, splits: tuple[str, ...] = ("train", "val"), sim_share: float = 0.0) -> None:
     """Render the frame set unless its manifest exists."""
     from services.perception.learned.frames import FrameSettings
     from services.perception.learned.store import MANIFEST, generate_frames
@@ -33,7 +33,8 @@ def _ensure_frames(frames: Path, seed: int, train_homes: int, val_homes: int, pe
     if (frames / MANIFEST).exists():
         return
     typer.echo(f"rendering {' and '.join(splits)} frames ({per_home} per training home) into {frames} ...")
-    m = generate_frames(frames, seed, train_homes, val_homes, FrameSettings(frames=per_home, varied=varied),
+    m = generate_frames(frames, seed, train_homes, val_homes, FrameSettings(frames=per_home, varied=varied,
+                                                                                  sim_share=sim_share),
                         val_frames=max(per_home // 2, 1), workers=workers, splits=splits)
     typer.echo(f"frame set {m.fingerprint()}: {sum(s.frames for s in m.shards)} frames")
 
@@ -49,6 +50,8 @@ def train_detector(
     train_homes: Annotated[int, typer.Option(min=1, help="homes rendered for training (if frames are made)")] = 25,
     val_homes: Annotated[int, typer.Option(min=1, help="held-out homes rendered for validation")] = 5,
     frames_per_home: Annotated[int, typer.Option(min=1)] = 400,
+    sim_share: Annotated[float, typer.Option(min=0.0, max=1.0, help="share of the training frames rendered as the "
+                                             "simulator renders them (if frames are made)")] = 0.0,
     max_train_frames: Annotated[int | None, typer.Option(help="use only the first N training frames")] = None,
     threads: Annotated[int, typer.Option(min=1)] = 2,
     stride: Annotated[int, typer.Option(help="grid of the box heads in trunk pixels: 2 (for thin and tiny "
@@ -70,7 +73,7 @@ def train_detector(
     from services.perception.learned.train import TrainSettings, train
     from services.perception.learned.weights import DEFAULT_WEIGHTS
 
-    _ensure_frames(frames, seed, train_homes, val_homes, frames_per_home, workers)
+    _ensure_frames(frames, seed, train_homes, val_homes, frames_per_home, workers, sim_share=sim_share)
     if input_scale is None:
         try:
             input_scale = 2 if load_manifest(frames).width >= 320 else 1

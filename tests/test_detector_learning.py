@@ -276,3 +276,23 @@ def test_subsampled_frames_are_a_coarser_camera_of_the_same_scene() -> None:
     coarse = frames.subsampled(2)
     assert coarse.color.shape == (4, 120, 160, 3) and coarse.depth.shape == (4, 120, 160)
     assert int((coarse.labels[0] > 0).sum()) == 20 * 10 and frames.subsampled(1) is frames
+
+
+def _plain(color: np.ndarray) -> bool:
+    """Whether a frame has the simulator's own appearance: flat-shaded faces, few distinct colors (no noise)."""
+    return len(np.unique(color.reshape(-1, 3), axis=0)) < 2000
+
+
+def test_a_share_of_the_training_frames_keeps_the_simulators_appearance(tmp_path: Path) -> None:
+    from services.perception.learned.frames import render_home
+    from services.sim_bridge.scene import load_scene
+
+    scene = load_scene(SimBridgeSettings().scene_file)
+    few = replace(TINY, frames=8, frames_per_arrangement=8)
+    assert not any(_plain(f.color) for f in render_home(scene, 5, few))
+    assert all(_plain(f.color) for f in render_home(scene, 5, replace(few, sim_share=1.0)))
+    mixed = [_plain(f.color) for f in render_home(scene, 5, replace(few, sim_share=0.5))]
+    assert 0 < sum(mixed) < len(mixed)
+    generate_frames(tmp_path, seed=3, train_homes=1, val_homes=1, settings=replace(few, sim_share=1.0), workers=1)
+    assert all(_plain(c) for c in load_frames(tmp_path, "train").color)
+    assert not any(_plain(c) for c in load_frames(tmp_path, "val").color)  # validation stays varied

@@ -4,7 +4,8 @@ For each home, arrangements are drawn (from the home's habits or uniformly), doo
 angles, and the wrist camera is placed where the robot would look from: near the planner's viewpoints
 of receptacles (with base and arm jitter) and at random free poses. Each frame gets its own lighting
 direction, per-solid color jitter, a low-frequency texture field, sensor noise, gain and gamma, so
-that color alone does not give the class away. Labels are the camera's instance labels.
+that color alone does not give the class away; a share of the training frames (`sim_share`) may keep
+the simulator's own appearance, the one the robot's camera has. Labels are the camera's instance labels.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ class FrameSettings:
     noise: float = 6.0  # max std of per-pixel sensor noise (0..255)
     depth_noise: float = 0.005  # m, std of depth noise
     varied: bool = True  # False: the simulator's own rendering (its light, no jitter, texture or noise)
+    sim_share: float = 0.0  # of varied frames, the share rendered as the simulator renders them (the robot's view)
 
 
 @dataclass(frozen=True)
@@ -186,15 +188,16 @@ def render_home(scene: Scene, seed: int, settings: FrameSettings = FrameSettings
         caster = BatchRaycaster(solids)
         targets = [(o.receptacle, np.array([o.x, o.y, o.z + 0.03])) for o in arrangement.objects]
         for _ in range(min(settings.frames_per_arrangement, settings.frames - made)):
+            varied = settings.varied and not (settings.sim_share > 0.0 and rng.random() < settings.sim_share)
             for _attempt in range(10):
                 T = sampler.camera_pose(rng, targets)
-                if settings.varied:
+                if varied:
                     frame = render_rgbd(caster, jitter_colors(rng, solids, settings.color_jitter), T, spec,
                                         light_direction(rng))
                 else:
                     frame = render_rgbd(caster, None, T, spec)
                 if np.isfinite(frame.depth).mean() >= MIN_VALID_SHARE:
                     break
-            yield degrade(rng, frame, settings) if settings.varied else RenderedFrame(frame.color, frame.depth,
+            yield degrade(rng, frame, settings) if varied else RenderedFrame(frame.color, frame.depth,
                                                                                       frame.labels.astype(np.uint16))
             made += 1

@@ -126,7 +126,8 @@ def generate_frames(root: str | Path, seed: int = 0, train_homes: int = 25, val_
     settings = settings or FrameSettings()
     spec = camera_spec()
     homes = generate_dataset(seed, train_homes, val_homes, tasks_per_home=1).homes
-    val_settings = FrameSettings(**{**asdict(settings), "frames": val_frames or settings.frames})
+    # validation frames are all varied (their simulator-appearance twins are a frame set of their own)
+    val_settings = FrameSettings(**{**asdict(settings), "frames": val_frames or settings.frames, "sim_share": 0.0})
     jobs = [(h.name, "train" if h.split == "train" else "val", h.seed, seed * 100_003 + i,
              settings if h.split == "train" else val_settings, str(root)) for i, h in enumerate(homes)]
     jobs = [j for j in jobs if j[1] in splits]
