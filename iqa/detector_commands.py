@@ -59,6 +59,8 @@ def train_detector(
     input_scale: Annotated[int | None, typer.Option(help="2: frames at twice the trunk's 160x120 (a stride-2 "
                                                          "pre-stem); default: from the frames' resolution")] = None,
     workers: Annotated[int, typer.Option(min=1, help="processes rendering frames")] = 2,
+    iou_aware: Annotated[bool, typer.Option(help="score targets: each positive cell's box IoU with the true box "
+                                                "(quality focal loss) instead of 1")] = False,
     install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
     init: Annotated[Path | None, typer.Option(help="weights to start from (fine-tuning)")] = None,
     lr: Annotated[float | None, typer.Option(min=0.0, help="peak learning rate (lower to fine-tune from --init); "
@@ -81,7 +83,7 @@ def train_detector(
             _fail(str(exc))
     s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads, stride=stride,
                 input_scale=input_scale, max_train_frames=max_train_frames, init=str(init) if init else None,
-                lr=TrainSettings.lr if lr is None else lr)
+                lr=TrainSettings.lr if lr is None else lr, iou_aware=iou_aware)
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                TimeElapsedColumn(), TimeRemainingColumn())
     try:

@@ -296,3 +296,24 @@ def test_a_share_of_the_training_frames_keeps_the_simulators_appearance(tmp_path
     generate_frames(tmp_path, seed=3, train_homes=1, val_homes=1, settings=replace(few, sim_share=1.0), workers=1)
     assert all(_plain(c) for c in load_frames(tmp_path, "train").color)
     assert not any(_plain(c) for c in load_frames(tmp_path, "val").color)  # validation stays varied
+
+
+def test_iou_aware_scores_ask_less_of_a_badly_placed_box() -> None:
+    """With IoU-aware targets a cell whose box fits its object poorly is asked for a lower score: a sure
+    score costs more there than a middling one, and the plain loss asks for a sure score everywhere."""
+    stride, gh, gw = 4, 4, 4
+    cell_cls = torch.full((1, gh, gw), -1, dtype=torch.long)
+    cell_cls[0, 1, 1] = 2
+    cell_box = torch.zeros((1, gh, gw, 4))
+    cell_box[0, 1, 1] = torch.tensor([0.0, 0.0, 12.0, 12.0])  # the cell center (6, 6) sits in its middle
+    pixels = torch.zeros((1, gh * stride, gw * stride), dtype=torch.uint8)
+    seg = torch.zeros((1, 21, gh, gw))
+    distances = torch.full((1, 4, gh, gw), 3.0)  # a 6 x 6 box around the center: IoU 0.25 with the true box
+
+    def cls_loss(score: float, iou_aware: bool) -> float:
+        logits = torch.full((1, 13, gh, gw), -9.0)
+        logits[0, 2, 1, 1] = float(np.log(score / (1 - score)))
+        return float(detection_loss((logits, distances, seg), cell_cls, cell_box, pixels, iou_aware)["cls"])
+
+    assert cls_loss(0.99, True) > cls_loss(0.25, True)
+    assert cls_loss(0.99, False) < cls_loss(0.25, False)

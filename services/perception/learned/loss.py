@@ -1,4 +1,9 @@
-"""Training loss: focal loss on cell class scores, GIoU on positive cells' boxes, cross-entropy on pixel classes."""
+"""Training loss: focal loss on cell class scores, GIoU on positive cells' boxes, cross-entropy on pixel classes.
+
+With `iou_aware` the score target of a positive cell is the IoU of its own box with the true one (a quality
+focal loss, as in GFL/YOLOv8): a cell scores as high as its box fits, so that the best-placed of an
+object's boxes ranks first and a badly placed box ranks below a well placed one of another object.
+"""
 
 from __future__ import annotations
 
@@ -28,14 +33,25 @@ def boxes_from_distances(distances: torch.Tensor, stride: int) -> torch.Tensor:
     return torch.stack([u - left, v - top, u + right, v + bottom], dim=-1)
 
 
-def giou(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Generalised IoU of matching (N,4) boxes."""
+def _overlap(a: torch.Tensor, b: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Intersection and union areas of matching (N,4) boxes."""
     iw = (torch.minimum(a[:, 2], b[:, 2]) - torch.maximum(a[:, 0], b[:, 0])).clamp(min=0)
     ih = (torch.minimum(a[:, 3], b[:, 3]) - torch.maximum(a[:, 1], b[:, 1])).clamp(min=0)
     inter = iw * ih
     area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
     area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
-    union = area_a + area_b - inter + 1e-7
+    return inter, area_a + area_b - inter + 1e-7
+
+
+def iou(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """IoU of matching (N,4) boxes."""
+    inter, union = _overlap(a, b)
+    return inter / union
+
+
+def giou(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Generalised IoU of matching (N,4) boxes."""
+    inter, union = _overlap(a, b)
     ew = torch.maximum(a[:, 2], b[:, 2]) - torch.minimum(a[:, 0], b[:, 0])
     eh = torch.maximum(a[:, 3], b[:, 3]) - torch.minimum(a[:, 1], b[:, 1])
     enclose = ew * eh + 1e-7
@@ -43,29 +59,30 @@ def giou(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 
 def focal_loss(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """Sum of the sigmoid focal loss over all elements."""
+    """Sum of the sigmoid focal loss over all elements; targets in [0, 1] (soft ones as the quality focal loss:
+    modulated by |target - p|, positives weighted by alpha)."""
     p = torch.sigmoid(logits)
     ce = F.binary_cross_entropy_with_logits(logits, targets, reduction="none")
-    p_t = p * targets + (1 - p) * (1 - targets)
-    alpha = FOCAL_ALPHA * targets + (1 - FOCAL_ALPHA) * (1 - targets)
-    return (alpha * ce * (1 - p_t) ** FOCAL_GAMMA).sum()
+    alpha = torch.where(targets > 0, FOCAL_ALPHA, 1 - FOCAL_ALPHA)
+    return (alpha * ce * (targets - p).abs() ** FOCAL_GAMMA).sum()
 
 
 def detection_loss(outputs: tuple[torch.Tensor, torch.Tensor, torch.Tensor], cell_cls: torch.Tensor,
-                   cell_box: torch.Tensor, pixels: torch.Tensor) -> dict[str, torch.Tensor]:
+                   cell_box: torch.Tensor, pixels: torch.Tensor, iou_aware: bool = False) -> dict[str, torch.Tensor]:
     """Loss terms and their weighted total for a batch (targets from `targets.cell_targets`, `pixel_classes`)."""
     cls_logits, distances, seg_logits = outputs
     stride = pixels.shape[-1] // cls_logits.shape[-1]
     pos = cell_cls >= 0
     n_pos = max(int(pos.sum()), 1)
-    onehot = torch.zeros_like(cls_logits)
+    target = torch.zeros_like(cls_logits)
     b, i, j = torch.nonzero(pos, as_tuple=True)
-    onehot[b, cell_cls[pos], i, j] = 1.0
-    cls = focal_loss(cls_logits, onehot) / n_pos
     if pos.any():
-        box = (1.0 - giou(boxes_from_distances(distances, stride)[pos], cell_box[pos])).sum() / n_pos
+        placed = boxes_from_distances(distances, stride)[pos]
+        box = (1.0 - giou(placed, cell_box[pos])).sum() / n_pos
+        target[b, cell_cls[pos], i, j] = iou(placed.detach(), cell_box[pos]).clamp(0.01, 1.0) if iou_aware else 1.0
     else:
         box = distances.sum() * 0.0
+    cls = focal_loss(cls_logits, target) / n_pos
     # pixel classes scored at half the seg grid's stride (every other or every fourth pixel's label)
     seg_stride = pixels.shape[-1] // seg_logits.shape[-1]
     step = seg_stride // SEG_LOSS_SHARE

@@ -50,6 +50,7 @@ class TrainSettings:
     max_train_frames: int | None = None
     max_val_frames: int | None = None
     init: str | None = None  # weights file the network starts from (fine-tuning); None: random
+    iou_aware: bool = False  # a positive cell's score target is its box's IoU with the true box
 
 
 @dataclass
@@ -190,7 +191,7 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
         t0, total = time.perf_counter(), 0.0
         for b in range(steps):
             x, cls, box, pix = batch_tensors(data, order[b * s.batch:(b + 1) * s.batch], rng, s)
-            losses = detection_loss(net(x), cls, box, pix)
+            losses = detection_loss(net(x), cls, box, pix, s.iou_aware)
             opt.zero_grad(set_to_none=True)
             losses["total"].backward()
             torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
