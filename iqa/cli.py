@@ -337,7 +337,7 @@ def bench(
         write_episodes,
         write_outputs,
     )
-    from iqa.evaluation.dataset import DatasetError, generate_dataset, load_dataset, save_dataset
+    from iqa.evaluation.dataset import SPLITS, DatasetError, generate_dataset, load_dataset, save_dataset
 
     if suite not in ("smoke", "default"):
         fail(f"--suite must be smoke or default, got {suite!r}")
@@ -346,8 +346,9 @@ def bench(
     if perception not in ("oracle", "learned", "both"):
         fail(f"--perception must be oracle, learned or both, got {perception!r}")
     run_splits = [sp.strip() for sp in splits.split(",") if sp.strip()]
-    if not run_splits or any(sp not in ("reordered", "static") for sp in run_splits):
-        fail(f"--splits must name reordered and/or static, got {splits!r}")
+    test_splits = [sp for sp in SPLITS if sp != "train"]
+    if not run_splits or any(sp not in test_splits for sp in run_splits):
+        fail(f"--splits must name {' and/or '.join(test_splits)}, got {splits!r}")
     if lambdas is not None and suite == "smoke":
         fail("--lambdas applies to the default suite (the smoke suite runs λ = 1 and 0.5)")
     try:
