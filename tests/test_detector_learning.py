@@ -317,3 +317,15 @@ def test_iou_aware_scores_ask_less_of_a_badly_placed_box() -> None:
 
     assert cls_loss(0.99, True) > cls_loss(0.25, True)
     assert cls_loss(0.99, False) < cls_loss(0.25, False)
+
+
+def test_the_focal_loss_with_hard_targets_is_the_textbook_one() -> None:
+    from services.perception.learned.loss import FOCAL_ALPHA, FOCAL_GAMMA, focal_loss
+
+    logits = torch.linspace(-4.0, 4.0, 12).reshape(3, 4)
+    targets = (torch.arange(12).reshape(3, 4) % 3 == 0).float()
+    p = torch.sigmoid(logits)
+    p_t = p * targets + (1 - p) * (1 - targets)
+    alpha = FOCAL_ALPHA * targets + (1 - FOCAL_ALPHA) * (1 - targets)
+    textbook = (-alpha * (1 - p_t) ** FOCAL_GAMMA * torch.log(p_t)).sum()
+    assert float(focal_loss(logits, targets)) == pytest.approx(float(textbook), rel=1e-5)
