@@ -33,11 +33,11 @@ MISS_BINS = ("wrong class", "low score", "badly placed", "no box")
 
 
 def _classify(kept: list, classes: np.ndarray, boxes: np.ndarray, difficult: np.ndarray) -> tuple[list, np.ndarray]:
-    """Per kept prediction its bin ("hit", "difficult" or one of FALSE_BINS) and the other class it sat on
-    (-1), matched greedily by score as the evaluation does; per instance whether it was found."""
+    """Per kept prediction (best scored first) its bin ("hit", "difficult" or one of FALSE_BINS) and the other
+    class it sat on (-1), matched greedily as the evaluation does; per instance whether it was found."""
     taken = np.zeros(len(classes), dtype=bool)
     out = []
-    for p in sorted(kept, key=lambda q: -q.score):
+    for p in kept:
         b = np.asarray(p.box)
         same = np.nonzero(classes == p.cls)[0]
         overlaps = box_iou(b, boxes[same]) if len(same) else np.zeros(0)
@@ -95,9 +95,9 @@ def tally(det: LearnedDetector, frames_dir: Path, split: str, limit: int | None)
         preds.append(pred)
         gt = ground_truth(data.labels[i])
         difficult = gt.pixels / pixel_scale(data.labels[i].shape) < EVAL_MIN_PIXELS
-        kept = [p for p in pred.boxes if p.score >= thr]
+        kept = sorted((p for p in pred.boxes if p.score >= thr), key=lambda q: -q.score)
         bins, taken = _classify(kept, gt.classes, gt.boxes, difficult)
-        for p, (kind, on) in zip(sorted(kept, key=lambda q: -q.score), bins, strict=True):
+        for p, (kind, on) in zip(kept, bins, strict=True):
             if kind in FALSE_BINS:
                 false[OBJECT_CLASSES[p.cls]][kind] += 1
             if on >= 0:
