@@ -61,6 +61,10 @@ def train_detector(
     workers: Annotated[int, typer.Option(min=1, help="processes rendering frames")] = 2,
     iou_aware: Annotated[bool, typer.Option(help="score targets: each positive cell's box IoU with the true box "
                                                 "(quality focal loss) instead of 1")] = False,
+    detail: Annotated[bool, typer.Option(help="the stride-2 grid also takes the pre-stem's features, 2x2 pixels "
+                                              "per cell (input scale 2, stride 2)")] = False,
+    head_depth: Annotated[int, typer.Option(min=1, help="3x3 convolutions per box head branch (the added ones "
+                                                        "residual, starting as the identity)")] = 1,
     install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
     init: Annotated[Path | None, typer.Option(help="weights to start from (fine-tuning)")] = None,
     lr: Annotated[float | None, typer.Option(min=0.0, help="peak learning rate (lower to fine-tune from --init); "
@@ -83,7 +87,8 @@ def train_detector(
             _fail(str(exc))
     s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads, stride=stride,
                 input_scale=input_scale, max_train_frames=max_train_frames, init=str(init) if init else None,
-                lr=TrainSettings.lr if lr is None else lr, iou_aware=iou_aware)
+                lr=TrainSettings.lr if lr is None else lr, iou_aware=iou_aware, detail=detail,
+                head_depth=head_depth)
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                TimeElapsedColumn(), TimeRemainingColumn())
     try:

@@ -51,6 +51,8 @@ class TrainSettings:
     max_val_frames: int | None = None
     init: str | None = None  # weights file the network starts from (fine-tuning); None: random
     iou_aware: bool = False  # a positive cell's score target is its box's IoU with the true box
+    detail: bool = False  # the stride-2 grid also takes the pre-stem's features (ModelConfig.detail)
+    head_depth: int = 1  # 3x3 convolutions per box head branch (ModelConfig.head_depth)
 
 
 @dataclass
@@ -136,20 +138,47 @@ def validate(net: DetectorNet, frames: FrameArrays, s: TrainSettings) -> EvalRep
     return report
 
 
+def _grown(old: torch.Tensor, new: torch.Tensor) -> torch.Tensor | None:
+    """A convolution that gained input channels: its old weights for the old ones, zeros for the new (so the
+    network starts computing what it did); None if the shapes differ otherwise."""
+    if old.ndim != 4 or old.shape[0] != new.shape[0] or old.shape[2:] != new.shape[2:] or old.shape[1] > new.shape[1]:
+        return None
+    grown = torch.zeros_like(new)
+    grown[:, :old.shape[1]] = old
+    return grown
+
+
 def _initialise(net: DetectorNet, path: str) -> dict[str, object]:
     """Load a weights file into the network; the provenance it brings along. The configurations must match
-    but for the input scale: weights of a network without the pre-stem start one with it (every layer
-    but the new pre-stem and the stem, whose input it changes)."""
+    but for the input scale, the detail features and the head depth: weights of a network without the pre-stem
+    start one with it (every layer but the new pre-stem and the stem, whose input it changes); a layer that
+    gained input channels (the detail features) starts with its old weights and zeros for the new channels, and
+    added residual head layers start as the identity, so the network starts where the weights left it."""
     start, provenance = load_weights(path)
-    if replace(start.config, input_scale=net.config.input_scale) != net.config:
+    grows = {"input_scale": net.config.input_scale, "detail": net.config.detail, "head_depth": net.config.head_depth}
+    if replace(start.config, **grows) != net.config:
         raise ValueError(f"{path}: weights of {start.config}, not {net.config}: train with its width and stride")
     own = net.state_dict()
-    taken = {k: v for k, v in start.state_dict().items() if k in own and own[k].shape == v.shape
-             and (start.config == net.config or not k.startswith("stem."))}
+    taken, grown = {}, []
+    for k, v in start.state_dict().items():
+        if k not in own or (start.config.input_scale != net.config.input_scale and k.startswith("stem.")):
+            continue
+        if own[k].shape == v.shape:
+            taken[k] = v
+        elif (g := _grown(v, own[k])) is not None:
+            taken[k] = g
+            grown.append(_layer(k))
     net.load_state_dict({**own, **taken})
     origin: dict[str, object] = {k: provenance.get(k) for k in ("frames", "code", "epoch", "val_map50")}
-    fresh = sorted({k.split(".")[0] for k in own if k not in taken})
-    return {**origin, "new_layers": fresh} if fresh else origin
+    fresh = sorted({_layer(k) for k in own if k not in taken})
+    return {**origin, **({"new_layers": fresh} if fresh else {}),
+            **({"grown_layers": sorted(set(grown))} if grown else {})}
+
+
+def _layer(key: str) -> str:
+    """The layer a state-dict key belongs to: its module ("top2"), or its head's residual block ("box.r1")."""
+    parts = key.split(".")
+    return ".".join(parts[:2]) if len(parts) > 2 and parts[1].startswith("r") else parts[0]
 
 
 def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainSettings(), resume: bool = False,
@@ -161,7 +190,8 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
     torch.manual_seed(s.seed)
     torch.set_num_threads(s.threads)
     manifest = load_manifest(frames_dir)
-    net = DetectorNet(ModelConfig(width=s.width, stride=s.stride, input_scale=s.input_scale))
+    net = DetectorNet(ModelConfig(width=s.width, stride=s.stride, input_scale=s.input_scale, detail=s.detail,
+                                  head_depth=s.head_depth))
     data = prepare(_subset(load_frames(frames_dir, "train"), s.max_train_frames), net.config)
     val = _subset(load_frames(frames_dir, "val"), s.max_val_frames)
     start = _initialise(net, s.init) if s.init else None
