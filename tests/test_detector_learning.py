@@ -21,7 +21,7 @@ from services.perception.learned.loss import detection_loss
 from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig, padded_size
 from services.perception.learned.store import FrameArrays, FramesError, generate_frames, load_frames, load_manifest
 from services.perception.learned.targets import cell_targets, ground_truth
-from services.perception.learned.train import TrainSettings, batch_tensors, prepare, train
+from services.perception.learned.train import TrainSettings, _initialise, batch_tensors, prepare, train
 from services.perception.learned.weights import WeightsError, load_weights, save_weights
 from services.sim_bridge.settings import SimBridgeSettings
 
@@ -243,6 +243,31 @@ def test_a_finer_camera_starts_from_weights_without_the_pre_stem(tiny_frames: Pa
         if k.startswith(("stage8.", "cls.", "box.")) and v.is_floating_point() and "running" not in k:
             assert torch.allclose(before[k], v.float(), atol=1e-2), k
     assert loaded.pre[0].weight.shape == (8, 4, 3, 3) and loaded.stem[0].weight.shape == (8, 8, 3, 3)
+
+
+def test_detail_features_and_deeper_heads_grow_from_trained_weights(tmp_path: Path) -> None:
+    # the grown network computes what the weights it starts from computed, then learns in its new layers
+    torch.manual_seed(0)
+    start = DetectorNet(ModelConfig(width=8, stride=2, input_scale=2))
+    for p in start.parameters():
+        p.data.normal_(0.0, 0.2)
+    save_weights(tmp_path / "start.pt", start, {"frames": "abc"})
+    grown = DetectorNet(ModelConfig(width=8, stride=2, input_scale=2, detail=True, head_depth=2))
+    origin = _initialise(grown, str(tmp_path / "start.pt"))
+    assert origin["new_layers"] == ["box.r1", "cls.r1"] and origin["grown_layers"] == ["top2"]
+    assert grown.top2.split[0].weight.shape[1] == 2 * start.top2.split[0].weight.shape[1]
+    x = torch.randn(2, 4, 64, 64)
+    with torch.inference_mode():
+        for a, b in zip(load_weights(tmp_path / "start.pt")[0](x), grown.eval()(x), strict=True):
+            assert torch.allclose(a, b, atol=1e-5)
+    grown.train()
+    scores, _, _ = grown(x)
+    scores.sum().backward()
+    assert grown.cls.r1.body[1].weight.grad.abs().sum() > 0  # the new layer is not stuck at the identity
+    with pytest.raises(ValueError, match="detail features need"):
+        ModelConfig(stride=4, input_scale=2, detail=True)
+    with pytest.raises(ValueError, match="head depth"):
+        ModelConfig(head_depth=0)
 
 
 def test_weights_refuse_frames_of_another_camera() -> None:
