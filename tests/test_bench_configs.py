@@ -19,6 +19,7 @@ from iqa.evaluation.bench import (
     parse_semantic,
     select_configs,
 )
+from services.mapping.settings import SemanticSettings
 from stack import iqa
 
 
@@ -93,6 +94,16 @@ def test_semantic_map_changes_reach_the_map_settings_and_the_names() -> None:
         parse_semantic("min_rate=0.6")
     with pytest.raises(ValueError, match="bad semantic map: min_detection_rate"):
         parse_semantic("min_detection_rate=1.5")
+
+
+def test_every_semantic_setting_reaches_the_maps_core() -> None:
+    # a setting the bench accepts but the map's core never sees would change a configuration's name, not its map
+    changed = {"alpha": 0.4, "min_points_seen": 4, "min_score": 0.2, "object_merge_radius": 0.1,
+               "exclusive_radius": 0.05, "min_observations": 3, "min_detection_rate": 0.6, "min_track_score": 0.4}
+    assert set(changed) == set(SemanticSettings.model_fields)
+    core = SemanticSettings(**changed).core()
+    assert {k: getattr(core, k) for k in changed} == changed
+    assert parse_semantic("min_score=0.25") == (("min_score", "0.25"),)
 
 
 def test_a_configuration_names_its_camera() -> None:

@@ -34,7 +34,11 @@ class SemanticSettings(BaseModel):
     model_config = ConfigDict(extra="forbid")
     alpha: float = Field(0.5, gt=0, le=1, description="moving-average weight of the newest frame")
     min_points_seen: int = 3
+    min_score: float = Field(0.3, ge=0, le=1, description="detections scored below this open or update no track "
+                             "(binds only if perception's own score threshold is lower)")
     object_merge_radius: float = 0.15
+    exclusive_radius: float = Field(0.035, ge=0, description="object tracks of two classes closer than this (xy) "
+                                    "are one misread object")
     min_observations: int = 2
     min_detection_rate: float = Field(0.5, ge=0, le=1, description="share of the frames that had an object track "
                                       "in view that must have detected it for it to count")
@@ -43,8 +47,9 @@ class SemanticSettings(BaseModel):
 
     def core(self) -> SemanticMapSettings:
         """The core's settings."""
-        return SemanticMapSettings(alpha=self.alpha, min_points_seen=self.min_points_seen,
+        return SemanticMapSettings(alpha=self.alpha, min_points_seen=self.min_points_seen, min_score=self.min_score,
                                    object_merge_radius=self.object_merge_radius,
+                                   exclusive_radius=self.exclusive_radius,
                                    min_observations=self.min_observations,
                                    min_detection_rate=self.min_detection_rate,
                                    min_track_score=self.min_track_score)
