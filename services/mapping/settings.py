@@ -47,12 +47,7 @@ class SemanticSettings(BaseModel):
 
     def core(self) -> SemanticMapSettings:
         """The core's settings."""
-        return SemanticMapSettings(alpha=self.alpha, min_points_seen=self.min_points_seen, min_score=self.min_score,
-                                   object_merge_radius=self.object_merge_radius,
-                                   exclusive_radius=self.exclusive_radius,
-                                   min_observations=self.min_observations,
-                                   min_detection_rate=self.min_detection_rate,
-                                   min_track_score=self.min_track_score)
+        return SemanticMapSettings(**self.model_dump())  # same names: every setting reaches the core
 
 
 class MemorySettings(BaseModel):
