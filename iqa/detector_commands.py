@@ -65,6 +65,8 @@ def train_detector(
                                               "per cell (input scale 2, stride 2)")] = False,
     head_depth: Annotated[int, typer.Option(min=1, help="3x3 convolutions per box head branch (the added ones "
                                                         "residual, starting as the identity)")] = 1,
+    ema: Annotated[float, typer.Option(min=0.0, max=0.99999, help="decay of a moving average of the weights, "
+                                                                  "validated and kept (e.g. 0.999); 0: off")] = 0.0,
     install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
     init: Annotated[Path | None, typer.Option(help="weights to start from (fine-tuning)")] = None,
     lr: Annotated[float | None, typer.Option(min=0.0, help="peak learning rate (lower to fine-tune from --init); "
@@ -88,7 +90,7 @@ def train_detector(
     s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads, stride=stride,
                 input_scale=input_scale, max_train_frames=max_train_frames, init=str(init) if init else None,
                 lr=TrainSettings.lr if lr is None else lr, iou_aware=iou_aware, detail=detail,
-                head_depth=head_depth)
+                head_depth=head_depth, ema=ema)
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                TimeElapsedColumn(), TimeRemainingColumn())
     try:

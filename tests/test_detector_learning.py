@@ -199,6 +199,34 @@ def test_training_resumes_where_an_unbroken_run_ends(tiny_frames: Path, tmp_path
         train(tiny_frames, tmp_path / "broken", replace(s, lr=1e-3), resume=True)
 
 
+def test_the_kept_weights_are_the_moving_average_and_resume_with_it(tiny_frames: Path, tmp_path: Path) -> None:
+    # with ema set, the weights validated and kept are the average, not the last step's; a resumed run keeps
+    # averaging where the unbroken run did
+    s = TrainSettings(epochs=2, batch=8, warmup_steps=2, width=8, threads=1, ema=0.9)
+    train(tiny_frames, tmp_path / "whole", s)
+    blob = torch.load(tmp_path / "whole" / "checkpoint.pt", weights_only=False)
+    averaged = {k.removeprefix("module."): v for k, v in blob["average"].items() if k.startswith("module.")}
+    assert set(averaged) == set(blob["model"])
+    differ = [k for k, v in blob["model"].items() if v.is_floating_point() and not torch.allclose(v, averaged[k])]
+    assert differ, "the average equals the last weights"
+
+    def stop(row: dict[str, float]) -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny_frames, tmp_path / "broken", s, on_epoch=stop)
+    first = torch.load(tmp_path / "broken" / "checkpoint.pt", weights_only=False)
+    kept = load_weights(tmp_path / "broken" / "detector.pt")[0].state_dict()
+    for k, v in kept.items():
+        stored = first["average"]["module." + k]
+        assert torch.equal(v, stored.half().to(v.dtype) if stored.is_floating_point() else stored), k  # fp16
+    assert any(not torch.allclose(kept[k], first["model"][k]) for k in kept if kept[k].is_floating_point())
+    train(tiny_frames, tmp_path / "broken", s, resume=True)
+    broken = torch.load(tmp_path / "broken" / "checkpoint.pt", weights_only=False)["average"]
+    for k, v in blob["average"].items():
+        assert torch.allclose(v.float(), broken[k].float(), atol=1e-5), k
+
+
 def test_weights_carry_provenance_and_reject_garbage(tmp_path: Path) -> None:
     net = DetectorNet(ModelConfig(width=8, stride=2))
     save_weights(tmp_path / "w.pt", net, {"frames": "abc"})

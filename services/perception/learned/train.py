@@ -3,11 +3,14 @@
 The frame set's training homes train, its validation homes (never seen in training) select the
 epoch. Batches are drawn from an order fixed by (seed, epoch), so a resumed run continues exactly.
 Augmentation: horizontal flips and a per-image color gain and offset on top of the rendered variation.
+With `ema` set, an exponential moving average of the weights (batch-norm statistics included) is what is
+validated and kept, the training weights go on as before.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
@@ -15,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torch.optim.swa_utils import AveragedModel
 
 from services.perception.learned.detector import LearnedDetector
 from services.perception.learned.evaluate import EvalReport, evaluate
@@ -28,6 +32,7 @@ CHECKPOINT = "checkpoint.pt"
 BEST = "detector.pt"
 HISTORY = "history.json"
 MIN_LR_SHARE = 0.05
+EMA_RAMP_STEPS = 500  # the average's decay grows to its setting over about this many steps
 
 
 @dataclass(frozen=True)
@@ -53,6 +58,7 @@ class TrainSettings:
     iou_aware: bool = False  # a positive cell's score target is its box's IoU with the true box
     detail: bool = False  # the stride-2 grid also takes the pre-stem's features (ModelConfig.detail)
     head_depth: int = 1  # 3x3 convolutions per box head branch (ModelConfig.head_depth)
+    ema: float = 0.0  # decay of an exponential moving average of the weights, validated and kept; 0: off
 
 
 @dataclass
@@ -129,6 +135,21 @@ def _schedule(s: TrainSettings, steps_per_epoch: int) -> Callable[[int], float]:
     return factor
 
 
+def _moving_average(decay: float) -> Callable[[list[torch.Tensor], list[torch.Tensor], torch.Tensor], None]:
+    """Update of an exponential moving average whose decay ramps up from 0 (so early weights fade fast);
+    integer buffers (batch-norm counters) are copied."""
+
+    def update(averaged: list[torch.Tensor], current: list[torch.Tensor], n: torch.Tensor) -> None:
+        d = decay * (1 - math.exp(-float(n) / EMA_RAMP_STEPS))
+        for a, c in zip(averaged, current, strict=True):
+            if a.is_floating_point():
+                a.lerp_(c, 1 - d)
+            else:
+                a.copy_(c)
+
+    return update
+
+
 def validate(net: DetectorNet, frames: FrameArrays, s: TrainSettings) -> EvalReport:
     """Validation scores of the network in its current state."""
     net.eval()
@@ -201,6 +222,7 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
                             lr=s.lr)
     steps = max(len(data) // s.batch, 1)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, _schedule(s, steps))
+    average = AveragedModel(net, multi_avg_fn=_moving_average(s.ema), use_buffers=True) if s.ema > 0 else None
     state = TrainState()
     ckpt = out / CHECKPOINT
     if resume and ckpt.exists():
@@ -210,6 +232,8 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
         net.load_state_dict(blob["model"])
         opt.load_state_dict(blob["optimizer"])
         sched.load_state_dict(blob["scheduler"])
+        if average is not None:
+            average.load_state_dict(blob["average"])
         state = TrainState(**blob["state"])
     provenance = {"frames": manifest.fingerprint(), "frames_seed": manifest.seed, "code": code_version(),
                   "frame_size": [manifest.height, manifest.width],
@@ -227,20 +251,24 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
             torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
             opt.step()
             sched.step()
+            if average is not None:
+                average.update_parameters(net)
             state.step += 1
             total += float(losses["total"].detach())
             if on_step is not None:
                 on_step(state.epoch, b + 1, steps, float(losses["total"].detach()))
-        report = validate(net, val, s)
+        kept = net if average is None else average.module
+        report = validate(kept, val, s)
         state.epoch += 1
         row = {"epoch": state.epoch, "loss": total / steps, "val_map50": report.map50,
                "seconds": time.perf_counter() - t0}
         state.history.append(row)
         if report.map50 > state.best_map:
             state.best_map = report.map50
-            save_weights(out / BEST, net, {**provenance, "epoch": state.epoch, "val_map50": report.map50})
+            save_weights(out / BEST, kept, {**provenance, "epoch": state.epoch, "val_map50": report.map50})
         torch.save({"model": net.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-                    "state": asdict(state), "settings": asdict(s), "frames": manifest.fingerprint()}, ckpt)
+                    "state": asdict(state), "settings": asdict(s), "frames": manifest.fingerprint(),
+                    **({"average": average.state_dict()} if average is not None else {})}, ckpt)
         (out / HISTORY).write_text(json.dumps(state.history, indent=1))
         if on_epoch is not None:
             on_epoch(row)
