@@ -313,6 +313,9 @@ def bench(
     oracle_camera: Annotated[str, typer.Option(help="camera WxH of the configurations that see through the "
                                                     "oracle (its pixel rules are set for 160x120 and scale); "
                                                     "'robot': the sim bridge's camera")] = "160x120",
+    resume: Annotated[bool, typer.Option(help="continue the stopped run in --out (same options and code): its "
+                                              "finished (split, home) jobs are kept, the others run again")
+                      ] = False,
 ) -> None:
     """Run the evaluation suite on the fast path: accuracy and episode length per configuration."""
     import platform
@@ -323,6 +326,7 @@ def bench(
     from rich.progress import Progress
 
     from iqa.evaluation import memories
+    from iqa.evaluation import resume as resumption
     from iqa.evaluation.bench import (
         LAMBDAS,
         Config,
@@ -414,22 +418,53 @@ def bench(
         configs = [replace(c, camera=oracle_camera) if c.perception == "oracle" else c for c in configs]
     out.mkdir(parents=True, exist_ok=True)
     save_dataset(full, out / "dataset.json")  # what `iqa replay` runs a task of again
+    plan = resumption.plan_of(ds, configs, run_splits, wanted)
+    parts: list[dict[str, float]] = []
+    earlier, skip = [], set()
+    if resume:
+        try:
+            parts = resumption.load_plan(out, plan)
+            earlier = resumption.load_episodes(out)
+        except resumption.ResumeError as exc:
+            fail(str(exc))
+        skip = resumption.finished_jobs(out, ds, configs, run_splits, wanted, earlier)
+        unfinished = [(sp, h) for sp in run_splits for h in wanted if (sp, h) not in skip]
+        resumption.forget_unfinished(out, configs, unfinished)
+    else:
+        memories.clear(out)
+    kept = sum(1 for e in earlier if (e.split, e.home) in skip)
+    before = sum(float(p.get("seconds", 0.0)) for p in parts)
+    started = _time.perf_counter()
+
+    def keep(eps: list) -> None:
+        """Episodes on disk as they come, and this part of the run in the plan."""
+        write_episodes(out / "episodes.json", eps)
+        resumption.save_plan(out, plan, [*parts, {"episodes": len(eps) - kept,
+                                                  "seconds": round(_time.perf_counter() - started, 1)}])
+
+    resumption.save_plan(out, plan, parts)
     n_eps = sum(1 for sp in run_splits for t in ds.splits[sp] if t.home in wanted) * len(configs)
     with Progress() as progress:
-        job = progress.add_task(f"{n_eps} episodes over {len(wanted)} homes", total=len(wanted) * len(run_splits))
-        memories.clear(out)
-        run = run_bench(ds, configs, run_splits, wanted, workers, lambda i, n: progress.update(job, completed=i),
-                        lambda eps: write_episodes(out / "episodes.json", eps),  # kept as they come
-                        lambda maps: memories.record(out, maps))
+        job = progress.add_task(f"{n_eps} episodes over {len(wanted)} homes"
+                                + (f" ({kept} kept from the stopped run)" if resume else ""),
+                                total=len(wanted) * len(run_splits), completed=len(skip))
+        run = run_bench(ds, configs, run_splits, wanted, workers,
+                        lambda i, n: progress.update(job, completed=len(skip) + i), keep,
+                        lambda maps: memories.record(out, maps), earlier=earlier, skip=skip, seconds_before=before)
     episodes, wall = run.episodes, run.wall
+    parts.append({"episodes": len(episodes) - kept, "seconds": round(wall, 1)})
+    resumption.save_plan(out, plan, parts)
+    total = before + wall
     meta = {"command": "iqa " + " ".join(sys.argv[1:]), "date": _time.strftime("%Y-%m-%d"),
             "machine": f"{platform.machine()}, {__import__('os').cpu_count()} cpus", "dataset_seed": ds.seed,
-            "episodes": len(episodes), "seconds": round(wall, 1),
-            "episodes_per_second": round(len(episodes) / wall, 3), "failed_jobs": run.failed_jobs}
+            "episodes": len(episodes), "seconds": round(total, 1),
+            "episodes_per_second": round(len(episodes) / total, 3) if total > 0 else None,
+            "failed_jobs": run.failed_jobs, **({"parts": parts} if len(parts) > 1 else {})}
     write_outputs(out, run.summaries, episodes, meta)
     memories.pictures(out, {c.name: (c.decay_lambda, c.decay_mode) for c in configs})
     typer.echo((out / "tables.md").read_text())
-    typer.echo(f"{len(episodes)} episodes in {wall:.0f} s ({len(episodes) / wall:.2f} per second); outputs in {out}")
+    typer.echo(f"{len(episodes)} episodes in {total:.0f} s ({len(episodes) / max(total, 1e-9):.2f} per second"
+               + (f", {len(parts)} parts" if len(parts) > 1 else "") + f"); outputs in {out}")
     if run.failed_jobs:
         fail(f"{len(run.failed_jobs)} of {len(wanted) * len(run_splits)} jobs failed (their homes' episodes are "
              "missing from the results):\n  " + "\n  ".join(run.failed_jobs))

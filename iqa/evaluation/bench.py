@@ -10,7 +10,7 @@ import json
 import logging
 import statistics
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Collection, Iterable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
@@ -330,14 +330,17 @@ class BenchRun:
 def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: list[str], workers: int,
               on_done: Callable[[int, int], None] | None = None,
               on_episodes: Callable[[list[Episode]], None] | None = None,
-              on_maps: Callable[[list[TaskMap]], None] | None = None) -> BenchRun:
+              on_maps: Callable[[list[TaskMap]], None] | None = None,
+              earlier: Iterable[Episode] = (), skip: Collection[tuple[str, str]] = (),
+              seconds_before: float = 0.0) -> BenchRun:
     """Run every (split, home) job over the workers. A job that raises (or whose worker dies) loses only its own
     episodes; `on_episodes` gets all episodes so far after each job (to keep them on disk as they come), `on_maps`
-    each job's task maps of its memory configurations."""
+    each job's task maps of its memory configurations. A resumed run skips the jobs in `skip`, whose episodes
+    are in `earlier` (they took `seconds_before`)."""
     splits = list(splits)
-    jobs = [(split, home) for split in splits for home in homes]
+    jobs = [(split, home) for split in splits for home in homes if (split, home) not in skip]
     t0 = time.perf_counter()
-    episodes: list[Episode] = []
+    episodes: list[Episode] = [e for e in earlier if (e.split, e.home) in skip]
     failed: list[str] = []
     approach: dict[str, ApproachCache] = {home: {} for home in homes}
     with ProcessPoolExecutor(max_workers=workers) as pool:
@@ -383,7 +386,7 @@ def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: 
         for cfg in configs:
             eps = [e for e in episodes if e.split == split and e.config == cfg.name]
             if eps:
-                summaries.append(summarise(cfg, split, eps, wall))
+                summaries.append(summarise(cfg, split, eps, wall + seconds_before))
     return BenchRun(summaries, episodes, wall, failed)
 
 

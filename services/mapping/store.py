@@ -284,6 +284,13 @@ class MemoryStore:
         """Names of the registered homes."""
         return [r[0] for r in self._db.execute("SELECT name FROM homes ORDER BY name")]
 
+    def remove_home(self, name: str) -> None:
+        """Forget a home: its tasks, memorial caches and grid (ValueError if unknown)."""
+        self.home(name)
+        with self._write() as db:
+            for table, key in (("tasks", "home"), ("memory_state", "home"), ("homes", "name")):
+                db.execute(f"DELETE FROM {table} WHERE {key} = ?", (name,))
+
     # tasks
 
     def add_task(self, home: str, probs: np.ndarray, coverage: np.ndarray, meta: dict[str, Any] | None = None) -> int:

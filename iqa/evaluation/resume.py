@@ -1,0 +1,126 @@
+"""Resuming a stopped `iqa bench` run: its plan, and which of its (split, home) jobs finished.
+
+A run's folder keeps `plan.json` (the dataset, configurations, splits, homes and a hash of the code and
+detector weights) beside the episodes it wrote as jobs finished. A run resumed in the same folder must
+have the same plan; a job counts as finished when every configuration answered every task of its home
+and each memory configuration's store holds all those tasks' maps. A job stopped part-way runs again
+from its first task (memory is sequential), its maps removed from the stores first.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterable
+from dataclasses import asdict
+from functools import cache
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from iqa.evaluation.dataset import Dataset, dataset_id
+from iqa.evaluation.memories import store_path
+
+if TYPE_CHECKING:
+    from iqa.evaluation.bench import Config, Episode
+
+PLAN = "plan.json"
+_ROOT = Path(__file__).resolve().parents[2]
+CODE_GLOBS = ("iqa/**/*.py", "services/**/*.py", "schemas/**/*.py", "services/perception/weights/*.pt")
+
+
+class ResumeError(ValueError):
+    """A run that cannot be resumed: no plan, or another plan."""
+
+
+@cache
+def code_version() -> str:
+    """A short hash of the code and shipped weights an episode depends on."""
+    h = hashlib.sha256()
+    for path in sorted({p for g in CODE_GLOBS for p in _ROOT.glob(g) if "__pycache__" not in p.parts}):
+        h.update(path.relative_to(_ROOT).as_posix().encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def plan_of(ds: Dataset, configs: Iterable[Config], splits: Iterable[str], homes: Iterable[str]) -> dict[str, Any]:
+    """What a run is made of (as JSON reads it back); two runs with equal plans give the same episodes."""
+    plan = {"dataset": dataset_id(ds), "configs": [asdict(c) for c in configs], "splits": list(splits),
+            "homes": list(homes), "code": code_version()}
+    return json.loads(json.dumps(plan, ensure_ascii=False))
+
+
+def save_plan(out: Path, plan: dict[str, Any], parts: list[dict[str, float]]) -> None:
+    """The plan, with the (episodes, seconds) of each part of the run so far."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / PLAN).write_text(json.dumps({**plan, "parts": parts}, indent=1, ensure_ascii=False))
+
+
+def load_plan(out: Path, plan: dict[str, Any]) -> list[dict[str, float]]:
+    """The parts of the earlier run in `out`; ResumeError if there is none or its plan differs."""
+    path = out / PLAN
+    try:
+        stored = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ResumeError(f"{path}: no run to resume (start it without --resume)") from None
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ResumeError(f"{path}: unreadable ({exc}); start afresh without --resume") from None
+    if not isinstance(stored, dict):
+        raise ResumeError(f"{path}: not a bench plan; start afresh without --resume")
+    differ = [k for k in plan if stored.get(k) != plan[k]]
+    if differ:
+        raise ResumeError(f"{path}: the earlier run had another {', '.join(differ)}; resume it with the same "
+                          "options and code, or start afresh without --resume")
+    parts = stored.get("parts", [])
+    return parts if isinstance(parts, list) else []
+
+
+def load_episodes(out: Path) -> list[Episode]:
+    """The episodes an earlier run wrote (none if it wrote none); ResumeError if the file is malformed."""
+    from iqa.evaluation.bench import Episode
+
+    path = out / "episodes.json"
+    if not path.exists():
+        return []
+    try:
+        return [Episode(**e) for e in json.loads(path.read_text())]
+    except (OSError, json.JSONDecodeError, TypeError) as exc:
+        raise ResumeError(f"{path}: not a bench run's episodes ({exc}); start afresh without --resume") from None
+
+
+def finished_jobs(out: Path, ds: Dataset, configs: list[Config], splits: Iterable[str], homes: Iterable[str],
+                  episodes: list[Episode]) -> set[tuple[str, str]]:
+    """The (split, home) jobs whose episodes and memory maps are all there."""
+    answered = {(e.split, e.home, e.config, e.index) for e in episodes}
+    done = set()
+    for split in splits:
+        for home in homes:
+            tasks = [t.index for t in ds.splits[split] if t.home == home]
+            if not all((split, home, c.name, i) in answered for c in configs for i in tasks):
+                continue
+            memories = [c for c in configs if c.agent != "oracle" and c.planner_settings().use_memory]
+            if all(_stored(store_path(out, split, c.name), home) == len(tasks) for c in memories):
+                done.add((split, home))
+    return done
+
+
+def forget_unfinished(out: Path, configs: list[Config], jobs: Iterable[tuple[str, str]]) -> None:
+    """Remove the maps of jobs that run again from their configurations' stores."""
+    from services.mapping.store import MemoryStore
+
+    for split, home in jobs:
+        for c in configs:
+            path = store_path(out, split, c.name)
+            if path.exists():
+                with MemoryStore(path) as store:
+                    if home in store.homes():
+                        store.remove_home(home)
+
+
+def _stored(path: Path, home: str) -> int:
+    """How many task maps of the home a store holds (0 if there is no store)."""
+    from services.mapping.store import MemoryStore
+
+    if not path.exists():
+        return 0
+    with MemoryStore(path) as store:
+        return store.count(home) if home in store.homes() else 0
