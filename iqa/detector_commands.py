@@ -9,19 +9,14 @@ from typing import Annotated
 
 import typer
 
+from iqa.exits import fail
+
 train_app = typer.Typer(help="Train models on simulated data.", no_args_is_help=True)
 eval_app = typer.Typer(help="Evaluate trained models on held-out homes.", no_args_is_help=True)
 
 DEFAULT_FRAMES = Path("data/detector/frames")
 SIM_FRAMES = Path("data/detector/frames-sim")
 FramesOpt = Annotated[Path, typer.Option(help="frame set folder (made if missing)")]
-
-
-def _fail(message: str) -> None:
-    """The `iqa` command's error exit (imported late: the command imports this module)."""
-    from iqa.cli import fail
-
-    fail(message)
 
 
 def _ensure_frames(frames: Path, seed: int, train_homes: int, val_homes: int, per_home: int, workers: int,
@@ -86,7 +81,7 @@ def train_detector(
         try:
             input_scale = 2 if load_manifest(frames).width >= 320 else 1
         except FramesError as exc:
-            _fail(str(exc))
+            fail(str(exc))
     s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads, stride=stride,
                 input_scale=input_scale, max_train_frames=max_train_frames, init=str(init) if init else None,
                 lr=TrainSettings.lr if lr is None else lr, iou_aware=iou_aware, detail=detail,
@@ -107,7 +102,7 @@ def train_detector(
 
             best = train(frames, out, s, resume=resume, on_step=on_step, on_epoch=on_epoch)
     except (FramesError, ValueError) as exc:
-        _fail(str(exc))
+        fail(str(exc))
     typer.echo(f"best weights: {best}")
     if install:
         DEFAULT_WEIGHTS.parent.mkdir(parents=True, exist_ok=True)
@@ -144,7 +139,7 @@ def eval_detector(
             _ensure_frames(frames, seed, 25, 5, 400, 2)
         data = load_frames(frames, split).subsampled(subsample)
     except (WeightsError, FramesError) as exc:
-        _fail(str(exc))
+        fail(str(exc))
     report = evaluate(det.predict, data, det.score_threshold)
     report.extra = {"weights": str(weights or DEFAULT_WEIGHTS), "provenance": det.provenance, "split": split,
                     "frames": str(frames), "subsample": subsample}

@@ -50,7 +50,8 @@ def test_a_job_is_finished_only_with_all_its_episodes_and_memory_maps(tmp_path: 
     with MemoryStore(memories.store_path(tmp_path, "reordered", memory.name)) as store:
         assert store.homes() == [full] and store.count(full) == len(tasks[full])
     # a memoryless configuration needs no store
-    assert finished_jobs(tmp_path, ds, [base], ["reordered"], homes, episodes) == {("reordered", full), ("reordered", cut)}
+    both = {("reordered", full), ("reordered", cut)}
+    assert finished_jobs(tmp_path, ds, [base], ["reordered"], homes, episodes) == both
 
 
 def test_a_plan_resumes_only_the_same_run(tmp_path: Path) -> None:
