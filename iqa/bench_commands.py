@@ -57,7 +57,7 @@ def bench(
 
     from iqa.evaluation import memories
     from iqa.evaluation import resume as resumption
-    from iqa.evaluation.bench import run_bench, select_tasks, write_episodes, write_outputs
+    from iqa.evaluation.bench import EPISODES_FILE, run_bench, select_tasks, write_episodes, write_outputs
     from iqa.evaluation.dataset import SPLITS, save_dataset
 
     if suite not in ("smoke", "default"):
@@ -87,7 +87,7 @@ def bench(
 
     def keep(eps: list) -> None:
         """Episodes on disk as they come, and this part of the run in the plan."""
-        write_episodes(out / "episodes.json", eps)
+        write_episodes(out / EPISODES_FILE, eps)
         resumption.save_plan(out, plan, [*parts, {"episodes": len(eps) - kept,
                                                   "seconds": round(_time.perf_counter() - started, 1)}])
 

@@ -36,6 +36,7 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 LAMBDAS = (1.0, 0.75, 0.5, 0.25)
+EPISODES_FILE = "episodes.json"  # a run's episodes, rewritten as its jobs finish
 
 
 def parse_camera(text: str) -> tuple[int, int]:
@@ -403,7 +404,7 @@ def write_outputs(out: Path, summaries: list[Summary], episodes: list[Episode], 
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps({"meta": meta, "configurations": [asdict(s) for s in summaries]},
                                                  indent=2))
-    write_episodes(out / "episodes.json", episodes)
+    write_episodes(out / EPISODES_FILE, episodes)
     (out / "tables.md").write_text(tables(summaries, meta) + breakdown(summaries, episodes))
     plot(out, summaries)
 

@@ -76,9 +76,9 @@ def load_plan(out: Path, plan: dict[str, Any]) -> list[dict[str, float]]:
 
 def load_episodes(out: Path) -> list[Episode]:
     """The episodes an earlier run wrote (none if it wrote none); ResumeError if the file is malformed."""
-    from iqa.evaluation.bench import Episode
+    from iqa.evaluation.bench import EPISODES_FILE, Episode
 
-    path = out / "episodes.json"
+    path = out / EPISODES_FILE
     if not path.exists():
         return []
     try:
@@ -91,13 +91,13 @@ def finished_jobs(out: Path, ds: Dataset, configs: list[Config], splits: Iterabl
                   episodes: list[Episode]) -> set[tuple[str, str]]:
     """The (split, home) jobs whose episodes and memory maps are all there."""
     answered = {(e.split, e.home, e.config, e.index) for e in episodes}
+    memories = [c for c in configs if c.agent != "oracle" and c.planner_settings().use_memory]
     done = set()
     for split in splits:
         for home in homes:
             tasks = [t.index for t in ds.splits[split] if t.home == home]
             if not all((split, home, c.name, i) in answered for c in configs for i in tasks):
                 continue
-            memories = [c for c in configs if c.agent != "oracle" and c.planner_settings().use_memory]
             if all(_stored(store_path(out, split, c.name), home) == len(tasks) for c in memories):
                 done.add((split, home))
     return done
