@@ -235,3 +235,23 @@ def test_agrees_with_dart_bullet_raycast() -> None:
         agree += bool(ok)
     assert n_hits > 150
     assert agree / len(origins) >= 0.99, f"{agree}/{len(origins)} rays agree"
+
+
+def test_the_cone_prefilter_keeps_exactly_the_rays_the_slab_test_keeps() -> None:
+    from services.sim_bridge.raycast import _meets_box, _meets_box_from
+
+    rng = np.random.default_rng(11)
+    kept = 0
+    for trial in range(200):
+        lower = rng.uniform(-2.0, 2.0, 3)
+        upper = lower + rng.uniform(0.01, 1.5, 3)
+        origin = rng.uniform(-3.0, 3.0, 3) if trial % 10 else (lower + upper) / 2  # some from inside the box
+        d = unit(rng.normal(size=(2000, 3)))
+        d[:5] = unit((lower + upper) / 2 - origin)  # aimed at the centre
+        d[5] = unit(upper - origin)  # at a corner
+        reach = rng.uniform(0.0, 8.0, len(d))
+        want = _meets_box(np.broadcast_to(origin, d.shape), d, lower, upper, reach)
+        got = _meets_box_from(origin, d, lower, upper, reach)
+        np.testing.assert_array_equal(got, want)
+        kept += int(want.sum())
+    assert kept > 10_000  # rays into the box, not only misses, were compared

@@ -15,6 +15,7 @@ from services.sim_bridge.geometry import Solid
 SPHERE_SUBDIVISIONS = 3
 CYLINDER_SECTIONS = 32
 _MIN_DENOM = 1e-12
+CONE_MARGIN = 1e-9  # slack of the bounding-cone test, so that rounding never drops a ray the slab test keeps
 
 
 @dataclass(frozen=True)
@@ -223,7 +224,11 @@ class BatchRaycaster:
         hits = self._static.cast(o, d, max_range)
         if len(self._layers) == 1:
             return hits
-        near = _meets_box(o, d, self._moving.lower, self._moving.upper, np.minimum(hits.distance, max_range))
+        reach = np.minimum(hits.distance, max_range)
+        if o.strides[0] == 0:  # one shared origin: only the rays in the box's bounding cone can meet it
+            near = _meets_box_from(o[0], d, self._moving.lower, self._moving.upper, reach)
+        else:
+            near = _meets_box(o, d, self._moving.lower, self._moving.upper, reach)
         if not near.any():
             return hits
         idx = np.flatnonzero(near)
@@ -239,6 +244,24 @@ def _meets_box(o: np.ndarray, d: np.ndarray, lower: np.ndarray, upper: np.ndarra
     enter = np.minimum(t0, t1).max(axis=1)
     leave = np.maximum(t0, t1).min(axis=1)
     return (leave >= np.maximum(enter, 0.0)) & (enter <= reach)
+
+
+def _meets_box_from(origin: np.ndarray, d: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                    reach: np.ndarray) -> np.ndarray:
+    """_meets_box for rays from one origin: the slab test only for the rays aimed within the box's bounding
+    sphere (unit directions; the same answers, a dot product per ray instead of the slab test's arithmetic)."""
+    centre, radius = (lower + upper) / 2.0, float(np.linalg.norm(upper - lower)) / 2.0
+    to_centre = centre - origin
+    dist = float(np.linalg.norm(to_centre))
+    if dist <= radius * (1.0 + CONE_MARGIN):
+        return _meets_box(np.broadcast_to(origin, d.shape), d, lower, upper, reach)
+    cos_cone = np.sqrt(dist * dist - radius * radius) / dist
+    aimed = (d @ (to_centre / dist) >= cos_cone - CONE_MARGIN) & (reach >= dist - radius * (1.0 + CONE_MARGIN))
+    out = np.zeros(len(d), dtype=bool)
+    idx = np.flatnonzero(aimed)
+    if len(idx):
+        out[idx] = _meets_box(np.broadcast_to(origin, (len(idx), 3)), d[idx], lower, upper, reach[idx])
+    return out
 
 
 def _nearest_at(hits: RayHits, idx: np.ndarray, other: RayHits) -> RayHits:
