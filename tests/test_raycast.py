@@ -127,6 +127,7 @@ def test_a_moving_solid_rebuilds_only_its_own_mesh_and_hits_stay_exact() -> None
         np.testing.assert_array_equal(got.index, want.index)
         np.testing.assert_allclose(got.distance, want.distance, rtol=1e-12)
         np.testing.assert_allclose(got.normal, want.normal, atol=1e-12)
+        np.testing.assert_allclose(got.point, want.point, atol=1e-12)
         assert (got.index == 3).sum() > 10 and (got.index == 0).sum() > 10  # the door and the room both seen
 
 

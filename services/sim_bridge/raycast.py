@@ -25,12 +25,21 @@ class RayHits:
     distance: np.ndarray  # (N,) float64, along the unit direction
     index: np.ndarray  # (N,) int64, solid index or -1
     normal: np.ndarray  # (N,3) float64, unit, facing against the ray
-    point: np.ndarray  # (N,3) float64
+    origins: np.ndarray  # (N,3) float64 (a shared origin may be a broadcast view)
+    directions: np.ndarray  # (N,3) float64, unit
 
     @property
     def hit(self) -> np.ndarray:
         """Boolean mask of the rays that hit a solid."""
         return self.index >= 0
+
+    @property
+    def point(self) -> np.ndarray:
+        """(N,3) float64 first-hit points, NaN for misses (computed when asked: the sensors need none)."""
+        hit = self.hit
+        point = self.origins + np.where(hit, self.distance, 0.0)[:, None] * self.directions
+        point[~hit] = np.nan
+        return point
 
 
 def _radial_scale(min_plane_distance: float) -> float:
@@ -121,7 +130,7 @@ class _Layer:
     def cast(self, o: np.ndarray, d: np.ndarray, max_range: float) -> RayHits:
         """First hits with exact float64 distances on the triangles Embree reported, cut at max_range."""
         if self.intersector is None:
-            return _misses(len(d))
+            return _misses(o, d)
         tri = self.intersector.intersects_first(o, d)
         hit = tri >= 0
         safe = np.where(hit, tri, 0)
@@ -135,12 +144,11 @@ class _Layer:
         np.maximum(t, 0.0, out=t)
         hit &= t <= max_range
         miss = ~hit
-        point = o + t[:, None] * d
-        point[miss] = np.nan
         t[miss] = np.inf
         normal *= np.where(denom > 0.0, -1.0, 1.0)[:, None]
         normal[miss] = 0.0
-        return RayHits(distance=t, index=np.where(hit, self.tri_solid[safe], -1), normal=normal, point=point)
+        return RayHits(distance=t, index=np.where(hit, self.tri_solid[safe], -1), normal=normal, origins=o,
+                       directions=d)
 
 
 class BatchRaycaster:
@@ -220,7 +228,7 @@ class BatchRaycaster:
         """Cast rays (unit directions; one origin may be shared) and return their first hits."""
         o, d = _broadcast_rays(origins, directions)
         if len(d) == 0:
-            return _misses(0)
+            return _misses(o, d)
         hits = self._static.cast(o, d, max_range)
         if len(self._layers) == 1:
             return hits
@@ -268,17 +276,13 @@ def _nearest_at(hits: RayHits, idx: np.ndarray, other: RayHits) -> RayHits:
     """`hits` with the rays at idx replaced by `other`'s where those are nearer."""
     wins = other.distance < hits.distance[idx]
     at = idx[wins]
-    distance, index, normal, point = hits.distance.copy(), hits.index.copy(), hits.normal.copy(), hits.point.copy()
-    distance[at], index[at], normal[at], point[at] = (other.distance[wins], other.index[wins], other.normal[wins],
-                                                      other.point[wins])
-    return RayHits(distance=distance, index=index, normal=normal, point=point)
+    distance, index, normal = hits.distance.copy(), hits.index.copy(), hits.normal.copy()
+    distance[at], index[at], normal[at] = other.distance[wins], other.index[wins], other.normal[wins]
+    return RayHits(distance=distance, index=index, normal=normal, origins=hits.origins, directions=hits.directions)
 
 
-def _misses(n: int) -> RayHits:
-    """A RayHits of n rays that all miss."""
-    return RayHits(
-        distance=np.full(n, np.inf),
-        index=np.full(n, -1, dtype=np.int64),
-        normal=np.zeros((n, 3)),
-        point=np.full((n, 3), np.nan),
-    )
+def _misses(o: np.ndarray, d: np.ndarray) -> RayHits:
+    """A RayHits of rays that all miss."""
+    n = len(d)
+    return RayHits(distance=np.full(n, np.inf), index=np.full(n, -1, dtype=np.int64), normal=np.zeros((n, 3)),
+                   origins=o, directions=d)
