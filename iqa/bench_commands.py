@@ -236,3 +236,24 @@ def replay(
     except (DatasetError, OSError, ValueError) as exc:
         fail(str(exc))
     typer.echo(json.dumps(asdict(episode), ensure_ascii=False))
+
+
+def compare(
+    run_a: Annotated[Path, typer.Argument(help="an iqa bench output folder (with episodes.json)")],
+    run_b: Annotated[Path | None, typer.Argument(help="another one (default: RUN_A again)")] = None,
+    config_a: Annotated[str | None, typer.Option(help="RUN_A's configuration (default: its only one)")] = None,
+    config_b: Annotated[str | None, typer.Option(help="RUN_B's configuration (default: its only one)")] = None,
+) -> None:
+    """Two configurations on the tasks both answered: right answers and mean steps per job, differing answers."""
+    from iqa.evaluation.resume import ResumeError, load_episodes
+    from iqa.evaluation.side_by_side import CompareError, comparison_markdown, only_config, pair_episodes
+
+    run_b = run_b or run_a
+    try:
+        a, b = load_episodes(run_a), load_episodes(run_b)
+        name_a, name_b = only_config(a, config_a), only_config(b, config_b)
+        pairs = pair_episodes(a, b, name_a, name_b)
+    except (CompareError, ResumeError) as exc:
+        fail(str(exc))
+    label_a, label_b = (name_a, name_b) if name_a != name_b else (str(run_a), str(run_b))
+    typer.echo(comparison_markdown(pairs, label_a, label_b), nl=False)

@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from iqa.bench_commands import bench, replay
+from iqa.bench_commands import bench, compare, replay
 from iqa.detector_commands import eval_app, train_app
 from iqa.exits import fail
 from iqa.settings import DEFAULT_ENDPOINT, BusSettings
@@ -235,6 +235,7 @@ app.add_typer(train_app, name="train")
 app.add_typer(eval_app, name="eval")
 app.command()(bench)
 app.command()(replay)
+app.command()(compare)
 
 
 @maps_app.command("watch")
