@@ -245,10 +245,14 @@ def compare(
     config_b: Annotated[str | None, typer.Option(help="RUN_B's configuration (default: its only one)")] = None,
 ) -> None:
     """Two configurations on the tasks both answered: right answers and mean steps per job, differing answers."""
+    from iqa.evaluation.bench import EPISODES_FILE
     from iqa.evaluation.resume import ResumeError, load_episodes
     from iqa.evaluation.side_by_side import CompareError, comparison_markdown, only_config, pair_episodes
 
     run_b = run_b or run_a
+    for run in (run_a, run_b):
+        if not (run / EPISODES_FILE).is_file():
+            fail(f"{run}: no {EPISODES_FILE} (not an iqa bench output folder)")
     try:
         a, b = load_episodes(run_a), load_episodes(run_b)
         name_a, name_b = only_config(a, config_a), only_config(b, config_b)

@@ -73,3 +73,5 @@ def test_the_command_compares_two_run_folders_and_refuses_a_malformed_one(tmp_pa
     (tmp_path / "bad" / EPISODES_FILE).write_text("[{\"config\": 1}]")
     bad = iqa("compare", str(tmp_path / "bad"), str(tmp_path / "oracle"))
     assert bad.returncode != 0 and "not a bench run's episodes" in bad.stderr
+    missing = iqa("compare", str(tmp_path / "nowhere"))
+    assert missing.returncode != 0 and "not an iqa bench output folder" in missing.stderr
