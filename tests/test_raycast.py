@@ -129,6 +129,10 @@ def test_a_moving_solid_rebuilds_only_its_own_mesh_and_hits_stay_exact() -> None
         np.testing.assert_allclose(got.normal, want.normal, atol=1e-12)
         np.testing.assert_allclose(got.point, want.point, atol=1e-12)
         assert (got.index == 3).sum() > 10 and (got.index == 0).sum() > 10  # the door and the room both seen
+        shared, fresh_shared = caster.cast(origins[0], rays), fresh.cast(origins[0], rays)  # one origin: the cone
+        np.testing.assert_array_equal(shared.index, fresh_shared.index)
+        np.testing.assert_allclose(shared.distance, fresh_shared.distance, rtol=1e-12)
+        assert (shared.index == 3).sum() > 5  # some rays from the shared origin meet the door
 
 
 def test_update_rebuilds_when_solids_are_added() -> None:
