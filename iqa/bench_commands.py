@@ -243,6 +243,9 @@ def compare(
     run_b: Annotated[Path | None, typer.Argument(help="another one (default: RUN_A again)")] = None,
     config_a: Annotated[str | None, typer.Option(help="RUN_A's configuration (default: its only one)")] = None,
     config_b: Annotated[str | None, typer.Option(help="RUN_B's configuration (default: its only one)")] = None,
+    label_a: Annotated[str | None, typer.Option(help="column name of A (default: its configuration, or RUN_A "
+                                                     "if both have the same)")] = None,
+    label_b: Annotated[str | None, typer.Option(help="column name of B (likewise)")] = None,
 ) -> None:
     """Two configurations on the tasks both answered: right answers and mean steps per job, differing answers."""
     from iqa.evaluation.bench import EPISODES_FILE
@@ -259,5 +262,5 @@ def compare(
         pairs = pair_episodes(a, b, name_a, name_b)
     except (CompareError, ResumeError) as exc:
         fail(str(exc))
-    label_a, label_b = (name_a, name_b) if name_a != name_b else (str(run_a), str(run_b))
-    typer.echo(comparison_markdown(pairs, label_a, label_b), nl=False)
+    default_a, default_b = (name_a, name_b) if name_a != name_b else (str(run_a), str(run_b))
+    typer.echo(comparison_markdown(pairs, label_a or default_a, label_b or default_b), nl=False)

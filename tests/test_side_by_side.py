@@ -66,8 +66,9 @@ def test_the_command_compares_two_run_folders_and_refuses_a_malformed_one(tmp_pa
     for name, eps in (("oracle", oracle), ("learned", learned)):
         (tmp_path / name).mkdir()
         (tmp_path / name / EPISODES_FILE).write_text(json.dumps([asdict(e) for e in eps]))
-    ok = iqa("compare", str(tmp_path / "learned"), str(tmp_path / "oracle"))
+    ok = iqa("compare", str(tmp_path / "learned"), str(tmp_path / "oracle"), "--label-a", "learned")
     assert ok.returncode == 0, ok.stderr
+    assert "| split, home | learned right | learned mean steps | λ=1 ES=off thesis right |" in ok.stdout
     assert "1 answer differs:" in ok.stdout and "home_026" in ok.stdout
     (tmp_path / "bad").mkdir()
     (tmp_path / "bad" / EPISODES_FILE).write_text("[{\"config\": 1}]")
