@@ -1,7 +1,8 @@
 """Cost of the simulated sensors in the default kitchen with an arrangement of objects.
 
-Prints milliseconds per laser scan and per camera frame (default resolution and 320x240),
-the ray caster's build and update costs, median of N runs, with the machine and the command.
+Prints milliseconds per laser scan and per camera frame (the oracle bench's 160x120 and the robot's camera),
+the ray caster's build and update costs, median of N runs, with the machine and the command. The sensors are
+timed after the door-move measurement, so with a moved door in the caster's second mesh, as in an episode.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def measure(runs: int) -> dict[str, object]:
         "update_door_moved_ms": median_ms(door_moved, runs),
     }
     results["laser_scan_1440_ms"] = median_ms(lambda: simulate_scan(caster, T_laser, core.laser_spec, rng), runs)
-    for spec in (core.camera_spec, CameraSpec(width=320, height=240)):
+    for spec in {(s.width, s.height): s for s in (CameraSpec(width=160, height=120), core.camera_spec)}.values():
         key = f"camera_{spec.width}x{spec.height}_ms"
         results[key] = median_ms(lambda spec=spec: render_rgbd(caster, None, T_cam, spec), runs)
     return {
