@@ -54,7 +54,7 @@ def test_a_job_is_finished_only_with_all_its_episodes_and_memory_maps(tmp_path: 
     assert finished_jobs(tmp_path, ds, [base], ["reordered"], homes, episodes) == both
 
 
-def test_a_plan_resumes_only_the_same_run(tmp_path: Path) -> None:
+def test_a_plan_resumes_only_the_same_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     ds = generate_dataset(0, train_homes=1, test_homes=2, tasks_per_home=2)
     plan = plan_of(ds, [Config(1.0, False)], ["reordered"], ["home_001"])
     with pytest.raises(ResumeError, match="no run to resume"):
@@ -64,6 +64,9 @@ def test_a_plan_resumes_only_the_same_run(tmp_path: Path) -> None:
     other = plan_of(ds, [Config(0.5, True)], ["reordered"], ["home_001"])
     with pytest.raises(ResumeError, match="another configs"):
         load_plan(tmp_path, other)
+    monkeypatch.setenv("IQA_SIM_BRIDGE_CAMERA__RATE_HZ", "2.5")  # settings changed through the environment
+    with pytest.raises(ResumeError, match="another environment"):
+        load_plan(tmp_path, plan_of(ds, [Config(1.0, False)], ["reordered"], ["home_001"]))
     (tmp_path / "plan.json").write_text("{not json")
     with pytest.raises(ResumeError, match="unreadable"):
         load_plan(tmp_path, plan)

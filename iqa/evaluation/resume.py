@@ -1,16 +1,18 @@
 """Resuming a stopped `iqa bench` run: its plan, and which of its (split, home) jobs finished.
 
-A run's folder keeps `plan.json` (the dataset, configurations, splits, homes and a hash of the code and
-detector weights) beside the episodes it wrote as jobs finished. A run resumed in the same folder must
-have the same plan; a job counts as finished when every configuration answered every task of its home
-and each memory configuration's store holds all those tasks' maps. A job stopped part-way runs again
-from its first task (memory is sequential), its maps removed from the stores first.
+A run's folder keeps `plan.json` (the dataset, configurations, splits, homes, a hash of the code and
+detector weights, and the IQA_* environment variables, which change the services' settings) beside the
+episodes it wrote as jobs finished. A run resumed in the same folder must have the same plan; a job
+counts as finished when every configuration answered every task of its home and each memory
+configuration's store holds all those tasks' maps. A job stopped part-way runs again from its first
+task (memory is sequential), its maps removed from the stores first.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 from collections.abc import Iterable
 from dataclasses import asdict
 from functools import cache
@@ -42,10 +44,15 @@ def code_version() -> str:
     return h.hexdigest()[:16]
 
 
+def settings_environment() -> dict[str, str]:
+    """The IQA_* environment variables (they change settings: the camera's rate, the detector's threshold)."""
+    return {k: v for k, v in sorted(os.environ.items()) if k.startswith("IQA_")}
+
+
 def plan_of(ds: Dataset, configs: Iterable[Config], splits: Iterable[str], homes: Iterable[str]) -> dict[str, Any]:
     """What a run is made of (as JSON reads it back); two runs with equal plans give the same episodes."""
     plan = {"dataset": dataset_id(ds), "configs": [asdict(c) for c in configs], "splits": list(splits),
-            "homes": list(homes), "code": code_version()}
+            "homes": list(homes), "code": code_version(), "environment": settings_environment()}
     return json.loads(json.dumps(plan, ensure_ascii=False))
 
 
