@@ -11,9 +11,6 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from iqa.evaluation.bench import Episode
 
-TaskKey = tuple[str, str, int]  # split, home, task index
-
-
 class CompareError(ValueError):
     """The episodes cannot be compared as asked (a configuration missing, no task in common)."""
 
