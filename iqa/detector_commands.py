@@ -38,7 +38,7 @@ def _ensure_frames(frames: Path, seed: int, train_homes: int, val_homes: int, pe
 def train_detector(
     frames: FramesOpt = DEFAULT_FRAMES,
     out: Annotated[Path, typer.Option(help="run folder: checkpoint, history, best weights")] = Path("runs/detector"),
-    epochs: Annotated[int, typer.Option(min=1)] = 10,
+    epochs: Annotated[int, typer.Option(min=1)] = 12,
     batch: Annotated[int, typer.Option(min=1)] = 32,
     seed: Annotated[int, typer.Option(help="seed of the frames and the training")] = 0,
     resume: Annotated[bool, typer.Option(help="continue the run in --out from its last epoch")] = False,
@@ -46,7 +46,7 @@ def train_detector(
     val_homes: Annotated[int, typer.Option(min=1, help="held-out homes rendered for validation")] = 5,
     frames_per_home: Annotated[int, typer.Option(min=1)] = 400,
     sim_share: Annotated[float, typer.Option(min=0.0, max=1.0, help="share of the training frames rendered as the "
-                                             "simulator renders them (if frames are made)")] = 0.0,
+                                             "simulator renders them (if frames are made)")] = 0.5,
     max_train_frames: Annotated[int | None, typer.Option(help="use only the first N training frames")] = None,
     threads: Annotated[int, typer.Option(min=1)] = 2,
     stride: Annotated[int, typer.Option(help="grid of the box heads in trunk pixels: 2 (for thin and tiny "
@@ -55,13 +55,16 @@ def train_detector(
                                                          "pre-stem); default: from the frames' resolution")] = None,
     workers: Annotated[int, typer.Option(min=1, help="processes rendering frames")] = 2,
     iou_aware: Annotated[bool, typer.Option(help="score targets: each positive cell's box IoU with the true box "
-                                                "(quality focal loss) instead of 1")] = False,
-    detail: Annotated[bool, typer.Option(help="the stride-2 grid also takes the pre-stem's features, 2x2 pixels "
-                                              "per cell (input scale 2, stride 2)")] = False,
+                                                "(quality focal loss) instead of 1")] = True,
+    detail: Annotated[bool | None, typer.Option(help="the stride-2 grid also takes the pre-stem's features, 2x2 "
+                                                     "pixels per cell; default: with input scale 2 and stride 2")
+                      ] = None,
     head_depth: Annotated[int, typer.Option(min=1, help="3x3 convolutions per box head branch (the added ones "
-                                                        "residual, starting as the identity)")] = 1,
+                                                        "residual, starting as the identity)")] = 3,
     ema: Annotated[float, typer.Option(min=0.0, max=0.99999, help="decay of a moving average of the weights, "
-                                                                  "validated and kept (e.g. 0.999); 0: off")] = 0.0,
+                                                                  "validated and kept; 0: off")] = 0.998,
+    bf16: Annotated[bool, typer.Option(help="the forward pass in bfloat16 (CPU autocast; ~1.7x faster a step "
+                                            "where the CPU has AVX512-BF16), weights and loss in float32")] = True,
     install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
     init: Annotated[Path | None, typer.Option(help="weights to start from (fine-tuning)")] = None,
     lr: Annotated[float | None, typer.Option(min=0.0, help="peak learning rate (lower to fine-tune from --init); "
@@ -82,10 +85,12 @@ def train_detector(
             input_scale = 2 if load_manifest(frames).width >= 320 else 1
         except FramesError as exc:
             fail(str(exc))
+    if detail is None:
+        detail = (stride, input_scale) == (2, 2)
     s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads, stride=stride,
                 input_scale=input_scale, max_train_frames=max_train_frames, init=str(init) if init else None,
                 lr=TrainSettings.lr if lr is None else lr, iou_aware=iou_aware, detail=detail,
-                head_depth=head_depth, ema=ema)
+                head_depth=head_depth, ema=ema, bf16=bf16)
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                TimeElapsedColumn(), TimeRemainingColumn())
     try:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -21,7 +23,7 @@ from services.perception.learned.loss import detection_loss
 from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig, padded_size
 from services.perception.learned.store import FrameArrays, FramesError, generate_frames, load_frames, load_manifest
 from services.perception.learned.targets import cell_targets, ground_truth
-from services.perception.learned.train import TrainSettings, _initialise, batch_tensors, prepare, train
+from services.perception.learned.train import TrainSettings, _initialise, batch_tensors, prepare, train, training_step
 from services.perception.learned.weights import WeightsError, load_weights, save_weights
 from services.sim_bridge.settings import SimBridgeSettings
 
@@ -158,25 +160,35 @@ def test_flip_keeps_boxes_on_their_pixels(tiny_frames: Path) -> None:
     assert flipped > 0
 
 
-@pytest.mark.parametrize(("stride", "input_scale"), [(2, 1), (4, 1), (2, 2)])
-def test_a_few_steps_lower_the_loss(tiny_frames: Path, stride: int, input_scale: int) -> None:
+@pytest.mark.parametrize(("stride", "input_scale", "bf16"), [(2, 1, True), (4, 1, True), (2, 2, True), (2, 1, False)])
+def test_a_few_steps_lower_the_loss(tiny_frames: Path, stride: int, input_scale: int, bf16: bool) -> None:
     torch.manual_seed(0)
     config = ModelConfig(width=8, stride=stride, input_scale=input_scale)
     data = prepare(load_frames(tiny_frames, "train"), config)
     net = DetectorNet(config)
     opt = torch.optim.AdamW(net.parameters(), lr=3e-3)
-    s = replace(TrainSettings(), flip=False, photometric=0.0)
+    s = replace(TrainSettings(), flip=False, photometric=0.0, bf16=bf16)
     batch = batch_tensors(data, np.arange(8), np.random.default_rng(0), s)
     hp, wp = padded_size(*data.frames.depth.shape[1:], config.input_multiple)
     assert net(batch[0])[0].shape[-2:] == (hp // config.head_stride, wp // config.head_stride)
-    losses = []
-    for _ in range(25):
-        loss = detection_loss(net(batch[0]), *batch[1:])["total"]
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        losses.append(float(loss.detach()))
+    losses = [float(training_step(net, opt, batch, s)["total"].detach()) for _ in range(25)]
     assert np.mean(losses[-5:]) < 0.7 * np.mean(losses[:5])
+
+
+def test_the_bfloat16_forward_pass_is_close_to_the_float32_one(tiny_frames: Path) -> None:
+    torch.manual_seed(0)
+    config = ModelConfig(width=8, stride=2)
+    data = prepare(load_frames(tiny_frames, "train"), config)
+    net = DetectorNet(config).eval()
+    x = batch_tensors(data, np.arange(4), np.random.default_rng(0), replace(TrainSettings(), flip=False))[0]
+    with torch.no_grad():
+        full = net(x)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            half = net(x)
+    for f, h in zip(full, half, strict=True):
+        assert h.dtype == torch.bfloat16
+        assert not torch.equal(f, h.float())
+        assert torch.allclose(f, h.float(), rtol=0.05, atol=0.05 * float(f.abs().max()))
 
 
 def test_training_resumes_where_an_unbroken_run_ends(tiny_frames: Path, tmp_path: Path) -> None:
@@ -382,3 +394,18 @@ def test_the_focal_loss_with_hard_targets_is_the_textbook_one() -> None:
     alpha = FOCAL_ALPHA * targets + (1 - FOCAL_ALPHA) * (1 - targets)
     textbook = (-alpha * (1 - p_t) ** FOCAL_GAMMA * torch.log(p_t)).sum()
     assert float(focal_loss(logits, targets)) == pytest.approx(float(textbook), rel=1e-5)
+
+
+def test_the_training_command_defaults_to_the_one_hour_recipe(tiny_frames: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "iqa.cli", "train", "detector", "--frames", str(tiny_frames), "--out", str(out),
+           "--epochs", "1", "--batch", "8", "--threads", "1"]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stderr
+    net, provenance = load_weights(out / "detector.pt")
+    s = provenance["train"]
+    assert (s["iou_aware"], s["head_depth"], s["ema"], s["bf16"], s["stride"]) == (True, 3, 0.998, True, 2)
+    assert net.config.detail == (net.config.input_scale == 2)
+    bad = subprocess.run(cmd[:-6] + ["--epochs", "1", "--stride", "4", "--detail"], capture_output=True, text=True,
+                         timeout=240)
+    assert bad.returncode != 0 and "detail features need" in bad.stderr + bad.stdout

@@ -3,6 +3,8 @@
 The frame set's training homes train, its validation homes (never seen in training) select the
 epoch. Batches are drawn from an order fixed by (seed, epoch), so a resumed run continues exactly.
 Augmentation: horizontal flips and a per-image color gain and offset on top of the rendered variation.
+The forward pass runs in bfloat16 by default (CPU autocast: ~1.7x faster a step on a CPU with AVX512-BF16);
+weights, optimiser, loss and validation stay in float32.
 With `ema` set, an exponential moving average of the weights (batch-norm statistics included) is what is
 validated and kept, the training weights go on as before.
 """
@@ -33,6 +35,7 @@ BEST = "detector.pt"
 HISTORY = "history.json"
 MIN_LR_SHARE = 0.05
 EMA_RAMP_STEPS = 500  # the average's decay grows to its setting over about this many steps
+Batch = tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]  # inputs, cell classes, cell boxes, pixels
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,7 @@ class TrainSettings:
     detail: bool = False  # the stride-2 grid also takes the pre-stem's features (ModelConfig.detail)
     head_depth: int = 1  # 3x3 convolutions per box head branch (ModelConfig.head_depth)
     ema: float = 0.0  # decay of an exponential moving average of the weights, validated and kept; 0: off
+    bf16: bool = True  # the network's forward pass in bfloat16 (CPU autocast; the loss and the weights in float32)
 
 
 @dataclass
@@ -100,8 +104,7 @@ def _subset(frames: FrameArrays, n: int | None) -> FrameArrays:
     return frames if n is None else FrameArrays(frames.color[:n], frames.depth[:n], frames.labels[:n])
 
 
-def batch_tensors(data: TrainingData, idx: np.ndarray, rng: np.random.Generator, s: TrainSettings
-                  ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+def batch_tensors(data: TrainingData, idx: np.ndarray, rng: np.random.Generator, s: TrainSettings) -> Batch:
     """Inputs and targets of a batch, augmented."""
     f = data.frames
     x = np.stack([input_array(f.color[i], f.depth[i], data.multiple) for i in idx])
@@ -148,6 +151,21 @@ def _moving_average(decay: float) -> Callable[[list[torch.Tensor], list[torch.Te
                 a.copy_(c)
 
     return update
+
+
+def training_step(net: DetectorNet, opt: torch.optim.Optimizer, batch: Batch, s: TrainSettings
+                  ) -> dict[str, torch.Tensor]:
+    """One optimiser step on a batch (inputs, cell classes, cell boxes, pixel classes): the forward pass in
+    bfloat16 if `s.bf16`, the loss in float32, gradients clipped at 10; the losses."""
+    x, cls, box, pix = batch
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=s.bf16):
+        logits, distances, seg = net(x)
+    losses = detection_loss((logits.float(), distances.float(), seg.float()), cls, box, pix, s.iou_aware)
+    opt.zero_grad(set_to_none=True)
+    losses["total"].backward()
+    torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
+    opt.step()
+    return losses
 
 
 def validate(net: DetectorNet, frames: FrameArrays, s: TrainSettings) -> EvalReport:
@@ -244,12 +262,7 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
         order = rng.permutation(len(data))
         t0, total = time.perf_counter(), 0.0
         for b in range(steps):
-            x, cls, box, pix = batch_tensors(data, order[b * s.batch:(b + 1) * s.batch], rng, s)
-            losses = detection_loss(net(x), cls, box, pix, s.iou_aware)
-            opt.zero_grad(set_to_none=True)
-            losses["total"].backward()
-            torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
-            opt.step()
+            losses = training_step(net, opt, batch_tensors(data, order[b * s.batch:(b + 1) * s.batch], rng, s), s)
             sched.step()
             if average is not None:
                 average.update_parameters(net)
