@@ -63,7 +63,7 @@ def train_detector(
                                                         "residual, starting as the identity)")] = 3,
     ema: Annotated[float, typer.Option(min=0.0, max=0.99999, help="decay of a moving average of the weights, "
                                                                   "validated and kept; 0: off")] = 0.998,
-    bf16: Annotated[bool, typer.Option(help="the forward pass in bfloat16 (CPU autocast; ~1.7x faster a step "
+    bf16: Annotated[bool, typer.Option(help="the forward pass in bfloat16 (CPU autocast; a step costs half "
                                             "where the CPU has AVX512-BF16), weights and loss in float32")] = True,
     install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
     init: Annotated[Path | None, typer.Option(help="weights to start from (fine-tuning)")] = None,

@@ -3,7 +3,7 @@
 The frame set's training homes train, its validation homes (never seen in training) select the
 epoch. Batches are drawn from an order fixed by (seed, epoch), so a resumed run continues exactly.
 Augmentation: horizontal flips and a per-image color gain and offset on top of the rendered variation.
-The forward pass runs in bfloat16 by default (CPU autocast: ~1.7x faster a step on a CPU with AVX512-BF16);
+The forward pass runs in bfloat16 by default (CPU autocast: a step costs half where the CPU has AVX512-BF16);
 weights, optimiser, loss and validation stay in float32.
 With `ema` set, an exponential moving average of the weights (batch-norm statistics included) is what is
 validated and kept, the training weights go on as before.
