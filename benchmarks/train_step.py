@@ -1,9 +1,9 @@
 """Cost of one detector training step, float32 against the bfloat16 forward pass.
 
-Builds the network `iqa train detector` trains by default (the camera's resolution through the pre-stem,
-stride-2 heads with detail features, head depth 3) and times `training_step` on a random batch with
-plausible targets (median of N steps after warm-up), in float32 and with the bfloat16 forward pass; prints
-milliseconds per step and per frame and the ratio.
+Builds the shipped weights' network (the camera's resolution through the pre-stem, stride-2 heads with
+detail features, head depth 3: what `iqa train detector` trains by default) and times `training_step` on a
+random batch with plausible targets (median of N steps after warm-up), in float32 and with the bfloat16
+forward pass; prints milliseconds per step and per frame and the ratio.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from common import command_line, machine, median_ms
 
 from services.perception.learned.model import DetectorNet, ModelConfig, padded_size
 from services.perception.learned.train import Batch, TrainSettings, training_step
+from services.perception.learned.weights import DEFAULT_WEIGHTS, load_weights
 from services.sim_bridge.settings import SimBridgeSettings
 
 
@@ -38,7 +39,7 @@ def measure(batch: int, runs: int, threads: int) -> dict[str, object]:
     """Milliseconds per training step in float32 and bfloat16."""
     torch.set_num_threads(threads)
     camera = SimBridgeSettings().camera
-    config = ModelConfig(stride=2, input_scale=2, detail=True, head_depth=3)
+    config = load_weights(DEFAULT_WEIGHTS)[0].config
     data = random_batch(config, camera.height, camera.width, batch)
     results = {}
     for name, bf16 in (("float32", False), ("bfloat16", True)):

@@ -398,14 +398,13 @@ def test_the_focal_loss_with_hard_targets_is_the_textbook_one() -> None:
 
 def test_the_training_command_defaults_to_the_one_hour_recipe(tiny_frames: Path, tmp_path: Path) -> None:
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "iqa.cli", "train", "detector", "--frames", str(tiny_frames), "--out", str(out),
-           "--epochs", "1", "--batch", "8", "--threads", "1"]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    base = [sys.executable, "-m", "iqa.cli", "train", "detector", "--frames", str(tiny_frames), "--out", str(out),
+            "--epochs", "1"]
+    done = subprocess.run(base + ["--batch", "8", "--threads", "1"], capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stderr
     net, provenance = load_weights(out / "detector.pt")
     s = provenance["train"]
     assert (s["iou_aware"], s["head_depth"], s["ema"], s["bf16"], s["stride"]) == (True, 3, 0.998, True, 2)
     assert net.config.detail == (net.config.input_scale == 2)
-    bad = subprocess.run(cmd[:-6] + ["--epochs", "1", "--stride", "4", "--detail"], capture_output=True, text=True,
-                         timeout=240)
+    bad = subprocess.run(base + ["--stride", "4", "--detail"], capture_output=True, text=True, timeout=240)
     assert bad.returncode != 0 and "detail features need" in bad.stderr + bad.stdout
