@@ -27,7 +27,7 @@ from services.sim_bridge.sensors import intrinsics, render_rgbd
 from services.sim_bridge.settings import SimBridgeSettings
 
 
-def measure(weights: Path, runs: int, threads: int) -> dict[str, object]:
+def measure(weights: Path, runs: int, threads: int, bf16: bool = False) -> dict[str, object]:
     """Time the detector's stages on one rendered frame."""
     settings = SimBridgeSettings()
     scene = load_scene(settings.scene_file)
@@ -37,9 +37,10 @@ def measure(weights: Path, runs: int, threads: int) -> dict[str, object]:
     frame = render_rgbd(core.caster, None, T, core.camera_spec)
     images = CameraImages(frame.color, frame.depth, frame.labels)
     K = intrinsics(core.camera_spec)
-    det = LearnedDetector.load(weights, threads=threads)
+    det = LearnedDetector.load(weights, threads=threads, bf16=bf16)
     torch.set_num_threads(threads)
     x = torch.from_numpy(input_array(frame.color, frame.depth, det.net.config.input_multiple))[None]
+    x = x.to(torch.bfloat16) if bf16 else x
     with torch.inference_mode():
         net_ms = median_ms(lambda: det.inference_net(x), runs)
     results = {
@@ -50,8 +51,8 @@ def measure(weights: Path, runs: int, threads: int) -> dict[str, object]:
     }
     params = sum(p.numel() for p in det.net.parameters())
     return {
-        "camera": f"{core.camera_spec.width}x{core.camera_spec.height}", "threads": threads, "runs": runs,
-        "parameters": params, "weights": str(weights), "weights_bytes": weights.stat().st_size,
+        "camera": f"{core.camera_spec.width}x{core.camera_spec.height}", "threads": threads, "bf16": bf16,
+        "runs": runs, "parameters": params, "weights": str(weights), "weights_bytes": weights.stat().st_size,
         "detections": len(det.detect(images, K, T)),
         "results_ms": {k: round(v, 2) for k, v in results.items()},
         "detect_fps": round(1000.0 / results["detect_ms"], 1),
@@ -64,17 +65,19 @@ def main() -> None:
     parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
     parser.add_argument("--runs", type=int, default=100, help="timed runs per measurement (median)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    parser.add_argument("--bf16", action="store_true", help="the network in bfloat16 (perception.bf16)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     np.random.seed(0)
     report = {"command": command_line(), "machine": machine(("torch", "numpy")), **measure(args.weights, args.runs,
-                                                                                          args.threads)}
+                                                                                          args.threads, args.bf16)}
     if args.json:
         print(json.dumps(report, indent=2))
         return
     print(f"command: {report['command']}\nmachine: {report['machine']}")
-    print(f"camera {report['camera']}, {report['threads']} thread(s), {report['parameters']} parameters, "
-          f"{report['weights_bytes'] / 1e6:.2f} MB weights, {report['detections']} detections")
+    precision = "bfloat16" if report["bf16"] else "float32"
+    print(f"camera {report['camera']}, {report['threads']} thread(s) in {precision}, {report['parameters']} "
+          f"parameters, {report['weights_bytes'] / 1e6:.2f} MB weights, {report['detections']} detections")
     for key, value in report["results_ms"].items():
         print(f"  {key:<18} {value:8.2f} ms")
     print(f"  learned detector: {report['detect_fps']} frames per second")

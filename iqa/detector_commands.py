@@ -125,6 +125,7 @@ def eval_detector(
                                                       "light, no jitter, texture or noise)")] = False,
     seed: Annotated[int, typer.Option(help="seed of the frames, if they are made")] = 0,
     threads: Annotated[int, typer.Option(min=1, help="torch threads for inference")] = 1,
+    bf16: Annotated[bool, typer.Option(help="the network in bfloat16 (perception.bf16)")] = False,
     subsample: Annotated[int, typer.Option(min=1, help="every N-th row and column of the frames: a coarser "
                                                        "camera's view of the same scenes (2: 160x120 of 320x240)")] = 1,
     as_json: Annotated[bool, typer.Option("--json", help="print the report as JSON")] = False,
@@ -136,7 +137,7 @@ def eval_detector(
     from services.perception.learned.weights import DEFAULT_WEIGHTS, WeightsError
 
     try:
-        det = LearnedDetector.load(weights or DEFAULT_WEIGHTS, threads=threads)
+        det = LearnedDetector.load(weights or DEFAULT_WEIGHTS, threads=threads, bf16=bf16)
         frames = frames or (SIM_FRAMES if sim_appearance else DEFAULT_FRAMES)
         if sim_appearance:
             _ensure_frames(frames, seed, 25, 5, 400, 2, varied=False, splits=("val",))
@@ -147,14 +148,15 @@ def eval_detector(
         fail(str(exc))
     report = evaluate(det.predict, data, det.score_threshold)
     report.extra = {"weights": str(weights or DEFAULT_WEIGHTS), "provenance": det.provenance, "split": split,
-                    "frames": str(frames), "subsample": subsample}
+                    "frames": str(frames), "subsample": subsample, "bf16": bf16}
     if as_json:
         typer.echo(json.dumps(report.to_dict(), indent=1))
         return
     size = f"{data.depth.shape[2]}x{data.depth.shape[1]}"
     typer.echo(f"{report.frames} {size} frames of {frames} ({split}); instances with >= {report.min_pixels} pixels "
                "(as on a 160x120 frame)")
-    typer.echo(f"mAP@0.5 {report.map50:.3f}; inference {report.ms_per_frame:.1f} ms/frame ({threads} thread(s))")
+    typer.echo(f"mAP@0.5 {report.map50:.3f}; inference {report.ms_per_frame:.1f} ms/frame ({threads} thread(s)"
+               + (", bfloat16)" if bf16 else ")"))
     typer.echo(f"| class | instances | AP@0.5 | precision | recall (score >= {report.score_threshold:g}) |")
     typer.echo("|---|---|---|---|---|")
     for name, ap in report.ap.items():

@@ -47,9 +47,10 @@ def test_shipped_weights_are_small_and_tied_to_their_data() -> None:
         pytest.skip("the network or its data code changed since these weights were trained: retrain them")
 
 
-def test_learned_detector_finds_the_table_objects(table_frame) -> None:
+@pytest.mark.parametrize("bf16", [False, True], ids=["float32", "bfloat16"])
+def test_learned_detector_finds_the_table_objects(table_frame, bf16: bool) -> None:
     core, T, frame = table_frame
-    det = make_detector(PerceptionSettings(detector="learned"))
+    det = make_detector(PerceptionSettings(detector="learned", bf16=bf16))
     assert det.name == "learned" and det.images == {"color", "depth"}
     found = det.detect(CameraImages(frame.color, frame.depth), intrinsics(core.camera_spec), T)
     truth = ground_truth(frame.labels, min_pixels=12)

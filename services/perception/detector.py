@@ -57,5 +57,5 @@ def make_detector(settings: PerceptionSettings) -> Detector:
 
         return LearnedDetector.load(settings.weights, score_threshold=settings.score_threshold,
                                     min_pixels=settings.min_pixels, threads=settings.threads,
-                                    max_oversize=settings.max_oversize)
+                                    max_oversize=settings.max_oversize, bf16=settings.bf16)
     raise ValueError(f"unknown detector {settings.detector!r}")

@@ -21,6 +21,8 @@ class PerceptionSettings(ServiceSettings):
     weights: Path = Field(DEFAULT_WEIGHTS, description="the learned detector's weights file")
     score_threshold: float = Field(0.35, gt=0, lt=1, description="smallest score of a learned detection")
     threads: int = Field(1, ge=1, description="torch threads of the learned detector")
+    bf16: bool = Field(False, description="run the learned detector's network in bfloat16 (faster on CPUs "
+                       "that compute in it; detections differ by its rounding: docs/detector.md)")
     min_pixels: int = Field(4, ge=1, description="smallest detection (pixels with depth, counted as on a "
                             "160x120 frame: scaled with the camera's resolution)")
     max_oversize: float = Field(1.25, ge=0, description="a learned object detection whose depth spans more than "

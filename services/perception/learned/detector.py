@@ -131,10 +131,11 @@ class LearnedDetector:
     images = frozenset({"color", "depth"})
 
     def __init__(self, net: DetectorNet, provenance: dict[str, Any] | None = None, score_threshold: float = 0.35,
-                 nms_iou: float = 0.5, min_pixels: int = 4, threads: int = 1, max_oversize: float = 1.25) -> None:
+                 nms_iou: float = 0.5, min_pixels: int = 4, threads: int = 1, max_oversize: float = 1.25,
+                 bf16: bool = False) -> None:
         self.net, self.provenance = net, dict(provenance or {})
-        self.max_oversize = max_oversize
-        self.inference_net = inference_copy(net)
+        self.max_oversize, self.bf16 = max_oversize, bf16
+        self.inference_net = inference_copy(net, bf16)
         self.score_threshold, self.nms_iou, self.min_pixels = score_threshold, nms_iou, min_pixels
         self.threads = threads
 
@@ -158,7 +159,9 @@ class LearnedDetector:
         h, w = depth.shape
         config = self.net.config
         x = torch.from_numpy(input_array(color, depth, config.input_multiple))[None]
-        cls_logits, distances, seg_logits = (t.contiguous() for t in self.inference_net(x))
+        if self.bf16:
+            x = x.to(torch.bfloat16)
+        cls_logits, distances, seg_logits = (t.float().contiguous() for t in self.inference_net(x))
         thr = self.score_threshold if score_threshold is None else score_threshold
         boxes = decode(cls_logits[0], distances[0], (h, w), config.head_stride, thr, self.nms_iou)
         rows, cols = -(-h // config.seg_stride), -(-w // config.seg_stride)

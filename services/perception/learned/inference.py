@@ -11,14 +11,17 @@ from torch.nn.utils.fusion import fuse_conv_bn_eval
 from services.perception.learned.model import ConvBNAct, DetectorNet
 
 
-def inference_copy(net: DetectorNet) -> DetectorNet:
+def inference_copy(net: DetectorNet, bf16: bool = False) -> DetectorNet:
     """A copy of an eval-mode network for inference: batch norms folded into their convolutions, channels last.
 
-    Same outputs to float rounding, ~10% faster on one CPU core; not for training (no batch norms left).
+    Same outputs to float rounding, ~10% faster on one CPU core; not for training (no batch norms left). With
+    `bf16` its weights are bfloat16 (inputs must be too): faster where the CPU computes in bfloat16, outputs
+    differ by bfloat16's rounding.
     """
     fast = copy.deepcopy(net).eval()
     for block in fast.modules():
         if isinstance(block, ConvBNAct) and isinstance(block[1], nn.BatchNorm2d):
             block[0] = fuse_conv_bn_eval(block[0], block[1])
             block[1] = nn.Identity()
-    return fast.to(memory_format=torch.channels_last)
+    fast = fast.to(memory_format=torch.channels_last)
+    return fast.to(torch.bfloat16) if bf16 else fast
