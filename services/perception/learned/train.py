@@ -44,7 +44,7 @@ class TrainSettings:
 
     epochs: int = 10
     batch: int = 32
-    lr: float = 2e-3
+    lr: float = 4e-3
     weight_decay: float = 5e-4
     warmup_steps: int = 300
     seed: int = 0
