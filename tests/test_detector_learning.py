@@ -409,3 +409,9 @@ def test_the_training_command_defaults_to_the_one_hour_recipe(tiny_frames: Path,
     assert net.config.detail == (net.config.input_scale == 2)
     bad = subprocess.run(base + ["--stride", "4", "--detail"], capture_output=True, text=True, timeout=240)
     assert bad.returncode != 0 and "detail features need" in bad.stderr + bad.stdout
+    scored = subprocess.run([sys.executable, "-m", "iqa.cli", "eval", "detector", "--weights", str(out / "detector.pt"),
+                             "--frames", str(tiny_frames), "--bf16", "--json"], capture_output=True, text=True,
+                            timeout=240)
+    assert scored.returncode == 0, scored.stderr
+    report = json.loads(scored.stdout)
+    assert report["extra"]["bf16"] is True and 0.0 <= report["map50"] <= 1.0 and report["frames"] == 12
