@@ -17,7 +17,6 @@ from common import command_line, machine, median_ms
 
 from services.perception.detector import CameraImages, OracleDetector
 from services.perception.learned.detector import LearnedDetector
-from services.perception.learned.targets import input_array
 from services.perception.learned.weights import DEFAULT_WEIGHTS
 from services.sim_bridge.arrangement import sample_arrangement
 from services.sim_bridge.core import SimCore
@@ -39,8 +38,7 @@ def measure(weights: Path, runs: int, threads: int, bf16: bool = False) -> dict[
     K = intrinsics(core.camera_spec)
     det = LearnedDetector.load(weights, threads=threads, bf16=bf16)
     torch.set_num_threads(threads)
-    x = torch.from_numpy(input_array(frame.color, frame.depth, det.net.config.input_multiple))[None]
-    x = x.to(torch.bfloat16) if bf16 else x
+    x = det.network_input(frame.color, frame.depth)
     with torch.inference_mode():
         net_ms = median_ms(lambda: det.inference_net(x), runs)
     results = {

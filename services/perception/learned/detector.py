@@ -145,6 +145,11 @@ class LearnedDetector:
         net, provenance = load_weights(weights)
         return cls(net, provenance, **kwargs)
 
+    def network_input(self, color: np.ndarray, depth: np.ndarray) -> torch.Tensor:
+        """The inference network's input batch of one frame, in its precision."""
+        x = torch.from_numpy(input_array(color, depth, self.net.config.input_multiple))[None]
+        return x.to(torch.bfloat16) if self.bf16 else x
+
     @torch.inference_mode()
     def predict(self, color: np.ndarray, depth: np.ndarray, score_threshold: float | None = None) -> Prediction:
         """Boxes and pixel classes of one frame."""
@@ -158,10 +163,8 @@ class LearnedDetector:
             torch.set_num_threads(self.threads)
         h, w = depth.shape
         config = self.net.config
-        x = torch.from_numpy(input_array(color, depth, config.input_multiple))[None]
-        if self.bf16:
-            x = x.to(torch.bfloat16)
-        cls_logits, distances, seg_logits = (t.float().contiguous() for t in self.inference_net(x))
+        outputs = self.inference_net(self.network_input(color, depth))
+        cls_logits, distances, seg_logits = (t.float().contiguous() for t in outputs)
         thr = self.score_threshold if score_threshold is None else score_threshold
         boxes = decode(cls_logits[0], distances[0], (h, w), config.head_stride, thr, self.nms_iou)
         rows, cols = -(-h // config.seg_stride), -(-w // config.seg_stride)
