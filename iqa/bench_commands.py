@@ -44,6 +44,10 @@ def bench(
     oracle_camera: Annotated[str, typer.Option(help="camera WxH of the configurations that see through the "
                                                     "oracle (its pixel rules are set for 160x120 and scale); "
                                                     "'robot': the sim bridge's camera")] = "160x120",
+    learned_camera_hz: Annotated[float, typer.Option(min=0.0, help="frames per second of the camera of the "
+                                                     "configurations that see through the learned detector (2.5 "
+                                                     "answers as the robot's 5: docs/results.md); 0: the sim "
+                                                     "bridge's rate")] = 2.5,
     resume: Annotated[bool, typer.Option(help="continue the stopped run in --out (same options and code): its "
                                               "finished (split, home) jobs are kept, the others run again")
                       ] = False,
@@ -66,7 +70,8 @@ def bench(
     test_splits = [sp for sp in SPLITS if sp != "train"]
     if not run_splits or any(sp not in test_splits for sp in run_splits):
         fail(f"--splits must name {' and/or '.join(test_splits)}, got {splits!r}")
-    configs = _configs(suite, memory_mode, perception, only, lambdas, policy, semantic, oracle_camera)
+    configs = _configs(suite, memory_mode, perception, only, lambdas, policy, semantic, oracle_camera,
+                       learned_camera_hz)
     full = _dataset(dataset, suite, seed)
     per_home = tasks_per_home if tasks_per_home is not None else (2 if suite == "smoke" else None)
     ds = select_tasks(full, per_home)
@@ -149,7 +154,8 @@ def _lambdas(text: str | None) -> tuple[float, ...]:
 
 
 def _configs(suite: str, memory_mode: str, perception: str, only: str | None, lambdas: str | None,
-             policy: str | None, semantic: str | None, oracle_camera: str) -> list[Config]:
+             policy: str | None, semantic: str | None, oracle_camera: str, learned_camera_hz: float = 0.0
+             ) -> list[Config]:
     """The configurations the options ask for; exits naming the bad option."""
     from iqa.evaluation.bench import (
         Config,
@@ -195,6 +201,8 @@ def _configs(suite: str, memory_mode: str, perception: str, only: str | None, la
         except ValueError as exc:
             fail(f"--oracle-camera: {exc}")
         configs = [replace(c, camera=oracle_camera) if c.perception == "oracle" else c for c in configs]
+    if learned_camera_hz > 0:
+        configs = [replace(c, camera_hz=learned_camera_hz) if c.perception == "learned" else c for c in configs]
     return configs
 
 

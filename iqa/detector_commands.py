@@ -65,6 +65,7 @@ def train_detector(
                                                                   "validated and kept; 0: off")] = 0.998,
     bf16: Annotated[bool, typer.Option(help="the forward pass in bfloat16 (CPU autocast; a step costs half "
                                             "where the CPU has AVX512-BF16), weights and loss in float32")] = True,
+    val_every: Annotated[int, typer.Option(min=1, help="validate every N-th epoch and the last")] = 2,
     install: Annotated[bool, typer.Option(help="copy the best weights to the perception service's default")] = False,
     init: Annotated[Path | None, typer.Option(help="weights to start from (fine-tuning)")] = None,
     lr: Annotated[float | None, typer.Option(min=0.0, help="peak learning rate (lower to fine-tune from --init); "
@@ -90,7 +91,7 @@ def train_detector(
     s = replace(TrainSettings(), epochs=epochs, batch=batch, seed=seed, threads=threads, stride=stride,
                 input_scale=input_scale, max_train_frames=max_train_frames, init=str(init) if init else None,
                 lr=TrainSettings.lr if lr is None else lr, iou_aware=iou_aware, detail=detail,
-                head_depth=head_depth, ema=ema, bf16=bf16)
+                head_depth=head_depth, ema=ema, bf16=bf16, val_every=val_every)
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                TimeElapsedColumn(), TimeRemainingColumn())
     try:
@@ -101,9 +102,10 @@ def train_detector(
                 progress.update(job, completed=epoch + step / steps,
                                 description=f"epoch {epoch + 1}/{epochs} step {step}/{steps} loss {loss:.3f}")
 
-            def on_epoch(row: dict[str, float]) -> None:
-                progress.console.print(f"epoch {row['epoch']}: loss {row['loss']:.3f}, "
-                                       f"val mAP@0.5 {row['val_map50']:.3f} ({row['seconds']:.0f} s)")
+            def on_epoch(row: dict[str, float | None]) -> None:
+                score = "not validated" if row["val_map50"] is None else f"val mAP@0.5 {row['val_map50']:.3f}"
+                progress.console.print(f"epoch {row['epoch']}: loss {row['loss']:.3f}, {score} "
+                                       f"({row['seconds']:.0f} s)")
 
             best = train(frames, out, s, resume=resume, on_step=on_step, on_epoch=on_epoch)
     except (FramesError, ValueError) as exc:

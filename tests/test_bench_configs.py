@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import pytest
 
+from iqa.bench_commands import _configs
 from iqa.evaluation import bench
 from iqa.evaluation.bench import (
     Config,
@@ -110,11 +111,22 @@ def test_a_configuration_names_its_camera() -> None:
     robot = Config(1.0, False).sim_settings()
     assert robot.mode == "lockstep" and (robot.camera.width, robot.camera.height) == (320, 240)
     coarse = replace(Config(1.0, False), camera="160x120").sim_settings().camera
-    assert (coarse.width, coarse.height) == (160, 120)
+    assert (coarse.width, coarse.height, coarse.rate_hz) == (160, 120, robot.camera.rate_hz)
+    slow = replace(Config(1.0, False), camera_hz=2.5).sim_settings().camera
+    assert (slow.width, slow.height, slow.rate_hz) == (320, 240, 2.5)
     assert parse_camera("640X480") == (640, 480)
     for bad in ("160", "ax120", "4x4"):
         with pytest.raises(ValueError, match="WIDTHxHEIGHT"):
             parse_camera(bad)
+
+
+def test_each_perception_gets_its_camera() -> None:
+    # iqa bench: the oracle's configurations see through a 160x120 camera, the learned detector's through the
+    # robot's at the learned camera rate (0: the sim bridge's)
+    configs = _configs("default", "thesis", "both", None, None, None, None, "160x120", 2.5)
+    cameras = {(c.perception, c.camera, c.camera_hz) for c in configs}
+    assert cameras == {("oracle", "160x120", None), ("learned", "", 2.5)}
+    assert {c.camera_hz for c in _configs("smoke", "thesis", "learned", None, None, None, None, "robot", 0.0)} == {None}
 
 
 def test_bench_rejects_a_bad_oracle_camera() -> None:

@@ -23,6 +23,8 @@ def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     assert {("reordered", "oracle floor"), ("static", "λ=1 ES=off thesis"), ("reordered", "λ=1 ES=off thesis learned"),
             ("static", "λ=0.5 ES=on thesis learned")} <= configs
     assert {c["perception"] for c in results["configurations"]} == {"oracle", "learned"}
+    cameras = {(c["perception"], c["camera"]) for c in results["configurations"]}
+    assert cameras == {("oracle", "160x120 at 5 Hz"), ("learned", "320x240 at 2.5 Hz")}
     for c in results["configurations"]:
         assert c["episodes"] == 4 and 0.0 <= c["accuracy"] <= 1.0 and c["mean_steps"] >= 1
         assert set(c["accuracy_by_type"]) == {"existence", "counting", "contains"}

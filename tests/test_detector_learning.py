@@ -205,6 +205,7 @@ def test_training_resumes_where_an_unbroken_run_ends(tiny_frames: Path, tmp_path
     whole = torch.load(tmp_path / "whole" / "checkpoint.pt", weights_only=False)
     broken = torch.load(tmp_path / "broken" / "checkpoint.pt", weights_only=False)
     assert broken["state"]["epoch"] == 2 and len(broken["state"]["history"]) == 2
+    assert [r["val_map50"] is None for r in broken["state"]["history"]] == [True, False]  # every 2nd and the last
     for k, v in whole["model"].items():
         assert torch.allclose(v.float(), broken["model"][k].float(), atol=1e-5), k
     with pytest.raises(ValueError, match="other settings"):
@@ -214,7 +215,7 @@ def test_training_resumes_where_an_unbroken_run_ends(tiny_frames: Path, tmp_path
 def test_the_kept_weights_are_the_moving_average_and_resume_with_it(tiny_frames: Path, tmp_path: Path) -> None:
     # with ema set, the weights validated and kept are the average, not the last step's; a resumed run keeps
     # averaging where the unbroken run did
-    s = TrainSettings(epochs=2, batch=8, warmup_steps=2, width=8, threads=1, ema=0.9)
+    s = TrainSettings(epochs=2, batch=8, warmup_steps=2, width=8, threads=1, ema=0.9, val_every=1)
     train(tiny_frames, tmp_path / "whole", s)
     blob = torch.load(tmp_path / "whole" / "checkpoint.pt", weights_only=False)
     averaged = {k.removeprefix("module."): v for k, v in blob["average"].items() if k.startswith("module.")}

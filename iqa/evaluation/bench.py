@@ -62,6 +62,7 @@ class Config:
     policy: tuple[tuple[str, str], ...] = ()  # planner policy settings changed from their defaults
     semantic: tuple[tuple[str, str], ...] = ()  # semantic map settings changed from their defaults
     camera: str = ""  # "WxH" of the simulated camera ("": the robot's, as the sim bridge's settings say)
+    camera_hz: float | None = None  # frames per second of the simulated camera (None: the sim bridge's)
 
     @property
     def name(self) -> str:
@@ -74,10 +75,11 @@ class Config:
 
     def sim_settings(self) -> SimBridgeSettings:
         """The lockstep simulator of this configuration, with its camera."""
-        if not self.camera:
-            return SimBridgeSettings(mode="lockstep")
-        width, height = parse_camera(self.camera)
-        return SimBridgeSettings(mode="lockstep", camera=CameraSettings(width=width, height=height))
+        sim = SimBridgeSettings(mode="lockstep")
+        changes: dict[str, float] = {} if self.camera_hz is None else {"rate_hz": self.camera_hz}
+        if self.camera:
+            changes["width"], changes["height"] = parse_camera(self.camera)
+        return sim.model_copy(update={"camera": CameraSettings.model_validate({**sim.camera.model_dump(), **changes})})
 
     def planner_settings(self) -> PlannerCoreSettings:
         """The planner's policy of this configuration: its memory and early stop, and the changed settings."""
@@ -310,7 +312,7 @@ def summarise(cfg: Config, split: str, eps: list[Episode], seconds: float) -> Su
     fired = [e for e in eps if e.early_stop]
     by_type = {t: acc([e for e in eps if e.type == t]) for t in ("existence", "counting", "contains")}
     steps = [e.steps for e in eps]
-    camera = "{width}x{height}".format(**cfg.sim_settings().camera.model_dump())
+    camera = "{width}x{height} at {rate_hz:g} Hz".format(**cfg.sim_settings().camera.model_dump())
     return Summary(cfg.name, split, cfg.decay_lambda, cfg.early_stop, cfg.memory_mode, cfg.perception, camera,
                    len(eps),
                    acc(eps), by_type, round(statistics.fmean(steps), 2), float(statistics.median(steps)),

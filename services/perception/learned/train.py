@@ -63,6 +63,7 @@ class TrainSettings:
     head_depth: int = 1  # 3x3 convolutions per box head branch (ModelConfig.head_depth)
     ema: float = 0.0  # decay of an exponential moving average of the weights, validated and kept; 0: off
     bf16: bool = True  # the network's forward pass in bfloat16 (CPU autocast; the loss and the weights in float32)
+    val_every: int = 2  # validate every N-th epoch and the last (the best validated epoch is kept)
 
 
 @dataclass
@@ -86,7 +87,7 @@ class TrainState:
     epoch: int = 0
     step: int = 0
     best_map: float = -1.0
-    history: list[dict[str, float]] = field(default_factory=list)
+    history: list[dict[str, float | None]] = field(default_factory=list)
 
 
 def prepare(frames: FrameArrays, config: ModelConfig) -> TrainingData:
@@ -222,7 +223,7 @@ def _layer(key: str) -> str:
 
 def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainSettings(), resume: bool = False,
           on_step: Callable[[int, int, int, float], None] | None = None,
-          on_epoch: Callable[[dict[str, float]], None] | None = None) -> Path:
+          on_epoch: Callable[[dict[str, float | None]], None] | None = None) -> Path:
     """Train on a frame set; returns the path of the best weights. `on_step(epoch, step, steps, loss)`."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -230,7 +231,7 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
     torch.set_num_threads(s.threads)
     manifest = load_manifest(frames_dir)
     net = DetectorNet(ModelConfig(width=s.width, stride=s.stride, input_scale=s.input_scale, detail=s.detail,
-                                  head_depth=s.head_depth))
+                                  head_depth=s.head_depth)).to(memory_format=torch.channels_last)  # faster on CPU
     data = prepare(_subset(load_frames(frames_dir, "train"), s.max_train_frames), net.config)
     val = _subset(load_frames(frames_dir, "val"), s.max_val_frames)
     start = _initialise(net, s.init) if s.init else None
@@ -271,14 +272,15 @@ def train(frames_dir: str | Path, out_dir: str | Path, s: TrainSettings = TrainS
             if on_step is not None:
                 on_step(state.epoch, b + 1, steps, float(losses["total"].detach()))
         kept = net if average is None else average.module
-        report = validate(kept, val, s)
         state.epoch += 1
-        row = {"epoch": state.epoch, "loss": total / steps, "val_map50": report.map50,
-               "seconds": time.perf_counter() - t0}
+        row: dict[str, float | None] = {"epoch": state.epoch, "loss": total / steps, "val_map50": None}
+        if state.epoch % s.val_every == 0 or state.epoch == s.epochs:
+            row["val_map50"] = score = validate(kept, val, s).map50
+            if score > state.best_map:
+                state.best_map = score
+                save_weights(out / BEST, kept, {**provenance, "epoch": state.epoch, "val_map50": score})
+        row["seconds"] = time.perf_counter() - t0
         state.history.append(row)
-        if report.map50 > state.best_map:
-            state.best_map = report.map50
-            save_weights(out / BEST, kept, {**provenance, "epoch": state.epoch, "val_map50": report.map50})
         torch.save({"model": net.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                     "state": asdict(state), "settings": asdict(s), "frames": manifest.fingerprint(),
                     **({"average": average.state_dict()} if average is not None else {})}, ckpt)
