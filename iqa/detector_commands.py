@@ -38,7 +38,7 @@ def _ensure_frames(frames: Path, seed: int, train_homes: int, val_homes: int, pe
 def train_detector(
     frames: FramesOpt = DEFAULT_FRAMES,
     out: Annotated[Path, typer.Option(help="run folder: checkpoint, history, best weights")] = Path("runs/detector"),
-    epochs: Annotated[int, typer.Option(min=1)] = 12,
+    epochs: Annotated[int, typer.Option(min=1)] = 13,
     batch: Annotated[int, typer.Option(min=1)] = 32,
     seed: Annotated[int, typer.Option(help="seed of the frames and the training")] = 0,
     resume: Annotated[bool, typer.Option(help="continue the run in --out from its last epoch")] = False,

@@ -406,7 +406,7 @@ def test_the_training_command_defaults_to_the_one_hour_recipe(tiny_frames: Path,
     net, provenance = load_weights(out / "detector.pt")
     s = provenance["train"]
     assert (s["iou_aware"], s["head_depth"], s["ema"], s["bf16"], s["stride"], s["lr"]) == (True, 3, 0.998, True, 2,
-                                                                                          4e-3)
+                                                                                          6e-3)
     assert net.config.detail == (net.config.input_scale == 2)
     bad = subprocess.run(base + ["--stride", "4", "--detail"], capture_output=True, text=True, timeout=240)
     assert bad.returncode != 0 and "detail features need" in bad.stderr + bad.stdout

@@ -42,9 +42,9 @@ Batch = tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]  # inputs,
 class TrainSettings:
     """How the detector is trained."""
 
-    epochs: int = 10
+    epochs: int = 13
     batch: int = 32
-    lr: float = 4e-3
+    lr: float = 6e-3
     weight_decay: float = 5e-4
     warmup_steps: int = 300
     seed: int = 0
