@@ -154,7 +154,7 @@ def _lambdas(text: str | None) -> tuple[float, ...]:
 
 
 def _configs(suite: str, memory_mode: str, perception: str, only: str | None, lambdas: str | None,
-             policy: str | None, semantic: str | None, oracle_camera: str, learned_camera_hz: float = 0.0
+             policy: str | None, semantic: str | None, oracle_camera: str, learned_camera_hz: float
              ) -> list[Config]:
     """The configurations the options ask for; exits naming the bad option."""
     from iqa.evaluation.bench import (
