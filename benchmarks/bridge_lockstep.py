@@ -21,15 +21,15 @@ import numpy as np
 import zenoh
 from common import command_line, machine
 
-from iqa.bus import Bus, session_config
+from bus.paths import path_msg
+from bus.rosmsg import to_seconds
+from bus.session import Bus, session_config
+from bus.settings import BusSettings
 from iqa.launch import TokenWatch
-from iqa.paths import path_msg
-from iqa.rosmsg import to_seconds
-from iqa.settings import BusSettings
 from schemas import registry
 from schemas.types import new
-from services.sim_bridge.scene import load_scene
 from services.sim_bridge.settings import SimBridgeSettings
+from world.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 

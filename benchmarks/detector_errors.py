@@ -19,14 +19,14 @@ from pathlib import Path
 import numpy as np
 from common import command_line, machine
 
-from iqa.vocabulary import OBJECT_CLASSES
-from services.perception.geometry import pixel_scale
+from iqa.training.evaluate import AP_THRESHOLD, EVAL_MIN_PIXELS, evaluate
+from iqa.training.store import FrameArrays, load_frames
+from iqa.training.targets import ground_truth
 from services.perception.learned.decode import box_iou
 from services.perception.learned.detector import LearnedDetector
-from services.perception.learned.evaluate import AP_THRESHOLD, EVAL_MIN_PIXELS, evaluate
-from services.perception.learned.store import FrameArrays, load_frames
-from services.perception.learned.targets import ground_truth
 from services.perception.learned.weights import DEFAULT_WEIGHTS
+from world.camera import pixel_scale
+from world.vocabulary import OBJECT_CLASSES
 
 FALSE_BINS = ("duplicate", "badly placed", "confusion", "background")
 MISS_BINS = ("wrong class", "low score", "badly placed", "no box")

@@ -15,15 +15,17 @@ import numpy as np
 import torch
 from common import command_line, machine, median_ms
 
-from services.perception.detector import CameraImages, OracleDetector
+from services.perception.detector import OracleDetector
 from services.perception.learned.detector import LearnedDetector
 from services.perception.learned.weights import DEFAULT_WEIGHTS
-from services.sim_bridge.arrangement import sample_arrangement
 from services.sim_bridge.core import SimCore
-from services.sim_bridge.robot import CAMERA_OPTICAL_FRAME
-from services.sim_bridge.scene import load_scene
-from services.sim_bridge.sensors import intrinsics, render_rgbd
+from services.sim_bridge.sensors import render_rgbd
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import sample_arrangement
+from world.detection import CameraImages
+from world.robot import CAMERA_OPTICAL_FRAME
+from world.scene import load_scene
+from world.sensors import intrinsics
 
 
 def measure(weights: Path, runs: int, threads: int, bf16: bool = False) -> dict[str, object]:

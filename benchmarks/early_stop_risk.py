@@ -22,9 +22,9 @@ import numpy as np
 from common import command_line, machine
 
 from iqa.evaluation.dataset import Dataset, Task, generate_dataset, home_scene, task_arrangement
-from iqa.vocabulary import CLASS_NAMES, class_id
 from services.mapping.memory import MemorialMap, critical_region
-from services.sim_bridge.arrangement import Arrangement
+from world.arrangement import Arrangement
+from world.vocabulary import CLASS_NAMES, class_id
 
 
 @dataclass

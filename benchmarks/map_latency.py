@@ -21,15 +21,14 @@ from pathlib import Path
 import numpy as np
 from common import command_line, machine
 
-from iqa.bus import Bus
-from iqa.client import StackClient
-from iqa.rosmsg import pose_matrix, to_seconds
-from iqa.settings import BusSettings
+from bus.client import StackClient
+from bus.rosmsg import pose_matrix, to_seconds
+from bus.session import Bus
+from bus.settings import BusSettings
 from schemas import registry
 from schemas.types import encode
-from services.sim_bridge.geometry import pose_xyz_yaw
-from services.sim_bridge.scene import load_scene
-from services.sim_bridge.settings import DEFAULT_SCENE
+from world.geometry import pose_xyz_yaw
+from world.scene import DEFAULT_SCENE, load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 ROUTE = [(1.6, 3.03, 0.16), (1.6, 3.03, -1.4), (1.6, 2.5, -1.57), (1.6, 2.5, 1.57), (1.1, 2.95, 0.16)]

@@ -19,10 +19,10 @@ from pathlib import Path
 from common import command_line, machine
 
 from iqa.evaluation.dataset import Dataset, home_scene, load_dataset, task_arrangement
-from iqa.vocabulary import class_id
 from services.mapping.memory import MemorialMap, critical_region
 from services.mapping.store import MemoryStore
 from services.planner.layout import HomeLayout
+from world.vocabulary import class_id
 
 RECORDED = 0.5  # a task map that gives the class this much somewhere in a receptacle's cells recorded it
 MARGIN = 0.25  # m: the planner's default region_margin

@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 from common import command_line, machine, median_ms
 
-from iqa.vocabulary import CLASS_NAMES
-from services.mapping.grid import GridSpec
 from services.mapping.memory import MemorialMap
 from services.mapping.store import MemoryStore, encode_coverage, encode_probs
+from world.grid import GridSpec
+from world.vocabulary import CLASS_NAMES
 
 ROOM = (5.45, 4.4)  # default scene's room size, metres
 

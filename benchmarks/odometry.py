@@ -20,16 +20,16 @@ from dataclasses import dataclass
 import numpy as np
 from common import command_line, machine
 
-from services.mapping.grid import GridSpec
 from services.mapping.localise import LayoutLocaliser, LocalisationSettings
 from services.mapping.occupancy import OccupancyGrid2D
 from services.mapping.odometry import LaserOdometry, OdometrySettings, se2_matrix, se2_of
-from services.sim_bridge.arrangement import sample_arrangement
 from services.sim_bridge.core import LASERS, SimCore
-from services.sim_bridge.robot import BASE_LINK
-from services.sim_bridge.scene import Scene, box_corners_xy, load_scene, scene_solids
-from services.sim_bridge.sensors import laser_angles
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import sample_arrangement
+from world.grid import GridSpec
+from world.robot import BASE_LINK
+from world.scene import Scene, box_corners_xy, load_scene, scene_solids
+from world.sensors import laser_angles
 
 # (x, y) in the default scene: along the counters and back, down the left of the table, along the bottom
 ROUTE_XY = ((2.5, 3.25), (1.45, 3.0), (1.45, 1.0), (1.75, 0.7), (3.3, 0.7))

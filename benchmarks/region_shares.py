@@ -20,14 +20,14 @@ from pathlib import Path
 from common import command_line
 
 from iqa.evaluation.dataset import Task, load_dataset
+from iqa.evaluation.localstack import home_grids
 from iqa.evaluation.replay import config_from, stores
-from iqa.localstack import home_grids
-from iqa.vocabulary import class_id
 from services.mapping.memory import MemorialMap, critical_region
 from services.mapping.settings import MappingSettings
 from services.mapping.store import MemoryStore
 from services.planner.layout import HomeLayout
-from services.sim_bridge.scene import Scene
+from world.scene import Scene
+from world.vocabulary import class_id
 
 Row = tuple[str, str, str, int, str, int, int, bool, bool]  # config split home index type holders of fired right
 

@@ -13,13 +13,14 @@ import json
 import numpy as np
 from common import command_line, machine, median_ms
 
-from services.sim_bridge.arrangement import sample_arrangement
 from services.sim_bridge.core import SimCore
 from services.sim_bridge.raycast import BatchRaycaster
-from services.sim_bridge.robot import CAMERA_OPTICAL_FRAME, LASER_FRONT_LINK
-from services.sim_bridge.scene import load_scene
-from services.sim_bridge.sensors import CameraSpec, render_rgbd, simulate_scan
+from services.sim_bridge.sensors import render_rgbd, simulate_scan
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import sample_arrangement
+from world.robot import CAMERA_OPTICAL_FRAME, LASER_FRONT_LINK
+from world.scene import load_scene
+from world.sensors import CameraSpec
 
 
 def measure(runs: int) -> dict[str, object]:

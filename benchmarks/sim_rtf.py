@@ -13,13 +13,13 @@ import time
 import numpy as np
 from common import command_line, machine, median_ms
 
-from iqa.rosmsg import tf_message
+from bus.rosmsg import tf_message
 from schemas.types import encode
 from services.sim_bridge import messages
-from services.sim_bridge.arrangement import sample_arrangement
 from services.sim_bridge.core import SimCore
-from services.sim_bridge.scene import load_scene
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import sample_arrangement
+from world.scene import load_scene
 
 
 def drive(core: SimCore) -> None:

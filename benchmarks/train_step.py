@@ -16,8 +16,8 @@ import numpy as np
 import torch
 from common import command_line, machine, median_ms
 
+from iqa.training.train import Batch, TrainSettings, training_step
 from services.perception.learned.model import DetectorNet, ModelConfig, padded_size
-from services.perception.learned.train import Batch, TrainSettings, training_step
 from services.perception.learned.weights import DEFAULT_WEIGHTS, load_weights
 from services.sim_bridge.settings import SimBridgeSettings
 

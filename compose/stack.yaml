@@ -4,7 +4,7 @@ format: memorial-iqa/stack
 version: 1
 processes:
   router:
-    module: iqa.router_main
+    module: bus.router_main
     priority: 10
   sim_bridge:
     module: services.sim_bridge

@@ -10,10 +10,10 @@ from typing import Annotated
 
 import typer
 
+from bus.settings import DEFAULT_ENDPOINT, BusSettings
 from iqa.bench_commands import bench, compare, replay
 from iqa.detector_commands import eval_app, train_app
 from iqa.exits import fail
-from iqa.settings import DEFAULT_ENDPOINT, BusSettings
 
 app = typer.Typer(help="memorial-iqa: a home robot that answers questions, with a memory of the home.",
                   no_args_is_help=True, add_completion=False)
@@ -36,8 +36,8 @@ def up(
     timeout: Annotated[float, typer.Option(help="seconds to wait for every liveliness token")] = 90.0,
 ) -> None:
     """Start the router and every service under supervisord; wait until each one's token is up."""
+    from bus.session import Bus
     from iqa import launch
-    from iqa.bus import Bus
 
     settings = bus_settings(endpoint, robot)
     stack = launch.load_stack()
@@ -77,8 +77,8 @@ def status(
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
     """Each process's supervisor state and whether its liveliness token is up."""
+    from bus.session import Bus
     from iqa import launch
-    from iqa.bus import Bus
 
     settings = bus_settings(endpoint, robot)
     sup = launch.Supervisor(run_dir or launch.default_run_dir(settings))
@@ -106,7 +106,7 @@ def topics(
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
     """Live topics and services with their types (from the ROS 2 graph tokens)."""
-    from iqa.bus import Bus
+    from bus.session import Bus
     from schemas.graph import ros_type_name
 
     with Bus(bus_settings(endpoint, robot), "iqa-topics") as bus:
@@ -131,7 +131,7 @@ def echo(
     timeout: Annotated[float, typer.Option(help="give up after this many seconds without a message")] = 10.0,
 ) -> None:
     """Print decoded messages of a topic."""
-    from iqa.bus import Bus
+    from bus.session import Bus
     from iqa.msgfmt import message_summary
     from schemas import registry
 
@@ -165,7 +165,7 @@ def record(
     """Record the robot model, scans, camera, poses and scene into a rerun file."""
     import signal
 
-    from iqa.bus import Bus
+    from bus.session import Bus
     from iqa.record import record as run_record
 
     if file.suffix != ".rrd":
@@ -208,7 +208,7 @@ def ask(
     timeout: Annotated[float, typer.Option(help="seconds to wait for the answer")] = 900.0,
 ) -> None:
     """Ask the robot a question: it explores, answers, and remembers."""
-    from iqa.bus import Bus, BusError
+    from bus.session import Bus, BusError
     from schemas import registry
     from schemas.types import new
 
@@ -247,7 +247,7 @@ def maps_watch(
     png: Annotated[Path | None, typer.Option(help="folder for a PNG snapshot of every update")] = None,
 ) -> None:
     """Print occupancy, semantic and memorial map updates (size, age, classes seen) as they arrive."""
-    from iqa.bus import Bus
+    from bus.session import Bus
     from iqa.mapwatch import watch
 
     with Bus(bus_settings(endpoint, robot), "iqa-maps-watch") as bus:

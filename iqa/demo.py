@@ -14,19 +14,18 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from bus.client import StackClient
+from bus.session import Bus
+from bus.settings import BusSettings
 from iqa import launch
-from iqa.bus import Bus
-from iqa.client import StackClient
 from iqa.evaluation.truth import true_answer
 from iqa.memoryviz import memorial_sequence_png
 from iqa.record import Recorder
-from iqa.settings import BusSettings
 from schemas import registry
 from schemas.types import new
 from services.planner.question import parse_question
-from services.sim_bridge.arrangement import arrangement_to_dict, sample_arrangement
-from services.sim_bridge.scene import load_scene
-from services.sim_bridge.settings import DEFAULT_SCENE
+from world.arrangement import arrangement_to_dict, sample_arrangement
+from world.scene import DEFAULT_SCENE, load_scene
 
 QUESTIONS = ("Is there an apple in the room?", "How many spoons are there in the room?",
              "Is there a mug in the microwave?")

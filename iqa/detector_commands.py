@@ -22,8 +22,8 @@ FramesOpt = Annotated[Path, typer.Option(help="frame set folder (made if missing
 def _ensure_frames(frames: Path, seed: int, train_homes: int, val_homes: int, per_home: int, workers: int,
                    varied: bool = True, splits: tuple[str, ...] = ("train", "val"), sim_share: float = 0.0) -> None:
     """Render the frame set unless its manifest exists."""
-    from services.perception.learned.frames import FrameSettings
-    from services.perception.learned.store import MANIFEST, generate_frames
+    from iqa.training.frames import FrameSettings
+    from iqa.training.store import MANIFEST, generate_frames
 
     if (frames / MANIFEST).exists():
         return
@@ -76,8 +76,8 @@ def train_detector(
 
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-    from services.perception.learned.store import FramesError, load_manifest
-    from services.perception.learned.train import TrainSettings, train
+    from iqa.training.store import FramesError, load_manifest
+    from iqa.training.train import TrainSettings, train
     from services.perception.learned.weights import DEFAULT_WEIGHTS
 
     _ensure_frames(frames, seed, train_homes, val_homes, frames_per_home, workers, sim_share=sim_share)
@@ -133,9 +133,9 @@ def eval_detector(
     as_json: Annotated[bool, typer.Option("--json", help="print the report as JSON")] = False,
 ) -> None:
     """mAP@0.5 and per-class AP, precision and recall on held-out homes; pixel-class IoU."""
+    from iqa.training.evaluate import SIZE_BINS, evaluate, size_bin
+    from iqa.training.store import FramesError, load_frames
     from services.perception.learned.detector import LearnedDetector
-    from services.perception.learned.evaluate import SIZE_BINS, evaluate, size_bin
-    from services.perception.learned.store import FramesError, load_frames
     from services.perception.learned.weights import DEFAULT_WEIGHTS, WeightsError
 
     try:

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from services.mapping.grid import GridSpec  # noqa: E402
+from world.grid import GridSpec  # noqa: E402
 
 
 def _extent(spec: GridSpec) -> tuple[float, float, float, float]:

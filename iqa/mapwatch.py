@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from iqa.bus import Bus, ReceivedSample
-from iqa.vocabulary import CLASS_NAMES
+from bus.session import Bus, ReceivedSample
 from services.mapping.messages import grid_spec, semantic_layers
+from world.vocabulary import CLASS_NAMES
 
 MAP_TOPICS = ("map/occupancy", "map/semantic", "map/memorial")
 SEEN_THRESHOLD = 0.5
@@ -43,7 +43,7 @@ class MapUpdate:
 
 def summarise(sample: ReceivedSample, topic: str) -> MapUpdate:
     """Summary of one map sample (age from its rmw_zenoh source timestamp)."""
-    from iqa.rosmsg import to_seconds
+    from bus.rosmsg import to_seconds
     from schemas import registry
     from schemas.types import encode
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from iqa.mapviz import class_layers_png
-from iqa.vocabulary import class_id
 from services.mapping.memory import MemorialMap
 from services.mapping.store import MemoryStore
+from world.vocabulary import class_id
 
 
 def memorial_sequence_png(store_path: Path, home: str, cls: str, lam: float, out: Path, decay: str = "uniform",

@@ -12,10 +12,10 @@ import numpy as np
 import rerun as rr
 import yaml
 
-from iqa.bus import Bus, ReceivedSample
-from iqa.rosmsg import image_array, pose_matrix, to_seconds
-from iqa.tfbuffer import TfBuffer
-from iqa.vocabulary import CLASS_NAMES, LABEL_STRIDE
+from bus.rosmsg import image_array, pose_matrix, to_seconds
+from bus.session import Bus, ReceivedSample
+from bus.tfbuffer import TfBuffer
+from world.vocabulary import CLASS_NAMES, LABEL_STRIDE
 
 log = logging.getLogger(__name__)
 
@@ -78,7 +78,7 @@ class Recorder:
         self.rec.log_file_from_path(f.name, entity_path_prefix="world/robot_model", static=True)
 
     def _on_scene(self, msg: Any) -> None:
-        from services.sim_bridge.scene import scene_from_dict, scene_solids
+        from world.scene import scene_from_dict, scene_solids
 
         self.scene = scene_from_dict(yaml.safe_load(msg.data), "sim/scene")
         solids = [s for s in scene_solids(self.scene) if "/door" not in s.name and "/handle" not in s.name
@@ -97,7 +97,7 @@ class Recorder:
             pts = [(o.position.x, o.position.y, o.position.z) for o in msg.objects]
             self.rec.log("world/objects", rr.Points3D(pts, labels=[o.name for o in msg.objects], radii=0.03))
         if self.scene is not None and len(msg.door_names):
-            from services.sim_bridge.scene import container_solids
+            from world.scene import container_solids
 
             angles = dict(zip(msg.door_names, msg.door_angles, strict=True))
             doors = [s for c in self.scene.containers for s in container_solids(c, float(angles.get(c.name, 0.0)))

@@ -8,8 +8,8 @@ from collections.abc import Iterator
 
 import pytest
 
-from iqa.bus import session_config
-from iqa.settings import BusSettings
+from bus.session import session_config
+from bus.settings import BusSettings
 
 
 def free_endpoint() -> str:

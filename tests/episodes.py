@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from services.sim_bridge.arrangement import Arrangement, ObjectInstance
-from services.sim_bridge.scene import Scene
+from world.arrangement import Arrangement, ObjectInstance
+from world.scene import Scene
 
 
 def place(scene: Scene, cls: str, instance: int, receptacle: str, dx: float = 0.0, dy: float = 0.0) -> ObjectInstance:

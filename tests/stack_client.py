@@ -8,8 +8,8 @@ import sys
 import threading
 import time
 
-from iqa.bus import Bus
-from iqa.settings import BusSettings
+from bus.session import Bus
+from bus.settings import BusSettings
 from schemas import registry
 
 TOPICS = ("scan_front", "scan_rear", "camera/color/image_raw", "camera/depth/image_raw", "camera/labels/image_raw",

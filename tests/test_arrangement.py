@@ -9,8 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from iqa.vocabulary import OBJECT_CLASSES, class_id, decode_label
-from services.sim_bridge.arrangement import (
+from world.arrangement import (
     Arrangement,
     ArrangementError,
     arrangement_from_dict,
@@ -20,9 +19,10 @@ from services.sim_bridge.arrangement import (
     objects_in,
     sample_arrangement,
 )
-from services.sim_bridge.kitchen import generate_kitchen
-from services.sim_bridge.objects import OBJECT_SHAPES
-from services.sim_bridge.scene import Scene
+from world.kitchen import generate_kitchen
+from world.objects import OBJECT_SHAPES
+from world.scene import Scene
+from world.vocabulary import OBJECT_CLASSES, class_id, decode_label
 
 
 @functools.cache

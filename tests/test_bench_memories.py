@@ -7,10 +7,10 @@ import pytest
 
 from iqa.evaluation import memories
 from iqa.evaluation.memories import TaskMap, record, slug, store_path
-from iqa.vocabulary import class_id
-from services.mapping.grid import GridSpec
 from services.mapping.memory import MemorialMap
 from services.mapping.store import MemoryStore
+from world.grid import GridSpec
+from world.vocabulary import class_id
 
 SPEC = GridSpec.covering(0.0, 0.0, 2.0, 1.5, 0.25)
 CONFIG = "λ=0.25 ES=on thesis"

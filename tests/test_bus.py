@@ -10,7 +10,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from iqa.bus import Bus, ServiceFailed, ServiceUnavailable
+from bus.session import Bus, ServiceFailed, ServiceUnavailable
 from schemas import registry
 from schemas.types import new
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.mapping.grid import GridSpec
 from services.mapping.store import MemoryStore
 from stack import iqa
+from world.grid import GridSpec
 
 
 def test_maps_show_writes_a_png_and_refuses_bad_input(tmp_path) -> None:

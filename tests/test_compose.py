@@ -6,8 +6,8 @@ import importlib.util
 
 import pytest
 
+from bus.settings import BusSettings
 from iqa.launch import LaunchError, load_stack, supervisor_config
-from iqa.settings import BusSettings
 from schemas import registry
 
 

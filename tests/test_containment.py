@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from iqa.evaluation.dataset import generate_dataset, home_scene
-from iqa.vocabulary import class_id
-from services.mapping.grid import GridSpec
 from services.mapping.semantic import ObjectTrack
 from services.planner.evidence import Observation, stands_in
-from services.sim_bridge.scene import Receptacle
+from world.grid import GridSpec
+from world.scene import Receptacle
+from world.vocabulary import class_id
 
 SPEC = GridSpec(0.0, 0.0, 0.25, 8, 8)
 C = 1 + max(class_id(n) for n in ("container", "apple", "fridge", "sink", "cabinet"))
@@ -55,8 +55,8 @@ def test_the_planner_counts_the_tracks_the_map_counts_by_the_mappings_settings()
     counts when mapping lets one observation count, and never when it does not."""
     from services.mapping.messages import live_layers, semantic_layers, semantic_msg
     from services.mapping.semantic import SemanticMap, SemanticMapSettings
-    from services.perception.detection import Detection
     from services.planner.bus_executor import observation_of
+    from world.detection import Detection
 
     sink = Receptacle(name="sink", center=(1.0, 1.0, 0.97), size=(0.48, 0.68, 0.3), kind="sink")
     apple = Detection(class_id("apple"), 0.9, (0, 0, 1, 1), (1.0, 1.0, 0.86), (0.08, 0.08, 0.08), 100)

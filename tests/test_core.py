@@ -10,10 +10,11 @@ import numpy as np
 import placo
 import pytest
 
-from services.sim_bridge.arrangement import Arrangement, sample_arrangement
 from services.sim_bridge.core import JobResult, Readings, SimCore
 from services.sim_bridge.raycast import BatchRaycaster
-from services.sim_bridge.robot import (
+from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import Arrangement, sample_arrangement
+from world.robot import (
     ARM_HOME,
     ARM_JOINTS,
     ARM_TUCK,
@@ -23,8 +24,7 @@ from services.sim_bridge.robot import (
     WHEEL_JOINTS,
     urdf_path,
 )
-from services.sim_bridge.scene import Scene, box_corners_xy, door_pose, load_scene
-from services.sim_bridge.settings import SimBridgeSettings
+from world.scene import Scene, box_corners_xy, door_pose, load_scene
 
 # tool looking along world +x with the camera upright (tool x down, y left)
 R_FORWARD = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])

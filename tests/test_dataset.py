@@ -27,10 +27,10 @@ from iqa.evaluation.dataset import (
     task_arrangement,
 )
 from iqa.evaluation.truth import true_answer
-from iqa.vocabulary import OBJECT_CLASSES, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES
 from services.planner.question import parse_question
-from services.sim_bridge.arrangement import instance_counts
-from services.sim_bridge.scene import Scene
+from world.arrangement import instance_counts
+from world.scene import Scene
+from world.vocabulary import OBJECT_CLASSES, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES
 
 SMALL = {"train_homes": 3, "test_homes": 2, "tasks_per_home": 12}
 

@@ -13,19 +13,19 @@ import pytest
 import torch
 from torch.nn import functional as F
 
-from iqa.vocabulary import class_id, encode_label
+from iqa.training.evaluate import average_precision, match_frame, size_bin
+from iqa.training.frames import FrameSettings
+from iqa.training.loss import detection_loss
+from iqa.training.store import FrameArrays, FramesError, generate_frames, load_frames, load_manifest
+from iqa.training.targets import cell_targets, ground_truth
+from iqa.training.train import TrainSettings, _initialise, batch_tensors, prepare, train, training_step
 from services.perception.learned.decode import BoxPrediction, decode, nms, peaks
 from services.perception.learned.detector import LearnedDetector, components, largest_component, pixel_classes
-from services.perception.learned.evaluate import average_precision, match_frame, size_bin
-from services.perception.learned.frames import FrameSettings
 from services.perception.learned.inference import inference_copy
-from services.perception.learned.loss import detection_loss
 from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig, padded_size
-from services.perception.learned.store import FrameArrays, FramesError, generate_frames, load_frames, load_manifest
-from services.perception.learned.targets import cell_targets, ground_truth
-from services.perception.learned.train import TrainSettings, _initialise, batch_tensors, prepare, train, training_step
 from services.perception.learned.weights import WeightsError, load_weights, save_weights
 from services.sim_bridge.settings import SimBridgeSettings
+from world.vocabulary import class_id, encode_label
 
 TINY = FrameSettings(frames=12, frames_per_arrangement=6)
 
@@ -350,8 +350,8 @@ def _plain(color: np.ndarray) -> bool:
 
 
 def test_a_share_of_the_training_frames_keeps_the_simulators_appearance(tmp_path: Path) -> None:
-    from services.perception.learned.frames import render_home
-    from services.sim_bridge.scene import load_scene
+    from iqa.training.frames import render_home
+    from world.scene import load_scene
 
     scene = load_scene(SimBridgeSettings().scene_file)
     few = replace(TINY, frames=8, frames_per_arrangement=8)
@@ -386,7 +386,7 @@ def test_iou_aware_scores_ask_less_of_a_badly_placed_box() -> None:
 
 
 def test_the_focal_loss_with_hard_targets_is_the_textbook_one() -> None:
-    from services.perception.learned.loss import FOCAL_ALPHA, FOCAL_GAMMA, focal_loss
+    from iqa.training.loss import FOCAL_ALPHA, FOCAL_GAMMA, focal_loss
 
     logits = torch.linspace(-4.0, 4.0, 12).reshape(3, 4)
     targets = (torch.arange(12).reshape(3, 4) % 3 == 0).float()

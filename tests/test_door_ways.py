@@ -12,15 +12,15 @@ from functools import cache
 import numpy as np
 import pytest
 
+from bus.motion import Motion
 from iqa.evaluation.dataset import generate_dataset, home_scene
-from iqa.motion import Motion
-from services.mapping.grid import GridSpec
 from services.planner.episode import BLOCKING_DETOUR, EpisodeRunner
 from services.planner.layout import NEAR_SUFFIX, REGRASP_DETOUR, WIDEN_SUFFIX, HomeLayout
 from services.planner.navigator import route_lengths
 from services.planner.search_order import Place
 from services.planner.settings import PlannerCoreSettings
-from services.sim_bridge.scene import Scene
+from world.grid import GridSpec
+from world.scene import Scene
 
 CABINET_0_APPROACH = (2.36, 1.25, -2.36)  # opens cabinet_0 to 0.75 rad (its door search's result)
 CABINET_1_APPROACH = (3.46, 1.65, -1.05)  # opens cabinet_1 to 1.05 rad

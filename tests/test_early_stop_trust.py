@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from iqa.vocabulary import class_id
-from services.mapping.grid import GridSpec
 from services.mapping.semantic import ObjectTrack
 from services.planner.episode import EpisodeRunner
 from services.planner.evidence import Observation
 from services.planner.settings import PlannerCoreSettings
+from world.grid import GridSpec
+from world.vocabulary import class_id
 
 SPEC = GridSpec(0.0, 0.0, 0.25, 8, 8)
 C = 1 + max(class_id(n) for n in ("apple", "mug", "bowl", "fridge"))

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from iqa.vocabulary import OBJECT_CLASSES, RECEPTACLE_CLASSES
-from services.sim_bridge.kitchen import generate_kitchen, soften_habits, uniform_habits
-from services.sim_bridge.objects import fits_region
-from services.sim_bridge.scene import Scene, door_hinge, door_pose, load_scene
+from world.kitchen import generate_kitchen, soften_habits, uniform_habits
+from world.objects import fits_region
+from world.scene import Scene, door_hinge, door_pose, load_scene
+from world.vocabulary import OBJECT_CLASSES, RECEPTACLE_CLASSES
 
 SEEDS = range(20)
 ROBOT_RADIUS = 0.5 * math.hypot(0.55, 0.45)

@@ -5,21 +5,22 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from iqa.vocabulary import class_id
-from services.perception.detection import Detection
-from services.perception.detector import CameraImages, make_detector
+from iqa.training.targets import ground_truth
+from services.perception.detector import make_detector
 from services.perception.learned.detector import LearnedDetector, one_per_object, too_large
-from services.perception.learned.targets import ground_truth
 from services.perception.learned.weights import DEFAULT_WEIGHTS, code_version
 from services.perception.oracle import oracle_detections
 from services.perception.settings import PerceptionSettings
-from services.sim_bridge.arrangement import Arrangement, ObjectInstance
 from services.sim_bridge.core import SimCore
-from services.sim_bridge.objects import OBJECT_SHAPES
-from services.sim_bridge.robot import CAMERA_OPTICAL_FRAME
-from services.sim_bridge.scene import load_scene
-from services.sim_bridge.sensors import intrinsics, render_rgbd
+from services.sim_bridge.sensors import render_rgbd
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import Arrangement, ObjectInstance
+from world.detection import CameraImages, Detection
+from world.objects import OBJECT_SHAPES
+from world.robot import CAMERA_OPTICAL_FRAME
+from world.scene import load_scene
+from world.sensors import intrinsics
+from world.vocabulary import class_id
 
 # a checkerboard of 0.25 m cells over the default home's table: nothing hides anything from -x
 TABLE_OBJECTS = (("container", 2.45, 1.375), ("apple", 2.45, 1.875), ("bowl", 2.8, 1.625), ("mug", 2.8, 2.125))

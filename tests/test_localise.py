@@ -12,12 +12,13 @@ from services.mapping.localise import LayoutLocaliser, LocalisationSettings, lay
 from services.mapping.odometry import se2_matrix, se2_of
 from services.mapping.settings import MappingSettings
 from services.sim_bridge.core import LASERS, SimCore
-from services.sim_bridge.geometry import Solid, pose_xyz_yaw
 from services.sim_bridge.raycast import BatchRaycaster
-from services.sim_bridge.robot import BASE_LINK
-from services.sim_bridge.scene import load_scene, scene_solids
-from services.sim_bridge.sensors import LaserSpec, laser_angles, simulate_scan
-from services.sim_bridge.settings import DEFAULT_SCENE, SimBridgeSettings
+from services.sim_bridge.sensors import simulate_scan
+from services.sim_bridge.settings import SimBridgeSettings
+from world.geometry import Solid, pose_xyz_yaw
+from world.robot import BASE_LINK
+from world.scene import DEFAULT_SCENE, load_scene, scene_solids
+from world.sensors import LaserSpec, laser_angles
 
 LASER_HEIGHT = 0.2
 SPEC = LaserSpec()

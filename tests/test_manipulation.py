@@ -29,9 +29,10 @@ from services.manipulation.primitives import (
 )
 from services.manipulation.sequence import DOOR_TOLERANCE, TRAJECTORY_TOLERANCE, Step, door_primitive, run_door
 from services.planner.layout import WIDE_OPENING, HomeLayout
-from services.sim_bridge.arrangement import sample_arrangement
 from services.sim_bridge.core import JobResult, SimCore
-from services.sim_bridge.robot import (
+from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import sample_arrangement
+from world.robot import (
     ARM_HOME,
     ARM_JOINTS,
     ARM_TUCK,
@@ -44,8 +45,7 @@ from services.sim_bridge.robot import (
     T_world_base,
     dh_forward,
 )
-from services.sim_bridge.scene import Scene, door_hinge, door_pose, load_scene
-from services.sim_bridge.settings import DEFAULT_SCENE, SimBridgeSettings
+from world.scene import DEFAULT_SCENE, Scene, door_hinge, door_pose, load_scene
 
 PARAMS = RobotParams()
 TARGET = 0.9  # rad of door opening asked for (the approach pose leaves 0.1 rad to spare)

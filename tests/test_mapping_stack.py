@@ -9,18 +9,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bus.client import StackClient
+from bus.rosmsg import pose_matrix, to_seconds
+from bus.session import Bus
+from bus.settings import BusSettings
 from conftest import free_endpoint
-from iqa.bus import Bus
-from iqa.client import StackClient
-from iqa.rosmsg import pose_matrix, to_seconds
-from iqa.settings import BusSettings
-from iqa.vocabulary import CLASS_IDS
 from services.mapping.messages import grid_spec, semantic_layers
-from services.sim_bridge.arrangement import arrangement_to_dict, sample_arrangement
-from services.sim_bridge.geometry import pose_xyz_yaw
-from services.sim_bridge.scene import load_scene, scene_solids
-from services.sim_bridge.settings import DEFAULT_SCENE
 from stack import running_stack
+from world.arrangement import arrangement_to_dict, sample_arrangement
+from world.geometry import pose_xyz_yaw
+from world.scene import DEFAULT_SCENE, load_scene, scene_solids
+from world.vocabulary import CLASS_IDS
 
 pytestmark = pytest.mark.integration
 SCENE = load_scene(DEFAULT_SCENE)

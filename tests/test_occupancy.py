@@ -9,14 +9,14 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from services.mapping.grid import GridSpec
 from services.mapping.occupancy import OccupancyGrid2D, OccupancySettings
-from services.sim_bridge.arrangement import sample_arrangement
 from services.sim_bridge.core import LASERS, SimCore
-from services.sim_bridge.robot import BASE_LINK
-from services.sim_bridge.scene import Scene, box_corners_xy, load_scene
-from services.sim_bridge.sensors import laser_angles
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import sample_arrangement
+from world.grid import GridSpec
+from world.robot import BASE_LINK
+from world.scene import Scene, box_corners_xy, load_scene
+from world.sensors import laser_angles
 
 RES = 0.05
 ROBOT_RADIUS = math.hypot(0.55 / 2, 0.45 / 2)

@@ -19,12 +19,12 @@ from services.mapping.odometry import (
     se2_matrix,
     se2_of,
 )
-from services.sim_bridge.arrangement import sample_arrangement
 from services.sim_bridge.core import LASERS, SimCore
-from services.sim_bridge.robot import BASE_LINK, rpy_matrix
-from services.sim_bridge.scene import Scene, box_corners_xy, load_scene
-from services.sim_bridge.sensors import LaserSpec, laser_angles
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import sample_arrangement
+from world.robot import BASE_LINK, rpy_matrix
+from world.scene import Scene, box_corners_xy, load_scene
+from world.sensors import LaserSpec, laser_angles
 
 ROBOT_RADIUS = math.hypot(0.55 / 2, 0.45 / 2)  # circle around the base footprint
 CLEARANCE = 0.05  # m kept between that circle and any footprint

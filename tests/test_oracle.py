@@ -7,16 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from iqa.vocabulary import class_id, encode_label
-from services.mapping.grid import GridSpec
-from services.perception.geometry import backproject, object_center, pixel_points, reference_stride, scaled_pixels
 from services.perception.oracle import oracle_detections
-from services.sim_bridge.arrangement import Arrangement, ObjectInstance
 from services.sim_bridge.core import Readings, SimCore
-from services.sim_bridge.objects import OBJECT_SHAPES
-from services.sim_bridge.scene import load_scene
-from services.sim_bridge.sensors import CameraSpec, intrinsics
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import Arrangement, ObjectInstance
+from world.camera import backproject, object_center, pixel_points, reference_stride, scaled_pixels
+from world.grid import GridSpec
+from world.objects import OBJECT_SHAPES
+from world.scene import load_scene
+from world.sensors import CameraSpec, intrinsics
+from world.vocabulary import class_id, encode_label
 
 SPEC = CameraSpec()
 K = intrinsics(SPEC)

@@ -18,16 +18,15 @@ from pathlib import Path
 
 import pytest
 
+from bus.client import StackClient
+from bus.session import Bus
+from bus.settings import BusSettings
 from conftest import free_endpoint
 from episodes import fixed_arrangement
-from iqa.bus import Bus
-from iqa.client import StackClient
 from iqa.launch import TokenWatch
-from iqa.settings import BusSettings
-from services.sim_bridge.arrangement import arrangement_to_dict
-from services.sim_bridge.scene import load_scene
-from services.sim_bridge.settings import DEFAULT_SCENE
 from stack import IQA, ROOT, iqa, running_stack, status
+from world.arrangement import arrangement_to_dict
+from world.scene import DEFAULT_SCENE, load_scene
 
 pytestmark = pytest.mark.integration
 SCENE = load_scene(DEFAULT_SCENE)
@@ -58,7 +57,7 @@ def learned_stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
 
 def local_episode(question: str):
     """The same question on the fast path, without memory (the stack's first task has none)."""
-    from iqa.localstack import LocalStack
+    from iqa.evaluation.localstack import LocalStack
     from services.perception.detector import OracleDetector
     from services.planner.episode import EpisodeRunner
     from services.planner.question import parse_question

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from iqa.vocabulary import CLASS_NAMES, OBJECT_CLASSES, RECEPTACLE_CLASSES
 from services.planner.question import Question, QuestionError, parse_question
+from world.vocabulary import CLASS_NAMES, OBJECT_CLASSES, RECEPTACLE_CLASSES
 
 IQUAD_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "iquad"
 IQUAD_FILES = ("unseen_existence.csv", "unseen_counting.csv", "unseen_contains.csv")

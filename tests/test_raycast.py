@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.sim_bridge.geometry import Solid, pose_xyz_yaw
 from services.sim_bridge.raycast import BatchRaycaster
+from world.geometry import Solid, pose_xyz_yaw
 
 
 def unit(v: np.ndarray) -> np.ndarray:

@@ -7,12 +7,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from services.mapping.grid import GridSpec
 from services.planner.episode import EpisodeRunner
 from services.planner.layout import HomeLayout
 from services.planner.settings import PlannerCoreSettings
-from services.sim_bridge.scene import load_scene
-from services.sim_bridge.settings import DEFAULT_SCENE
+from world.grid import GridSpec
+from world.scene import DEFAULT_SCENE, load_scene
 
 SPEC = GridSpec(-0.5, -0.5, 0.25, 26, 24)
 

@@ -10,7 +10,7 @@ import placo
 import pytest
 
 from services.sim_bridge.dart_robot import DartRobot, load_robot
-from services.sim_bridge.robot import (
+from world.robot import (
     ARM_HOME,
     ARM_JOINTS,
     ARM_SEEDS,

@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
-from iqa.vocabulary import class_id, decode_label
-from services.sim_bridge.kitchen import generate_kitchen
-from services.sim_bridge.scene import (
+from world.kitchen import generate_kitchen
+from world.scene import (
     DOOR_REVEAL,
     SceneError,
     door_hinge,
@@ -23,6 +22,7 @@ from services.sim_bridge.scene import (
     scene_solids,
     scene_to_dict,
 )
+from world.vocabulary import class_id, decode_label
 
 
 @pytest.fixture(scope="module")

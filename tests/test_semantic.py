@@ -7,8 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from iqa.vocabulary import CLASS_NAMES, class_id
-from services.mapping.grid import GridSpec
 from services.mapping.semantic import (
     CameraView,
     ObjectTrack,
@@ -20,15 +18,17 @@ from services.mapping.semantic import (
     inside,
     on_top,
 )
-from services.perception.detection import Detection
-from services.perception.geometry import backproject
 from services.perception.oracle import oracle_detections
-from services.sim_bridge.arrangement import Arrangement, ObjectInstance
 from services.sim_bridge.core import SimCore
-from services.sim_bridge.robot import ARM_HOME
-from services.sim_bridge.scene import load_scene
-from services.sim_bridge.sensors import intrinsics
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import Arrangement, ObjectInstance
+from world.camera import backproject
+from world.detection import Detection
+from world.grid import GridSpec
+from world.robot import ARM_HOME
+from world.scene import load_scene
+from world.sensors import intrinsics
+from world.vocabulary import CLASS_NAMES, class_id
 
 C = len(CLASS_NAMES)
 APPLE, MUG, EGG = class_id("apple"), class_id("mug"), class_id("egg")

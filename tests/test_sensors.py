@@ -7,18 +7,10 @@ from math import pi
 import numpy as np
 import pytest
 
-from services.sim_bridge.geometry import Solid, pose_xyz_yaw
 from services.sim_bridge.raycast import BatchRaycaster
-from services.sim_bridge.sensors import (
-    CameraSpec,
-    LaserSpec,
-    camera_rays,
-    intrinsics,
-    laser_angles,
-    render_rgbd,
-    scan_to_points,
-    simulate_scan,
-)
+from services.sim_bridge.sensors import render_rgbd, simulate_scan
+from world.geometry import Solid, pose_xyz_yaw
+from world.sensors import CameraSpec, LaserSpec, camera_rays, intrinsics, laser_angles, scan_to_points
 
 # optical frame (z forward, x right, y down) looking along world +x, camera at height 1 m
 R_WORLD_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])

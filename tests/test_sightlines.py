@@ -11,8 +11,7 @@ from iqa.evaluation.dataset import generate_dataset, home_scene
 from services.manipulation.primitives import turn_clear
 from services.planner.layout import TUCKED_CAMERA, WIDE_OPENING, HomeLayout
 from services.planner.sightlines import blockers, clear_of, interior_samples, leaf_corners, visible_share
-from services.sim_bridge.scene import Scene, load_scene
-from services.sim_bridge.settings import DEFAULT_SCENE
+from world.scene import DEFAULT_SCENE, Scene, load_scene
 
 NARROW_FRIDGE_HOME = "home_027"
 

@@ -7,14 +7,14 @@ import threading
 
 import pytest
 
-from iqa.bus import Bus, ServiceFailed
-from iqa.paths import path_msg
-from iqa.rosmsg import to_seconds
+from bus.paths import path_msg
+from bus.rosmsg import to_seconds
+from bus.session import Bus, ServiceFailed
 from schemas import registry
 from schemas.types import new
-from services.sim_bridge.arrangement import arrangement_to_dict, sample_arrangement
 from services.sim_bridge.node import SimBridgeNode
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import arrangement_to_dict, sample_arrangement
 
 
 @pytest.fixture

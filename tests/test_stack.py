@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bus.session import Bus
+from bus.settings import BusSettings
 from conftest import free_endpoint
-from iqa.bus import Bus
 from iqa.launch import TokenWatch, load_stack
-from iqa.settings import BusSettings
 from stack import IQA, ROOT, iqa, running_stack, status
 
 pytestmark = pytest.mark.integration

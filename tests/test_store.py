@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from services.mapping.grid import GridSpec
 from services.mapping.memory import MemorialMap, closed_form
 from services.mapping.store import MemoryStore, MemoryStoreError
+from world.grid import GridSpec
 
 REPO = Path(__file__).resolve().parents[1]
 SPEC = GridSpec(0.0, 0.0, 0.25, width=7, height=5)
@@ -201,7 +201,7 @@ def test_second_process_sees_tasks(store: MemoryStore, tmp_path: Path) -> None:
 CHILD = """
 import sys, zlib
 import numpy as np
-from services.mapping.grid import GridSpec
+from world.grid import GridSpec
 from services.mapping.store import MemoryStore
 spec = GridSpec(0.0, 0.0, 0.25, width=7, height=5)
 s = MemoryStore(sys.argv[1])

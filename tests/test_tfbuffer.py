@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from iqa.rosmsg import tf_message
-from iqa.tfbuffer import HISTORY_SECONDS, TfBuffer
+from bus.rosmsg import tf_message
+from bus.tfbuffer import HISTORY_SECONDS, TfBuffer
 
 
 def shift(x: float) -> np.ndarray:

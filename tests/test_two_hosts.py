@@ -13,11 +13,11 @@ from stack import IQA, ROOT
 pytestmark = [pytest.mark.integration,
               pytest.mark.skipif(not netns.available(), reason="needs root and iproute2 for network namespaces")]
 
-STEP = ("from iqa.bus import Bus; from iqa.client import StackClient; from iqa.settings import BusSettings;"
+STEP = ("from bus.session import Bus; from bus.client import StackClient; from bus.settings import BusSettings;"
         "from schemas.types import new; from schemas import registry;"
         "b = Bus(BusSettings(endpoint='{ep}'), 'driver'); c = StackClient(b);"
         "r = b.call('sim/step', new(registry.STEP_SIM + '_Request', duration=1.0), 60);"
-        "from iqa.rosmsg import to_seconds; c.wait_integrated(to_seconds(r.end_time)); b.close(); print('ok')")
+        "from bus.rosmsg import to_seconds; c.wait_integrated(to_seconds(r.end_time)); b.close(); print('ok')")
 
 
 def run_in(hosts: netns.Hosts, host: str, argv: list[str], timeout: float = 120) -> subprocess.CompletedProcess:

@@ -27,12 +27,12 @@ from services.planner.settings import PlannerCoreSettings
 from services.sim_bridge.settings import CameraSettings, SimBridgeSettings
 
 if TYPE_CHECKING:
-    from iqa.localstack import LocalStack
+    from iqa.evaluation.localstack import LocalStack
     from services.mapping.memory import MemorialMap
     from services.mapping.settings import SemanticSettings
-    from services.perception.detector import Detector
     from services.planner.layout import HomeLayout
-    from services.sim_bridge.scene import Scene
+    from world.detection import Detector
+    from world.scene import Scene
 
 log = logging.getLogger(__name__)
 LAMBDAS = (1.0, 0.75, 0.5, 0.25)
@@ -223,7 +223,7 @@ def run_home(ds: Dataset, split: str, home: str, configs: list[Config],
 def config_stack(scene: Scene, layout: HomeLayout, cfg: Config, memory: MemorialMap | None = None) -> LocalStack:
     """The fast path's stack of one configuration in one home, starting from `memory` (default: an empty one if
     the configuration has memory)."""
-    from iqa.localstack import LocalStack
+    from iqa.evaluation.localstack import LocalStack
     from services.mapping.memory import MemorialMap
     from services.mapping.settings import MappingSettings, MemorySettings
 

@@ -14,12 +14,12 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from iqa.evaluation.truth import true_answer
-from iqa.versioned import dump_versioned, parse_versioned
-from iqa.vocabulary import OBJECT_CLASSES, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES
 from services.planner.question import Question, QuestionError, QuestionType, parse_question
-from services.sim_bridge.arrangement import MAX_COUNT, Arrangement, ArrangementError, sample_arrangement
-from services.sim_bridge.kitchen import generate_kitchen, soften_habits, uniform_habits
-from services.sim_bridge.scene import Habits, Scene
+from world.arrangement import MAX_COUNT, Arrangement, ArrangementError, sample_arrangement
+from world.kitchen import generate_kitchen, soften_habits, uniform_habits
+from world.scene import Habits, Scene
+from world.versioned import dump_versioned, parse_versioned
+from world.vocabulary import OBJECT_CLASSES, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES
 
 DATASET_FORMAT = "memorial-iqa/dataset"
 DATASET_VERSION = 1

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from services.mapping.grid import GridSpec
 from services.mapping.store import MemoryStore
+from world.grid import GridSpec
 
 MEMORY_DIR = "memory"
 
@@ -75,8 +75,8 @@ def record(out: Path, maps: list[TaskMap]) -> None:
 def most_asked(store: MemoryStore, home: str, lam: float, decay: str) -> str:
     """The object class a home's questions asked about most among those its final memory holds (first asked on
     a tie; the most asked of all if the memory holds none of them)."""
-    from iqa.vocabulary import class_id
     from services.mapping.memory import MemorialMap
+    from world.vocabulary import class_id
 
     records = store.tasks(home)
     memory = MemorialMap.empty(store.home(home).map_shape, lam, decay)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from services.planner.question import Question
-from services.sim_bridge.arrangement import Arrangement
+from world.arrangement import Arrangement
 
 
 def true_answer(question: Question, arrangement: Arrangement) -> str:

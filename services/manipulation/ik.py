@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import placo
 
-from services.sim_bridge.robot import (
+from world.robot import (
     ARM_JOINTS,
     ARM_SEEDS,
     BASE_JOINT,

@@ -9,10 +9,10 @@ from typing import Any
 
 import numpy as np
 
-from iqa.bus import Bus, BusError
-from iqa.node import publish_state
-from iqa.posetrack import PoseTracker
-from iqa.rosmsg import header, time_msg, to_seconds
+from bus.node import publish_state
+from bus.posetrack import PoseTracker
+from bus.rosmsg import header, time_msg, to_seconds
+from bus.session import Bus, BusError
 from schemas import registry
 from schemas.types import new
 from services.manipulation.primitives import Trajectory
@@ -25,8 +25,8 @@ from services.manipulation.sequence import (
     run_scan,
 )
 from services.manipulation.settings import ManipulationSettings
-from services.sim_bridge.robot import ARM_JOINTS
-from services.sim_bridge.scene import load_scene
+from world.robot import ARM_JOINTS
+from world.scene import load_scene
 
 log = logging.getLogger(__name__)
 SCANS = ("scan_forward", "scan_up", "scan_down", "scan_left", "scan_right", "scan_over", "home", "tuck")
@@ -124,7 +124,7 @@ class ManipulationNode:
 
 
 def setup(settings: ManipulationSettings):
-    """The node setup for `iqa.node.run_node`."""
+    """The node setup for `bus.node.run_node`."""
 
     def run(bus: Bus, stop: threading.Event) -> None:
         ManipulationNode(bus, settings)

@@ -16,7 +16,7 @@ from typing import Literal
 import numpy as np
 
 from services.manipulation.ik import ArmIK, BasePose
-from services.sim_bridge.robot import (
+from world.robot import (
     ARM_HOME,
     ARM_JOINTS,
     ARM_LINKS,
@@ -28,7 +28,7 @@ from services.sim_bridge.robot import (
     rot_z,
     trans,
 )
-from services.sim_bridge.scene import DoorHinge, Scene, door_hinge, door_pose, room_solids
+from world.scene import DoorHinge, Scene, door_hinge, door_pose, room_solids
 
 ScanDirection = Literal["forward", "up", "down", "left", "right", "over"]
 FreeFn = Callable[[float, float], bool]

@@ -18,8 +18,8 @@ from services.manipulation.primitives import (
     scan_configuration,
     timed,
 )
-from services.sim_bridge.robot import ARM_HOME, ARM_JOINTS, ARM_TUCK
-from services.sim_bridge.scene import Scene, door_hinge
+from world.robot import ARM_HOME, ARM_JOINTS, ARM_TUCK
+from world.scene import Scene, door_hinge
 
 SCAN_SECONDS = 1.5  # time of a move to a scan configuration
 TRAJECTORY_TOLERANCE = 0.05  # rad: a trajectory is done when every joint is this close to its last point

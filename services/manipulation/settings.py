@@ -7,8 +7,8 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import SettingsConfigDict
 
-from iqa.settings import ServiceSettings
-from services.sim_bridge.settings import DEFAULT_SCENE
+from bus.settings import ServiceSettings
+from world.scene import DEFAULT_SCENE
 
 
 class ManipulationSettings(ServiceSettings):

@@ -11,16 +11,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from iqa.vocabulary import CLASS_NAMES
-from services.mapping.grid import GridSpec
 from services.mapping.localise import Fix, LayoutLocaliser
 from services.mapping.occupancy import OccupancyGrid2D
 from services.mapping.odometry import LaserOdometry, OdometryEstimate
 from services.mapping.semantic import CameraView, SemanticMap
 from services.mapping.settings import MappingSettings
-from services.perception.detection import Detection
-from services.perception.geometry import backproject, reference_stride
-from services.sim_bridge.geometry import Solid
+from world.camera import backproject, reference_stride
+from world.detection import Detection
+from world.geometry import Solid
+from world.grid import GridSpec
+from world.vocabulary import CLASS_NAMES
 
 HISTORY = 2000  # odometry poses kept for lookups by stamp
 EPS = 1e-6

@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from scipy.spatial import cKDTree
 
 from services.mapping.odometry import LaserOdometry
-from services.sim_bridge.geometry import Solid
+from world.geometry import Solid
 
 UPRIGHT = 0.999  # |z axis · world z| of a box that stands upright
 

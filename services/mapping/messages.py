@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from iqa.rosmsg import header, pose_msg, time_msg, to_seconds
-from iqa.vocabulary import CLASS_NAMES
+from bus.rosmsg import header, point_msg, pose_msg, time_msg, to_seconds, vector_msg
 from schemas import registry
 from schemas.types import new
-from services.mapping.grid import GridSpec
-from services.perception.messages import track_msgs
+from services.mapping.semantic import ObjectTrack
+from world.grid import GridSpec
+from world.vocabulary import CLASS_NAMES
 
 
 def map_info(t: float, spec: GridSpec) -> Any:
@@ -98,3 +99,20 @@ def semantic_layers(msg: Any) -> SemanticLayers:
     return SemanticLayers(spec, probs, coverage, msg.kind, msg.home, msg.tasks, msg.decay_lambda, msg.decay_mode,
                           tuple(msg.tracks), to_seconds(msg.header.stamp),
                           float(msg.containment_margin))
+
+
+def track_msgs(tracks: Iterable[ObjectTrack]) -> list[Any]:
+    """iqa_msgs/ObjectTrack messages of semantic-map tracks."""
+    return [new(registry.OBJECT_TRACK, class_id=int(t.cls_id), position=point_msg(t.position),
+                extent=vector_msg(t.extent),
+                observations=int(t.observations), inner_points=int(t.inner_points), score=float(t.score),
+                in_view=int(t.in_view))
+            for t in tracks]
+
+
+def tracks_from_msgs(msgs: Iterable[Any]) -> list[ObjectTrack]:
+    """Semantic-map tracks of iqa_msgs/ObjectTrack messages (for evidence queries on a client)."""
+    return [ObjectTrack(int(m.class_id), np.array([m.position.x, m.position.y, m.position.z]),
+                        np.array([m.extent.x, m.extent.y, m.extent.z]), observations=int(m.observations),
+                        score=float(m.score), inner_points=int(m.inner_points), in_view=int(m.in_view))
+            for m in msgs]

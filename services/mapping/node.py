@@ -11,11 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from iqa.bus import Bus, ReceivedSample
-from iqa.node import publish_state
-from iqa.rosmsg import image_array, pose_matrix, tf_message, time_msg, to_seconds
-from iqa.tfbuffer import TfBuffer
-from iqa.vocabulary import CLASS_NAMES
+from bus.node import publish_state
+from bus.rosmsg import image_array, pose_matrix, tf_message, time_msg, to_seconds
+from bus.session import Bus, ReceivedSample
+from bus.tfbuffer import TfBuffer
 from schemas import registry
 from schemas.types import new
 from services.mapping import messages
@@ -23,10 +22,11 @@ from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.settings import MappingSettings
 from services.mapping.store import MemoryStore
 from services.perception.messages import detections_from_msg
-from services.sim_bridge.geometry import pose_xyz_yaw
-from services.sim_bridge.robot import BASE_LINK as BASE
-from services.sim_bridge.robot import LASER_FRONT_LINK, LASER_REAR_LINK
-from services.sim_bridge.scene import load_scene, scene_solids
+from world.geometry import pose_xyz_yaw
+from world.robot import BASE_LINK as BASE
+from world.robot import LASER_FRONT_LINK, LASER_REAR_LINK
+from world.scene import load_scene, scene_solids
+from world.vocabulary import CLASS_NAMES
 
 log = logging.getLogger(__name__)
 
@@ -264,7 +264,7 @@ class MappingNode:
 
 
 def setup(settings: MappingSettings):
-    """The node setup for `iqa.node.run_node`."""
+    """The node setup for `bus.node.run_node`."""
 
     def run(bus: Bus, stop: threading.Event) -> None:
         MappingNode(bus, settings)

@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy import ndimage
 
-from services.mapping.grid import GridSpec
+from world.grid import GridSpec
 
 SHIFT = 8  # fractional bits of the polygon's vertices for OpenCV (1/256 cell)
 

@@ -50,10 +50,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from iqa.vocabulary import CLASS_IDS, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES
-from services.mapping.grid import GridSpec
-from services.perception.detection import Detection
-from services.perception.geometry import pixel_scale
+from world.camera import pixel_scale
+from world.detection import Detection
+from world.grid import GridSpec
+from world.vocabulary import CLASS_IDS, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES
 
 RECEPTACLE_IDS = frozenset(CLASS_IDS[n] for n in RECEPTACLE_CLASSES)
 OPENABLE_IDS = frozenset(CLASS_IDS[n] for n in OPENABLE_RECEPTACLES)

@@ -8,12 +8,12 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic_settings import SettingsConfigDict
 
-from iqa.settings import ServiceSettings
+from bus.settings import ServiceSettings
 from services.mapping.localise import LocalisationSettings
 from services.mapping.occupancy import OccupancySettings
 from services.mapping.odometry import OdometrySettings
 from services.mapping.semantic import SemanticMapSettings
-from services.sim_bridge.settings import DEFAULT_SCENE
+from world.scene import DEFAULT_SCENE
 
 MemoryMode = Literal["thesis", "prior", "none"]
 DecayMode = Literal["uniform", "observed"]

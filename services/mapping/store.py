@@ -31,9 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from iqa.vocabulary import CLASS_NAMES
-from services.mapping.grid import GridSpec
 from services.mapping.memory import Decay, MemorialMap, check_decay, check_lam
+from world.grid import GridSpec
+from world.vocabulary import CLASS_NAMES
 
 APPLICATION_ID = 0x4D454D31  # "MEM1"
 SCHEMA_VERSION = 1

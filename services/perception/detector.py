@@ -1,35 +1,12 @@
-"""The detector interface shared by the perception node and the fast path, and the factory from settings."""
+"""The oracle detector and the factory of the detector the settings name."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
-
 import numpy as np
 
-from services.perception.detection import Detection
 from services.perception.oracle import oracle_detections
 from services.perception.settings import PerceptionSettings
-
-
-@dataclass(frozen=True)
-class CameraImages:
-    """One camera frame's images: color (H,W,3) uint8, z-depth (H,W) metres, instance labels (H,W) or None."""
-
-    color: np.ndarray | None
-    depth: np.ndarray
-    labels: np.ndarray | None = None
-
-
-class Detector(Protocol):
-    """Anything that turns a camera frame into detections in the map frame."""
-
-    name: str
-    images: frozenset[str]  # which of "color", "depth", "labels" it reads
-
-    def detect(self, frame: CameraImages, K: np.ndarray, T_map_optical: np.ndarray) -> list[Detection]:
-        """Detections of one frame."""
-        ...
+from world.detection import CameraImages, Detection, Detector
 
 
 class OracleDetector:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from iqa.vocabulary import CLASS_IDS, RECEPTACLE_CLASSES
-from services.perception.detection import Detection
-from services.perception.geometry import object_center
+from world.camera import object_center
+from world.detection import Detection
+from world.vocabulary import CLASS_IDS, RECEPTACLE_CLASSES
 
 EXTENT_PERCENTILES = (5.0, 95.0)
 RECEPTACLE_IDS = frozenset(CLASS_IDS[n] for n in RECEPTACLE_CLASSES)

@@ -9,14 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from iqa.bus import Bus, ReceivedSample
-from iqa.node import publish_state
-from iqa.posetrack import PoseTracker
-from iqa.rosmsg import image_array, to_seconds
-from services.perception.detector import CameraImages, Detector, make_detector
+from bus.node import publish_state
+from bus.posetrack import PoseTracker
+from bus.rosmsg import image_array, to_seconds
+from bus.session import Bus, ReceivedSample
+from services.perception.detector import make_detector
 from services.perception.messages import detections_msg
 from services.perception.settings import PerceptionSettings
-from services.sim_bridge.robot import BASE_LINK, CAMERA_OPTICAL_FRAME
+from world.detection import CameraImages, Detector
+from world.robot import BASE_LINK, CAMERA_OPTICAL_FRAME
 
 log = logging.getLogger(__name__)
 
@@ -92,7 +93,7 @@ class PerceptionNode:
 
 
 def setup(settings: PerceptionSettings):
-    """The node setup for `iqa.node.run_node`."""
+    """The node setup for `bus.node.run_node`."""
 
     def run(bus: Bus, stop: threading.Event) -> None:
         node = PerceptionNode(bus, settings)

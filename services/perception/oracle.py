@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from iqa.vocabulary import LABEL_STRIDE, decode_label
-from services.perception.detection import Detection
-from services.perception.geometry import pixel_points, scaled_pixels
 from services.perception.masks import EXTENT_PERCENTILES, mask_box, mask_detection
+from world.camera import pixel_points, scaled_pixels
+from world.detection import Detection
+from world.vocabulary import LABEL_STRIDE, decode_label
 
 ORACLE_SCORE = 1.0
 MIN_PIXELS = 4

@@ -8,7 +8,7 @@ from typing import Literal
 from pydantic import Field
 from pydantic_settings import SettingsConfigDict
 
-from iqa.settings import ServiceSettings
+from bus.settings import ServiceSettings
 from services.perception.learned.weights import DEFAULT_WEIGHTS
 
 

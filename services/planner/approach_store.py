@@ -19,7 +19,7 @@ DEFAULT_DIR = Path.home() / ".cache" / "memorial-iqa" / "approach"
 _ROOT = Path(__file__).resolve().parents[2]
 SOURCES = (  # the code a search result depends on
     "services/manipulation/primitives.py", "services/manipulation/ik.py", "services/manipulation/sequence.py",
-    "services/sim_bridge/robot.py", "services/sim_bridge/scene.py", "services/planner/approach_store.py",
+    "world/robot.py", "world/scene.py", "services/planner/approach_store.py",
 )
 
 Entry = tuple[tuple[float, float, float] | None, float | None, str]  # pose, opening angle, why not

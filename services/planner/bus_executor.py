@@ -6,19 +6,18 @@ import threading
 
 import numpy as np
 
-from iqa.bus import Bus, ServiceFailed
-from iqa.client import StackClient
-from iqa.motion import Motion
-from iqa.posetrack import PoseTracker
-from iqa.rosmsg import to_seconds
+from bus.client import StackClient
+from bus.motion import Motion
+from bus.posetrack import PoseTracker
+from bus.rosmsg import to_seconds
+from bus.session import Bus, ServiceFailed
 from schemas import registry
 from schemas.types import new
-from services.mapping.messages import SemanticLayers, grid_spec, semantic_layers
-from services.perception.messages import tracks_from_msgs
+from services.mapping.messages import SemanticLayers, grid_spec, semantic_layers, tracks_from_msgs
 from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout
 from services.planner.settings import PlannerSettings
-from services.sim_bridge.geometry import pose_xyz_yaw
+from world.geometry import pose_xyz_yaw
 
 SETTLE_SECONDS = 0.3
 OCCUPIED = 65

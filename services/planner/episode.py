@@ -13,9 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
-from iqa.motion import Motion
-from iqa.vocabulary import class_id
-from services.mapping.grid import GridSpec
+from bus.motion import Motion
 from services.mapping.memory import critical_region, observed_share, region_agreement
 from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout, Viewpoint
@@ -24,7 +22,9 @@ from services.planner.question import Question
 from services.planner.search_order import Place, Search, next_place, optimal_next_place, straight
 from services.planner.settings import PlannerCoreSettings
 from services.planner.steps import MAX_STEPS, navigation_steps
-from services.sim_bridge.scene import Receptacle
+from world.grid import GridSpec
+from world.scene import Receptacle
+from world.vocabulary import class_id
 
 log = logging.getLogger(__name__)
 OPEN_ENOUGH = 0.6  # rad: a door open primitive that failed but left the door this wide still opened it

@@ -15,8 +15,8 @@ from functools import cached_property
 import numpy as np
 from scipy import ndimage
 
-from iqa.vocabulary import OPENABLE_RECEPTACLES, class_id
-from services.mapping.grid import GridSpec
+from services.manipulation.primitives import Unreachable, door_approach, turn_clear
+from services.manipulation.sequence import DOOR_ANGLES, OPEN_ANGLES
 from services.planner import approach_store
 from services.planner.navigator import START_FREE, route_lengths
 from services.planner.search_order import Place
@@ -29,9 +29,11 @@ from services.planner.sightlines import (
     leaf_edges,
     visible_share,
 )
-from services.sim_bridge.kitchen import ROBOT_RADIUS
-from services.sim_bridge.robot import ARM_TUCK, camera_in_base
-from services.sim_bridge.scene import Receptacle, Scene, box_corners_xy
+from world.grid import GridSpec
+from world.kitchen import ROBOT_RADIUS
+from world.robot import ARM_TUCK, camera_in_base
+from world.scene import Receptacle, Scene, box_corners_xy, door_hinge
+from world.vocabulary import OPENABLE_RECEPTACLES, class_id
 
 log = logging.getLogger(__name__)
 FREE_RESOLUTION = 0.05
@@ -73,8 +75,6 @@ class Viewpoint:
 
 def _left_at(container: str, planned: float | None) -> list[tuple[str, float]]:
     """(container, angle) for a door's planned first opening and each wider one the open primitive tries."""
-    from services.manipulation.sequence import DOOR_ANGLES
-
     if planned is None:
         return []
     return [(container, a) for a in sorted({planned, *(a for a in DOOR_ANGLES if a > planned)})]
@@ -157,8 +157,6 @@ class HomeLayout:
         the base turns without the tucked arm touching anything (the door open as planned) if there are any."""
         fx, fy = rec.front_xy()
         nx, ny = math.cos(rec.yaw), math.sin(rec.yaw)
-        from services.manipulation.primitives import turn_clear
-
         places = [(fx + d * nx - side * ny, fy + d * ny + side * nx) for d in VIEW_DISTANCES for side in VIEW_SIDES]
         free = [(x, y) for x, y in places if self.is_free(x, y)]
         leaves = self.open_leaves(rec.container) if rec.container else []
@@ -176,8 +174,6 @@ class HomeLayout:
                    ) -> tuple[float, float, float] | None:
         """Where the base backs off to, straight from a pose at the door (default: the approach pose), before
         it turns with the door open (None: it can turn where it stands, or no pose nearby lets it)."""
-        from services.manipulation.primitives import turn_clear
-
         pose = pose or self.approach_pose(container)
         leaves = self.open_leaves(container)
         if pose is None or not leaves or turn_clear(pose[0], pose[1], self.scene, leaves):
@@ -286,16 +282,12 @@ class HomeLayout:
 
     def _approach_and_angle(self, container: str) -> tuple[tuple[float, float, float] | None, float | None]:
         """The approach pose for the widest opening any pose allows, and that opening."""
-        from services.manipulation.sequence import DOOR_ANGLES
-
         if container not in self._planned:
             self._planned[container] = self._search_clear(container, container, DOOR_ANGLES, 0.0)
         return self._planned[container]
 
     def _widening(self, container: str) -> tuple[tuple[float, float, float] | None, float | None]:
         """The re-grasp pose and the angle it opens the door to from the first opening, if that is narrow."""
-        from services.manipulation.sequence import OPEN_ANGLES
-
         key = container + WIDEN_SUFFIX
         if key not in self._planned:
             first = self._approach_and_angle(container)[1]
@@ -411,8 +403,6 @@ class HomeLayout:
 
     def _other_leaves(self, container: str) -> list[tuple[str, float]]:
         """The leaves of the other doors at every angle they may be left at (from their own first search)."""
-        from services.manipulation.sequence import DOOR_ANGLES
-
         out = []
         for c in self.scene.containers:
             if c.name != container and c.door is not None:
@@ -428,9 +418,6 @@ class HomeLayout:
                 ) -> tuple[tuple[float, float, float] | None, float | None]:
         """A door approach search (from the door at `start`, the base off the `avoid` leaves and, if given, on
         the `within` cells), memoised per process and kept on disk by `key_name`."""
-        from services.manipulation.primitives import Unreachable, door_approach
-        from services.sim_bridge.scene import door_hinge
-
         if key_name not in self._approach:
             key = (self._scene_key, self.clearance, key_name)
             if key not in _APPROACH_MEMO:

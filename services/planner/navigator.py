@@ -8,7 +8,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from services.mapping.grid import GridSpec
+from world.grid import GridSpec
 
 SQRT2 = math.sqrt(2.0)
 START_FREE = 0.2  # m: the robot's own surroundings count as free (it got there; it may stand in an inflation)

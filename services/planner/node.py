@@ -7,8 +7,8 @@ import threading
 import uuid
 from typing import Any
 
-from iqa.bus import Bus
-from iqa.node import publish_state
+from bus.node import publish_state
+from bus.session import Bus
 from schemas import registry
 from schemas.types import new
 from services.planner.bus_executor import BusExecutor
@@ -16,7 +16,7 @@ from services.planner.episode import EpisodeRunner
 from services.planner.layout import HomeLayout
 from services.planner.question import QuestionError, parse_question
 from services.planner.settings import PlannerSettings
-from services.sim_bridge.scene import load_scene
+from world.scene import load_scene
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +58,7 @@ class PlannerNode:
 
 
 def setup(settings: PlannerSettings):
-    """The node setup for `iqa.node.run_node`."""
+    """The node setup for `bus.node.run_node`."""
 
     def run(bus: Bus, stop: threading.Event) -> None:
         PlannerNode(bus, settings)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from services.planner.episode import EpisodeRunner
 from services.planner.layout import Viewpoint
 from services.planner.question import Question
-from services.sim_bridge.arrangement import Arrangement
+from world.arrangement import Arrangement
 
 
 class OracleRunner(EpisodeRunner):

@@ -6,7 +6,7 @@ import re
 from dataclasses import dataclass
 from typing import Literal
 
-from iqa.vocabulary import OBJECT_CLASSES, RECEPTACLE_CLASSES
+from world.vocabulary import OBJECT_CLASSES, RECEPTACLE_CLASSES
 
 QuestionType = Literal["existence", "counting", "contains"]
 

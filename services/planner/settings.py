@@ -8,9 +8,9 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic_settings import SettingsConfigDict
 
-from iqa.settings import ServiceSettings
+from bus.settings import ServiceSettings
 from services.planner.steps import MAX_STEPS
-from services.sim_bridge.settings import DEFAULT_SCENE
+from world.scene import DEFAULT_SCENE
 
 
 class PlannerCoreSettings(BaseModel):

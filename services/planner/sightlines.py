@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from services.sim_bridge.scene import Container, Receptacle, box_corners_xy, door_hinge, door_pose
+from world.scene import Container, Receptacle, box_corners_xy, door_hinge, door_pose
 
 SAMPLES = 4  # interior sample points per side of a receptacle's footprint
 INSET = 0.15  # share of the footprint kept clear of the samples at each edge

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from iqa.node import run_node
-from iqa.settings import load_settings
+from bus.node import run_node
+from bus.settings import load_settings
 from services.sim_bridge.node import setup
 from services.sim_bridge.settings import SimBridgeSettings
 

@@ -15,10 +15,13 @@ from typing import Any
 import dartpy as dart
 import numpy as np
 
-from services.sim_bridge.arrangement import Arrangement
 from services.sim_bridge.controllers import GripperMover, Outcome, PathFollower, TrajectoryFollower
 from services.sim_bridge.raycast import BatchRaycaster
-from services.sim_bridge.robot import (
+from services.sim_bridge.sensors import render_rgbd, simulate_scan
+from services.sim_bridge.settings import SimBridgeSettings
+from services.sim_bridge.world import SimWorld, build_world
+from world.arrangement import Arrangement
+from world.robot import (
     ARM_JOINTS,
     ARM_TUCK,
     BASE_JOINT,
@@ -30,10 +33,8 @@ from services.sim_bridge.robot import (
     ODOM_LINK,
     WHEEL_JOINTS,
 )
-from services.sim_bridge.scene import Scene
-from services.sim_bridge.sensors import CameraFrame, render_rgbd, simulate_scan
-from services.sim_bridge.settings import SimBridgeSettings
-from services.sim_bridge.world import SimWorld, build_world
+from world.scene import Scene
+from world.sensors import CameraFrame
 
 log = logging.getLogger(__name__)
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import dartpy as dart
 import numpy as np
 
-from services.sim_bridge.robot import (
+from world.robot import (
     ARM_JOINTS,
     BASE_JOINT,
     CASTER_LINKS,

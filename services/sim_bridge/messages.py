@@ -6,12 +6,12 @@ from typing import Any
 
 import numpy as np
 
-from iqa.rosmsg import header, image_msg, pose_msg, time_msg
+from bus.rosmsg import header, image_msg, pose_msg, time_msg
 from schemas import registry
 from schemas.types import new
-from services.sim_bridge.arrangement import Arrangement, object_label
-from services.sim_bridge.robot import CAMERA_OPTICAL_FRAME
-from services.sim_bridge.sensors import CameraFrame, CameraSpec, LaserSpec, intrinsics
+from world.arrangement import Arrangement, object_label
+from world.robot import CAMERA_OPTICAL_FRAME
+from world.sensors import CameraFrame, CameraSpec, LaserSpec, intrinsics
 
 
 def laser_scan(t: float, frame_id: str, ranges: np.ndarray, spec: LaserSpec) -> Any:

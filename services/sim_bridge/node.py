@@ -14,17 +14,17 @@ from typing import Any
 
 import numpy as np
 
-from iqa.bus import Bus
-from iqa.node import publish_state
-from iqa.rosmsg import tf_message, time_msg, to_seconds, yaw_of
+from bus.node import publish_state
+from bus.rosmsg import rotation, tf_message, time_msg, to_seconds, yaw_of
+from bus.session import Bus
 from schemas import registry
 from schemas.types import new
 from services.sim_bridge import messages
-from services.sim_bridge.arrangement import Arrangement, arrangement_from_dict, sample_arrangement
 from services.sim_bridge.core import LASERS, JobResult, Readings, SimCore
-from services.sim_bridge.robot import BASE_LINK, urdf_path
-from services.sim_bridge.scene import Scene, load_scene, scene_from_dict, scene_yaml
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import Arrangement, arrangement_from_dict, sample_arrangement
+from world.robot import BASE_LINK, urdf_path
+from world.scene import Scene, load_scene, scene_from_dict, scene_yaml
 
 log = logging.getLogger(__name__)
 
@@ -37,8 +37,6 @@ MAX_LAG = 0.5  # s: a realtime loop further behind than this stops trying to cat
 
 def waypoints_of(path: Any) -> np.ndarray:
     """(x, y, yaw) rows of a nav_msgs/Path."""
-    from iqa.rosmsg import rotation
-
     rows = [(p.pose.position.x, p.pose.position.y, yaw_of(rotation(p.pose.orientation))) for p in path.poses]
     if not rows:
         raise ValueError("the path has no poses")
@@ -253,7 +251,7 @@ def _yaml(text: str) -> Any:
 
 
 def setup(settings: SimBridgeSettings) -> Callable[[Bus, threading.Event], None]:
-    """The node setup for `iqa.node.run_node`."""
+    """The node setup for `bus.node.run_node`."""
 
     def run(bus: Bus, stop: threading.Event) -> None:
         node = SimBridgeNode(bus, settings, stop)

@@ -10,7 +10,7 @@ import numpy as np
 import trimesh
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
-from services.sim_bridge.geometry import Solid
+from world.geometry import Solid
 
 SPHERE_SUBDIVISIONS = 3
 CYLINDER_SECTIONS = 32

@@ -9,10 +9,9 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic_settings import SettingsConfigDict
 
-from iqa.settings import ServiceSettings
-from services.sim_bridge.sensors import CameraSpec, LaserSpec
-
-DEFAULT_SCENE = Path(__file__).resolve().parent / "scenes" / "default.yaml"
+from bus.settings import ServiceSettings
+from world.scene import DEFAULT_SCENE
+from world.sensors import CameraSpec, LaserSpec
 
 
 class LaserSettings(BaseModel):

@@ -8,11 +8,11 @@ from dataclasses import dataclass, field
 import dartpy as dart
 import numpy as np
 
-from services.sim_bridge.arrangement import Arrangement, arrangement_solids
 from services.sim_bridge.dart_robot import DartRobot, load_robot
-from services.sim_bridge.geometry import Solid
-from services.sim_bridge.robot import RobotParams, urdf_path
-from services.sim_bridge.scene import DoorHinge, Scene, door_hinge, door_pose, scene_solids
+from world.arrangement import Arrangement, arrangement_solids
+from world.geometry import Solid
+from world.robot import RobotParams, urdf_path
+from world.scene import DoorHinge, Scene, door_hinge, door_pose, scene_solids
 
 DOOR_DAMPING = 2.0  # N m s / rad: a released door stops within a few centimetres instead of coasting on
 # (no Coulomb hinge friction: DART's friction constraint with the grasp weld and contacts gave NaN states)

@@ -8,7 +8,19 @@ import cv2
 import numpy as np
 import torch
 
-from services.perception.learned.loss import boxes_from_distances
+
+def cell_centers(gh: int, gw: int, stride: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(gh,gw) pixel coordinates u, v of the centers of a grid's cells."""
+    v = (torch.arange(gh, dtype=torch.float32) + 0.5) * stride
+    u = (torch.arange(gw, dtype=torch.float32) + 0.5) * stride
+    return u[None, :].expand(gh, gw), v[:, None].expand(gh, gw)
+
+
+def boxes_from_distances(distances: torch.Tensor, stride: int) -> torch.Tensor:
+    """(B,4,gh,gw) left/top/right/bottom distances on a grid of `stride` to (B,gh,gw,4) boxes u0, v0, u1, v1."""
+    u, v = cell_centers(distances.shape[2], distances.shape[3], stride)
+    left, top, right, bottom = distances.unbind(1)
+    return torch.stack([u - left, v - top, u + right, v + bottom], dim=-1)
 
 
 @dataclass(frozen=True)

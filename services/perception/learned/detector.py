@@ -20,17 +20,16 @@ import cv2
 import numpy as np
 import torch
 
-from iqa.vocabulary import CLASS_IDS, OBJECT_CLASSES
-from services.perception.detection import Detection
-from services.perception.detector import CameraImages
-from services.perception.geometry import pixel_points, scaled_pixels
 from services.perception.learned.decode import BoxPrediction, decode
 from services.perception.learned.inference import inference_copy
 from services.perception.learned.model import DetectorNet
-from services.perception.learned.targets import input_array
+from services.perception.learned.preprocess import input_array
 from services.perception.learned.weights import DEFAULT_WEIGHTS, load_weights
 from services.perception.masks import RECEPTACLE_IDS, mask_detection
-from services.sim_bridge.objects import OBJECT_SHAPES
+from world.camera import pixel_points, scaled_pixels
+from world.detection import CameraImages, Detection
+from world.objects import OBJECT_SHAPES
+from world.vocabulary import CLASS_IDS, OBJECT_CLASSES
 
 OBJECT_DEPTH = {CLASS_IDS[n]: max(OBJECT_SHAPES[n].height, 2 * max(OBJECT_SHAPES[n].half_xy)) for n in OBJECT_CLASSES}
 # the largest map-axis extent an upright object of a class shows across (a round one its diameter, a box its

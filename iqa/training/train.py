@@ -22,12 +22,13 @@ import numpy as np
 import torch
 from torch.optim.swa_utils import AveragedModel
 
+from iqa.training.evaluate import EvalReport, evaluate
+from iqa.training.loss import detection_loss
+from iqa.training.store import FrameArrays, load_frames, load_manifest
+from iqa.training.targets import cell_targets, ground_truth, pixel_classes
 from services.perception.learned.detector import LearnedDetector
-from services.perception.learned.evaluate import EvalReport, evaluate
-from services.perception.learned.loss import detection_loss
 from services.perception.learned.model import DetectorNet, ModelConfig, padded_size
-from services.perception.learned.store import FrameArrays, load_frames, load_manifest
-from services.perception.learned.targets import cell_targets, ground_truth, input_array, pixel_classes
+from services.perception.learned.preprocess import input_array
 from services.perception.learned.weights import code_version, load_weights, save_weights
 
 CHECKPOINT = "checkpoint.pt"

@@ -17,7 +17,7 @@ from typing import Any
 
 import zenoh
 
-from iqa.settings import BusSettings
+from bus.settings import BusSettings
 from schemas import graph, registry
 from schemas.keys import Attachment, entity_key, qualify
 from schemas.types import decode, encode

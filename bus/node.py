@@ -9,8 +9,8 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-from iqa.bus import Bus
-from iqa.settings import ServiceSettings, log_settings
+from bus.session import Bus
+from bus.settings import ServiceSettings, log_settings
 from schemas import registry
 from schemas.types import new
 

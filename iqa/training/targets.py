@@ -11,13 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from iqa.vocabulary import LABEL_STRIDE, OBJECT_CLASSES
 from services.perception.learned.model import INPUT_MULTIPLE, STRIDE, padded_size
 from services.perception.masks import mask_box
+from world.vocabulary import LABEL_STRIDE, OBJECT_CLASSES
 
 CENTER_RADIUS = 2.5  # cells
 MIN_TRAIN_PIXELS = 3  # visible pixels of an instance for it to be a training box
-DEPTH_SCALE = 3.0  # m: depth channel = depth / DEPTH_SCALE (0 where invalid)
 IGNORE = 255  # pixel class of padding
 NUM_OBJECT_CLASSES = len(OBJECT_CLASSES)
 
@@ -39,17 +38,6 @@ def ground_truth(labels: np.ndarray, min_pixels: int = 1) -> GroundTruth:
     boxes = [mask_box(labels == v) for v, _ in keep]
     return GroundTruth(np.array([v // LABEL_STRIDE - 1 for v, _ in keep], dtype=np.int64),
                        np.array(boxes, dtype=np.float32).reshape(-1, 4), np.array([c for _, c in keep], dtype=np.int64))
-
-
-def input_array(color: np.ndarray, depth: np.ndarray, multiple: int = INPUT_MULTIPLE) -> np.ndarray:
-    """(4,Hp,Wp) float32 network input: normalised RGB and scaled depth, zero-padded to the input multiple."""
-    h, w = depth.shape
-    hp, wp = padded_size(h, w, multiple)
-    out = np.zeros((4, hp, wp), dtype=np.float32)
-    out[:3, :h, :w] = (np.moveaxis(color, -1, 0).astype(np.float32) / 255.0 - 0.5) / 0.25
-    d = np.nan_to_num(np.asarray(depth, dtype=np.float32), nan=0.0)
-    out[3, :h, :w] = np.clip(d / DEPTH_SCALE, 0.0, 2.0)
-    return out
 
 
 def pixel_classes(labels: np.ndarray, multiple: int = INPUT_MULTIPLE) -> np.ndarray:

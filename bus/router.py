@@ -8,8 +8,8 @@ import threading
 
 import zenoh
 
-from iqa.bus import session_config
-from iqa.settings import BusSettings
+from bus.session import session_config
+from bus.settings import BusSettings
 
 log = logging.getLogger(__name__)
 

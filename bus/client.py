@@ -8,10 +8,10 @@ from typing import Any
 
 import numpy as np
 
-from iqa.bus import Bus, ServiceFailed
-from iqa.motion import Motion
-from iqa.paths import path_msg
-from iqa.rosmsg import pose_msg, time_msg, to_seconds
+from bus.motion import Motion
+from bus.paths import path_msg
+from bus.rosmsg import pose_msg, time_msg, to_seconds
+from bus.session import Bus, ServiceFailed
 from schemas import registry
 from schemas.types import new
 

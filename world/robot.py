@@ -9,7 +9,7 @@ Each row maps one-to-one onto a URDF joint origin (the constant part, everything
 RotZ(q_i)) with the joint axis on +z, so the URDF and the table agree exactly. The tool
 frame `ee_link` sits at `tool_length` along z of the last arm link (between the fingertips).
 
-Regenerate the packaged URDF with `python -m services.sim_bridge.robot > services/sim_bridge/robot.urdf`.
+Regenerate the packaged URDF with `python -m world.robot > world/robot.urdf`.
 """
 
 from __future__ import annotations

@@ -12,8 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from iqa.motion import Motion
-from iqa.vocabulary import CLASS_NAMES
+from bus.motion import Motion
 from services.manipulation.primitives import Trajectory
 from services.manipulation.sequence import (
     TRAJECTORY_TOLERANCE,
@@ -25,17 +24,19 @@ from services.manipulation.sequence import (
 from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.memory import MemorialMap
 from services.mapping.settings import MappingSettings
-from services.perception.detector import CameraImages, Detector, make_detector
+from services.perception.detector import make_detector
 from services.perception.settings import PerceptionSettings
 from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout
-from services.sim_bridge.arrangement import Arrangement
 from services.sim_bridge.core import LASERS, JobResult, Readings, SimCore
-from services.sim_bridge.geometry import pose_xyz_yaw
-from services.sim_bridge.robot import BASE_LINK
-from services.sim_bridge.scene import Scene, scene_solids
-from services.sim_bridge.sensors import intrinsics, laser_angles
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import Arrangement
+from world.detection import CameraImages, Detector
+from world.geometry import pose_xyz_yaw
+from world.robot import BASE_LINK
+from world.scene import Scene, scene_solids
+from world.sensors import intrinsics, laser_angles
+from world.vocabulary import CLASS_NAMES
 
 SETTLE_SECONDS = 0.3  # sim time run at the start of a task so that the first scans and frames exist
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from iqa.vocabulary import OBJECT_CLASSES
-from services.sim_bridge.geometry import SolidKind
+from world.geometry import SolidKind
+from world.vocabulary import OBJECT_CLASSES
 
 # Clearance kept between an object's footprint and the edge of its region.
 FIT_MARGIN = 0.005

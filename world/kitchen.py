@@ -9,9 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from iqa.vocabulary import OBJECT_CLASSES
-from services.sim_bridge.objects import fits_region
-from services.sim_bridge.scene import (
+from world.objects import fits_region
+from world.scene import (
     Container,
     Door,
     Furniture,
@@ -24,6 +23,7 @@ from services.sim_bridge.scene import (
     door_hinge,
     door_pose,
 )
+from world.vocabulary import OBJECT_CLASSES
 
 ROBOT_SIZE = (0.55, 0.45)
 ROBOT_RADIUS = 0.5 * math.hypot(*ROBOT_SIZE)

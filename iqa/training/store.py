@@ -18,8 +18,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from iqa.evaluation.dataset import generate_dataset
-from iqa.versioned import dump_versioned, parse_versioned
-from services.perception.learned.frames import FrameSettings, RenderedFrame, camera_spec, render_home
+from iqa.training.frames import FrameSettings, RenderedFrame, camera_spec, render_home
+from world.versioned import dump_versioned, parse_versioned
 
 FRAMES_FORMAT = "memorial-iqa/detector-frames"
 FRAMES_VERSION = 1
@@ -109,7 +109,7 @@ def write_shard(path: Path, frames: list[RenderedFrame]) -> None:
 def _render_shard(job: tuple[str, str, int, int, FrameSettings, str]) -> Shard:
     """Render and write one home's shard (a worker process's unit of work)."""
     name, split, kitchen_seed, seed, settings, root = job
-    from services.sim_bridge.kitchen import generate_kitchen
+    from world.kitchen import generate_kitchen
 
     scene = generate_kitchen(kitchen_seed, name)
     rel = f"{split}/{name}.npz"

@@ -25,7 +25,7 @@ class Solid:
 
     `size` is the full extent for a box (sx, sy, sz), (r, r, r) for a sphere and
     (r, r, height) for a cylinder along its local z. `label` is the camera label value
-    (see `iqa.vocabulary.encode_label`; 0 for structure that is no class).
+    (see `world.vocabulary.encode_label`; 0 for structure that is no class).
     """
 
     name: str

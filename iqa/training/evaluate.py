@@ -15,12 +15,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from iqa.vocabulary import CLASS_NAMES, OBJECT_CLASSES
-from services.perception.geometry import pixel_scale
+from iqa.training.store import FrameArrays
+from iqa.training.targets import ground_truth
 from services.perception.learned.decode import BoxPrediction, box_iou
 from services.perception.learned.detector import Prediction
-from services.perception.learned.store import FrameArrays
-from services.perception.learned.targets import ground_truth
+from world.camera import pixel_scale
+from world.vocabulary import CLASS_NAMES, OBJECT_CLASSES
 
 EVAL_MIN_PIXELS = 12
 SIZE_BINS = (12, 25, 50, 100)  # visible pixels: bins [12, 25), [25, 50), [50, 100), [100, ...)

@@ -1,8 +1,9 @@
-"""Detections: what a detector (the oracle or a learned one) reports about one camera frame."""
+"""Detections: the camera images a detector reads, the detector interface, and what it reports of a frame."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -43,3 +44,23 @@ class Detections:
     frame_id: str = "map"
     camera_pose: np.ndarray = field(default_factory=lambda: np.eye(4))
     items: tuple[Detection, ...] = ()
+
+
+@dataclass(frozen=True)
+class CameraImages:
+    """One camera frame's images: color (H,W,3) uint8, z-depth (H,W) metres, instance labels (H,W) or None."""
+
+    color: np.ndarray | None
+    depth: np.ndarray
+    labels: np.ndarray | None = None
+
+
+class Detector(Protocol):
+    """Anything that turns a camera frame into detections in the map frame."""
+
+    name: str
+    images: frozenset[str]  # which of "color", "depth", "labels" it reads
+
+    def detect(self, frame: CameraImages, K: np.ndarray, T_map_optical: np.ndarray) -> list[Detection]:
+        """Detections of one frame."""
+        ...

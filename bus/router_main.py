@@ -1,12 +1,12 @@
-"""Entry point of the router process (`python -m iqa.router_main`)."""
+"""Entry point of the router process (`python -m bus.router_main`)."""
 
 from __future__ import annotations
 
 import os
 
-from iqa.node import configure_logging
-from iqa.router import run_router
-from iqa.settings import BusSettings, RouterSettings, load_settings
+from bus.node import configure_logging
+from bus.router import run_router
+from bus.settings import BusSettings, RouterSettings, load_settings
 
 
 def main() -> None:

@@ -10,27 +10,14 @@ from __future__ import annotations
 import torch
 from torch.nn import functional as F
 
-from services.perception.learned.targets import IGNORE
+from iqa.training.targets import IGNORE
+from services.perception.learned.decode import boxes_from_distances
 
 FOCAL_ALPHA = 0.25
 FOCAL_GAMMA = 2.0
 BOX_WEIGHT = 2.0
 SEG_WEIGHT = 1.0
 SEG_LOSS_SHARE = 2  # the seg loss scores labels on a grid this many times finer than the seg head's
-
-
-def cell_centers(gh: int, gw: int, stride: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """(gh,gw) pixel coordinates u, v of the centers of a grid's cells."""
-    v = (torch.arange(gh, dtype=torch.float32) + 0.5) * stride
-    u = (torch.arange(gw, dtype=torch.float32) + 0.5) * stride
-    return u[None, :].expand(gh, gw), v[:, None].expand(gh, gw)
-
-
-def boxes_from_distances(distances: torch.Tensor, stride: int) -> torch.Tensor:
-    """(B,4,gh,gw) left/top/right/bottom distances on a grid of `stride` to (B,gh,gw,4) boxes u0, v0, u1, v1."""
-    u, v = cell_centers(distances.shape[2], distances.shape[3], stride)
-    left, top, right, bottom = distances.unbind(1)
-    return torch.stack([u - left, v - top, u + right, v + bottom], dim=-1)
 
 
 def _overlap(a: torch.Tensor, b: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

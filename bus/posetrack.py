@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from iqa.rosmsg import pose_matrix, to_seconds, yaw_of
-from iqa.tfbuffer import TfBuffer
+from bus.rosmsg import pose_matrix, to_seconds, yaw_of
+from bus.tfbuffer import TfBuffer
 
 EPS = 1e-6
 HISTORY = 500

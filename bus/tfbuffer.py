@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from iqa.rosmsg import to_seconds, transform_matrix
+from bus.rosmsg import to_seconds, transform_matrix
 
 EPS = 1e-6
 HISTORY_SECONDS = 20.0  # of stamps kept per moving link: more than any consumer lags behind the sim

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -27,6 +28,18 @@ def to_seconds(stamp: Any) -> float:
 def header(t: float, frame_id: str) -> Any:
     """std_msgs/Header at sim time t."""
     return new("std_msgs/msg/Header", stamp=time_msg(t), frame_id=frame_id)
+
+
+def point_msg(v: Iterable[float]) -> Any:
+    """geometry_msgs/Point of three numbers."""
+    x, y, z = (float(a) for a in v)
+    return new("geometry_msgs/msg/Point", x=x, y=y, z=z)
+
+
+def vector_msg(v: Iterable[float]) -> Any:
+    """geometry_msgs/Vector3 of three numbers."""
+    x, y, z = (float(a) for a in v)
+    return new("geometry_msgs/msg/Vector3", x=x, y=y, z=z)
 
 
 def quaternion(R: np.ndarray) -> Any:

@@ -18,11 +18,12 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from iqa.versioned import dump_versioned, parse_versioned
-from iqa.vocabulary import OBJECT_CLASSES, RECEPTACLE_CLASSES, class_id, encode_label
-from services.sim_bridge.geometry import Solid, pose_xyz_yaw
-from services.sim_bridge.objects import OBJECT_SHAPES, fits_region
+from world.geometry import Solid, pose_xyz_yaw
+from world.objects import OBJECT_SHAPES, fits_region
+from world.versioned import dump_versioned, parse_versioned
+from world.vocabulary import OBJECT_CLASSES, RECEPTACLE_CLASSES, class_id, encode_label
 
+DEFAULT_SCENE = Path(__file__).resolve().parent / "scenes" / "default.yaml"  # the default home
 SCENE_FORMAT = "memorial-iqa/scene"
 SCENE_VERSION = 1
 HABIT_TOLERANCE = 1e-6

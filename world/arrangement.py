@@ -9,12 +9,12 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from iqa.versioned import dump_versioned, parse_versioned
-from iqa.vocabulary import LABEL_STRIDE, OBJECT_CLASSES, RECEPTACLE_CLASSES, class_id, encode_label
-from services.sim_bridge.geometry import Solid, pose_xyz_yaw
-from services.sim_bridge.kitchen import boxes_overlap, point_box_distance
-from services.sim_bridge.objects import FIT_MARGIN, OBJECT_SHAPES, ObjectShape
-from services.sim_bridge.scene import Receptacle, Scene
+from world.geometry import Solid, pose_xyz_yaw
+from world.kitchen import boxes_overlap, point_box_distance
+from world.objects import FIT_MARGIN, OBJECT_SHAPES, ObjectShape
+from world.scene import Receptacle, Scene
+from world.versioned import dump_versioned, parse_versioned
+from world.vocabulary import LABEL_STRIDE, OBJECT_CLASSES, RECEPTACLE_CLASSES, class_id, encode_label
 
 ARRANGEMENT_FORMAT = "memorial-iqa/arrangement"
 ARRANGEMENT_VERSION = 1

@@ -20,14 +20,15 @@ from scipy import ndimage
 from services.manipulation.ik import ArmIK
 from services.manipulation.primitives import SCAN_ANGLES, scan_configuration
 from services.planner.layout import HomeLayout, Viewpoint
-from services.sim_bridge.arrangement import arrangement_solids, sample_arrangement
-from services.sim_bridge.geometry import Solid
-from services.sim_bridge.kitchen import uniform_habits
 from services.sim_bridge.raycast import BatchRaycaster
-from services.sim_bridge.robot import CAMERA_OPTICAL_FRAME
-from services.sim_bridge.scene import Scene, scene_solids
-from services.sim_bridge.sensors import CameraFrame, CameraSpec, render_rgbd
+from services.sim_bridge.sensors import render_rgbd
 from services.sim_bridge.settings import SimBridgeSettings
+from world.arrangement import arrangement_solids, sample_arrangement
+from world.geometry import Solid
+from world.kitchen import uniform_habits
+from world.robot import CAMERA_OPTICAL_FRAME
+from world.scene import Scene, scene_solids
+from world.sensors import CameraFrame, CameraSpec
 
 MIN_VALID_SHARE = 0.5  # frames with less valid depth than this (camera against a wall) are drawn again
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from iqa.rosmsg import header, pose_msg
+from bus.rosmsg import header, pose_msg
 from schemas import registry
 from schemas.types import new
-from services.sim_bridge.geometry import pose_xyz_yaw
+from world.geometry import pose_xyz_yaw
 
 
 def path_msg(points: Iterable[tuple[float, float, float]], frame_id: str = "map") -> Any:
