@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import threading
 from collections.abc import Iterator
 
@@ -10,13 +9,7 @@ import pytest
 
 from bus.session import session_config
 from bus.settings import BusSettings
-
-
-def free_endpoint() -> str:
-    """A TCP endpoint on loopback whose port is free now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+from support.endpoints import free_endpoint
 
 
 @pytest.fixture

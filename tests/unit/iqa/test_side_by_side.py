@@ -16,7 +16,7 @@ from iqa.evaluation.side_by_side import (
     only_config,
     pair_episodes,
 )
-from stack import iqa
+from support.stack import iqa
 
 ORACLE, LEARNED = "λ=1 ES=off thesis", "λ=1 ES=off thesis learned"
 

@@ -21,7 +21,7 @@ from iqa.evaluation.bench import (
     select_configs,
 )
 from services.mapping.settings import SemanticSettings
-from stack import iqa
+from support.stack import iqa
 
 
 def test_select_configs_by_kind() -> None:

@@ -13,9 +13,9 @@ from bus.client import StackClient
 from bus.rosmsg import pose_matrix, to_seconds
 from bus.session import Bus
 from bus.settings import BusSettings
-from conftest import free_endpoint
 from services.mapping.messages import grid_spec, semantic_layers
-from stack import running_stack
+from support.endpoints import free_endpoint
+from support.stack import running_stack
 from world.arrangement import arrangement_to_dict, sample_arrangement
 from world.geometry import pose_xyz_yaw
 from world.scene import DEFAULT_SCENE, load_scene, scene_solids

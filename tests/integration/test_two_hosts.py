@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
-import netns
-from stack import IQA, ROOT
+from support import netns
+from support.stack import IQA, ROOT
 
 pytestmark = [pytest.mark.integration,
               pytest.mark.skipif(not netns.available(), reason="needs root and iproute2 for network namespaces")]

@@ -54,7 +54,7 @@ def test_bad_stack_file_is_refused(tmp_path) -> None:
 def test_each_service_readme_lists_its_edges() -> None:
     from pathlib import Path
 
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[3]
     for name, proc in load_stack().processes.items():
         if name == "router":
             continue

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import functools
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,12 +11,11 @@ from scipy import ndimage
 
 from world.kitchen import generate_kitchen, soften_habits, uniform_habits
 from world.objects import fits_region
-from world.scene import Scene, door_hinge, door_pose, load_scene
+from world.scene import DEFAULT_SCENE, Scene, door_hinge, door_pose, load_scene
 from world.vocabulary import OBJECT_CLASSES, RECEPTACLE_CLASSES
 
 SEEDS = range(20)
 ROBOT_RADIUS = 0.5 * math.hypot(0.55, 0.45)
-DEFAULT_SCENE = Path(__file__).resolve().parents[1] / "services" / "sim_bridge" / "scenes" / "default.yaml"
 
 
 @functools.cache

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.mapping.store import MemoryStore
-from stack import iqa
+from support.stack import iqa
 from world.grid import GridSpec
 
 

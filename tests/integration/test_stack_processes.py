@@ -15,9 +15,9 @@ import pytest
 
 from bus.session import Bus
 from bus.settings import BusSettings
-from conftest import free_endpoint
 from iqa.launch import TokenWatch, load_stack
-from stack import IQA, ROOT, iqa, running_stack, status
+from support.endpoints import free_endpoint
+from support.stack import IQA, ROOT, iqa, running_stack, status
 
 pytestmark = pytest.mark.integration
 

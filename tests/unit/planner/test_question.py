@@ -10,7 +10,7 @@ import pytest
 from services.planner.question import Question, QuestionError, parse_question
 from world.vocabulary import CLASS_NAMES, OBJECT_CLASSES, RECEPTACLE_CLASSES
 
-IQUAD_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "iquad"
+IQUAD_DIR = Path(__file__).resolve().parents[4] / "shared" / "data" / "iquad"
 IQUAD_FILES = ("unseen_existence.csv", "unseen_counting.csv", "unseen_contains.csv")
 IQUAD_TYPES = {"0": "existence", "1": "counting", "2": "contains"}
 IQUAD_NONE = 21

@@ -19,7 +19,7 @@ from services.mapping.memory import MemorialMap, closed_form
 from services.mapping.store import MemoryStore, MemoryStoreError
 from world.grid import GridSpec
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[3]
 SPEC = GridSpec(0.0, 0.0, 0.25, width=7, height=5)
 C = 6
 SHAPE = (5, 7, C)

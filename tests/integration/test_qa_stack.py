@@ -21,10 +21,10 @@ import pytest
 from bus.client import StackClient
 from bus.session import Bus
 from bus.settings import BusSettings
-from conftest import free_endpoint
-from episodes import fixed_arrangement
 from iqa.launch import TokenWatch
-from stack import IQA, ROOT, iqa, running_stack, status
+from support.endpoints import free_endpoint
+from support.episodes import fixed_arrangement
+from support.stack import IQA, ROOT, iqa, running_stack, status
 from world.arrangement import arrangement_to_dict
 from world.scene import DEFAULT_SCENE, load_scene
 

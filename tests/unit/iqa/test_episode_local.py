@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from episodes import fixed_arrangement
 from iqa.evaluation.localstack import LocalStack
 from services.mapping.memory import MemorialMap
 from services.perception.detector import OracleDetector
 from services.planner.episode import EpisodeRunner
 from services.planner.question import parse_question
 from services.planner.settings import PlannerCoreSettings
+from support.episodes import fixed_arrangement
 from world.scene import DEFAULT_SCENE, load_scene
 
 SCENE = load_scene(DEFAULT_SCENE)

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from stack import iqa
+from support.stack import iqa
 
 pytestmark = pytest.mark.integration
 

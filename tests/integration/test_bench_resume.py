@@ -15,7 +15,7 @@ from iqa.evaluation.dataset import generate_dataset
 from iqa.evaluation.memories import TaskMap
 from iqa.evaluation.resume import ResumeError, finished_jobs, forget_unfinished, load_plan, plan_of, save_plan
 from services.mapping.store import MemoryStore
-from stack import iqa
+from support.stack import iqa
 from world.grid import GridSpec
 
 SPEC = GridSpec(0.0, 0.0, 0.1, 4, 3)
