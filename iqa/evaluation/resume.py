@@ -27,7 +27,8 @@ if TYPE_CHECKING:
 
 PLAN = "plan.json"
 _ROOT = Path(__file__).resolve().parents[2]
-CODE_GLOBS = ("iqa/**/*.py", "services/**/*.py", "schemas/**/*.py", "services/perception/weights/*.pt")
+CODE_GLOBS = ("schemas/**/*.py", "world/**/*.py", "bus/**/*.py", "services/**/*.py", "iqa/**/*.py",
+              "services/perception/weights/*.pt")
 
 
 class ResumeError(ValueError):
