@@ -1,10 +1,13 @@
-# Two entry points: `make demo` (the main job on the default home) and `make test`.
+# Two entry points: `make demo` (the main job on the default home) and `make test` (the whole suite, as CI runs it);
+# `make check` is the fast loop while working: ruff and the unit tests.
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint clean
+PYTEST := $(BIN)/python -m pytest -q -p no:cacheprovider -n 2 --dist loadscope
+
+.PHONY: demo test check lint clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -19,7 +22,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q -p no:cacheprovider --durations=25
+	$(PYTEST) --durations=25
+
+check: $(STAMP)
+	$(BIN)/ruff check .
+	$(PYTEST) tests/unit
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

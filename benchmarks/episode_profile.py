@@ -18,8 +18,9 @@ from dataclasses import replace
 
 from common import command_line, machine
 
-from iqa.evaluation.bench import Config, default_configs, home_job, select_tasks
 from iqa.evaluation.dataset import generate_dataset
+from iqa.evaluation.records import Config, default_configs
+from iqa.evaluation.runner import home_job, select_tasks
 
 # part of the system: (file suffix, function name) of the functions whose cumulative time it is
 PARTS: dict[str, tuple[tuple[str, str], ...]] = {

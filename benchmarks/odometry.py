@@ -27,13 +27,12 @@ from services.sim_bridge.core import LASERS, SimCore
 from services.sim_bridge.settings import SimBridgeSettings
 from world.arrangement import sample_arrangement
 from world.grid import GridSpec
-from world.robot import BASE_LINK
+from world.robot import BASE_LINK, ROBOT_RADIUS
 from world.scene import Scene, box_corners_xy, load_scene, scene_solids
 from world.sensors import laser_angles
 
 # (x, y) in the default scene: along the counters and back, down the left of the table, along the bottom
 ROUTE_XY = ((2.5, 3.25), (1.45, 3.0), (1.45, 1.0), (1.75, 0.7), (3.3, 0.7))
-ROBOT_RADIUS = math.hypot(0.55 / 2, 0.45 / 2)
 CLEARANCE = 0.05  # m between the base's circle and any footprint
 ARM_AHEAD = 0.75  # m from the base centre to the tool in the home pose, straight ahead
 

@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 
 from bus.settings import DEFAULT_ENDPOINT, BusSettings
-from iqa.bench_commands import bench, compare, replay
+from iqa.bench_commands import bench, compare, replay, results_app
 from iqa.detector_commands import eval_app, train_app
 from iqa.exits import fail
 
@@ -233,6 +233,7 @@ maps_app = typer.Typer(help="Maps: watch updates from the bus, picture the memor
 app.add_typer(maps_app, name="maps")
 app.add_typer(train_app, name="train")
 app.add_typer(eval_app, name="eval")
+app.add_typer(results_app, name="results")
 app.command()(bench)
 app.command()(replay)
 app.command()(compare)

@@ -15,12 +15,12 @@ import yaml
 from bus.rosmsg import image_array, pose_matrix, to_seconds
 from bus.session import Bus, ReceivedSample
 from bus.tfbuffer import TfBuffer
+from schemas import registry
+from world.robot import BASE_LINK
 from world.vocabulary import CLASS_NAMES, LABEL_STRIDE
 
 log = logging.getLogger(__name__)
 
-BASE = "base_link"
-LASER_TOPICS = ("scan_front", "scan_rear")
 
 
 def boxes_of(solids: list[Any]) -> rr.Boxes3D:
@@ -55,7 +55,7 @@ class Recorder:
             "robot_description": self._on_urdf, "sim/scene": self._on_scene, "sim/truth": self._on_truth,
             "tf_static": self._on_tf, "tf": self._on_tf, "camera/color/image_raw": self._on_color,
             "camera/depth/image_raw": self._on_depth, "camera/labels/image_raw": self._on_labels,
-            "camera/camera_info": self._on_info, "scan_front": self._on_scan, "scan_rear": self._on_scan,
+            "camera/camera_info": self._on_info, **dict.fromkeys(registry.LASER_TOPICS, self._on_scan),
         }
         for topic, handler in handlers.items():
             bus.subscribe(topic, self._counted(topic, handler))
@@ -114,7 +114,7 @@ class Recorder:
                                                parent_frame=ts.header.frame_id, child_frame=ts.child_frame_id))
 
     def _world_pose(self, frame: str) -> np.ndarray | None:
-        T_base = self.tf.lookup(BASE, frame)
+        T_base = self.tf.lookup(BASE_LINK, frame)
         if T_base is None or self.base_pose is None:
             return None
         return self.base_pose @ T_base

@@ -62,6 +62,11 @@ class Service:
     doc: str
 
 
+# The two laser scanners' topics.
+SCAN_FRONT = "scan_front"
+SCAN_REAR = "scan_rear"
+LASER_TOPICS: tuple[str, ...] = (SCAN_FRONT, SCAN_REAR)
+
 # Message types.
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 IMAGE = "sensor_msgs/msg/Image"
@@ -102,8 +107,8 @@ ASK_QUESTION = "iqa_msgs/srv/AskQuestion"
 TOPICS: dict[str, Topic] = {
     t.name: t
     for t in (
-        Topic("scan_front", LASER_SCAN, SENSOR, "front-left laser range finder"),
-        Topic("scan_rear", LASER_SCAN, SENSOR, "rear-right laser range finder"),
+        Topic(SCAN_FRONT, LASER_SCAN, SENSOR, "front-left laser range finder"),
+        Topic(SCAN_REAR, LASER_SCAN, SENSOR, "rear-right laser range finder"),
         Topic("camera/color/image_raw", IMAGE, SENSOR, "wrist camera color, rgb8"),
         Topic("camera/depth/image_raw", IMAGE, SENSOR, "wrist camera depth, 32FC1 metres along z"),
         Topic("camera/labels/image_raw", IMAGE, SENSOR, "wrist camera instance labels, 16UC1"),

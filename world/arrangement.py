@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from world.boxes import boxes_overlap, point_box_distance
 from world.geometry import Solid, pose_xyz_yaw
-from world.kitchen import boxes_overlap, point_box_distance
 from world.objects import FIT_MARGIN, OBJECT_SHAPES, ObjectShape
 from world.scene import Receptacle, Scene
 from world.versioned import dump_versioned, parse_versioned

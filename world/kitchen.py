@@ -1,35 +1,18 @@
-"""Procedural kitchens: counters along one or two walls, a table, appliances, cabinets and habits."""
+"""Procedural kitchens: counters along one or two walls, a table, appliances, cabinets and a dock."""
 
 from __future__ import annotations
 
 import math
-from collections import deque
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from world.objects import fits_region
-from world.scene import (
-    Container,
-    Door,
-    Furniture,
-    Habits,
-    Pose2D,
-    Receptacle,
-    Room,
-    Scene,
-    box_corners_xy,
-    door_hinge,
-    door_pose,
-)
-from world.vocabulary import OBJECT_CLASSES
+from world.boxes import boxes_overlap, door_clear, point_box_distance, reachable_fronts
+from world.habits import sample_habits
+from world.scene import Container, Door, Furniture, Pose2D, Receptacle, Room, Scene
 
-ROBOT_SIZE = (0.55, 0.45)
-ROBOT_RADIUS = 0.5 * math.hypot(*ROBOT_SIZE)
 CORRIDOR = 0.9
-REACH = 0.8
-GRID = 0.05
 COUNTER_HEIGHT = 0.9
 COUNTER_DEPTH = 0.6
 TABLE_HEIGHT = 0.75
@@ -38,26 +21,6 @@ WALL_THICKNESS = 0.1
 DOOR_MAX_ANGLE = 1.9
 SURFACE_CLEARANCE = 0.3
 MAX_ATTEMPTS = 200
-
-# Relative plausibility of each receptacle class per object class (absent = never there).
-HABIT_PRIORS: dict[str, dict[str, float]] = {
-    "spoon": {"cabinet": 4, "sink": 3, "table top": 2, "garbage can": 0.3},
-    "potato": {"cabinet": 3, "fridge": 1.5, "stove burner": 1.5, "table top": 1, "sink": 1,
-               "garbage can": 0.3},
-    "fork": {"cabinet": 4, "sink": 3, "table top": 2, "garbage can": 0.3},
-    "plate": {"cabinet": 4, "table top": 3, "sink": 2, "microwave": 1, "garbage can": 0.2},
-    "egg": {"fridge": 5, "stove burner": 1.5, "table top": 1, "microwave": 0.3, "garbage can": 0.3},
-    "tomato": {"fridge": 4, "table top": 2, "sink": 1, "cabinet": 0.5, "garbage can": 0.3},
-    "bowl": {"cabinet": 4, "table top": 2, "sink": 2, "microwave": 1, "garbage can": 0.2},
-    "lettuce": {"fridge": 5, "sink": 1.5, "table top": 1, "garbage can": 0.3},
-    "apple": {"table top": 3, "fridge": 3, "cabinet": 0.5, "garbage can": 0.3},
-    "knife": {"cabinet": 4, "sink": 2, "table top": 2, "stove burner": 0.5, "garbage can": 0.3},
-    "container": {"fridge": 3, "cabinet": 3, "microwave": 1.5, "table top": 1, "garbage can": 0.3},
-    "bread": {"table top": 3, "cabinet": 3, "microwave": 0.7, "stove burner": 0.5, "garbage can": 0.3},
-    "mug": {"cabinet": 4, "table top": 2, "sink": 2, "microwave": 1, "garbage can": 0.2},
-}
-DOMINANT_RANGE = (0.56, 0.89)
-GARBAGE_MAX = 0.05
 
 
 def _r(x: float) -> float:
@@ -342,17 +305,6 @@ def _place_table(b: _Builder, room: Room, margins: list[float]) -> None:
                                   clearance=0.4))
 
 
-def point_box_distance(p: tuple[float, float], center: Iterable[float], size: Iterable[float],
-                       yaw: float) -> float:
-    """Planar distance from a point to a yawed box's footprint (0 inside)."""
-    cx, cy, _ = center
-    sx, sy, _ = size
-    c, s = math.cos(yaw), math.sin(yaw)
-    dx, dy = p[0] - cx, p[1] - cy
-    lx, ly = c * dx + s * dy, -s * dx + c * dy
-    return math.hypot(max(abs(lx) - sx / 2, 0.0), max(abs(ly) - sy / 2, 0.0))
-
-
 def _bodies(scene_parts: Iterable[Furniture | Container]) -> list[tuple[tuple, tuple, float]]:
     return [(p.center, p.size, p.yaw) for p in scene_parts]
 
@@ -368,47 +320,7 @@ def _choose_dock(b: _Builder, room: Room) -> Pose2D:
     raise _LayoutFailed("no free dock pose")
 
 
-# -------------------------------------------------------------------------------------- checks
-
-
-def _yaw_of(T: np.ndarray) -> float:
-    return math.atan2(T[1, 0], T[0, 0])
-
-
-def boxes_overlap(a: tuple[Iterable[float], Iterable[float], float],
-                  b: tuple[Iterable[float], Iterable[float], float], tol: float = 1e-3) -> bool:
-    """Whether two yawed boxes (center, size, yaw) interpenetrate by more than `tol`."""
-    (ca, sa, ya), (cb, sb, yb) = a, b
-    ca, sa, cb, sb = tuple(ca), tuple(sa), tuple(cb), tuple(sb)
-    if ca[2] + sa[2] / 2 - tol <= cb[2] - sb[2] / 2 or cb[2] + sb[2] / 2 - tol <= ca[2] - sa[2] / 2:
-        return False
-    pa, pb = box_corners_xy(ca, sa, ya), box_corners_xy(cb, sb, yb)
-    for yaw in (ya, ya + math.pi / 2, yb, yb + math.pi / 2):
-        axis = np.array([math.cos(yaw), math.sin(yaw)])
-        qa, qb = pa @ axis, pb @ axis
-        if qa.max() - tol <= qb.min() or qb.max() - tol <= qa.min():
-            return False
-    return True
-
-
-def door_boxes(c: Container, angle: float) -> list[tuple[tuple, tuple, float]]:
-    """(center, size, yaw) of a container's door leaf and handle at `angle`."""
-    h = door_hinge(c)
-    T_leaf, T_handle = door_pose(h, angle)
-    return [(tuple(T_leaf[:3, 3]), h.leaf_size, _yaw_of(T_leaf)),
-            (tuple(T_handle[:3, 3]), h.handle_size, _yaw_of(T_handle))]
-
-
-def door_clear(room: Room, c: Container, others: list[tuple[tuple, tuple, float]], angle: float) -> bool:
-    """Whether a container's door at `angle` stays inside the room and clear of the `others` boxes."""
-    for box in door_boxes(c, angle):
-        pts = box_corners_xy(*box)
-        if (pts[:, 0].min() < -1e-3 or pts[:, 1].min() < -1e-3 or pts[:, 0].max() > room.size_x + 1e-3
-                or pts[:, 1].max() > room.size_y + 1e-3):
-            return False
-        if any(boxes_overlap(box, o) for o in others):
-            return False
-    return True
+# -------------------------------------------------------------------------------------- doors, checks
 
 
 def _max_clear_angle(room: Room, c: Container, others: list[tuple[tuple, tuple, float]]) -> float:
@@ -438,58 +350,6 @@ def _fit_doors(b: _Builder, room: Room) -> None:
         b.containers[i] = Container.model_validate(best.model_dump())
 
 
-def reachable_fronts(scene: Scene, radius: float = ROBOT_RADIUS, reach: float = REACH,
-                     cell: float = GRID) -> dict[str, bool]:
-    """For each receptacle, whether free floor reachable from the dock lies within `reach` of its front."""
-    free, origin = free_grid(scene, radius, cell)
-    seen = _flood(free, _cell_of(scene.dock.x, scene.dock.y, origin, cell))
-    ii, jj = np.nonzero(seen)
-    xs, ys = origin[0] + (ii + 0.5) * cell, origin[1] + (jj + 0.5) * cell
-    out = {}
-    for r in scene.receptacles:
-        fx, fy = r.front_xy()
-        out[r.name] = bool(np.any(np.hypot(xs - fx, ys - fy) <= reach))
-    return out
-
-
-def free_grid(scene: Scene, radius: float, cell: float) -> tuple[np.ndarray, tuple[float, float]]:
-    """Occupancy grid (True = a robot of `radius` centered there is clear) over the room."""
-    nx, ny = int(math.ceil(scene.room.size_x / cell)), int(math.ceil(scene.room.size_y / cell))
-    xs = (np.arange(nx) + 0.5) * cell
-    ys = (np.arange(ny) + 0.5) * cell
-    gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    sx, sy = scene.room.size_x, scene.room.size_y
-    free = (gx >= radius) & (gx <= sx - radius) & (gy >= radius) & (gy <= sy - radius)
-    for p in [*scene.furniture, *scene.containers]:
-        c, s = math.cos(p.yaw), math.sin(p.yaw)
-        dx, dy = gx - p.center[0], gy - p.center[1]
-        lx, ly = np.abs(c * dx + s * dy) - p.size[0] / 2, np.abs(-s * dx + c * dy) - p.size[1] / 2
-        dist = np.hypot(np.maximum(lx, 0), np.maximum(ly, 0))
-        free &= dist > radius
-    return free, (0.0, 0.0)
-
-
-def _cell_of(x: float, y: float, origin: tuple[float, float], cell: float) -> tuple[int, int]:
-    return int((x - origin[0]) // cell), int((y - origin[1]) // cell)
-
-
-def _flood(free: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """Cells 4-connected to `start` through free cells."""
-    seen = np.zeros_like(free)
-    i0, j0 = start
-    if not (0 <= i0 < free.shape[0] and 0 <= j0 < free.shape[1]) or not free[i0, j0]:
-        return seen
-    seen[i0, j0] = True
-    queue = deque([start])
-    while queue:
-        i, j = queue.popleft()
-        for a, b in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
-            if 0 <= a < free.shape[0] and 0 <= b < free.shape[1] and free[a, b] and not seen[a, b]:
-                seen[a, b] = True
-                queue.append((a, b))
-    return seen
-
-
 def _check_layout(scene: Scene) -> None:
     """Raise _LayoutFailed unless bodies are disjoint and every receptacle front is reachable."""
     bodies = _bodies([*scene.furniture, *scene.containers])
@@ -500,76 +360,6 @@ def _check_layout(scene: Scene) -> None:
     unreachable = [n for n, ok in reachable_fronts(scene).items() if not ok]
     if unreachable:
         raise _LayoutFailed(f"unreachable receptacles {unreachable}")
-
-
-# -------------------------------------------------------------------------------------- habits
-
-
-def allowed_receptacles(scene: Scene, cls: str) -> list[str]:
-    """Receptacles of a scene where an object of class `cls` fits."""
-    return [r.name for r in scene.receptacles if fits_region(cls, r.size)]
-
-
-def _class_habit(rng: np.random.Generator, cls: str, recs: list[Receptacle]) -> dict[str, float]:
-    """A peaked distribution over the plausible receptacles of one object class."""
-    prior = HABIT_PRIORS[cls]
-    cands = [r for r in recs if r.kind in prior and fits_region(cls, r.size)]
-    dom_kinds = sorted({r.kind for r in cands if r.kind != "garbage can"}, key=list(prior).index)
-    if not dom_kinds:
-        raise ValueError(f"no receptacle can hold a {cls}")
-    w = np.array([prior[k] for k in dom_kinds], float)
-    kind = dom_kinds[int(rng.choice(len(dom_kinds), p=w / w.sum()))]
-    of_kind = [r for r in cands if r.kind == kind]
-    dominant = of_kind[int(rng.integers(len(of_kind)))]
-    rest = [r for r in cands if r.name != dominant.name]
-    p_dom = float(rng.uniform(*DOMINANT_RANGE))
-    out = {dominant.name: 0.0}
-    if rest:
-        k = min(len(rest), int(rng.integers(2, 5)))
-        wr = np.array([prior[r.kind] for r in rest], float)
-        chosen = sorted(rng.choice(len(rest), size=k, replace=False, p=wr / wr.sum()))
-        mass = _spread(rng.gamma(2.0, size=k) * wr[chosen], 1.0 - p_dom,
-                       [rest[i].kind == "garbage can" for i in chosen])
-        for idx, m in zip(chosen, mass, strict=True):
-            out[rest[idx].name] = _r(max(float(m), 0.001))
-    out[dominant.name] = _r(1.0 - sum(v for n, v in out.items() if n != dominant.name))
-    return out
-
-
-def _spread(weights: np.ndarray, total: float, garbage: list[bool]) -> np.ndarray:
-    """Split `total` in proportion to `weights`, capping garbage-can shares; the excess goes to the rest."""
-    mass = total * weights / weights.sum()
-    cap = np.array(garbage)
-    if cap.any() and not cap.all():
-        excess = np.clip(mass[cap] - GARBAGE_MAX, 0.0, None).sum()
-        mass[cap] = np.minimum(mass[cap], GARBAGE_MAX)
-        mass[~cap] += excess * mass[~cap] / mass[~cap].sum()
-    return mass
-
-
-def sample_habits(rng: np.random.Generator, receptacles: list[Receptacle]) -> Habits:
-    """Habits of one home: per object class a peaked distribution over receptacles."""
-    return {cls: _class_habit(rng, cls, receptacles) for cls in OBJECT_CLASSES}
-
-
-def soften_habits(habits: Mapping[str, Mapping[str, float]], firmness: float) -> Habits:
-    """Mix each class toward uniform over its listed receptacles (firmness 1 = unchanged, 0 = uniform)."""
-    if not 0.0 <= firmness <= 1.0:
-        raise ValueError(f"firmness must be in 0..1 (got {firmness:g})")
-    out: Habits = {}
-    for cls, dist in habits.items():
-        n = len(dist)
-        out[cls] = {r: firmness * p + (1.0 - firmness) / n for r, p in dist.items()}
-    return out
-
-
-def uniform_habits(scene: Scene) -> Habits:
-    """Uniform habits: each class equally likely in every receptacle it fits."""
-    out: Habits = {}
-    for cls in OBJECT_CLASSES:
-        names = allowed_receptacles(scene, cls)
-        out[cls] = {n: 1.0 / len(names) for n in names}
-    return out
 
 
 # -------------------------------------------------------------------------------------- generator

@@ -129,6 +129,14 @@ class RobotParams:
         """Height of the shoulder-lift axis above the floor."""
         return self.mast_top + self.dh[0].d
 
+    @property
+    def footprint_radius(self) -> float:
+        """Radius of the circle around the base's rectangular footprint (half its diagonal)."""
+        return 0.5 * math.hypot(self.base_length, self.base_width)
+
+
+ROBOT_RADIUS = RobotParams().footprint_radius  # the planar clearance of the default robot's base
+
 
 # --------------------------------------------------------------------------- transforms
 

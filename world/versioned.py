@@ -1,8 +1,11 @@
-"""Versioned data documents (scenes, arrangements, datasets): a format name and version on top of a model."""
+"""Versioned data documents (scenes, arrangements, datasets): a format name and version on top of a model; and
+the digest of the source files a cached or trained result depends on."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import hashlib
+from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
@@ -50,3 +53,12 @@ def parse_versioned(
 def dump_versioned(obj: BaseModel, fmt: str, version: int) -> dict[str, Any]:
     """The plain (JSON/YAML-able) dictionary of a model with its format and version."""
     return {"format": fmt, "version": version, **obj.model_dump(mode="json")}
+
+
+def source_digest(root: Path, paths: Iterable[str], length: int = 16) -> str:
+    """A short hash of files' names (relative to `root`) and contents: what a cached or trained result depends on."""
+    h = hashlib.sha256()
+    for rel in sorted(paths):
+        h.update(rel.encode() + b"\0")
+        h.update((root / rel).read_bytes())
+    return h.hexdigest()[:length]

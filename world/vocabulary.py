@@ -14,6 +14,7 @@ OPENABLE_RECEPTACLES: tuple[str, ...] = ("microwave", "fridge", "cabinet")
 # Class ids follow IQUAD's constants.OBJECTS (1-based); 0 is "no class" (walls, floor, robot).
 CLASS_NAMES: tuple[str, ...] = ("none", *OBJECT_CLASSES, *RECEPTACLE_CLASSES)
 CLASS_IDS: dict[str, int] = {name: i for i, name in enumerate(CLASS_NAMES)}
+RECEPTACLE_IDS: frozenset[int] = frozenset(CLASS_IDS[n] for n in RECEPTACLE_CLASSES)
 
 # A camera label pixel holds class_id * LABEL_STRIDE + instance number (instance number < LABEL_STRIDE).
 LABEL_STRIDE = 256

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from iqa.evaluation.bench import Episode
+    from iqa.evaluation.records import Episode
 
 
 @dataclass(frozen=True)

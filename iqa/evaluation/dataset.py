@@ -16,7 +16,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from iqa.evaluation.truth import true_answer
 from services.planner.question import Question, QuestionError, QuestionType, parse_question
 from world.arrangement import MAX_COUNT, Arrangement, ArrangementError, sample_arrangement
-from world.kitchen import generate_kitchen, soften_habits, uniform_habits
+from world.habits import soften_habits, uniform_habits
+from world.kitchen import generate_kitchen
 from world.scene import Habits, Scene
 from world.versioned import dump_versioned, parse_versioned
 from world.vocabulary import OBJECT_CLASSES, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES

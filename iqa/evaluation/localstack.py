@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from bus.motion import Motion
-from services.manipulation.primitives import Trajectory
+from iqa.evaluation.stack_settings import LocalMappingSettings
 from services.manipulation.sequence import (
     TRAJECTORY_TOLERANCE,
     DoorState,
@@ -21,15 +21,16 @@ from services.manipulation.sequence import (
     door_primitive,
     run_scan,
 )
+from services.manipulation.trajectory import Trajectory
 from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.memory import MemorialMap
-from services.mapping.settings import MappingSettings
 from services.perception.detector import make_detector
-from services.perception.settings import PerceptionSettings
+from services.perception.settings import DetectorSettings
+from services.planner.episode import SETTLE_SECONDS
 from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout
 from services.sim_bridge.core import LASERS, JobResult, Readings, SimCore
-from services.sim_bridge.settings import SimBridgeSettings
+from services.sim_bridge.settings import SimCoreSettings
 from world.arrangement import Arrangement
 from world.detection import CameraImages, Detector
 from world.geometry import pose_xyz_yaw
@@ -38,19 +39,17 @@ from world.scene import Scene, scene_solids
 from world.sensors import intrinsics, laser_angles
 from world.vocabulary import CLASS_NAMES
 
-SETTLE_SECONDS = 0.3  # sim time run at the start of a task so that the first scans and frames exist
-
 
 class LocalStack:
     """Sim, perception, mapping and manipulation cores in one process; implements the planner's Executor."""
 
-    def __init__(self, scene: Scene, sim_settings: SimBridgeSettings | None = None,
-                 mapping_settings: MappingSettings | None = None, layout: HomeLayout | None = None,
+    def __init__(self, scene: Scene, sim_settings: SimCoreSettings | None = None,
+                 mapping_settings: LocalMappingSettings | None = None, layout: HomeLayout | None = None,
                  detector: Detector | None = None) -> None:
         self.scene = scene
-        self.detector = detector or make_detector(PerceptionSettings())  # the perception service's default
-        self.sim = SimCore(sim_settings or SimBridgeSettings(mode="lockstep"), scene, None)
-        self.mapping_settings = mapping_settings or MappingSettings()
+        self.detector = detector or make_detector(DetectorSettings())  # the perception service's default
+        self.sim = SimCore(sim_settings or SimCoreSettings(), scene, None)
+        self.mapping_settings = mapping_settings or LocalMappingSettings()
         robot = self.sim.sim.robot
         T_base_inv = np.linalg.inv(robot.frame_pose(BASE_LINK))
         mounts = {link: T_base_inv @ robot.frame_pose(link) for link in LASERS.values()}

@@ -7,9 +7,10 @@ from __future__ import annotations
 from dataclasses import fields
 from pathlib import Path
 
-from iqa.evaluation.bench import Config, Episode, config_stack, run_task
 from iqa.evaluation.dataset import Dataset, home_scene
 from iqa.evaluation.memories import MEMORY_DIR, slug
+from iqa.evaluation.records import Config, Episode
+from iqa.evaluation.runner import config_stack, run_task
 from services.mapping.memory import MemorialMap
 from services.mapping.store import MemoryStore
 
@@ -18,7 +19,7 @@ def config_from(settings: dict) -> Config:
     """A configuration from its stored fields (lists back to tuples of pairs)."""
     known = {f.name for f in fields(Config)}
     values = {k: v for k, v in settings.items() if k in known}
-    for key in ("policy", "semantic"):
+    for key in ("policy", "semantic", "detector"):
         values[key] = tuple(tuple(pair) for pair in values.get(key, ()))
     return Config(**values)
 

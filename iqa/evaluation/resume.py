@@ -1,8 +1,8 @@
 """Resuming a stopped `iqa bench` run: its plan, and which of its (split, home) jobs finished.
 
-A run's folder keeps `plan.json` (the dataset, configurations, splits, homes, a hash of the code and
-detector weights, and the IQA_* environment variables, which change the services' settings) beside the
-episodes it wrote as jobs finished. A run resumed in the same folder must have the same plan; a job
+A run's folder keeps `plan.json` (the dataset, configurations, splits, homes and a hash of the code and
+detector weights; no environment variable changes a bench run, DESIGN §7) beside the episodes it wrote as
+jobs finished. A run resumed in the same folder must have the same plan; a job
 counts as finished when every configuration answered every task of its home and each memory
 configuration's store holds all those tasks' maps. A job stopped part-way runs again from its first
 task (memory is sequential), its maps removed from the stores first.
@@ -12,18 +12,15 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections.abc import Iterable
 from dataclasses import asdict
 from functools import cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from iqa.evaluation.dataset import Dataset, dataset_id
 from iqa.evaluation.memories import store_path
-
-if TYPE_CHECKING:
-    from iqa.evaluation.bench import Config, Episode
+from iqa.evaluation.records import EPISODES_FILE, Config, Episode
 
 PLAN = "plan.json"
 _ROOT = Path(__file__).resolve().parents[2]
@@ -45,15 +42,10 @@ def code_version() -> str:
     return h.hexdigest()[:16]
 
 
-def settings_environment() -> dict[str, str]:
-    """The IQA_* environment variables (they change settings: the camera's rate, the detector's threshold)."""
-    return {k: v for k, v in sorted(os.environ.items()) if k.startswith("IQA_")}
-
-
 def plan_of(ds: Dataset, configs: Iterable[Config], splits: Iterable[str], homes: Iterable[str]) -> dict[str, Any]:
     """What a run is made of (as JSON reads it back); two runs with equal plans give the same episodes."""
     plan = {"dataset": dataset_id(ds), "configs": [asdict(c) for c in configs], "splits": list(splits),
-            "homes": list(homes), "code": code_version(), "environment": settings_environment()}
+            "homes": list(homes), "code": code_version()}
     return json.loads(json.dumps(plan, ensure_ascii=False))
 
 
@@ -74,6 +66,10 @@ def load_plan(out: Path, plan: dict[str, Any]) -> list[dict[str, float]]:
         raise ResumeError(f"{path}: unreadable ({exc}); start afresh without --resume") from None
     if not isinstance(stored, dict):
         raise ResumeError(f"{path}: not a bench plan; start afresh without --resume")
+    environment = stored.get("environment")  # a plan written before bench runs stopped reading IQA_* variables
+    if environment:
+        raise ResumeError(f"{path}: the earlier run took settings from the environment ({', '.join(environment)}), "
+                          "which a bench run no longer reads (each is an option now); start afresh without --resume")
     differ = [k for k in plan if stored.get(k) != plan[k]]
     if differ:
         raise ResumeError(f"{path}: the earlier run had another {', '.join(differ)}; resume it with the same "
@@ -84,8 +80,6 @@ def load_plan(out: Path, plan: dict[str, Any]) -> list[dict[str, float]]:
 
 def load_episodes(out: Path) -> list[Episode]:
     """The episodes an earlier run wrote (none if it wrote none); ResumeError if the file is malformed."""
-    from iqa.evaluation.bench import EPISODES_FILE, Episode
-
     path = out / EPISODES_FILE
     if not path.exists():
         return []

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from iqa.evaluation.bench import Episode
+    from iqa.evaluation.records import Episode
 
 class CompareError(ValueError):
     """The episodes cannot be compared as asked (a configuration missing, no task in common)."""

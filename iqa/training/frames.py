@@ -18,14 +18,14 @@ import numpy as np
 from scipy import ndimage
 
 from services.manipulation.ik import ArmIK
-from services.manipulation.primitives import SCAN_ANGLES, scan_configuration
+from services.manipulation.scan_poses import SCAN_ANGLES, scan_configuration
 from services.planner.layout import HomeLayout, Viewpoint
 from services.sim_bridge.raycast import BatchRaycaster
 from services.sim_bridge.sensors import render_rgbd
 from services.sim_bridge.settings import SimBridgeSettings
 from world.arrangement import arrangement_solids, sample_arrangement
 from world.geometry import Solid
-from world.kitchen import uniform_habits
+from world.habits import uniform_habits
 from world.robot import CAMERA_OPTICAL_FRAME
 from world.scene import Scene, scene_solids
 from world.sensors import CameraFrame, CameraSpec

@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from iqa.evaluation.dataset import generate_dataset
 from iqa.training.frames import FrameSettings, RenderedFrame, camera_spec, render_home
+from world.kitchen import generate_kitchen
 from world.versioned import dump_versioned, parse_versioned
 
 FRAMES_FORMAT = "memorial-iqa/detector-frames"
@@ -109,8 +110,6 @@ def write_shard(path: Path, frames: list[RenderedFrame]) -> None:
 def _render_shard(job: tuple[str, str, int, int, FrameSettings, str]) -> Shard:
     """Render and write one home's shard (a worker process's unit of work)."""
     name, split, kitchen_seed, seed, settings, root = job
-    from world.kitchen import generate_kitchen
-
     scene = generate_kitchen(kitchen_seed, name)
     rel = f"{split}/{name}.npz"
     path = Path(root) / rel

@@ -24,12 +24,13 @@ from torch.optim.swa_utils import AveragedModel
 
 from iqa.training.evaluate import EvalReport, evaluate
 from iqa.training.loss import detection_loss
+from iqa.training.sources import code_version
 from iqa.training.store import FrameArrays, load_frames, load_manifest
 from iqa.training.targets import cell_targets, ground_truth, pixel_classes
 from services.perception.learned.detector import LearnedDetector
 from services.perception.learned.model import DetectorNet, ModelConfig, padded_size
 from services.perception.learned.preprocess import input_array
-from services.perception.learned.weights import code_version, load_weights, save_weights
+from services.perception.learned.weights import load_weights, save_weights
 
 CHECKPOINT = "checkpoint.pt"
 BEST = "detector.pt"

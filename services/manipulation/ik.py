@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,8 @@ BasePose = tuple[float, float, float]
 POSITION_TOLERANCE = 1e-3  # m
 ORIENTATION_TOLERANCE = 1e-2  # rad
 UP = np.array([0.0, 0.0, 1.0])
+MIN_WRIST_SIN = 0.1  # |sin q5|, off the wrist singularity (holding a door, the arm locks when crossing it)
+MIN_ELBOW_SIN = 0.2  # |sin q3|, off the stretched-arm singularity
 
 
 @dataclass(frozen=True)
@@ -190,3 +193,14 @@ def _score(res: IKResult, use_orientation: bool) -> float:
     """Ranking of IK results: successes first, then the weighted error."""
     err = res.position_error + (0.1 * res.orientation_error if use_orientation else 0.0)
     return err - (10.0 if res.success else 0.0)
+
+
+@cache
+def arm_ik() -> ArmIK:
+    """The shared IK model of the packaged robot."""
+    return ArmIK()
+
+
+def singular(q: np.ndarray) -> bool:
+    """Whether arm angles are at the wrist (q5 = 0 or pi) or near the elbow (q3 = 0) singularity."""
+    return abs(math.sin(float(q[4]))) < MIN_WRIST_SIN or abs(math.sin(float(q[2]))) < MIN_ELBOW_SIN

@@ -15,7 +15,6 @@ from bus.rosmsg import header, time_msg, to_seconds
 from bus.session import Bus, BusError
 from schemas import registry
 from schemas.types import new
-from services.manipulation.primitives import Trajectory
 from services.manipulation.sequence import (
     TRAJECTORY_TOLERANCE,
     DoorState,
@@ -25,6 +24,7 @@ from services.manipulation.sequence import (
     run_scan,
 )
 from services.manipulation.settings import ManipulationSettings
+from services.manipulation.trajectory import Trajectory
 from world.robot import ARM_JOINTS
 from world.scene import load_scene
 

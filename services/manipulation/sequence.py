@@ -8,16 +8,11 @@ from typing import Protocol
 
 import numpy as np
 
-from services.manipulation.primitives import (
-    DoorPlan,
-    Trajectory,
-    Unreachable,
-    door_open_plan,
-    joint_path,
-    retreat_from,
-    scan_configuration,
-    timed,
-)
+from services.manipulation.door_plans import DoorPlan, door_open_plan
+from services.manipulation.retreat import retreat_from
+from services.manipulation.scan_poses import scan_configuration
+from services.manipulation.trajectory import Trajectory, joint_path, timed
+from services.manipulation.unreachable import Unreachable
 from world.robot import ARM_HOME, ARM_JOINTS, ARM_TUCK
 from world.scene import Scene, door_hinge
 

@@ -15,7 +15,7 @@ from services.mapping.localise import Fix, LayoutLocaliser
 from services.mapping.occupancy import OccupancyGrid2D
 from services.mapping.odometry import LaserOdometry, OdometryEstimate
 from services.mapping.semantic import CameraView, SemanticMap
-from services.mapping.settings import MappingSettings
+from services.mapping.settings import MappingCoreSettings
 from world.camera import backproject, reference_stride
 from world.detection import Detection
 from world.geometry import Solid
@@ -35,7 +35,7 @@ class Scan:
     range_max: float
 
 
-def home_grids(settings: MappingSettings, room_x: float, room_y: float) -> tuple[GridSpec, GridSpec]:
+def home_grids(settings: MappingCoreSettings, room_x: float, room_y: float) -> tuple[GridSpec, GridSpec]:
     """Semantic and occupancy grids covering the room plus a margin."""
     m = settings.grid.margin
     semantic = GridSpec.covering(-m, -m, room_x + m, room_y + m, settings.grid.semantic_resolution)
@@ -44,9 +44,10 @@ def home_grids(settings: MappingSettings, room_x: float, room_y: float) -> tuple
 
 
 class MappingCore:
-    """Everything mapping knows about the current task."""
+    """Everything mapping knows about the current task; `settings` is the core's plain model (it reads no
+    environment)."""
 
-    def __init__(self, settings: MappingSettings, semantic_spec: GridSpec, occupancy_spec: GridSpec,
+    def __init__(self, settings: MappingCoreSettings, semantic_spec: GridSpec, occupancy_spec: GridSpec,
                  T_base_lasers: Mapping[str, np.ndarray], T_map_dock: np.ndarray,
                  layout: Sequence[Solid] = ()) -> None:
         self.settings = settings

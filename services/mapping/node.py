@@ -30,7 +30,6 @@ from world.vocabulary import CLASS_NAMES
 
 log = logging.getLogger(__name__)
 
-LASER_TOPICS = ("scan_front", "scan_rear")
 PENDING = 20  # camera stamps kept while waiting for their other half
 
 
@@ -42,7 +41,8 @@ class MappingNode:
         home = load_scene(settings.home_file)
         self.layout = scene_solids(home)  # doors closed: what the lasers see of the home that never moves
         self.dock = pose_xyz_yaw(home.dock.x, home.dock.y, 0.0, home.dock.yaw)
-        self.semantic_spec, self.occupancy_spec = home_grids(settings, home.room.size_x, home.room.size_y)
+        self.core_settings = settings.core()  # the core's plain model, copied once
+        self.semantic_spec, self.occupancy_spec = home_grids(self.core_settings, home.room.size_x, home.room.size_y)
         settings.memory.store.parent.mkdir(parents=True, exist_ok=True)
         self.store = MemoryStore(settings.memory.store, shared=True)  # used under self.lock only
         self.store.add_home(settings.home, self.semantic_spec, len(CLASS_NAMES))
@@ -59,7 +59,7 @@ class MappingNode:
         self.last_publish: dict[str, float] = {}
         self.pubs = {t: bus.publisher(t) for t in ("odom", "tf", "map/occupancy", "map/semantic", "map/memorial")}
         bus.subscribe("tf_static", self._on_tf_static)
-        for topic in LASER_TOPICS:
+        for topic in registry.LASER_TOPICS:
             bus.subscribe(topic, self._on_scan)
         bus.subscribe("camera/depth/image_raw", lambda s: self._on_frame_part(s, "depth"))
         bus.subscribe("perception/detections", lambda s: self._on_frame_part(s, "detections"))
@@ -83,7 +83,7 @@ class MappingNode:
                 if T is None:
                     return
                 mounts[frame] = T
-            self.core = MappingCore(self.settings, self.semantic_spec, self.occupancy_spec, mounts, self.dock,
+            self.core = MappingCore(self.core_settings, self.semantic_spec, self.occupancy_spec, mounts, self.dock,
                                    self.layout)
             self._begin(self.dock, "startup")
             log.info("laser mounts known; odometry starts at the dock %s", self.dock[:2, 3])
@@ -101,7 +101,7 @@ class MappingNode:
                 return
             parts = self.scans.setdefault(t, {})
             parts[msg.header.frame_id] = scan
-            if len(parts) < len(LASER_TOPICS):
+            if len(parts) < len(registry.LASER_TOPICS):
                 return
             del self.scans[t]
             for old in [s for s in self.scans if s < t]:  # a lost partner: use what came alone

@@ -53,9 +53,8 @@ import numpy as np
 from world.camera import pixel_scale
 from world.detection import Detection
 from world.grid import GridSpec
-from world.vocabulary import CLASS_IDS, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES
+from world.vocabulary import CLASS_IDS, OPENABLE_RECEPTACLES, RECEPTACLE_IDS
 
-RECEPTACLE_IDS = frozenset(CLASS_IDS[n] for n in RECEPTACLE_CLASSES)
 OPENABLE_IDS = frozenset(CLASS_IDS[n] for n in OPENABLE_RECEPTACLES)
 
 

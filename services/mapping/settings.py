@@ -62,20 +62,41 @@ class MemorySettings(BaseModel):
     tracked_lambdas: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25)
 
 
-class MappingSettings(ServiceSettings):
-    """Typed settings of the mapping service (env prefix IQA_MAPPING_)."""
+class MappingCoreSettings(BaseModel):
+    """What the mapping core reads (MappingCore, home_grids): grids, odometry, localisation, occupancy,
+    the semantic map, the sensor periods of the barrier and the coverage range.
 
-    model_config = SettingsConfigDict(env_prefix="IQA_MAPPING_", env_nested_delimiter="__", extra="forbid")
-    home: str = Field("default", description="name of the home in the memorial store")
-    home_file: Path = Field(DEFAULT_SCENE, description="the home's static layout (walls, dock, containers)")
+    A plain model: building it reads no environment. MappingSettings inherits these fields, so each keeps
+    its env name there (IQA_MAPPING_GRID__MARGIN) and its YAML key.
+    """
+
+    model_config = ConfigDict(extra="forbid")
     grid: GridSettings = Field(default_factory=GridSettings)
     odometry: OdometrySettings = Field(default_factory=OdometrySettings)
     localisation: LocalisationSettings = Field(default_factory=LocalisationSettings)
     occupancy: OccupancySettings = Field(default_factory=OccupancySettings)
     semantic: SemanticSettings = Field(default_factory=SemanticSettings)
-    memory: MemorySettings = Field(default_factory=MemorySettings)
     laser_period: float = Field(0.1, gt=0, description="scan period of the lasers (s), for the sim-time barrier")
     camera_period: float = Field(0.2, gt=0, description="frame period of the camera (s), for the barrier")
     coverage_range: float = Field(2.0, gt=0, description="a cell counts as seen only from this close (m): "
                                   "small objects are not detected from farther away")
+
+    def core(self) -> MappingCoreSettings:
+        """A plain MappingCoreSettings copy of the core's fields, without the node's.
+
+        The node passes this, not its service settings, so the core gets the same plain model in the running
+        stack as in the in-process path (bench, replay, tests), which builds MappingCoreSettings directly: a
+        core reaching for a node field fails alike in both, and a core never holds a BaseSettings. The copy is
+        made once.
+        """
+        return MappingCoreSettings.model_validate(self.model_dump(include=set(MappingCoreSettings.model_fields)))
+
+
+class MappingSettings(ServiceSettings, MappingCoreSettings):
+    """Typed settings of the mapping service (env prefix IQA_MAPPING_): the core's, the memory and the node's."""
+
+    model_config = SettingsConfigDict(env_prefix="IQA_MAPPING_", env_nested_delimiter="__", extra="forbid")
+    home: str = Field("default", description="name of the home in the memorial store")
+    home_file: Path = Field(DEFAULT_SCENE, description="the home's static layout (walls, dock, containers)")
+    memory: MemorySettings = Field(default_factory=MemorySettings)
     map_rate_hz: float = Field(10.0, gt=0, description="max rate of map publications (wall clock)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.perception.oracle import oracle_detections
-from services.perception.settings import PerceptionSettings
+from services.perception.settings import DetectorSettings
 from world.detection import CameraImages, Detection, Detector
 
 
@@ -25,8 +25,8 @@ class OracleDetector:
         return oracle_detections(frame.labels, frame.depth, K, T_map_optical, self.min_pixels)
 
 
-def make_detector(settings: PerceptionSettings) -> Detector:
-    """The detector the settings name."""
+def make_detector(settings: DetectorSettings) -> Detector:
+    """The detector the settings name (a DetectorSettings; PerceptionSettings is one too)."""
     if settings.detector == "oracle":
         return OracleDetector(settings.min_pixels)
     if settings.detector == "learned":

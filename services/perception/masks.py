@@ -6,10 +6,9 @@ import numpy as np
 
 from world.camera import object_center
 from world.detection import Detection
-from world.vocabulary import CLASS_IDS, RECEPTACLE_CLASSES
+from world.vocabulary import RECEPTACLE_IDS
 
 EXTENT_PERCENTILES = (5.0, 95.0)
-RECEPTACLE_IDS = frozenset(CLASS_IDS[n] for n in RECEPTACLE_CLASSES)
 
 
 def mask_box(mask: np.ndarray) -> tuple[int, int, int, int]:

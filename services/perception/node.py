@@ -30,7 +30,7 @@ class PerceptionNode:
 
     def __init__(self, bus: Bus, settings: PerceptionSettings, detector: Detector | None = None) -> None:
         self.bus, self.settings = bus, settings
-        self.detector = detector or make_detector(settings)
+        self.detector = detector or make_detector(settings.core())
         self.lock = threading.Lock()
         self.poses = PoseTracker()
         self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()

@@ -5,17 +5,21 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field
+from pydantic import BaseModel, ConfigDict, Field
 from pydantic_settings import SettingsConfigDict
 
 from bus.settings import ServiceSettings
 from services.perception.learned.weights import DEFAULT_WEIGHTS
 
 
-class PerceptionSettings(ServiceSettings):
-    """Typed settings of the perception service (env prefix IQA_PERCEPTION_)."""
+class DetectorSettings(BaseModel):
+    """What make_detector reads: which detector, its weights and its thresholds.
 
-    model_config = SettingsConfigDict(env_prefix="IQA_PERCEPTION_", env_nested_delimiter="__", extra="forbid")
+    A plain model: building it reads no environment. PerceptionSettings inherits these fields, so each keeps
+    its env name there (IQA_PERCEPTION_DETECTOR) and its YAML key.
+    """
+
+    model_config = ConfigDict(extra="forbid")
     detector: Literal["learned", "oracle"] = Field(
         "learned", description="learned: the trained network on color and depth; oracle: the camera's instance labels")
     weights: Path = Field(DEFAULT_WEIGHTS, description="the learned detector's weights file")
@@ -29,4 +33,20 @@ class PerceptionSettings(ServiceSettings):
                                 "this many times what its class can span across (a round one's diameter, a box's "
                                 "footprint diagonal) or up (plus 2 cm) is dropped "
                                 "(0: never)")
+
+    def core(self) -> DetectorSettings:
+        """A plain DetectorSettings copy of the detector's fields, without the node's.
+
+        The node passes this, not its service settings, so the detector gets the same plain model in the running
+        stack as in the in-process path (bench, replay, tests), which builds DetectorSettings directly: a
+        detector reaching for a node field fails alike in both, and a detector never holds a BaseSettings. The
+        copy is made once.
+        """
+        return DetectorSettings.model_validate(self.model_dump(include=set(DetectorSettings.model_fields)))
+
+
+class PerceptionSettings(ServiceSettings, DetectorSettings):
+    """Typed settings of the perception service (env prefix IQA_PERCEPTION_): the detector's and the node's."""
+
+    model_config = SettingsConfigDict(env_prefix="IQA_PERCEPTION_", env_nested_delimiter="__", extra="forbid")
     pending_frames: int = Field(20, ge=1, description="frames kept while waiting for their pose")

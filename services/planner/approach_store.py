@@ -13,12 +13,17 @@ import tempfile
 from functools import cache
 from pathlib import Path
 
+from world.versioned import source_digest
+
 log = logging.getLogger(__name__)
 ENV_DIR = "IQA_APPROACH_CACHE"  # folder of the store; "off" disables it
 DEFAULT_DIR = Path.home() / ".cache" / "memorial-iqa" / "approach"
 _ROOT = Path(__file__).resolve().parents[2]
 SOURCES = (  # the code a search result depends on
-    "services/manipulation/primitives.py", "services/manipulation/ik.py", "services/manipulation/sequence.py",
+    "services/manipulation/door_approach.py", "services/manipulation/door_plans.py",
+    "services/manipulation/retreat.py", "services/manipulation/clearance.py",
+    "services/manipulation/handle_grasps.py", "services/manipulation/trajectory.py",
+    "services/manipulation/unreachable.py", "services/manipulation/ik.py", "services/manipulation/sequence.py",
     "world/robot.py", "world/scene.py", "services/planner/approach_store.py",
 )
 
@@ -28,10 +33,7 @@ Entry = tuple[tuple[float, float, float] | None, float | None, str]  # pose, ope
 @cache
 def code_version() -> str:
     """A hash of the sources that plan doors."""
-    h = hashlib.sha256()
-    for name in SOURCES:
-        h.update((_ROOT / name).read_bytes())
-    return h.hexdigest()[:16]
+    return source_digest(_ROOT, SOURCES)
 
 
 def store_dir() -> Path | None:

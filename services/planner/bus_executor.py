@@ -14,12 +14,12 @@ from bus.session import Bus, ServiceFailed
 from schemas import registry
 from schemas.types import new
 from services.mapping.messages import SemanticLayers, grid_spec, semantic_layers, tracks_from_msgs
+from services.planner.episode import SETTLE_SECONDS
 from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout
 from services.planner.settings import PlannerSettings
 from world.geometry import pose_xyz_yaw
 
-SETTLE_SECONDS = 0.3
 OCCUPIED = 65
 
 

@@ -29,6 +29,7 @@ from world.vocabulary import class_id
 log = logging.getLogger(__name__)
 OPEN_ENOUGH = 0.6  # rad: a door open primitive that failed but left the door this wide still opened it
 BLOCKING_DETOUR = 1.0  # m: a door left open that lengthens the way on by more than this is closed first
+SETTLE_SECONDS = 0.3  # sim time an executor's begin() runs so that the first scans and frames exist
 
 
 class Executor(Protocol):

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.mapping.semantic import ObjectTrack, SemanticMapSettings
+from world.boxes import point_box_distance
 from world.grid import GridSpec
-from world.kitchen import point_box_distance
 from world.scene import Receptacle
 
 BELOW_SUPPORT = 0.05  # m: an object's measured bottom this far below a receptacle's support surface still is on it

@@ -15,8 +15,10 @@ from functools import cached_property
 import numpy as np
 from scipy import ndimage
 
-from services.manipulation.primitives import Unreachable, door_approach, turn_clear
+from services.manipulation.clearance import turn_clear
+from services.manipulation.door_approach import door_approach
 from services.manipulation.sequence import DOOR_ANGLES, OPEN_ANGLES
+from services.manipulation.unreachable import Unreachable
 from services.planner import approach_store
 from services.planner.navigator import START_FREE, route_lengths
 from services.planner.search_order import Place
@@ -30,8 +32,7 @@ from services.planner.sightlines import (
     visible_share,
 )
 from world.grid import GridSpec
-from world.kitchen import ROBOT_RADIUS
-from world.robot import ARM_TUCK, camera_in_base
+from world.robot import ARM_TUCK, ROBOT_RADIUS, camera_in_base
 from world.scene import Receptacle, Scene, box_corners_xy, door_hinge
 from world.vocabulary import OPENABLE_RECEPTACLES, class_id
 

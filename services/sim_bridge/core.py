@@ -18,7 +18,7 @@ import numpy as np
 from services.sim_bridge.controllers import GripperMover, Outcome, PathFollower, TrajectoryFollower
 from services.sim_bridge.raycast import BatchRaycaster
 from services.sim_bridge.sensors import render_rgbd, simulate_scan
-from services.sim_bridge.settings import SimBridgeSettings
+from services.sim_bridge.settings import SimCoreSettings
 from services.sim_bridge.world import SimWorld, build_world
 from world.arrangement import Arrangement
 from world.robot import (
@@ -92,9 +92,9 @@ class Schedule:
 
 
 class SimCore:
-    """The simulated robot in its scene."""
+    """The simulated robot in its scene; `settings` is the core's plain model (it reads no environment)."""
 
-    def __init__(self, settings: SimBridgeSettings, scene: Scene, arrangement: Arrangement | None) -> None:
+    def __init__(self, settings: SimCoreSettings, scene: Scene, arrangement: Arrangement | None) -> None:
         self.settings = settings
         self.dt = 1.0 / settings.physics_hz
         self.laser_spec = settings.laser.spec()

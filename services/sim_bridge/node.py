@@ -51,7 +51,7 @@ class SimBridgeNode:
         scene = load_scene(settings.scene_file)
         seed = settings.arrangement_seed
         arrangement = None if seed is None else sample_arrangement(scene, seed)
-        self.core = SimCore(settings, scene, arrangement)
+        self.core = SimCore(settings.core(), scene, arrangement)
         lossless = settings.mode == "lockstep"  # the planner's barrier waits for every sample
         self.pubs = {name: bus.publisher(name, lossless) for name in SENSOR_TOPICS}
         self.inbox: queue.Queue[Callable[[], None]] = queue.Queue()

@@ -47,17 +47,16 @@ class CameraSettings(BaseModel):
         return CameraSpec(self.width, self.height, self.hfov_deg, self.near, self.far, self.rate_hz)
 
 
-class SimBridgeSettings(ServiceSettings):
-    """Typed settings of the sim_bridge service (env prefix IQA_SIM_BRIDGE_)."""
+class SimCoreSettings(BaseModel):
+    """What the simulation core reads (SimCore): physics rate, sensors, sensor rates, noise seed, grasp reach.
 
-    model_config = SettingsConfigDict(env_prefix="IQA_SIM_BRIDGE_", env_nested_delimiter="__", extra="forbid")
-    mode: Literal["realtime", "lockstep"] = Field(
-        "realtime", description="realtime: sim time follows the wall clock; lockstep: as fast as possible, "
-        "and only while a command runs")
+    A plain model: building it reads no environment. SimBridgeSettings inherits these fields, so each keeps
+    its env name there (IQA_SIM_BRIDGE_CAMERA__RATE_HZ) and its YAML key.
+    """
+
+    model_config = ConfigDict(extra="forbid")
     physics_hz: float = Field(100.0, ge=100, le=5000, description="physics and controller rate; every sensor "
                               "rate divides it")
-    scene_file: Path = DEFAULT_SCENE
-    arrangement_seed: int | None = Field(0, description="arrangement sampled at start (None: no objects)")
     noise_seed: int = 0
     laser: LaserSettings = Field(default_factory=LaserSettings)
     camera: CameraSettings = Field(default_factory=CameraSettings)
@@ -65,3 +64,24 @@ class SimBridgeSettings(ServiceSettings):
     clock_hz: float = Field(100.0, gt=0)
     truth_hz: float = Field(10.0, gt=0)
     grasp_radius: float = Field(0.07, gt=0, description="max tool-to-handle distance for a door grasp (m)")
+
+    def core(self) -> SimCoreSettings:
+        """A plain SimCoreSettings copy of the core's fields, without the node's.
+
+        The node passes this, not its service settings, so the core gets the same plain model in the running
+        stack as in the in-process path (bench, replay, tests), which builds SimCoreSettings directly: a core
+        reaching for a node field fails alike in both, and a core never holds a BaseSettings. The copy is made
+        once.
+        """
+        return SimCoreSettings.model_validate(self.model_dump(include=set(SimCoreSettings.model_fields)))
+
+
+class SimBridgeSettings(ServiceSettings, SimCoreSettings):
+    """Typed settings of the sim_bridge service (env prefix IQA_SIM_BRIDGE_): the core's and the node's."""
+
+    model_config = SettingsConfigDict(env_prefix="IQA_SIM_BRIDGE_", env_nested_delimiter="__", extra="forbid")
+    mode: Literal["realtime", "lockstep"] = Field(
+        "realtime", description="realtime: sim time follows the wall clock; lockstep: as fast as possible, "
+        "and only while a command runs")
+    scene_file: Path = DEFAULT_SCENE
+    arrangement_seed: int | None = Field(0, description="arrangement sampled at start (None: no objects)")

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from iqa.evaluation import memories
-from iqa.evaluation.bench import Config, Episode
 from iqa.evaluation.dataset import generate_dataset
 from iqa.evaluation.memories import TaskMap
+from iqa.evaluation.records import Config, Episode
 from iqa.evaluation.resume import ResumeError, finished_jobs, forget_unfinished, load_plan, plan_of, save_plan
 from services.mapping.store import MemoryStore
 from support.stack import iqa
@@ -54,7 +54,7 @@ def test_a_job_is_finished_only_with_all_its_episodes_and_memory_maps(tmp_path: 
     assert finished_jobs(tmp_path, ds, [base], ["reordered"], homes, episodes) == both
 
 
-def test_a_plan_resumes_only_the_same_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_plan_resumes_only_the_same_run(tmp_path: Path) -> None:
     ds = generate_dataset(0, train_homes=1, test_homes=2, tasks_per_home=2)
     plan = plan_of(ds, [Config(1.0, False)], ["reordered"], ["home_001"])
     with pytest.raises(ResumeError, match="no run to resume"):
@@ -64,9 +64,14 @@ def test_a_plan_resumes_only_the_same_run(tmp_path: Path, monkeypatch: pytest.Mo
     other = plan_of(ds, [Config(0.5, True)], ["reordered"], ["home_001"])
     with pytest.raises(ResumeError, match="another configs"):
         load_plan(tmp_path, other)
-    monkeypatch.setenv("IQA_SIM_BRIDGE_CAMERA__RATE_HZ", "2.5")  # settings changed through the environment
-    with pytest.raises(ResumeError, match="another environment"):
-        load_plan(tmp_path, plan_of(ds, [Config(1.0, False)], ["reordered"], ["home_001"]))
+    # a plan from before bench runs stopped reading IQA_* variables: one that took none resumes, one that took
+    # some is refused (the options now say what the variables said)
+    save_plan(tmp_path, {**plan, "environment": {}}, [{"episodes": 3, "seconds": 12.5}])
+    assert load_plan(tmp_path, plan) == [{"episodes": 3, "seconds": 12.5}]
+    save_plan(tmp_path, {**plan, "environment": {"IQA_SIM_BRIDGE_CAMERA__RATE_HZ": "2.5"}}, [])
+    with pytest.raises(ResumeError, match=r"settings from the environment \(IQA_SIM_BRIDGE_CAMERA__RATE_HZ\), "
+                                          "which a bench run no longer reads"):
+        load_plan(tmp_path, plan)
     (tmp_path / "plan.json").write_text("{not json")
     with pytest.raises(ResumeError, match="unreadable"):
         load_plan(tmp_path, plan)

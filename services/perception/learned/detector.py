@@ -25,11 +25,11 @@ from services.perception.learned.inference import inference_copy
 from services.perception.learned.model import DetectorNet
 from services.perception.learned.preprocess import input_array
 from services.perception.learned.weights import DEFAULT_WEIGHTS, load_weights
-from services.perception.masks import RECEPTACLE_IDS, mask_detection
+from services.perception.masks import mask_detection
 from world.camera import pixel_points, scaled_pixels
 from world.detection import CameraImages, Detection
 from world.objects import OBJECT_SHAPES
-from world.vocabulary import CLASS_IDS, OBJECT_CLASSES
+from world.vocabulary import CLASS_IDS, OBJECT_CLASSES, RECEPTACLE_IDS
 
 OBJECT_DEPTH = {CLASS_IDS[n]: max(OBJECT_SHAPES[n].height, 2 * max(OBJECT_SHAPES[n].half_xy)) for n in OBJECT_CLASSES}
 # the largest map-axis extent an upright object of a class shows across (a round one its diameter, a box its

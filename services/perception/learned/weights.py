@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 from typing import Any
 
@@ -13,20 +12,10 @@ from services.perception.learned.model import MODEL_VERSION, DetectorNet, ModelC
 WEIGHTS_FORMAT = "memorial-iqa/detector-weights"
 WEIGHTS_VERSION = 1
 DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "weights" / "detector.pt"
-CODE_FILES = ("model.py", "targets.py", "loss.py", "frames.py")
 
 
 class WeightsError(ValueError):
     """Weights that are missing, malformed or made for another network."""
-
-
-def code_version() -> str:
-    """A short hash of the sources that define the network, its targets and its training data."""
-    h = hashlib.sha256()
-    here = Path(__file__).resolve().parent
-    for name in CODE_FILES:
-        h.update((here / name).read_bytes())
-    return h.hexdigest()[:12]
 
 
 def save_weights(path: str | Path, net: DetectorNet, provenance: dict[str, Any]) -> None:

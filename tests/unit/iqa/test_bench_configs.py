@@ -8,18 +8,22 @@ from dataclasses import replace
 
 import pytest
 
-from iqa.bench_commands import _configs
-from iqa.evaluation import bench
-from iqa.evaluation.bench import (
+from iqa.bench_commands import bench
+from iqa.cli import app
+from iqa.evaluation import report, runner
+from iqa.evaluation.records import (
     Config,
     Episode,
     default_configs,
     learned_configs,
     parse_camera,
+    parse_detector,
     parse_policy,
     parse_semantic,
     select_configs,
 )
+from iqa.evaluation.resume import plan_of
+from iqa.evaluation.suite import SuiteError, SuiteOptions, suite_configs
 from services.mapping.settings import SemanticSettings
 from support.stack import iqa
 
@@ -109,7 +113,7 @@ def test_every_semantic_setting_reaches_the_maps_core() -> None:
 
 def test_a_configuration_names_its_camera() -> None:
     robot = Config(1.0, False).sim_settings()
-    assert robot.mode == "lockstep" and (robot.camera.width, robot.camera.height) == (320, 240)
+    assert (robot.camera.width, robot.camera.height) == (320, 240)
     coarse = replace(Config(1.0, False), camera="160x120").sim_settings().camera
     assert (coarse.width, coarse.height, coarse.rate_hz) == (160, 120, robot.camera.rate_hz)
     slow = replace(Config(1.0, False), camera_hz=2.5).sim_settings().camera
@@ -123,10 +127,11 @@ def test_a_configuration_names_its_camera() -> None:
 def test_each_perception_gets_its_camera() -> None:
     # iqa bench: the oracle's configurations see through a 160x120 camera, the learned detector's through the
     # robot's at the learned camera rate (0: the sim bridge's)
-    configs = _configs("default", "thesis", "both", None, None, None, None, "160x120", 2.5)
+    configs = suite_configs(SuiteOptions(perception="both"))
     cameras = {(c.perception, c.camera, c.camera_hz) for c in configs}
     assert cameras == {("oracle", "160x120", None), ("learned", "", 2.5)}
-    assert {c.camera_hz for c in _configs("smoke", "thesis", "learned", None, None, None, None, "robot", 0.0)} == {None}
+    robot = SuiteOptions(suite="smoke", perception="learned", oracle_camera="robot", learned_camera_hz=0.0)
+    assert {c.camera_hz for c in suite_configs(robot)} == {None}
 
 
 def test_bench_rejects_a_bad_oracle_camera() -> None:
@@ -146,19 +151,19 @@ def _job_that_fails_in_one_home(ds, split, home, configs, approach):
     """A stand-in for a home's job: home "bad" raises, the others answer one task."""
     if home == "bad":
         raise RuntimeError("the simulation of this home blew up")
-    return bench.HomeJob([Episode("λ=1 ES=off thesis", split, home, 0, "existence", "yes", "yes", 5, 1.0, 10.0,
+    return runner.HomeJob([Episode("λ=1 ES=off thesis", split, home, 0, "existence", "yes", "yes", 5, 1.0, 10.0,
                                   False)], {})
 
 
 def test_a_job_that_fails_loses_only_its_home(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
-    monkeypatch.setattr(bench, "home_job", _job_that_fails_in_one_home)
+    monkeypatch.setattr(runner, "home_job", _job_that_fails_in_one_home)
     kept: list[int] = []
 
     def keep(eps: list[Episode]) -> None:
         kept.append(len(eps))
-        bench.write_episodes(tmp_path / "e.json", eps)
+        report.write_episodes(tmp_path / "e.json", eps)
 
-    run = bench.run_bench(None, [Config(1.0, False)], ["static"], ["a", "bad", "c"], 2, on_episodes=keep)
+    run = runner.run_bench(None, [Config(1.0, False)], ["static"], ["a", "bad", "c"], 2, on_episodes=keep)
     assert sorted(e.home for e in run.episodes) == ["a", "c"]
     assert len(run.failed_jobs) == 1 and run.failed_jobs[0].startswith("static bad: RuntimeError: the simulation")
     assert kept == sorted(kept) and kept[-1] == 2 and len(kept) == 3
@@ -171,3 +176,73 @@ def test_bench_rejects_an_unknown_split() -> None:
               timeout=300)
     assert run.returncode != 0
     assert "--splits must name reordered and/or static, got 'reordered,train'" in run.stdout + run.stderr
+
+
+def test_detector_changes_reach_the_detector_the_perception_names_and_the_names() -> None:
+    changes = parse_detector("score_threshold=0.4, min_pixels=6")
+    configs = suite_configs(SuiteOptions(perception="both", detector="score_threshold=0.4, min_pixels=6"))
+    learned = [c for c in configs if c.perception == "learned"]
+    oracle = [c for c in configs if c.perception == "oracle" and c.agent != "oracle"]
+    assert learned and all(c.detector == changes for c in learned)
+    assert oracle and all(c.detector == (("min_pixels", "6"),) for c in oracle)  # the oracle reads only min_pixels
+    assert next(c for c in configs if c.agent == "oracle").detector == ()
+    assert learned[0].name == "λ=1 ES=off thesis learned score_threshold=0.4 min_pixels=6"
+    settings = learned[0].detector_settings()
+    assert (settings.detector, settings.score_threshold, settings.min_pixels) == ("learned", 0.4, 6)
+    assert oracle[0].detector_settings().detector == "oracle"
+    with pytest.raises(SuiteError, match="--detector score_threshold: no configuration's detector reads it"):
+        suite_configs(SuiteOptions(detector="score_threshold=0.4"))
+
+
+@pytest.mark.parametrize("text, message", [
+    ("detector=oracle", r"detector is set by each configuration \(--perception\), not by --detector"),
+    ("score=0.4", "unknown detector setting 'score'; known: bf16, max_oversize, min_pixels, score_threshold, "
+                  "threads, weights"),
+    ("score_threshold=2", "bad detector: score_threshold"),
+    ("weights=/nonexistent/detector.pt", "bad detector: weights: no file /nonexistent/detector.pt"),
+])
+def test_bad_detector_changes_are_refused(text: str, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        parse_detector(text)
+
+
+def test_bench_rejects_a_bad_detector_change() -> None:
+    run = iqa("bench", "--detector", "threads=0", "--out", "/nonexistent/never-written", timeout=300)
+    assert run.returncode != 0
+    assert "bad detector: threads" in run.stdout + run.stderr
+
+
+def test_a_run_reads_no_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    # what the environment changed before (the camera's rate, the detector's threshold, the maps) is an option now
+    monkeypatch.setenv("IQA_SIM_BRIDGE_CAMERA__RATE_HZ", "1.0")
+    monkeypatch.setenv("IQA_PERCEPTION_SCORE_THRESHOLD", "0.9")
+    monkeypatch.setenv("IQA_MAPPING_GRID__MARGIN", "2.0")
+    cfg = Config(0.5, True, perception="learned")
+    assert cfg.sim_settings().camera.rate_hz == 5.0
+    assert cfg.detector_settings().score_threshold == 0.35
+    mapping = cfg.mapping_settings()
+    assert mapping.grid.margin == 0.5 and (mapping.memory.decay_lambda, mapping.memory.mode) == (0.5, "thesis")
+    from iqa.evaluation.dataset import generate_dataset
+
+    plan = plan_of(generate_dataset(0, train_homes=1, test_homes=1, tasks_per_home=1), [cfg], ["static"], ["h"])
+    assert "environment" not in plan
+
+
+def test_the_options_default_as_the_command_does_and_write_back_the_command() -> None:
+    import inspect
+    import shlex
+    from dataclasses import asdict, fields
+
+    import typer
+
+    params = inspect.signature(bench).parameters
+    assert {f.name: f.default for f in fields(SuiteOptions)} == \
+        {name: p.default for name, p in params.items() if name != "publish"}
+    options = SuiteOptions(suite="smoke", homes="home_001", splits="static", only="baseline,oracle",
+                           policy="theta=0.9, k=2", detector="min_pixels=6", learned_camera_hz=0.0, resume=True)
+    line = options.command_line()
+    assert line.startswith("iqa bench --suite smoke --out runs/bench --seed 0 --homes home_001 --splits static ")
+    assert "--policy 'theta=0.9, k=2'" in line and "--resume" not in line and "--dataset" not in line
+    command = typer.main.get_command(app).commands["bench"]
+    parsed = command.make_context("bench", shlex.split(line)[2:]).params
+    assert {**parsed, "resume": True} == {**asdict(options), "publish": None}

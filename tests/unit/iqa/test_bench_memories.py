@@ -59,7 +59,7 @@ def test_pictures_show_the_first_home_s_most_asked_class(tmp_path) -> None:
 def test_a_replay_starts_from_the_memory_and_configuration_of_its_task(tmp_path) -> None:
     from dataclasses import asdict, replace
 
-    from iqa.evaluation.bench import Config
+    from iqa.evaluation.records import Config
     from iqa.evaluation.replay import find_store, memory_before
 
     cfg = replace(Config(0.25, True, camera="160x120"), policy=(("theta", "0.9"),))

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from iqa.evaluation.bench import Episode, Summary, baselines_of
 from iqa.evaluation.breakdown import breakdown_tables, compare, position_block
+from iqa.evaluation.records import Episode, Summary
+from iqa.evaluation.report import baselines_of
 
 BASE, MEM = "λ=1 ES=off thesis", "λ=0.25 ES=on thesis"
 

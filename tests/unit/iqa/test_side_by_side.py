@@ -7,7 +7,7 @@ from dataclasses import asdict
 
 import pytest
 
-from iqa.evaluation.bench import EPISODES_FILE, Episode
+from iqa.evaluation.records import EPISODES_FILE, Episode
 from iqa.evaluation.side_by_side import (
     CompareError,
     comparison_markdown,

@@ -32,7 +32,7 @@ def test_the_project_imports_run_one_way() -> None:
 
 def test_the_scan_sees_the_project() -> None:
     imports = scan(ROOT)
-    assert any(i.source == "services.planner.layout" and i.target == "services.manipulation.primitives"
+    assert any(i.source == "services.planner.layout" and i.target == "services.manipulation.door_approach"
                for i in imports)
     assert any(i.source.startswith("world.") for i in imports)
 

@@ -10,24 +10,16 @@ import numpy as np
 import pytest
 
 from iqa.evaluation.dataset import generate_dataset, home_scene
+from services.manipulation.clearance import arm_obstacles, base_clear
+from services.manipulation.door_approach import door_approach_pose
+from services.manipulation.door_plans import DoorPlan, door_open_plan
+from services.manipulation.handle_grasps import grasp_offset
 from services.manipulation.ik import ArmIK, BasePose, look_rotation, rotation_angle
-from services.manipulation.primitives import (
-    MAX_JUMP,
-    OVER_RAISES,
-    SCAN_ANGLES,
-    DoorPlan,
-    Trajectory,
-    Unreachable,
-    arm_obstacles,
-    base_clear,
-    door_approach_pose,
-    door_open_plan,
-    grasp_offset,
-    retreat_from,
-    scan_configuration,
-    scan_direction,
-)
+from services.manipulation.retreat import retreat_from
+from services.manipulation.scan_poses import OVER_RAISES, SCAN_ANGLES, scan_configuration, scan_direction
 from services.manipulation.sequence import DOOR_TOLERANCE, TRAJECTORY_TOLERANCE, Step, door_primitive, run_door
+from services.manipulation.trajectory import MAX_JUMP, Trajectory
+from services.manipulation.unreachable import Unreachable
 from services.planner.layout import WIDE_OPENING, HomeLayout
 from services.sim_bridge.core import JobResult, SimCore
 from services.sim_bridge.settings import SimBridgeSettings

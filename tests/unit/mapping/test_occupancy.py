@@ -19,7 +19,6 @@ from world.scene import Scene, box_corners_xy, load_scene
 from world.sensors import laser_angles
 
 RES = 0.05
-ROBOT_RADIUS = math.hypot(0.55 / 2, 0.45 / 2)
 WALL_X = 3.025  # mid-cell, so hits do not straddle two columns
 
 

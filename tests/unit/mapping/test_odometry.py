@@ -22,11 +22,10 @@ from services.mapping.odometry import (
 from services.sim_bridge.core import LASERS, SimCore
 from services.sim_bridge.settings import SimBridgeSettings
 from world.arrangement import sample_arrangement
-from world.robot import BASE_LINK, rpy_matrix
+from world.robot import BASE_LINK, ROBOT_RADIUS, rpy_matrix
 from world.scene import Scene, box_corners_xy, load_scene
 from world.sensors import LaserSpec, laser_angles
 
-ROBOT_RADIUS = math.hypot(0.55 / 2, 0.45 / 2)  # circle around the base footprint
 CLEARANCE = 0.05  # m kept between that circle and any footprint
 MAX_POSITION_ERROR = 0.05  # m
 MAX_YAW_ERROR = math.radians(2.0)

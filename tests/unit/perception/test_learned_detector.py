@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from iqa.training.sources import code_version
 from iqa.training.targets import ground_truth
 from services.perception.detector import make_detector
 from services.perception.learned.detector import LearnedDetector, one_per_object, too_large
-from services.perception.learned.weights import DEFAULT_WEIGHTS, code_version
+from services.perception.learned.weights import DEFAULT_WEIGHTS
 from services.perception.oracle import oracle_detections
 from services.perception.settings import PerceptionSettings
 from services.sim_bridge.core import SimCore

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from iqa.evaluation.dataset import generate_dataset, home_scene
-from services.manipulation.primitives import turn_clear
+from services.manipulation.clearance import turn_clear
 from services.planner.layout import TUCKED_CAMERA, WIDE_OPENING, HomeLayout
 from services.planner.sightlines import blockers, clear_of, interior_samples, leaf_corners, visible_share
 from world.scene import DEFAULT_SCENE, Scene, load_scene

@@ -21,6 +21,7 @@ from world.robot import (
     BASE_JOINT,
     EE_LINK,
     FINGER_JOINTS,
+    ROBOT_RADIUS,
     WHEEL_JOINTS,
     urdf_path,
 )
@@ -29,7 +30,6 @@ from world.scene import Scene, box_corners_xy, door_pose, load_scene
 # tool looking along world +x with the camera upright (tool x down, y left)
 R_FORWARD = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
 REACH = 0.6  # m from the base center to the tool when grasping a handle straight ahead
-ROBOT_RADIUS = math.hypot(0.55 / 2, 0.45 / 2)  # circle around the base footprint
 
 
 @pytest.fixture(scope="module")

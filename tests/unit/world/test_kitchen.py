@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from world.kitchen import generate_kitchen, soften_habits, uniform_habits
+from world.kitchen import generate_kitchen
 from world.objects import fits_region
+from world.robot import ROBOT_RADIUS
 from world.scene import DEFAULT_SCENE, Scene, door_hinge, door_pose, load_scene
 from world.vocabulary import OBJECT_CLASSES, RECEPTACLE_CLASSES
 
 SEEDS = range(20)
-ROBOT_RADIUS = 0.5 * math.hypot(0.55, 0.45)
 
 
 @functools.cache
@@ -158,25 +158,6 @@ def test_habits_peaked_and_fitting(seed: int) -> None:
             assert fits_region(cls, rec.size), (cls, name)
             if rec.kind == "garbage can":
                 assert p <= 0.05 + 1e-9
-
-
-def test_soften_and_uniform_habits() -> None:
-    scene = kitchen(0)
-    same = soften_habits(scene.habits, 1.0)
-    assert all(same[c] == pytest.approx(scene.habits[c]) for c in OBJECT_CLASSES)
-    flat = soften_habits(scene.habits, 0.0)
-    for cls, dist in flat.items():
-        assert set(dist) == set(scene.habits[cls])
-        assert all(p == pytest.approx(1.0 / len(dist)) for p in dist.values())
-    half = soften_habits(scene.habits, 0.5)
-    for dist in half.values():
-        assert sum(dist.values()) == pytest.approx(1.0)
-    uni = uniform_habits(scene)
-    assert set(uni) == set(OBJECT_CLASSES)
-    assert all(sum(d.values()) == pytest.approx(1.0) for d in uni.values())
-    assert len(uni["egg"]) == len(scene.receptacles)
-    with pytest.raises(ValueError):
-        soften_habits(scene.habits, 1.5)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
