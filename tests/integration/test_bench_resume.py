@@ -77,6 +77,15 @@ def test_a_plan_resumes_only_the_same_run(tmp_path: Path) -> None:
         load_plan(tmp_path, plan)
 
 
+def test_the_code_hash_covers_the_bench_s_modules() -> None:
+    from iqa.evaluation import resume
+
+    hashed = {p.relative_to(resume._ROOT).as_posix() for g in resume.CODE_GLOBS for p in resume._ROOT.glob(g)}
+    modules = ("records", "runner", "report", "suite", "stack_settings", "localstack", "replay", "dataset", "truth")
+    assert {f"iqa/evaluation/{m}.py" for m in modules} <= hashed
+    assert {"iqa/bench_commands.py", "services/perception/weights/detector.pt"} <= hashed
+
+
 @pytest.mark.integration
 @pytest.mark.timeout(1200)
 def test_a_resumed_bench_runs_only_the_jobs_left_and_gives_the_same_episodes(tmp_path: Path) -> None:

@@ -246,3 +246,10 @@ def test_the_options_default_as_the_command_does_and_write_back_the_command() ->
     command = typer.main.get_command(app).commands["bench"]
     parsed = command.make_context("bench", shlex.split(line)[2:]).params
     assert {**parsed, "resume": True} == {**asdict(options), "publish": None}
+
+
+def test_bench_refuses_a_bad_results_name_before_running() -> None:
+    run = iqa("bench", "--suite", "smoke", "--publish", "../elsewhere", "--out", "/nonexistent/never-written",
+              timeout=300)
+    assert run.returncode != 0
+    assert "--publish: a results name is letters, digits" in run.stdout + run.stderr
