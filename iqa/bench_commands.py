@@ -49,6 +49,9 @@ def bench(
     oracle_camera: Annotated[str, typer.Option(help="camera WxH of the configurations that see through the "
                                                     "oracle (its pixel rules are set for 160x120 and scale); "
                                                     "'robot': the sim bridge's camera")] = "160x120",
+    learned_camera: Annotated[str, typer.Option(help="camera WxH of the configurations that see through the "
+                                                     "learned detector; 'robot': the sim bridge's camera (320x240)")
+                              ] = "robot",
     learned_camera_hz: Annotated[float, typer.Option(min=0.0, help="frames per second of the camera of the "
                                                      "configurations that see through the learned detector (2.5 "
                                                      "answers as the robot's 5: docs/results.md); 0: the sim "
@@ -65,7 +68,8 @@ def bench(
     options = SuiteOptions(suite=suite, out=out, dataset=dataset, seed=seed, tasks_per_home=tasks_per_home,
                            homes=homes, splits=splits, workers=workers, memory_mode=memory_mode,
                            perception=perception, only=only, lambdas=lambdas, policy=policy, semantic=semantic,
-                           detector=detector, oracle_camera=oracle_camera, learned_camera_hz=learned_camera_hz,
+                           detector=detector, oracle_camera=oracle_camera, learned_camera=learned_camera,
+                           learned_camera_hz=learned_camera_hz,
                            resume=resume)
     bar = _Bar()
     try:

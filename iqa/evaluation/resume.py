@@ -10,7 +10,6 @@ task (memory is sequential), its maps removed from the stores first.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from collections.abc import Iterable
 from dataclasses import asdict
@@ -21,6 +20,7 @@ from typing import Any
 from iqa.evaluation.dataset import Dataset, dataset_id
 from iqa.evaluation.memories import store_path
 from iqa.evaluation.records import EPISODES_FILE, Config, Episode
+from world.versioned import source_digest
 
 PLAN = "plan.json"
 _ROOT = Path(__file__).resolve().parents[2]
@@ -35,17 +35,21 @@ class ResumeError(ValueError):
 @cache
 def code_version() -> str:
     """A short hash of the code and shipped weights an episode depends on."""
-    h = hashlib.sha256()
-    for path in sorted({p for g in CODE_GLOBS for p in _ROOT.glob(g) if "__pycache__" not in p.parts}):
-        h.update(path.relative_to(_ROOT).as_posix().encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:16]
+    files = {p.relative_to(_ROOT).as_posix() for g in CODE_GLOBS for p in _ROOT.glob(g) if "__pycache__" not in p.parts}
+    return source_digest(_ROOT, files)
+
+
+def weights_versions(configs: Iterable[Config]) -> dict[str, str]:
+    """A short hash of each detector weights file the configurations name (`--detector weights=FILE`)."""
+    named = {dict(c.detector)["weights"] for c in configs if "weights" in dict(c.detector)}
+    return {w: source_digest(Path(w).resolve().parent, [Path(w).name]) for w in sorted(named)}
 
 
 def plan_of(ds: Dataset, configs: Iterable[Config], splits: Iterable[str], homes: Iterable[str]) -> dict[str, Any]:
     """What a run is made of (as JSON reads it back); two runs with equal plans give the same episodes."""
+    configs = list(configs)
     plan = {"dataset": dataset_id(ds), "configs": [asdict(c) for c in configs], "splits": list(splits),
-            "homes": list(homes), "code": code_version()}
+            "homes": list(homes), "code": code_version(), "weights": weights_versions(configs)}
     return json.loads(json.dumps(plan, ensure_ascii=False))
 
 

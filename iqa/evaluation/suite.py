@@ -65,6 +65,7 @@ class SuiteOptions:
     semantic: str | None = None
     detector: str | None = None
     oracle_camera: str = "160x120"
+    learned_camera: str = "robot"
     learned_camera_hz: float = 2.5
     resume: bool = False
 
@@ -167,6 +168,12 @@ def suite_configs(o: SuiteOptions) -> list[Config]:
         except ValueError as exc:
             raise SuiteError(f"--oracle-camera: {exc}") from None
         configs = [replace(c, camera=o.oracle_camera) if c.perception == "oracle" else c for c in configs]
+    if o.learned_camera != "robot":
+        try:
+            parse_camera(o.learned_camera)
+        except ValueError as exc:
+            raise SuiteError(f"--learned-camera: {exc}") from None
+        configs = [replace(c, camera=o.learned_camera) if c.perception == "learned" else c for c in configs]
     if o.learned_camera_hz > 0:
         configs = [replace(c, camera_hz=o.learned_camera_hz) if c.perception == "learned" else c for c in configs]
     return configs

@@ -86,6 +86,18 @@ def test_the_code_hash_covers_the_bench_s_modules() -> None:
     assert {"iqa/bench_commands.py", "services/perception/weights/detector.pt"} <= hashed
 
 
+def test_the_plan_knows_the_contents_of_other_weights(tmp_path: Path) -> None:
+    from iqa.evaluation.resume import weights_versions
+
+    weights = tmp_path / "mine.pt"
+    weights.write_bytes(b"first")
+    configs = [Config(1.0, False, perception="learned", detector=(("weights", str(weights)),)), Config(1.0, False)]
+    first = weights_versions(configs)
+    assert list(first) == [str(weights)]
+    weights.write_bytes(b"second")
+    assert weights_versions(configs) != first and weights_versions([Config(1.0, False)]) == {}
+
+
 @pytest.mark.integration
 @pytest.mark.timeout(1200)
 def test_a_resumed_bench_runs_only_the_jobs_left_and_gives_the_same_episodes(tmp_path: Path) -> None:

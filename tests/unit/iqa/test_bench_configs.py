@@ -132,6 +132,10 @@ def test_each_perception_gets_its_camera() -> None:
     assert cameras == {("oracle", "160x120", None), ("learned", "", 2.5)}
     robot = SuiteOptions(suite="smoke", perception="learned", oracle_camera="robot", learned_camera_hz=0.0)
     assert {c.camera_hz for c in suite_configs(robot)} == {None}
+    small = suite_configs(SuiteOptions(perception="both", learned_camera="160x120"))
+    assert {(c.perception, c.camera) for c in small} == {("oracle", "160x120"), ("learned", "160x120")}
+    with pytest.raises(SuiteError, match="--learned-camera: a camera is WIDTHxHEIGHT"):
+        suite_configs(SuiteOptions(perception="learned", learned_camera="4x4"))
 
 
 def test_bench_rejects_a_bad_oracle_camera() -> None:
