@@ -1,4 +1,4 @@
-"""Shared fixtures: a free loopback endpoint and an in-process Zenoh router."""
+"""Shared fixtures: an in-process Zenoh router on a free loopback endpoint, the bridge's default settings and scene."""
 
 from __future__ import annotations
 
@@ -9,7 +9,9 @@ import pytest
 
 from bus.session import session_config
 from bus.settings import BusSettings
+from services.sim_bridge.settings import SimBridgeSettings
 from support.endpoints import free_endpoint
+from world.scene import Scene, load_scene
 
 
 @pytest.fixture
@@ -31,3 +33,15 @@ def stop_event() -> Iterator[threading.Event]:
     ev = threading.Event()
     yield ev
     ev.set()
+
+
+@pytest.fixture(scope="module")
+def settings() -> SimBridgeSettings:
+    """Default settings of the bridge."""
+    return SimBridgeSettings()
+
+
+@pytest.fixture(scope="module")
+def scene(settings: SimBridgeSettings) -> Scene:
+    """The default scene."""
+    return load_scene(settings.scene_file)

@@ -14,7 +14,14 @@ from world.geometry import Solid, pose_xyz_yaw
 from world.objects import FIT_MARGIN, OBJECT_SHAPES, ObjectShape
 from world.scene import Receptacle, Scene
 from world.versioned import dump_versioned, parse_versioned
-from world.vocabulary import LABEL_STRIDE, OBJECT_CLASSES, RECEPTACLE_CLASSES, class_id, encode_label
+from world.vocabulary import (
+    LABEL_STRIDE,
+    OBJECT_CLASSES,
+    class_id,
+    encode_label,
+    object_class,
+    receptacle_class,
+)
 
 ARRANGEMENT_FORMAT = "memorial-iqa/arrangement"
 ARRANGEMENT_VERSION = 1
@@ -44,16 +51,12 @@ class ObjectInstance(BaseModel):
     @field_validator("cls")
     @classmethod
     def _known_class(cls, v: str) -> str:
-        if v not in OBJECT_CLASSES:
-            raise ValueError(f"unknown object class {v!r}; known: {', '.join(OBJECT_CLASSES)}")
-        return v
+        return object_class(v)
 
     @field_validator("receptacle_kind")
     @classmethod
     def _known_kind(cls, v: str) -> str:
-        if v not in RECEPTACLE_CLASSES:
-            raise ValueError(f"unknown receptacle class {v!r}; known: {', '.join(RECEPTACLE_CLASSES)}")
-        return v
+        return receptacle_class(v)
 
     @property
     def name(self) -> str:
@@ -246,7 +249,5 @@ def instance_counts(arr: Arrangement) -> dict[str, int]:
 
 def objects_in(arr: Arrangement, receptacle_kind: str) -> list[ObjectInstance]:
     """Objects lying in receptacles of one class (e.g. "fridge")."""
-    if receptacle_kind not in RECEPTACLE_CLASSES:
-        known = ", ".join(RECEPTACLE_CLASSES)
-        raise ValueError(f"unknown receptacle class {receptacle_kind!r}; known: {known}")
+    receptacle_class(receptacle_kind)
     return [o for o in arr.objects if o.receptacle_kind == receptacle_kind]

@@ -20,8 +20,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from world.geometry import Solid, pose_xyz_yaw
 from world.objects import OBJECT_SHAPES, fits_region
-from world.versioned import dump_versioned, parse_versioned
-from world.vocabulary import OBJECT_CLASSES, RECEPTACLE_CLASSES, class_id, encode_label
+from world.versioned import dump_versioned, parse_versioned, read_document
+from world.vocabulary import OBJECT_CLASSES, class_id, encode_label, receptacle_class
 
 DEFAULT_SCENE = Path(__file__).resolve().parent / "scenes" / "default.yaml"  # the default home
 SCENE_FORMAT = "memorial-iqa/scene"
@@ -110,9 +110,7 @@ class Furniture(_Box):
     @field_validator("receptacle_class")
     @classmethod
     def _known_receptacle(cls, v: str | None) -> str | None:
-        if v is not None and v not in RECEPTACLE_CLASSES:
-            raise ValueError(f"unknown receptacle class {v!r}; known: {', '.join(RECEPTACLE_CLASSES)}")
-        return v
+        return v if v is None else receptacle_class(v)
 
 
 class Door(_Model):
@@ -162,9 +160,7 @@ class Receptacle(_Box):
     @field_validator("kind")
     @classmethod
     def _known_kind(cls, v: str) -> str:
-        if v not in RECEPTACLE_CLASSES:
-            raise ValueError(f"unknown receptacle class {v!r}; known: {', '.join(RECEPTACLE_CLASSES)}")
-        return v
+        return receptacle_class(v)
 
     @property
     def bottom(self) -> float:
@@ -312,14 +308,7 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
 
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file, raising SceneError."""
-    try:
-        text = Path(path).read_text()
-    except OSError as e:
-        raise SceneError(f"scene file {path}: cannot read: {e.strerror or e}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise SceneError(f"scene file {path}: invalid YAML: {e}") from None
+    data = read_document(path, "scene file", SceneError, yaml.safe_load, yaml.YAMLError, "YAML")
     return scene_from_dict(data, source=str(path))
 
 

@@ -4,7 +4,7 @@ the digest of the source files a cached or trained result depends on."""
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -62,3 +62,16 @@ def source_digest(root: Path, paths: Iterable[str], length: int = 16) -> str:
         h.update(rel.encode() + b"\0")
         h.update((root / rel).read_bytes())
     return h.hexdigest()[:length]
+
+
+def read_document(path: str | Path, what: str, error: type[Exception], loads: Callable[[str], Any],
+                  malformed: type[Exception], language: str) -> Any:
+    """The decoded text of a file, or `error` saying why it cannot be read or decoded (`what` names the file)."""
+    try:
+        text = Path(path).read_text()
+    except OSError as e:
+        raise error(f"{what} {path}: cannot read: {e.strerror or e}") from None
+    try:
+        return loads(text)
+    except malformed as e:
+        raise error(f"{what} {path}: invalid {language}: {e}") from None

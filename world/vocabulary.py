@@ -28,6 +28,20 @@ def class_id(name: str) -> int:
         raise KeyError(f"unknown class {name!r}; known: {', '.join(CLASS_NAMES[1:])}") from None
 
 
+def object_class(name: str) -> str:
+    """The name, if it is an object class of the vocabulary; ValueError naming the known ones otherwise."""
+    if name not in OBJECT_CLASSES:
+        raise ValueError(f"unknown object class {name!r}; known: {', '.join(OBJECT_CLASSES)}")
+    return name
+
+
+def receptacle_class(name: str) -> str:
+    """The name, if it is a receptacle class of the vocabulary; ValueError naming the known ones otherwise."""
+    if name not in RECEPTACLE_CLASSES:
+        raise ValueError(f"unknown receptacle class {name!r}; known: {', '.join(RECEPTACLE_CLASSES)}")
+    return name
+
+
 def encode_label(cls_id: int, instance: int) -> int:
     """Pack a class id and an instance number into one camera label value."""
     if not 0 <= instance < LABEL_STRIDE:

@@ -19,8 +19,8 @@ from world.arrangement import MAX_COUNT, Arrangement, ArrangementError, sample_a
 from world.habits import soften_habits, uniform_habits
 from world.kitchen import generate_kitchen
 from world.scene import Habits, Scene
-from world.versioned import dump_versioned, parse_versioned
-from world.vocabulary import OBJECT_CLASSES, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES
+from world.versioned import dump_versioned, parse_versioned, read_document
+from world.vocabulary import OBJECT_CLASSES, OPENABLE_RECEPTACLES, RECEPTACLE_CLASSES, object_class, receptacle_class
 
 DATASET_FORMAT = "memorial-iqa/dataset"
 DATASET_VERSION = 1
@@ -107,23 +107,18 @@ class Task(_Model):
     @field_validator("object")
     @classmethod
     def _known_object(cls, v: str) -> str:
-        if v not in OBJECT_CLASSES:
-            raise ValueError(f"unknown object class {v!r}; known: {', '.join(OBJECT_CLASSES)}")
-        return v
+        return object_class(v)
 
     @field_validator("container")
     @classmethod
     def _known_container(cls, v: str | None) -> str | None:
-        if v is not None and v not in RECEPTACLE_CLASSES:
-            raise ValueError(f"unknown receptacle class {v!r}; known: {', '.join(RECEPTACLE_CLASSES)}")
-        return v
+        return v if v is None else receptacle_class(v)
 
     @field_validator("counts")
     @classmethod
     def _valid_counts(cls, v: dict[str, int]) -> dict[str, int]:
         for c, n in v.items():
-            if c not in OBJECT_CLASSES:
-                raise ValueError(f"unknown object class {c!r}; known: {', '.join(OBJECT_CLASSES)}")
+            object_class(c)
             if not 0 <= n <= MAX_COUNT:
                 raise ValueError(f"count of {c!r} must be in 0..{MAX_COUNT} (got {n})")
         return v
@@ -473,14 +468,7 @@ def save_dataset(ds: Dataset, path: str | Path) -> None:
 
 def load_dataset(path: str | Path) -> Dataset:
     """Read and validate a dataset file, raising DatasetError."""
-    try:
-        text = Path(path).read_text()
-    except OSError as e:
-        raise DatasetError(f"dataset {path}: cannot read: {e.strerror or e}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise DatasetError(f"dataset {path}: invalid JSON: {e}") from None
+    data = read_document(path, "dataset", DatasetError, json.loads, json.JSONDecodeError, "JSON")
     return dataset_from_dict(data, source=str(path))
 
 

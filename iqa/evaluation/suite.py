@@ -162,22 +162,23 @@ def suite_configs(o: SuiteOptions) -> list[Config]:
         raise
     except ValueError as exc:
         raise SuiteError(str(exc)) from None
-    if o.oracle_camera != "robot":
-        try:
-            parse_camera(o.oracle_camera)
-        except ValueError as exc:
-            raise SuiteError(f"--oracle-camera: {exc}") from None
-        configs = [replace(c, camera=o.oracle_camera) if c.perception == "oracle" else c for c in configs]
-    if o.learned_camera != "robot":
-        try:
-            parse_camera(o.learned_camera)
-        except ValueError as exc:
-            raise SuiteError(f"--learned-camera: {exc}") from None
-        configs = [replace(c, camera=o.learned_camera) if c.perception == "learned" else c for c in configs]
+    configs = _with_camera(configs, "oracle", o.oracle_camera, "--oracle-camera")
+    configs = _with_camera(configs, "learned", o.learned_camera, "--learned-camera")
     if o.learned_camera_hz > 0:
         configs = [replace(c, camera_hz=o.learned_camera_hz) if c.perception == "learned" else c for c in configs]
     return configs
 
+
+
+def _with_camera(configs: list[Config], perception: str, camera: str, option: str) -> list[Config]:
+    """The configurations of one perception seeing through a WxH camera ("robot": the sim bridge's)."""
+    if camera == "robot":
+        return configs
+    try:
+        parse_camera(camera)
+    except ValueError as exc:
+        raise SuiteError(f"{option}: {exc}") from None
+    return [replace(c, camera=camera) if c.perception == perception else c for c in configs]
 
 def suite_dataset(path: Path | None, suite: str, seed: int) -> Dataset:
     """The dataset file, or the suite's dataset generated from the seed."""

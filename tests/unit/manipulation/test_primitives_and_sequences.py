@@ -44,18 +44,6 @@ TARGET = 0.9  # rad of door opening asked for (the approach pose leaves 0.1 rad 
 R_FORWARD = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # tool along +x, camera upright
 
 
-@pytest.fixture(scope="module")
-def settings() -> SimBridgeSettings:
-    """Default settings of the bridge."""
-    return SimBridgeSettings()
-
-
-@pytest.fixture(scope="module")
-def scene(settings: SimBridgeSettings) -> Scene:
-    """The default scene."""
-    return load_scene(settings.scene_file)
-
-
 @pytest.fixture
 def core(settings: SimBridgeSettings, scene: Scene) -> SimCore:
     """A fresh core: robot at the dock, doors closed, time 0."""

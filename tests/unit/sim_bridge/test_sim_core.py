@@ -25,23 +25,11 @@ from world.robot import (
     WHEEL_JOINTS,
     urdf_path,
 )
-from world.scene import Scene, box_corners_xy, door_pose, load_scene
+from world.scene import Scene, box_corners_xy, door_pose
 
 # tool looking along world +x with the camera upright (tool x down, y left)
 R_FORWARD = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
 REACH = 0.6  # m from the base center to the tool when grasping a handle straight ahead
-
-
-@pytest.fixture(scope="module")
-def settings() -> SimBridgeSettings:
-    """Default settings of the bridge."""
-    return SimBridgeSettings()
-
-
-@pytest.fixture(scope="module")
-def scene(settings: SimBridgeSettings) -> Scene:
-    """The default scene."""
-    return load_scene(settings.scene_file)
 
 
 @pytest.fixture(scope="module")
