@@ -1,5 +1,5 @@
 # Two entry points: `make demo` (the main job on the default home) and `make test` (the whole suite, as CI runs it);
-# `make check` is the fast loop while working: ruff and the unit tests.
+# `make check` is the fast loop while working: ruff and the unit tests but the slow ones.
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
@@ -26,7 +26,7 @@ test: $(STAMP)
 
 check: $(STAMP)
 	$(BIN)/ruff check .
-	$(PYTEST) tests/unit
+	$(PYTEST) -m "not slow" tests/unit
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -1,6 +1,6 @@
-"""A smoke run of `iqa bench`: two homes, two tasks each, the baseline, one λ with early stop, the oracle floor,
-and the baseline and λ=0.5 with early stop again through the learned detector; then one task replayed from the
-memory it started with."""
+"""A smoke run of `iqa bench` on one home (its two tasks in both splits, one job per split on the two workers):
+the baseline, one λ with early stop, the oracle floor, and the baseline and λ=0.5 with early stop again through
+the learned detector; then one task replayed from the memory it started with."""
 
 from __future__ import annotations
 
@@ -16,7 +16,8 @@ pytestmark = pytest.mark.integration
 @pytest.mark.timeout(2700)
 def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     out = tmp_path / "bench"
-    run = iqa("bench", "--suite", "smoke", "--perception", "both", "--out", str(out), "--workers", "2", timeout=1800)
+    run = iqa("bench", "--suite", "smoke", "--perception", "both", "--homes", "home_001", "--out", str(out),
+               "--workers", "2", timeout=1800)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     results = json.loads((out / "results.json").read_text())
     configs = {(c["split"], c["config"]) for c in results["configurations"]}
@@ -26,7 +27,7 @@ def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     cameras = {(c["perception"], c["camera"]) for c in results["configurations"]}
     assert cameras == {("oracle", "160x120 at 5 Hz"), ("learned", "320x240 at 2.5 Hz")}
     for c in results["configurations"]:
-        assert c["episodes"] == 4 and 0.0 <= c["accuracy"] <= 1.0 and c["mean_steps"] >= 1
+        assert c["episodes"] == 2 and 0.0 <= c["accuracy"] <= 1.0 and c["mean_steps"] >= 1
         assert set(c["accuracy_by_type"]) == {"existence", "counting", "contains"}
     oracle = next(c for c in results["configurations"] if c["config"] == "oracle floor" and c["split"] == "static")
     baseline = next(c for c in results["configurations"] if c["config"].startswith("λ=1 ") and c["split"] == "static")

@@ -92,12 +92,10 @@ def test_memory_makes_the_second_task_shorter_with_early_stop(stack) -> None:
     assert second["steps"] < first["steps"]
 
 
-@pytest.mark.parametrize(("question", "answer"), [
-    ("Is there an apple in the room?", "yes"),
-    ("Is there a tomato in the room?", "no"),
-])
-def test_existence(stack, question: str, answer: str) -> None:
-    assert ask(stack[0], question)["answer"] == answer
+def test_existence(stack) -> None:
+    # a "no" searches the whole room: over the bus that is the learned stack's tomato below, on the fast path
+    # tests/unit/iqa/test_episode_local.py
+    assert ask(stack[0], "Is there an apple in the room?")["answer"] == "yes"
 
 
 def test_containment_opens_the_microwave_with_the_arm(stack) -> None:

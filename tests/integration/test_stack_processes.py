@@ -38,7 +38,7 @@ def test_every_service_is_up_with_its_token(stack) -> None:
 
 def test_separate_client_receives_each_sensor_stream_decoded(stack) -> None:
     endpoint, _ = stack
-    out = subprocess.run([sys.executable, str(ROOT / "tests" / "stack_client.py"), endpoint, "20"],
+    out = subprocess.run([sys.executable, str(ROOT / "tests" / "support" / "stack_client.py"), endpoint, "20"],
                          capture_output=True, text=True, timeout=60, cwd=ROOT, check=False)
     report = json.loads(out.stdout)
     assert report["pid"] != os.getpid()

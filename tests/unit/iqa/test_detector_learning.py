@@ -160,7 +160,10 @@ def test_flip_keeps_boxes_on_their_pixels(tiny_frames: Path) -> None:
     assert flipped > 0
 
 
-@pytest.mark.parametrize(("stride", "input_scale", "bf16"), [(2, 1, True), (4, 1, True), (2, 2, True), (2, 1, False)])
+# bfloat16 (the recipe's default, and four times slower on this CPU) once; the other head strides and input
+# scales in float32 (the shapes do not depend on the dtype)
+@pytest.mark.slow
+@pytest.mark.parametrize(("stride", "input_scale", "bf16"), [(2, 1, True), (4, 1, False), (2, 2, False), (2, 1, False)])
 def test_a_few_steps_lower_the_loss(tiny_frames: Path, stride: int, input_scale: int, bf16: bool) -> None:
     torch.manual_seed(0)
     config = ModelConfig(width=8, stride=stride, input_scale=input_scale)
@@ -191,6 +194,7 @@ def test_the_bfloat16_forward_pass_is_close_to_the_float32_one(tiny_frames: Path
         assert torch.allclose(f, h.float(), rtol=0.05, atol=0.05 * float(f.abs().max()))
 
 
+@pytest.mark.slow
 def test_training_resumes_where_an_unbroken_run_ends(tiny_frames: Path, tmp_path: Path) -> None:
     # the training command: a run stopped after its first epoch and resumed ends where an unbroken run ends
     s = TrainSettings(epochs=2, batch=8, warmup_steps=2, width=8, threads=1)
@@ -212,6 +216,7 @@ def test_training_resumes_where_an_unbroken_run_ends(tiny_frames: Path, tmp_path
         train(tiny_frames, tmp_path / "broken", replace(s, lr=1e-3), resume=True)
 
 
+@pytest.mark.slow
 def test_the_kept_weights_are_the_moving_average_and_resume_with_it(tiny_frames: Path, tmp_path: Path) -> None:
     # with ema set, the weights validated and kept are the average, not the last step's; a resumed run keeps
     # averaging where the unbroken run did
@@ -349,6 +354,7 @@ def _plain(color: np.ndarray) -> bool:
     return len(np.unique(color.reshape(-1, 3), axis=0)) < 2000
 
 
+@pytest.mark.slow
 def test_a_share_of_the_training_frames_keeps_the_simulators_appearance(tmp_path: Path) -> None:
     from iqa.training.frames import render_home
     from world.scene import load_scene
@@ -397,6 +403,7 @@ def test_the_focal_loss_with_hard_targets_is_the_textbook_one() -> None:
     assert float(focal_loss(logits, targets)) == pytest.approx(float(textbook), rel=1e-5)
 
 
+@pytest.mark.slow
 def test_the_training_command_defaults_to_the_one_hour_recipe(tiny_frames: Path, tmp_path: Path) -> None:
     out = tmp_path / "run"
     base = [sys.executable, "-m", "iqa.cli", "train", "detector", "--frames", str(tiny_frames), "--out", str(out),

@@ -13,6 +13,7 @@ from services.planner.settings import PlannerCoreSettings
 from support.episodes import fixed_arrangement
 from world.scene import DEFAULT_SCENE, load_scene
 
+pytestmark = pytest.mark.slow  # whole episodes in DART
 SCENE = load_scene(DEFAULT_SCENE)
 
 

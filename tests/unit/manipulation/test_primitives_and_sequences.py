@@ -206,6 +206,7 @@ def check_plan(plan: DoorPlan, q_start: np.ndarray) -> None:
     np.testing.assert_allclose(plan.retreat.end, ARM_TUCK, atol=1e-9)  # tucked for driving
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("container", ["fridge", "microwave", "cabinet_0"])
 def test_open_and_close_door(core: SimCore, scene: Scene, approach: dict[str, BasePose | str],
                              container: str) -> None:
@@ -243,6 +244,7 @@ def test_open_and_close_door(core: SimCore, scene: Scene, approach: dict[str, Ba
     assert sim.door_angles()[container] < 0.1
 
 
+@pytest.mark.slow
 def test_unreachable_door_is_reported(scene: Scene, approach: dict[str, BasePose | str]) -> None:
     hinge = door_hinge(scene.container("fridge"))
     far = (1.0, 3.0, 0.0)  # across the room
@@ -281,6 +283,7 @@ class CoreDriver:
         return self.core.sim.robot.arm_positions()
 
 
+@pytest.mark.slow
 def test_a_door_held_a_little_off_the_plan_is_judged_by_its_angle(core: SimCore,
                                                                    approach: dict[str, BasePose | str]) -> None:
     """Odometry a few cm off: the hand closes off the planned grasp and the held arm cannot follow its
@@ -299,6 +302,7 @@ def test_a_door_held_a_little_off_the_plan_is_judged_by_its_angle(core: SimCore,
     assert sim.door_angles()["microwave"] == pytest.approx(result.door_angle, abs=0.03)
 
 
+@pytest.mark.slow
 def test_a_door_open_narrow_is_regrasped_from_a_second_pose_and_opened_wider(settings: SimBridgeSettings) -> None:
     """A test home's fridge opens to 0.9 rad from where the closed handle is in reach (its leaf then stands
     across the opening); from a second base pose the robot grasps the handle where the door stands and opens
@@ -324,6 +328,7 @@ def test_a_door_open_narrow_is_regrasped_from_a_second_pose_and_opened_wider(set
     np.testing.assert_allclose(sim.robot.arm_positions(), ARM_TUCK, atol=0.05)  # tucked to drive on
 
 
+@pytest.mark.slow
 def test_an_opening_goes_no_wider_than_asked(core: SimCore, approach: dict[str, BasePose | str]) -> None:
     """The microwave, which opens to 1.5 rad from its approach pose, stops at the widest planned angle within
     the one asked; an angle below every planned one is refused with the reason and leaves the door shut."""
@@ -341,6 +346,7 @@ def test_an_opening_goes_no_wider_than_asked(core: SimCore, approach: dict[str, 
     assert 0.9 - DOOR_TOLERANCE <= sim.door_angles()["microwave"] <= 1.0 + DOOR_TOLERANCE
 
 
+@pytest.mark.slow
 def test_both_leaves_of_a_double_door_open_in_dart(settings: SimBridgeSettings) -> None:
     """Two flush cabinets whose free edges meet (a double door; its handles 10 cm apart): each leaf opens
     wide from its approach pose without the hand catching the other leaf's handle, and closes again."""
@@ -363,6 +369,7 @@ def test_both_leaves_of_a_double_door_open_in_dart(settings: SimBridgeSettings) 
         t = closed.end_time
 
 
+@pytest.mark.slow
 def test_an_opening_may_stop_short_where_the_arm_still_holds_the_door(scene: Scene,
                                                                       approach: dict[str, BasePose | str]) -> None:
     pose = approach["fridge"]
@@ -400,6 +407,7 @@ class ScriptedDriver:
         return self.plan.arc.end
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("grasp_ok", [True, False])
 def test_a_reach_stopped_by_the_handle_lets_the_grasp_decide(scene: Scene, approach: dict[str, BasePose | str],
                                                              grasp_ok: bool) -> None:

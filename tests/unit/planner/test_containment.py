@@ -26,6 +26,7 @@ def observation(*tracks: ObjectTrack) -> Observation:
     return Observation(SPEC, np.zeros(SPEC.shape, bool), np.zeros((*SPEC.shape, C), np.float32), tracks)
 
 
+@pytest.mark.slow
 def test_an_object_in_the_sink_is_not_in_the_cabinet_below() -> None:
     scene = home_scene(generate_dataset(0).home("home_027"))
     cabinets = [r for r in scene.receptacles if r.kind == "cabinet"]

@@ -60,12 +60,14 @@ def test_routes_go_round_a_wall_through_its_gap() -> None:
     assert math.isinf(route_lengths(walled, (0, 0))[9, 0])
 
 
+@pytest.mark.slow
 def test_an_open_leaf_across_the_gap_sends_the_way_round_the_table(layout: HomeLayout) -> None:
     across = layout.detour_by_leaf(CABINET_1_VIEW[:2], CABINET_0_APPROACH[:2], "cabinet_1")
     assert across > BLOCKING_DETOUR
     assert layout.detour_by_leaf(CABINET_1_VIEW[:2], (4.46, 1.35), "cabinet_1") < 0.25  # the garbage can: this side
 
 
+@pytest.mark.slow
 def test_the_way_to_the_table_goes_round_it(layout: HomeLayout) -> None:
     table = layout.viewpoints["table_top"]  # behind the table, seen from the counter's side
     place = Place("table_top", table.pose[0], table.pose[1], False, 0.0)
@@ -76,6 +78,7 @@ def test_the_way_to_the_table_goes_round_it(layout: HomeLayout) -> None:
     assert layout.way_to(2.26, 1.32, along) == pytest.approx(math.hypot(along.x - 2.26, along.y - 1.32), rel=0.1)
 
 
+@pytest.mark.slow
 def test_a_re_grasp_stands_on_the_robots_side_of_the_leaf(layout: HomeLayout) -> None:
     near = layout.reachable_near(CABINET_0_APPROACH[:2], [("cabinet_0", 0.75)], REGRASP_DETOUR)
     assert layout._cell_of(near, CABINET_0_APPROACH[:2]) and layout._cell_of(near, (1.91, 1.49))  # the sink's viewpoint

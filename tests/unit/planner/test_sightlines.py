@@ -121,6 +121,7 @@ def narrow_fridge_home() -> Scene:
     return home_scene(generate_dataset(0).home(NARROW_FRIDGE_HOME))
 
 
+@pytest.mark.slow
 def test_a_door_left_across_its_opening_is_opened_wider_from_a_second_pose(narrow_fridge_home: Scene) -> None:
     scene = narrow_fridge_home
     layout = HomeLayout(scene)
@@ -144,6 +145,7 @@ def test_a_door_left_across_its_opening_is_opened_wider_from_a_second_pose(narro
         assert seen > visible_share(cam, interior_samples(rec), blockers(container, first))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("home", ["default", NARROW_FRIDGE_HOME])
 def test_approach_poses_keep_off_the_other_doors_leaves(scene: Scene, narrow_fridge_home: Scene, home: str) -> None:
     scene = scene if home == "default" else narrow_fridge_home
@@ -160,6 +162,7 @@ def test_approach_poses_keep_off_the_other_doors_leaves(scene: Scene, narrow_fri
                     assert clear_of(leaf_corners(other, a), pose[:2], layout.clearance - 1e-6), (c.name, other.name, a)
 
 
+@pytest.mark.slow
 def test_viewpoints_have_a_fallback_off_the_other_doors_leaves() -> None:
     """home_028's cabinet_0 viewpoint stands in the swing of its fridge, left open once looked into: the robot
     then opened the cabinet and found no path to look in. A viewpoint in another door's swing now has a
