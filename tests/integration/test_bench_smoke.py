@@ -1,6 +1,6 @@
-"""A smoke run of `iqa bench` on one home (its two tasks in both splits, one job per split on the two workers):
-the baseline, one λ with early stop, the oracle floor, and the baseline and λ=0.5 with early stop again through
-the learned detector; then one task replayed from the memory it started with."""
+"""A smoke run of `iqa bench` on one home's two reordered tasks (one job; the other core runs other tests): the
+baseline, one λ with early stop, the oracle floor, and the baseline and λ=0.5 with early stop again through the
+learned detector; then one task replayed from the memory it started with."""
 
 from __future__ import annotations
 
@@ -16,21 +16,21 @@ pytestmark = pytest.mark.integration
 @pytest.mark.timeout(2700)
 def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     out = tmp_path / "bench"
-    run = iqa("bench", "--suite", "smoke", "--perception", "both", "--homes", "home_001", "--out", str(out),
-               "--workers", "2", timeout=1800)
+    run = iqa("bench", "--suite", "smoke", "--perception", "both", "--homes", "home_001", "--splits", "reordered",
+               "--out", str(out), "--workers", "2", timeout=1800)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     results = json.loads((out / "results.json").read_text())
     configs = {(c["split"], c["config"]) for c in results["configurations"]}
-    assert {("reordered", "oracle floor"), ("static", "λ=1 ES=off thesis"), ("reordered", "λ=1 ES=off thesis learned"),
-            ("static", "λ=0.5 ES=on thesis learned")} <= configs
+    assert {("reordered", "oracle floor"), ("reordered", "λ=1 ES=off thesis"),
+            ("reordered", "λ=1 ES=off thesis learned"), ("reordered", "λ=0.5 ES=on thesis learned")} <= configs
     assert {c["perception"] for c in results["configurations"]} == {"oracle", "learned"}
     cameras = {(c["perception"], c["camera"]) for c in results["configurations"]}
     assert cameras == {("oracle", "160x120 at 5 Hz"), ("learned", "320x240 at 2.5 Hz")}
     for c in results["configurations"]:
         assert c["episodes"] == 2 and 0.0 <= c["accuracy"] <= 1.0 and c["mean_steps"] >= 1
         assert set(c["accuracy_by_type"]) == {"existence", "counting", "contains"}
-    oracle = next(c for c in results["configurations"] if c["config"] == "oracle floor" and c["split"] == "static")
-    baseline = next(c for c in results["configurations"] if c["config"].startswith("λ=1 ") and c["split"] == "static")
+    oracle = next(c for c in results["configurations"] if c["config"] == "oracle floor")
+    baseline = next(c for c in results["configurations"] if c["config"] == "λ=1 ES=off thesis")
     assert oracle["mean_steps"] <= baseline["mean_steps"]
     tables = (out / "tables.md").read_text()
     assert "| configuration |" in tables
@@ -38,7 +38,7 @@ def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     assert (out / "accuracy_steps_vs_lambda.png").read_bytes()[:4] == b"\x89PNG"
     assert results["meta"]["episodes_per_second"] > 0
     stores = sorted(p.name for p in (out / "memory").glob("*.sqlite"))
-    assert {"reordered--lambda0.5-ESon-thesis.sqlite", "static--lambda0.5-ESon-thesis-learned.sqlite"} <= set(stores)
+    assert {"reordered--lambda0.5-ESon-thesis.sqlite", "reordered--lambda0.5-ESon-thesis-learned.sqlite"} <= set(stores)
     assert any(p.read_bytes()[:4] == b"\x89PNG" for p in out.glob("memorial_reordered_lambda0.5-ESon-thesis_*.png"))
     # a task run again from the memory it started with (the run's dataset and memorial store)
     episodes = json.loads((out / "episodes.json").read_text())

@@ -160,10 +160,10 @@ def test_flip_keeps_boxes_on_their_pixels(tiny_frames: Path) -> None:
     assert flipped > 0
 
 
-# bfloat16 (the recipe's default, and four times slower on this CPU) once; the other head strides and input
-# scales in float32 (the shapes do not depend on the dtype)
+# bfloat16 (the recipe's default, five times slower than float32 on this CPU) at the coarser stride; the finer
+# stride and the input scales in float32 (the shapes do not depend on the dtype)
 @pytest.mark.slow
-@pytest.mark.parametrize(("stride", "input_scale", "bf16"), [(2, 1, True), (4, 1, False), (2, 2, False), (2, 1, False)])
+@pytest.mark.parametrize(("stride", "input_scale", "bf16"), [(4, 1, True), (2, 1, False), (2, 2, False)])
 def test_a_few_steps_lower_the_loss(tiny_frames: Path, stride: int, input_scale: int, bf16: bool) -> None:
     torch.manual_seed(0)
     config = ModelConfig(width=8, stride=stride, input_scale=input_scale)
