@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 from pydantic import ValidationError
-from pydantic_settings import BaseSettings
 
 from bus.settings import load_settings
 from services.mapping.core import home_grids
 from services.mapping.settings import MappingCoreSettings, MappingSettings
+from support.core_settings import assert_service_extends_core
 
 
 def test_env_reaches_the_service_settings_not_the_core_settings(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -25,14 +25,7 @@ def test_env_reaches_the_service_settings_not_the_core_settings(monkeypatch: pyt
 
 
 def test_the_service_settings_are_core_settings_with_the_same_defaults() -> None:
-    service = MappingSettings()
-    assert isinstance(service, MappingCoreSettings)
-    assert not isinstance(MappingCoreSettings(), BaseSettings)
-    assert set(MappingCoreSettings.model_fields) < set(MappingSettings.model_fields)
-    core = service.core()
-    assert type(core) is MappingCoreSettings
-    assert core == MappingCoreSettings()
-    assert core.model_dump() == service.model_dump(include=set(MappingCoreSettings.model_fields))
+    service, core = assert_service_extends_core(MappingSettings, MappingCoreSettings)
     assert core.semantic is not service.semantic
 
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 from pydantic import ValidationError
-from pydantic_settings import BaseSettings
 
 from bus.settings import load_settings
 from services.perception.detector import OracleDetector, make_detector
 from services.perception.settings import DetectorSettings, PerceptionSettings
+from support.core_settings import assert_service_extends_core
 
 
 def test_env_reaches_the_service_settings_not_the_detector_settings(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -24,14 +24,7 @@ def test_env_reaches_the_service_settings_not_the_detector_settings(monkeypatch:
 
 
 def test_the_service_settings_are_detector_settings_with_the_same_defaults() -> None:
-    service = PerceptionSettings()
-    assert isinstance(service, DetectorSettings)
-    assert not isinstance(DetectorSettings(), BaseSettings)
-    assert set(DetectorSettings.model_fields) < set(PerceptionSettings.model_fields)
-    core = service.core()
-    assert type(core) is DetectorSettings
-    assert core == DetectorSettings()
-    assert core.model_dump() == service.model_dump(include=set(DetectorSettings.model_fields))
+    assert_service_extends_core(PerceptionSettings, DetectorSettings)
 
 
 def test_yaml_keys_of_detector_and_node_fields_still_load(tmp_path) -> None:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 from pydantic import ValidationError
-from pydantic_settings import BaseSettings
 
 from bus.settings import load_settings
 from services.sim_bridge.settings import SimBridgeSettings, SimCoreSettings
+from support.core_settings import assert_service_extends_core
 
 
 def test_env_reaches_the_service_settings_not_the_core_settings(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -22,14 +22,7 @@ def test_env_reaches_the_service_settings_not_the_core_settings(monkeypatch: pyt
 
 
 def test_the_service_settings_are_core_settings_with_the_same_defaults() -> None:
-    service = SimBridgeSettings()
-    assert isinstance(service, SimCoreSettings)
-    assert not isinstance(SimCoreSettings(), BaseSettings)
-    assert set(SimCoreSettings.model_fields) < set(SimBridgeSettings.model_fields)
-    core = service.core()
-    assert type(core) is SimCoreSettings
-    assert core == SimCoreSettings()
-    assert core.model_dump() == service.model_dump(include=set(SimCoreSettings.model_fields))
+    service, core = assert_service_extends_core(SimBridgeSettings, SimCoreSettings)
     assert core.camera is not service.camera  # a copy: the node's settings and the core's do not alias
 
 
