@@ -7,23 +7,21 @@ from collections.abc import Callable
 
 import dartpy as dart
 import numpy as np
-import placo
 import pytest
 
 from services.sim_bridge.core import JobResult, Readings, SimCore
 from services.sim_bridge.raycast import BatchRaycaster
 from services.sim_bridge.settings import SimBridgeSettings
+from support.placo_ik import solve_arm
 from world.arrangement import Arrangement, sample_arrangement
 from world.robot import (
     ARM_HOME,
     ARM_JOINTS,
     ARM_TUCK,
-    BASE_JOINT,
     EE_LINK,
     FINGER_JOINTS,
     ROBOT_RADIUS,
     WHEEL_JOINTS,
-    urdf_path,
 )
 from world.scene import Scene, box_corners_xy, door_pose
 
@@ -77,20 +75,7 @@ def footprint_clear(scene: Scene, x: float, y: float, margin: float) -> bool:
 
 def arm_ik(seed: np.ndarray, T_base_target: np.ndarray, steps: int = 100) -> np.ndarray:
     """Arm angles that put the tool at a pose given in the base frame (placo, base fixed)."""
-    pw = placo.RobotWrapper(str(urdf_path()), placo.Flags.ignore_collisions)
-    for name, qi in zip(ARM_JOINTS, seed, strict=True):
-        pw.set_joint(name, float(qi))
-    pw.update_kinematics()
-    solver = placo.KinematicsSolver(pw)
-    solver.mask_fbase(True)
-    for name in (BASE_JOINT, *WHEEL_JOINTS, *FINGER_JOINTS):
-        solver.mask_dof(name)
-    solver.enable_joint_limits(True)
-    solver.add_frame_task(EE_LINK, T_base_target).configure("ee", "soft", 1.0, 1.0)
-    solver.add_regularization_task(1e-4)
-    for _ in range(steps):
-        solver.solve(True)
-        pw.update_kinematics()
+    pw = solve_arm(seed, T_base_target, steps)
     assert np.linalg.norm(pw.get_T_world_frame(EE_LINK)[:3, 3] - T_base_target[:3, 3]) < 1e-3
     return np.array([pw.get_joint(n) for n in ARM_JOINTS])
 

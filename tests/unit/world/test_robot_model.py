@@ -10,6 +10,7 @@ import placo
 import pytest
 
 from services.sim_bridge.dart_robot import DartRobot, load_robot
+from support.placo_ik import solve_arm
 from world.robot import (
     ARM_HOME,
     ARM_JOINTS,
@@ -17,10 +18,8 @@ from world.robot import (
     BASE_JOINT,
     CAMERA_OPTICAL_FRAME,
     EE_LINK,
-    FINGER_JOINTS,
     LASER_FRONT_LINK,
     LASER_REAR_LINK,
-    WHEEL_JOINTS,
     RobotParams,
     T_base_arm,
     T_world_base,
@@ -162,22 +161,7 @@ def test_home_camera_looks_forward_and_sensor_frames() -> None:
 
 def ik_solve(seed: tuple[float, ...], target: np.ndarray, steps: int = 50) -> placo.RobotWrapper:
     """Arm-only placo IK for an ee_link world target from a seed configuration."""
-    pw = make_placo()
-    for name, qi in zip(ARM_JOINTS, seed, strict=True):
-        pw.set_joint(name, qi)
-    pw.update_kinematics()
-    solver = placo.KinematicsSolver(pw)
-    solver.mask_fbase(True)
-    for name in (BASE_JOINT, *WHEEL_JOINTS, *FINGER_JOINTS):
-        solver.mask_dof(name)
-    solver.enable_joint_limits(True)
-    task = solver.add_frame_task(EE_LINK, target)
-    task.configure("ee", "soft", 1.0, 1.0)
-    solver.add_regularization_task(1e-4)
-    for _ in range(steps):
-        solver.solve(True)
-        pw.update_kinematics()
-    return pw
+    return solve_arm(seed, target, steps)
 
 
 def forward_target(x: float, y: float, z: float) -> np.ndarray:
