@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from services.mapping.occupancy import OccupancyGrid2D, OccupancySettings
+from services.mapping.odometry import se2_matrix
 from services.sim_bridge.core import LASERS, SimCore
 from services.sim_bridge.settings import SimBridgeSettings
 from world.arrangement import sample_arrangement
@@ -20,15 +21,6 @@ from world.sensors import laser_angles
 
 RES = 0.05
 WALL_X = 3.025  # mid-cell, so hits do not straddle two columns
-
-
-def pose(x: float, y: float, yaw: float) -> np.ndarray:
-    """4x4 planar pose."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    T = np.eye(4)
-    T[:2, :2] = [[c, -s], [s, c]]
-    T[:2, 3] = (x, y)
-    return T
 
 
 def wall_scan(n: int = 121, half_fov: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
@@ -53,7 +45,7 @@ def cell(spec: GridSpec, x: float, y: float) -> tuple[int, int]:
 def test_wall_scan_marks_wall_occupied_and_the_way_free(grid: OccupancyGrid2D) -> None:
     """A wall ahead: its cells occupied, the cells up to it free, behind it and outside the fan unknown."""
     ranges, angles = wall_scan()
-    grid.integrate(pose(1.0, 2.0, 0.0), ranges, angles, 10.0)
+    grid.integrate(se2_matrix(1.0, 2.0, 0.0), ranges, angles, 10.0)
     occ, free, unknown = grid.occupied(), grid.free(), grid.unknown()
     half = (WALL_X - 1.0) * math.tan(0.3)
     wall_col = cell(grid.spec, WALL_X, 2.0)[1]
@@ -70,7 +62,7 @@ def test_wall_scan_marks_wall_occupied_and_the_way_free(grid: OccupancyGrid2D) -
 def test_rotated_laser_pose(grid: OccupancyGrid2D) -> None:
     """The beams follow the laser's yaw: facing +y, the wall is hit above the laser."""
     ranges, angles = wall_scan()
-    grid.integrate(pose(2.0, 1.0, math.pi / 2), ranges, angles, 10.0)
+    grid.integrate(se2_matrix(2.0, 1.0, math.pi / 2), ranges, angles, 10.0)
     assert grid.occupied()[cell(grid.spec, 2.0, WALL_X)]
     assert grid.free()[cell(grid.spec, 2.0, 2.0)]
     assert not grid.occupied()[:, cell(grid.spec, WALL_X, 2.0)[1]].any()
@@ -80,7 +72,7 @@ def test_msg_data_semantics(grid: OccupancyGrid2D) -> None:
     """int8 row-major data: -1 where unknown, 0..100 elsewhere, low for free, high for occupied."""
     ranges, angles = wall_scan()
     for _ in range(3):
-        grid.integrate(pose(1.0, 2.0, 0.0), ranges, angles, 10.0)
+        grid.integrate(se2_matrix(1.0, 2.0, 0.0), ranges, angles, 10.0)
     data = grid.to_msg_data()
     assert data.dtype == np.int8 and data.shape == (80 * 80,)
     values = set(np.unique(data).tolist())
@@ -95,20 +87,20 @@ def test_inf_ranges_free_up_to_range_max_without_hits(grid: OccupancyGrid2D) -> 
     """No return: free space up to range_max, no endpoint, unknown beyond; -inf and NaN rays add nothing."""
     _, angles = wall_scan()
     ranges = np.full(angles.shape, np.inf, dtype=np.float32)
-    grid.integrate(pose(1.0, 2.0, 0.0), ranges, angles, 1.5)
+    grid.integrate(se2_matrix(1.0, 2.0, 0.0), ranges, angles, 1.5)
     assert not grid.occupied().any()
     assert grid.free()[cell(grid.spec, 2.4, 2.0)]
     assert grid.unknown()[cell(grid.spec, 2.6, 2.0)]
     other = OccupancyGrid2D(grid.spec)
     junk = np.where(np.arange(angles.size) % 2 == 0, -np.inf, np.nan).astype(np.float32)
-    other.integrate(pose(1.0, 2.0, 0.0), junk, angles, 10.0)
+    other.integrate(se2_matrix(1.0, 2.0, 0.0), junk, angles, 10.0)
     assert other.unknown().all()
 
 
 def test_ranges_at_range_max_are_not_hits(grid: OccupancyGrid2D) -> None:
     """A reading clipped to range_max is treated as no return."""
     _, angles = wall_scan()
-    grid.integrate(pose(1.0, 2.0, 0.0), np.full(angles.shape, 1.5, np.float32), angles, 1.5)
+    grid.integrate(se2_matrix(1.0, 2.0, 0.0), np.full(angles.shape, 1.5, np.float32), angles, 1.5)
     assert not grid.occupied().any() and grid.free().any()
 
 
@@ -116,18 +108,18 @@ def test_log_odds_clamped(grid: OccupancyGrid2D) -> None:
     """Repeated evidence saturates at p_min / p_max, so a cell can still change its mind."""
     ranges, angles = wall_scan()
     for _ in range(60):
-        grid.integrate(pose(1.0, 2.0, 0.0), ranges, angles, 10.0)
+        grid.integrate(se2_matrix(1.0, 2.0, 0.0), ranges, angles, 10.0)
     p, s = grid.probabilities(), grid.settings
     assert p.max() == pytest.approx(s.p_max, abs=1e-5) and p.min() == pytest.approx(s.p_min, abs=1e-5)
     for _ in range(10):  # the wall is gone
-        grid.integrate(pose(1.0, 2.0, 0.0), np.full(angles.shape, np.inf, np.float32), angles, 10.0)
+        grid.integrate(se2_matrix(1.0, 2.0, 0.0), np.full(angles.shape, np.inf, np.float32), angles, 10.0)
     assert not grid.occupied().any()
 
 
 def test_inflated_free_keeps_clear_of_obstacles(grid: OccupancyGrid2D) -> None:
     """Free cells near the wall are removed by the inflation radius, far ones kept."""
     ranges, angles = wall_scan()
-    grid.integrate(pose(1.0, 2.0, 0.0), ranges, angles, 10.0)
+    grid.integrate(se2_matrix(1.0, 2.0, 0.0), ranges, angles, 10.0)
     safe = grid.inflated_free(0.3)
     assert safe[cell(grid.spec, 1.5, 2.0)]
     assert not safe[cell(grid.spec, WALL_X - 0.2, 2.0)] and grid.free()[cell(grid.spec, WALL_X - 0.2, 2.0)]

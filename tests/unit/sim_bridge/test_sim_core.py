@@ -9,6 +9,7 @@ import dartpy as dart
 import numpy as np
 import pytest
 
+from services.mapping.odometry import se2_matrix
 from services.sim_bridge.core import JobResult, Readings, SimCore
 from services.sim_bridge.raycast import BatchRaycaster
 from services.sim_bridge.settings import SimBridgeSettings
@@ -78,15 +79,6 @@ def arm_ik(seed: np.ndarray, T_base_target: np.ndarray, steps: int = 100) -> np.
     pw = solve_arm(seed, T_base_target, steps)
     assert np.linalg.norm(pw.get_T_world_frame(EE_LINK)[:3, 3] - T_base_target[:3, 3]) < 1e-3
     return np.array([pw.get_joint(n) for n in ARM_JOINTS])
-
-
-def base_matrix(x: float, y: float, yaw: float) -> np.ndarray:
-    """4x4 world pose of the base at a planar pose."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    T = np.eye(4)
-    T[:2, :2] = [[c, -s], [s, c]]
-    T[:2, 3] = (x, y)
-    return T
 
 
 def stand_at_handle(core: SimCore, container: str) -> np.ndarray:
@@ -354,7 +346,7 @@ def test_grasp_pull_and_release_door(core: SimCore) -> None:
 
     # pull the handle along the door's arc with the arm
     hinge = sim.hinges["fridge"]
-    T_base = base_matrix(*sim.robot.base_pose())
+    T_base = se2_matrix(*sim.robot.base_pose())
     T_tool_handle = np.linalg.inv(tool) @ door_pose(hinge, 0.0)[1]
     times, waypoints, q = [1.0, 2.0, 3.0], [], q0
     for angle in (0.1, 0.2, 0.3):
