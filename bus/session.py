@@ -17,6 +17,8 @@ from typing import Any
 
 import zenoh
 
+from bus import security
+from bus.credentials import CredentialsError
 from bus.settings import BusSettings
 from schemas import graph, registry
 from schemas.keys import Attachment, entity_key, qualify
@@ -37,8 +39,21 @@ class ServiceFailed(BusError):
     """The server answered a service call with an error."""
 
 
+class _Unannounced:
+    """Stands in for a graph token that a remote role does not declare."""
+
+    def undeclare(self) -> None:
+        """Nothing to undeclare."""
+
+
 def session_config(settings: BusSettings, *, router: bool = False) -> zenoh.Config:
-    """Zenoh config: client of the router (or the router itself), multicast scouting off."""
+    """Zenoh config: client of the router (or the router itself), multicast scouting off; with `secure_dir`,
+    mutual TLS and passwords (and for the router, access control). Raises SecurityError or CredentialsError."""
+    ep = security.parse_endpoint(settings.endpoint)
+    if settings.secure_dir is None and ep.proto == "tls":
+        raise security.SecurityError(f"{settings.endpoint}: a tls/ endpoint needs a secure folder (--secure DIR)")
+    if settings.secure_dir is not None and ep.proto != "tls":
+        raise security.SecurityError(f"{settings.endpoint}: a secure folder needs a tls/ endpoint")
     cfg = zenoh.Config()
     cfg.insert_json5("mode", '"router"' if router else '"client"')
     key = "listen/endpoints" if router else "connect/endpoints"
@@ -50,7 +65,25 @@ def session_config(settings: BusSettings, *, router: bool = False) -> zenoh.Conf
         # Wait for the router at start instead of failing when it is a moment late.
         cfg.insert_json5("connect/timeout_ms", "10000")
         cfg.insert_json5("connect/exit_on_failure", "true")
+    if settings.secure_dir is not None:
+        sections = (security.router_security(settings.secure_dir, settings.domain, settings.robot) if router
+                    else security.client_security(settings.secure_dir, settings.role))
+        security.apply(cfg, sections)
     return cfg
+
+
+def open_session(settings: BusSettings) -> zenoh.Session:
+    """Open a client session; a bad setting or an unreachable/refusing router is a BusError saying which."""
+    try:
+        cfg = session_config(settings)
+    except (security.SecurityError, CredentialsError) as exc:
+        raise BusError(str(exc)) from None
+    try:
+        return zenoh.open(cfg)
+    except zenoh.ZError:
+        how = (f"as {settings.role.value} over mutual TLS (check the CA, the role's certificate and password)"
+               if settings.secure_dir else "(is the stack up? a secure router refuses plain tcp)")
+        raise BusError(f"cannot join the bus at {settings.endpoint} {how}") from None
 
 
 @dataclass
@@ -190,7 +223,8 @@ class Bus:
     def __init__(self, settings: BusSettings, process: str) -> None:
         self.settings = settings
         self.process = process
-        self.session = zenoh.open(session_config(settings))
+        self.session = open_session(settings)
+        self._announces = settings.role is registry.Role.ROBOT
         self._entity_ids = itertools.count()
         self._closables: list[Any] = []
         self._token: Any = None
@@ -208,7 +242,10 @@ class Bus:
     def graph_token(
         self, kind: str, name: str = "", type_name: str = "", qos: registry.QoS | None = None
     ) -> Any:
-        """Declare an rmw_zenoh graph liveliness token for this node or one of its entities."""
+        """Declare an rmw_zenoh graph liveliness token for this node or one of its entities (the stack's
+        processes only: a remote role watches the graph without joining it)."""
+        if not self._announces:
+            return _Unannounced()
         entity = graph.GraphEntity(
             self.settings.domain, str(self.session.info.zid()), 0, next(self._entity_ids) if kind != "NN" else 0,
             kind, "/" + self.settings.robot, self.process,
@@ -227,19 +264,30 @@ class Bus:
     def publisher(self, topic: str, lossless: bool = False) -> Publisher:
         """Declare a publisher on a registry topic; `lossless` blocks instead of dropping under congestion
         (lockstep runs, where every sample must reach mapping before the sim-time barrier opens)."""
+        self._require_robot(f"publish on {topic}")
         return self._keep(Publisher(self, registry.topic(topic), lossless))
+
+    def may_read(self, topic: str) -> bool:
+        """Whether this process's role may read a registry topic."""
+        return self.settings.role in registry.topic(topic).readers
 
     def subscribe(self, topic: str, callback: Callable[[ReceivedSample], None]) -> Subscriber:
         """Declare a subscriber on a registry topic."""
-        return self._keep(Subscriber(self, registry.topic(topic), callback))
+        spec = registry.topic(topic)
+        if not self.may_read(topic):
+            raise BusError(f"the {self.settings.role.value} role may not read {spec.name} (the router would drop it)")
+        return self._keep(Subscriber(self, spec, callback))
 
     def serve(self, service: str, handler: Callable[[Any], Any]) -> ServiceServer:
         """Serve a registry service with `handler(request) -> response`."""
+        self._require_robot(f"serve {service}")
         return self._keep(ServiceServer(self, registry.service(service), handler))
 
     def call(self, service: str, request: Any, timeout: float = 10.0) -> Any:
         """Call a registry service and return its decoded response; raises BusError subclasses."""
         spec = registry.service(service)
+        if self.settings.role not in spec.callers:
+            raise BusError(f"the {self.settings.role.value} role may not call {spec.name} (the router would drop it)")
         key = self.key(spec.name, spec.type)
         payload = encode(request, f"{spec.type}_Request")
         att = Attachment(0, time.time_ns(), self.new_gid(key)).encode()
@@ -258,6 +306,7 @@ class Bus:
 
     def declare_alive(self) -> None:
         """Declare this process's liveliness token (readiness and health)."""
+        self._require_robot("declare a process token")
         key = registry.liveliness_key(self.settings.domain, self.settings.robot, self.process)
         self._token = self.session.liveliness().declare_token(key)
 
@@ -269,6 +318,10 @@ class Bus:
             if reply.ok is not None:
                 names.add(str(reply.ok.key_expr).rsplit("/", 1)[-1])
         return names
+
+    def _require_robot(self, what: str) -> None:
+        if self.settings.role is not registry.Role.ROBOT:
+            raise BusError(f"the {self.settings.role.value} role may not {what}: only the stack's processes may")
 
     def _keep(self, entity: Any) -> Any:
         self._closables.append(entity)

@@ -10,6 +10,8 @@ import yaml
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from schemas.registry import Role
+
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 log = logging.getLogger(__name__)
@@ -26,6 +28,13 @@ class BusSettings(BaseSettings):
     lease_ms: int = Field(10000, ge=500, description="transport lease: a frozen peer is noticed after it (a short "
                           "lease also drops sessions whose process is starved of CPU for that long, and their "
                           "pending queries end unanswered)")
+    secure_dir: Path | None = Field(None, description="folder made by `iqa secure init`: join over mutual TLS with "
+                                    "the role's certificate and password (the router: its certificate, the "
+                                    "passwords and the access control)")
+    role: Role = Field(Role.ROBOT, description="whose credentials to use from secure_dir (the stack's own "
+                       "processes are robot)")
+    insecure: bool = Field(False, description="let the router listen beyond loopback in plain TCP, with no "
+                           "authentication (warned at every start)")
 
 
 class ServiceSettings(BaseSettings):

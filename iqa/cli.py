@@ -10,10 +10,13 @@ from typing import Annotated
 
 import typer
 
+from bus.security import SecurityError, exposure_error, local_endpoint, warn_if_insecure
 from bus.settings import DEFAULT_ENDPOINT, BusSettings
 from iqa.bench_commands import bench, compare, replay, results_app
 from iqa.detector_commands import eval_app, train_app
 from iqa.exits import fail
+from iqa.secure_commands import secure_app
+from schemas.registry import Role
 
 app = typer.Typer(help="memorial-iqa: a home robot that answers questions, with a memory of the home.",
                   no_args_is_help=True, add_completion=False)
@@ -21,11 +24,34 @@ app = typer.Typer(help="memorial-iqa: a home robot that answers questions, with 
 EndpointOpt = Annotated[str, typer.Option("--endpoint", "--connect", help="router endpoint")]
 RunDirOpt = Annotated[Path | None, typer.Option(help="folder of the stack's config, socket and logs")]
 RobotOpt = Annotated[str, typer.Option(help="robot namespace")]
+SecureOpt = Annotated[Path | None, typer.Option("--secure", help="secure folder (`iqa secure init`): join over "
+                                               "mutual TLS with the role's certificate and password")]
+RoleOpt = Annotated[Role | None, typer.Option("--role", help="whose credentials to use from --secure (default: "
+                                              "viewer, the least; robot without --secure)")]
 
 
-def bus_settings(endpoint: str, robot: str = "robot0") -> BusSettings:
-    """Bus settings from the command line (the environment fills the rest)."""
-    return BusSettings(endpoint=endpoint, robot=robot)
+def bus_settings(endpoint: str, robot: str = "robot0", secure: Path | None = None,
+                 role: Role | None = None) -> BusSettings:
+    """Bus settings of a client from the command line (the environment fills the rest); a wildcard listen
+    address is dialled on loopback."""
+    try:
+        dial = local_endpoint(endpoint)
+    except SecurityError as exc:
+        fail(str(exc), code=2)
+    if secure is None and role not in (None, Role.ROBOT):
+        fail(f"--role {role.value} needs --secure DIR (the folder with that role's credentials)", code=2)
+    return BusSettings(endpoint=dial, robot=robot, secure_dir=secure.resolve() if secure else None,
+                       role=role or (Role.VIEWER if secure else Role.ROBOT))
+
+
+def connect(settings: BusSettings, process: str):
+    """Open the bus, or exit with why not (bad credentials, no router, refused)."""
+    from bus.session import Bus, BusError
+
+    try:
+        return Bus(settings, process)
+    except BusError as exc:
+        fail(str(exc))
 
 
 @app.command()
@@ -34,19 +60,38 @@ def up(
     robot: RobotOpt = "robot0",
     run_dir: RunDirOpt = None,
     timeout: Annotated[float, typer.Option(help="seconds to wait for every liveliness token")] = 90.0,
+    secure: SecureOpt = None,
+    insecure: Annotated[bool, typer.Option("--insecure", help="listen beyond loopback in plain TCP, with no "
+                                           "authentication (anyone who reaches the port controls the robot)")
+                        ] = False,
 ) -> None:
     """Start the router and every service under supervisord; wait until each one's token is up."""
-    from bus.session import Bus
+    from bus.credentials import CredentialsError, SecureDir
     from iqa import launch
 
-    settings = bus_settings(endpoint, robot)
-    stack = launch.load_stack()
-    run_dir = run_dir or launch.default_run_dir(settings)
     try:
-        launch.start(stack, settings, run_dir)
+        refusal = exposure_error(endpoint, secure is not None, insecure)
+    except SecurityError as exc:
+        fail(str(exc), code=2)
+    if refusal is not None:
+        fail(refusal, code=2)
+    if secure is not None:
+        try:
+            SecureDir(secure).router.checked()
+            SecureDir(secure).role(Role.ROBOT).checked()
+        except CredentialsError as exc:
+            fail(str(exc), code=2)
+    if (warning := warn_if_insecure(endpoint, secure is not None)) is not None:
+        typer.secho(f"warning: {warning}", fg=typer.colors.YELLOW, err=True)
+    listen = BusSettings(endpoint=endpoint, robot=robot, secure_dir=secure.resolve() if secure else None,
+                         insecure=insecure)
+    stack = launch.load_stack()
+    run_dir = run_dir or launch.default_run_dir(endpoint)
+    try:
+        launch.start(stack, listen, run_dir)
     except launch.LaunchError as exc:
         fail(str(exc))
-    with Bus(settings, "iqa-up") as bus:
+    with connect(bus_settings(endpoint, robot, secure, Role.ROBOT if secure else None), "iqa-up") as bus:
         watch = launch.TokenWatch(bus, stack.services)
         missing = watch.wait_all(timeout)
         watch.close()
@@ -62,7 +107,7 @@ def down(endpoint: EndpointOpt = DEFAULT_ENDPOINT, run_dir: RunDirOpt = None) ->
     """Stop every service and the router."""
     from iqa import launch
 
-    sup = launch.Supervisor(run_dir or launch.default_run_dir(bus_settings(endpoint)))
+    sup = launch.Supervisor(run_dir or launch.default_run_dir(endpoint))
     if not sup.running():
         fail(f"no stack is running from {sup.run_dir}")
     sup.shutdown()
@@ -75,22 +120,33 @@ def status(
     robot: RobotOpt = "robot0",
     run_dir: RunDirOpt = None,
     as_json: Annotated[bool, typer.Option("--json")] = False,
+    secure: SecureOpt = None,
+    role: RoleOpt = None,
+    remote: Annotated[bool, typer.Option("--remote", help="ask the bus only, not this machine's process manager "
+                                         "(for a stack on another machine; implied by a remote role)")] = False,
 ) -> None:
-    """Each process's supervisor state and whether its liveliness token is up."""
-    from bus.session import Bus
+    """Each process's state and whether its liveliness token is up."""
     from iqa import launch
+    from iqa.stackstate import latest_states
 
-    settings = bus_settings(endpoint, robot)
-    sup = launch.Supervisor(run_dir or launch.default_run_dir(settings))
-    if not sup.running():
-        fail(f"no stack is running from {sup.run_dir}")
-    with Bus(settings, "iqa-status") as bus:
+    settings = bus_settings(endpoint, robot, secure, role)
+    remote = remote or settings.role is not Role.ROBOT
+    sup = launch.Supervisor(run_dir or launch.default_run_dir(endpoint))
+    if not remote and not sup.running():
+        fail(f"no stack is running from {sup.run_dir} (for a stack on another machine, pass --remote)")
+    with connect(settings, "iqa-status") as bus:
         alive = bus.alive_processes()
-    rows = [
-        {"name": p["name"], "state": p["statename"], "pid": p["pid"], "detail": p["description"],
-         "token": p["name"] in alive if p["name"] != "router" else None}
-        for p in sup.processes()
-    ]
+        states = latest_states(bus, launch.load_stack().services) if remote else {}
+    if remote:
+        rows = [{"name": name, "state": states[name].state if name in states else "UNKNOWN", "pid": None,
+                 "detail": states[name].detail if name in states else "", "token": name in alive}
+                for name in launch.load_stack().services]
+    else:
+        rows = [
+            {"name": p["name"], "state": p["statename"], "pid": p["pid"], "detail": p["description"],
+             "token": p["name"] in alive if p["name"] != "router" else None}
+            for p in sup.processes()
+        ]
     if as_json:
         typer.echo(json.dumps(rows, indent=2))
         return
@@ -103,13 +159,14 @@ def status(
 def topics(
     endpoint: EndpointOpt = DEFAULT_ENDPOINT,
     robot: RobotOpt = "robot0",
+    secure: SecureOpt = None,
+    role: RoleOpt = None,
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
     """Live topics and services with their types (from the ROS 2 graph tokens)."""
-    from bus.session import Bus
     from schemas.graph import ros_type_name
 
-    with Bus(bus_settings(endpoint, robot), "iqa-topics") as bus:
+    with connect(bus_settings(endpoint, robot, secure, role), "iqa-topics") as bus:
         entries = bus.graph()
     kinds = {"MP": "topic", "SS": "service"}
     rows = sorted({(kinds[e.kind], e.name, ros_type_name(e.dds_type)) for e in entries if e.kind in kinds})
@@ -127,11 +184,12 @@ def echo(
     topic: Annotated[str, typer.Argument(help="topic name under the robot namespace, e.g. scan_front")],
     endpoint: EndpointOpt = DEFAULT_ENDPOINT,
     robot: RobotOpt = "robot0",
+    secure: SecureOpt = None,
+    role: RoleOpt = None,
     count: Annotated[int, typer.Option("-n", help="stop after this many messages (0 = forever)")] = 1,
     timeout: Annotated[float, typer.Option(help="give up after this many seconds without a message")] = 10.0,
 ) -> None:
     """Print decoded messages of a topic."""
-    from bus.session import Bus
     from iqa.msgfmt import message_summary
     from schemas import registry
 
@@ -147,7 +205,7 @@ def echo(
         typer.echo(json.dumps(message_summary(sample.msg), default=str))
         got.release()
 
-    with Bus(bus_settings(endpoint, robot), "iqa-echo") as bus:
+    with connect(bus_settings(endpoint, robot, secure, role), "iqa-echo") as bus:
         bus.subscribe(topic, on_sample)
         while count == 0 or seen[0] < count:
             if not got.acquire(timeout=timeout):
@@ -160,12 +218,13 @@ def record(
     file: Annotated[Path, typer.Argument(help="the .rrd file to write")],
     endpoint: EndpointOpt = DEFAULT_ENDPOINT,
     robot: RobotOpt = "robot0",
+    secure: SecureOpt = None,
+    role: RoleOpt = None,
     duration: Annotated[float, typer.Option(help="seconds to record (wall time)")] = 10.0,
 ) -> None:
     """Record the robot model, scans, camera, poses and scene into a rerun file."""
     import signal
 
-    from bus.session import Bus
     from iqa.record import record as run_record
 
     if file.suffix != ".rrd":
@@ -173,7 +232,7 @@ def record(
     file.parent.mkdir(parents=True, exist_ok=True)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    with Bus(bus_settings(endpoint, robot), "iqa-record") as bus:
+    with connect(bus_settings(endpoint, robot, secure, role), "iqa-record") as bus:
         counts = run_record(bus, file, duration, stop)
     if not counts:
         fail(f"nothing arrived on {endpoint} in {duration:.0f} s (is the stack up?); {file} is empty")
@@ -204,15 +263,17 @@ def ask(
     question: Annotated[str, typer.Argument(help='e.g. "Is there an apple in the room?"')],
     endpoint: EndpointOpt = DEFAULT_ENDPOINT,
     robot: RobotOpt = "robot0",
+    secure: SecureOpt = None,
+    role: RoleOpt = None,
     as_json: Annotated[bool, typer.Option("--json")] = False,
     timeout: Annotated[float, typer.Option(help="seconds to wait for the answer")] = 900.0,
 ) -> None:
     """Ask the robot a question: it explores, answers, and remembers."""
-    from bus.session import Bus, BusError
+    from bus.session import BusError
     from schemas import registry
     from schemas.types import new
 
-    with Bus(bus_settings(endpoint, robot), "iqa-ask") as bus:
+    with connect(bus_settings(endpoint, robot, secure, role), "iqa-ask") as bus:
         try:
             r = bus.call("qa/ask", new(f"{registry.ASK_QUESTION}_Request", question=question, task_id=""), timeout)
         except BusError as exc:
@@ -234,6 +295,7 @@ app.add_typer(maps_app, name="maps")
 app.add_typer(train_app, name="train")
 app.add_typer(eval_app, name="eval")
 app.add_typer(results_app, name="results")
+app.add_typer(secure_app, name="secure")
 app.command()(bench)
 app.command()(replay)
 app.command()(compare)
@@ -243,15 +305,16 @@ app.command()(compare)
 def maps_watch(
     endpoint: EndpointOpt = DEFAULT_ENDPOINT,
     robot: RobotOpt = "robot0",
+    secure: SecureOpt = None,
+    role: RoleOpt = None,
     count: Annotated[int, typer.Option("-n", help="stop after this many updates (0 = until --timeout)")] = 0,
     timeout: Annotated[float, typer.Option(help="seconds to watch")] = 30.0,
     png: Annotated[Path | None, typer.Option(help="folder for a PNG snapshot of every update")] = None,
 ) -> None:
     """Print occupancy, semantic and memorial map updates (size, age, classes seen) as they arrive."""
-    from bus.session import Bus
     from iqa.mapwatch import watch
 
-    with Bus(bus_settings(endpoint, robot), "iqa-maps-watch") as bus:
+    with connect(bus_settings(endpoint, robot, secure, role), "iqa-maps-watch") as bus:
         got = watch(bus, lambda u: typer.echo(u.line()), count, timeout, png)
     if not got:
         fail(f"no map arrived from {endpoint} within {timeout:.0f} s (is mapping up?)")

@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from bus.security import local_endpoint
 from bus.settings import BusSettings
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
@@ -59,16 +60,20 @@ def load_stack(path: Path = STACK_FILE) -> StackSpec:
         raise LaunchError(f"stack file {path}: {exc}") from exc
 
 
-def default_run_dir(settings: BusSettings) -> Path:
-    """Where a stack's config, socket and logs live: one folder per router endpoint."""
+def default_run_dir(endpoint: str) -> Path:
+    """Where a stack's config, socket and logs live: one folder per router (listen) endpoint."""
     base = Path(os.environ.get("XDG_STATE_HOME", Path.home() / ".local" / "state"))
-    return base / "memorial-iqa" / settings.endpoint.replace("/", "_").replace(":", "_")
+    return base / "memorial-iqa" / endpoint.replace("/", "_").replace(":", "_")
 
 
-def supervisor_config(stack: StackSpec, settings: BusSettings, run_dir: Path) -> str:
-    """The supervisord configuration that runs every process and restarts any that dies."""
-    env = {
-        "IQA_BUS_ENDPOINT": settings.endpoint,
+def _env_line(env: dict[str, str]) -> str:
+    return ",".join(f'{k}="{v}"' for k, v in env.items())
+
+
+def process_environments(settings: BusSettings, run_dir: Path) -> tuple[dict[str, str], dict[str, str]]:
+    """The router's environment and the services' one: the router listens where asked, the services dial it
+    on loopback (a wildcard address becomes 127.0.0.1). A secure stack passes the folder's path, never a secret."""
+    base = {
         "IQA_BUS_DOMAIN": str(settings.domain),
         "IQA_BUS_ROBOT": settings.robot,
         "PYTHONUNBUFFERED": "1",
@@ -76,25 +81,37 @@ def supervisor_config(stack: StackSpec, settings: BusSettings, run_dir: Path) ->
         # The home's memory lives with the stack unless the environment says where.
         "IQA_MAPPING_MEMORY__STORE": os.environ.get("IQA_MAPPING_MEMORY__STORE", str(run_dir / "memory.sqlite")),
     }
-    env_line = ",".join(f'{k}="{v}"' for k, v in env.items())
+    if settings.secure_dir is not None:
+        base["IQA_BUS_SECURE_DIR"] = str(Path(settings.secure_dir).resolve())
+    router = {**base, "IQA_BUS_ENDPOINT": settings.endpoint, "IQA_BUS_INSECURE": str(settings.insecure).lower()}
+    services = {**base, "IQA_BUS_ENDPOINT": local_endpoint(settings.endpoint)}
+    return router, services
+
+
+def supervisor_config(stack: StackSpec, settings: BusSettings, run_dir: Path) -> str:
+    """The supervisord configuration that runs every process and restarts any that dies (a router that refuses
+    its settings exits 2 and stays down: restarting it would only be refused again)."""
+    router_env, service_env = process_environments(settings, run_dir)
     lines = [
-        "[unix_http_server]", f"file={run_dir / 'supervisor.sock'}", "",
+        "[unix_http_server]", f"file={run_dir / 'supervisor.sock'}", "chmod=0700", "",
         "[supervisord]", f"logfile={run_dir / 'supervisord.log'}", f"pidfile={run_dir / 'supervisord.pid'}",
         f"directory={PROJECT_ROOT}", "nodaemon=false", "", "[rpcinterface:supervisor]",
         "supervisor.rpcinterface_factory = supervisor.rpcinterface:make_main_rpcinterface", "",
         "[supervisorctl]", f"serverurl=unix://{run_dir / 'supervisor.sock'}", "",
     ]
     for name, proc in stack.processes.items():
+        is_router = name == "router"
+        restart = ["autorestart=unexpected", "exitcodes=0,2"] if is_router else ["autorestart=true"]
         lines += [
             f"[program:{name}]",
             f"command={sys.executable} -m {proc.module}",
             f"directory={PROJECT_ROOT}",
             f"priority={proc.priority}",
-            "autostart=true", "autorestart=true", "startsecs=1", "startretries=20",
+            "autostart=true", *restart, "startsecs=1", "startretries=20",
             "stopsignal=TERM", "stopwaitsecs=10", "stopasgroup=true", "killasgroup=true",
             "redirect_stderr=true", f"stdout_logfile={run_dir / (name + '.log')}",
             "stdout_logfile_maxbytes=20MB", "stdout_logfile_backups=2",
-            f"environment={env_line}", "",
+            f"environment={_env_line(router_env if is_router else service_env)}", "",
         ]
     return "\n".join(lines)
 
@@ -140,7 +157,7 @@ def start(stack: StackSpec, settings: BusSettings, run_dir: Path) -> Supervisor:
     sup = Supervisor(run_dir)
     if sup.running():
         raise LaunchError(f"a stack is already running from {run_dir} (stop it with `iqa down`)")
-    run_dir.mkdir(parents=True, exist_ok=True)
+    run_dir.mkdir(mode=0o700, parents=True, exist_ok=True)
     conf = run_dir / "supervisord.conf"
     conf.write_text(supervisor_config(stack, settings, run_dir))
     result = subprocess.run(

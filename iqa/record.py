@@ -58,7 +58,8 @@ class Recorder:
             "camera/camera_info": self._on_info, **dict.fromkeys(registry.LASER_TOPICS, self._on_scan),
         }
         for topic, handler in handlers.items():
-            bus.subscribe(topic, self._counted(topic, handler))
+            if bus.may_read(topic):  # a viewer records what the robot senses, not the simulation's truth
+                bus.subscribe(topic, self._counted(topic, handler))
 
     def _counted(self, topic: str, handler: Any) -> Any:
         def run(sample: ReceivedSample) -> None:

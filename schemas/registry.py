@@ -1,7 +1,9 @@
 """The one registry of every topic and service on the bus, with its ROS 2 type and QoS.
 
 Names here are relative to the robot namespace (`/robot0/scan_front`); nothing else in the
-project spells a topic, a service or a type.
+project spells a topic, a service or a type. Each topic names the roles that may read it and each
+service the roles that may call it: the router's access control is generated from these alone, so a
+new entry is open to nobody but the stack until it says otherwise.
 """
 
 from __future__ import annotations
@@ -22,6 +24,26 @@ class Durability(StrEnum):
 
     VOLATILE = "volatile"
     TRANSIENT_LOCAL = "transient_local"
+
+
+class Role(StrEnum):
+    """Who is on the bus: the stack's own processes, or a remote user with a narrower role."""
+
+    ROBOT = "robot"  # the stack's processes: publish, serve and call everything
+    OPERATOR = "operator"  # a remote user who asks questions and reads every stream
+    VIEWER = "viewer"  # a remote user who only watches maps, status, poses and sensor streams
+
+
+REMOTE_ROLES: tuple[Role, ...] = (Role.OPERATOR, Role.VIEWER)
+EVERYONE = frozenset(Role)
+OPERATORS = frozenset({Role.ROBOT, Role.OPERATOR})
+STACK_ONLY = frozenset({Role.ROBOT})
+
+
+def _check_roles(entry: str, roles: frozenset[Role]) -> None:
+    """Every entry is the stack's own; a role set without the robot is a mistake in this file."""
+    if Role.ROBOT not in roles or not roles <= EVERYONE:
+        raise ValueError(f"{entry}: roles must include robot and name only {', '.join(Role)}; got {sorted(roles)}")
 
 
 @dataclass(frozen=True)
@@ -45,21 +67,29 @@ LATCHED = QoS(Reliability.RELIABLE, Durability.TRANSIENT_LOCAL, depth=1)
 
 @dataclass(frozen=True)
 class Topic:
-    """A stream: its name under the robot namespace, its ROS 2 type, its QoS and what it carries."""
+    """A stream: its name, ROS 2 type, QoS, what it carries and who may read it (only the robot writes)."""
 
     name: str
     type: str
     qos: QoS
     doc: str
+    readers: frozenset[Role]
+
+    def __post_init__(self) -> None:
+        _check_roles(f"topic {self.name}", self.readers)
 
 
 @dataclass(frozen=True)
 class Service:
-    """A request/reply service (a Zenoh queryable) with its ROS 2 service type."""
+    """A request/reply service (a Zenoh queryable): its ROS 2 type and who may call it (only the robot serves)."""
 
     name: str
     type: str
     doc: str
+    callers: frozenset[Role]
+
+    def __post_init__(self) -> None:
+        _check_roles(f"service {self.name}", self.callers)
 
 
 # The two laser scanners' topics.
@@ -107,43 +137,43 @@ ASK_QUESTION = "iqa_msgs/srv/AskQuestion"
 TOPICS: dict[str, Topic] = {
     t.name: t
     for t in (
-        Topic(SCAN_FRONT, LASER_SCAN, SENSOR, "front-left laser range finder"),
-        Topic(SCAN_REAR, LASER_SCAN, SENSOR, "rear-right laser range finder"),
-        Topic("camera/color/image_raw", IMAGE, SENSOR, "wrist camera color, rgb8"),
-        Topic("camera/depth/image_raw", IMAGE, SENSOR, "wrist camera depth, 32FC1 metres along z"),
-        Topic("camera/labels/image_raw", IMAGE, SENSOR, "wrist camera instance labels, 16UC1"),
-        Topic("camera/camera_info", CAMERA_INFO, SENSOR, "wrist camera intrinsics"),
-        Topic("joint_states", JOINT_STATE, SENSOR, "arm, gripper and wheel joints"),
-        Topic("tf", TF_MESSAGE, SENSOR, "moving frames (odom->base_link, arm links)"),
-        Topic("tf_static", TF_MESSAGE, LATCHED, "fixed frames (sensor mounts)"),
-        Topic("clock", CLOCK, SENSOR, "simulation time"),
-        Topic("robot_description", STRING, LATCHED, "the robot's URDF"),
-        Topic("sim/scene", STRING, LATCHED, "sim truth: the loaded scene file (YAML)"),
-        Topic("sim/truth", SIM_TRUTH, RELIABLE, "sim truth: robot pose, objects, door angles"),
-        Topic("status", SERVICE_STATE, LATCHED, "service states and what they do"),
-        Topic("odom", ODOMETRY, RELIABLE, "LiDAR odometry: base_link in odom (pose) and its velocity"),
-        Topic("perception/detections", DETECTIONS, RELIABLE, "detections of each camera frame in the map frame"),
-        Topic("map/occupancy", OCCUPANCY_GRID, LATCHED, "occupancy grid of this task (log-odds from the scans)"),
-        Topic("map/semantic", SEMANTIC_MAP, LATCHED, "live semantic map of this task"),
-        Topic("map/memorial", SEMANTIC_MAP, LATCHED, "memorial semantic map of the home"),
+        Topic(SCAN_FRONT, LASER_SCAN, SENSOR, "front-left laser range finder", EVERYONE),
+        Topic(SCAN_REAR, LASER_SCAN, SENSOR, "rear-right laser range finder", EVERYONE),
+        Topic("camera/color/image_raw", IMAGE, SENSOR, "wrist camera color, rgb8", EVERYONE),
+        Topic("camera/depth/image_raw", IMAGE, SENSOR, "wrist camera depth, 32FC1 metres along z", EVERYONE),
+        Topic("camera/labels/image_raw", IMAGE, SENSOR, "wrist camera instance labels, 16UC1", EVERYONE),
+        Topic("camera/camera_info", CAMERA_INFO, SENSOR, "wrist camera intrinsics", EVERYONE),
+        Topic("joint_states", JOINT_STATE, SENSOR, "arm, gripper and wheel joints", EVERYONE),
+        Topic("tf", TF_MESSAGE, SENSOR, "moving frames (odom->base_link, arm links)", EVERYONE),
+        Topic("tf_static", TF_MESSAGE, LATCHED, "fixed frames (sensor mounts)", EVERYONE),
+        Topic("clock", CLOCK, SENSOR, "simulation time", EVERYONE),
+        Topic("robot_description", STRING, LATCHED, "the robot's URDF", EVERYONE),
+        Topic("sim/scene", STRING, LATCHED, "sim truth: the loaded scene file (YAML)", OPERATORS),
+        Topic("sim/truth", SIM_TRUTH, RELIABLE, "sim truth: robot pose, objects, door angles", OPERATORS),
+        Topic("status", SERVICE_STATE, LATCHED, "service states and what they do", EVERYONE),
+        Topic("odom", ODOMETRY, RELIABLE, "LiDAR odometry: base_link in odom (pose) and its velocity", EVERYONE),
+        Topic("perception/detections", DETECTIONS, RELIABLE, "each camera frame's detections, map frame", OPERATORS),
+        Topic("map/occupancy", OCCUPANCY_GRID, LATCHED, "this task's occupancy grid (log-odds of scans)", EVERYONE),
+        Topic("map/semantic", SEMANTIC_MAP, LATCHED, "live semantic map of this task", EVERYONE),
+        Topic("map/memorial", SEMANTIC_MAP, LATCHED, "memorial semantic map of the home", EVERYONE),
     )
 }
 
 SERVICES: dict[str, Service] = {
     s.name: s
     for s in (
-        Service("sim/reset", RESET_SIM, "load a scene and an arrangement, robot at the dock"),
-        Service("sim/step", STEP_SIM, "advance sim time (lockstep mode)"),
-        Service("base/follow_path", FOLLOW_PATH, "drive the base along a path"),
-        Service("arm/follow_joint_trajectory", FOLLOW_JOINT_TRAJECTORY, "execute an arm trajectory"),
-        Service("gripper/command", SET_GRIPPER, "open or close the gripper"),
-        Service("gripper/door_grasp", DOOR_GRASP, "grasp or release a door handle"),
-        Service("map/get", GET_MAP, "the latest occupancy, semantic or memorial map"),
-        Service("mapping/begin_task", BEGIN_TASK, "start a task at the dock: fresh odometry and live maps"),
-        Service("mapping/finish_task", FINISH_TASK, "store the task's semantic map in the home's memory"),
-        Service("qa/ask", ASK_QUESTION, "answer a question about the room (one episode)"),
-        Service("manipulation/primitive", ARM_PRIMITIVE, "scan poses, home, open or close a container door"),
-        Service("mapping/wait_integrated", WAIT_INTEGRATED, "sim-time barrier: everything up to a stamp is mapped"),
+        Service("sim/reset", RESET_SIM, "load a scene and an arrangement, robot at the dock", STACK_ONLY),
+        Service("sim/step", STEP_SIM, "advance sim time (lockstep mode)", STACK_ONLY),
+        Service("base/follow_path", FOLLOW_PATH, "drive the base along a path", STACK_ONLY),
+        Service("arm/follow_joint_trajectory", FOLLOW_JOINT_TRAJECTORY, "execute an arm trajectory", STACK_ONLY),
+        Service("gripper/command", SET_GRIPPER, "open or close the gripper", STACK_ONLY),
+        Service("gripper/door_grasp", DOOR_GRASP, "grasp or release a door handle", STACK_ONLY),
+        Service("map/get", GET_MAP, "the latest occupancy, semantic or memorial map", STACK_ONLY),
+        Service("mapping/begin_task", BEGIN_TASK, "start a task at the dock: fresh odometry and live maps", STACK_ONLY),
+        Service("mapping/finish_task", FINISH_TASK, "store the task's semantic map in the home's memory", STACK_ONLY),
+        Service("qa/ask", ASK_QUESTION, "answer a question about the room (one episode)", OPERATORS),
+        Service("manipulation/primitive", ARM_PRIMITIVE, "scan poses, home, open/close a container door", STACK_ONLY),
+        Service("mapping/wait_integrated", WAIT_INTEGRATED, "sim-time barrier: all up to a stamp mapped", STACK_ONLY),
     )
 }
 

@@ -40,8 +40,20 @@ def test_supervisor_config_restarts_every_process(tmp_path) -> None:
     conf = supervisor_config(load_stack(), BusSettings(endpoint="tcp/127.0.0.1:7999"), tmp_path)
     for name in load_stack().processes:
         assert f"[program:{name}]" in conf
-    assert conf.count("autorestart=true") == len(load_stack().processes)
+    assert conf.count("autorestart=true") == len(load_stack().services)
+    assert conf.count("autorestart=unexpected") == 1  # the router stays down after a refusal (exit 2)
     assert 'IQA_BUS_ENDPOINT="tcp/127.0.0.1:7999"' in conf
+
+
+def test_services_dial_a_wildcard_router_on_loopback_and_get_only_the_secure_folder(tmp_path) -> None:
+    secure = tmp_path / "creds"
+    conf = supervisor_config(load_stack(), BusSettings(endpoint="tls/0.0.0.0:7999", secure_dir=secure), tmp_path)
+    blocks = {b.split("]", 1)[0]: b for b in conf.split("[program:")[1:]}
+    assert 'IQA_BUS_ENDPOINT="tls/0.0.0.0:7999"' in blocks["router"]
+    for name in load_stack().services:
+        assert 'IQA_BUS_ENDPOINT="tls/127.0.0.1:7999"' in blocks[name]
+        assert f'IQA_BUS_SECURE_DIR="{secure.resolve()}"' in blocks[name]
+    assert "password" not in conf.lower()
 
 
 def test_bad_stack_file_is_refused(tmp_path) -> None:
