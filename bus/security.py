@@ -20,7 +20,7 @@ from schemas.registry import Role
 
 log = logging.getLogger(__name__)
 
-_ENDPOINT_RE = re.compile(r"^(?P<proto>[a-z]+)/(?P<host>\[[0-9A-Fa-f:.]+\]|[^/:\[\]#]+):(?P<port>\d{1,5})(?:#.*)?$")
+_ENDPOINT_RE = re.compile(r"^(?P<proto>[a-z]+)/(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(?P<port>\d{1,5})(?:#.*)?$")
 WILDCARDS = {"0.0.0.0": "127.0.0.1", "[::]": "[::1]"}
 
 

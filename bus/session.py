@@ -63,7 +63,7 @@ def session_config(settings: BusSettings, *, router: bool = False) -> zenoh.Conf
     cfg.insert_json5("transport/link/tx/lease", str(settings.lease_ms))
     if not router:
         # Wait for the router at start instead of failing when it is a moment late.
-        cfg.insert_json5("connect/timeout_ms", "10000")
+        cfg.insert_json5("connect/timeout_ms", str(int(settings.connect_timeout_s * 1000)))
         cfg.insert_json5("connect/exit_on_failure", "true")
     if settings.secure_dir is not None:
         sections = (security.router_security(settings.secure_dir, settings.domain, settings.robot) if router

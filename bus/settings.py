@@ -28,6 +28,8 @@ class BusSettings(BaseSettings):
     lease_ms: int = Field(10000, ge=500, description="transport lease: a frozen peer is noticed after it (a short "
                           "lease also drops sessions whose process is starved of CPU for that long, and their "
                           "pending queries end unanswered)")
+    connect_timeout_s: float = Field(10.0, gt=0, le=600, description="how long a client retries joining the "
+                                     "router before giving up (it may start a moment after the client)")
     secure_dir: Path | None = Field(None, description="folder made by `iqa secure init`: join over mutual TLS with "
                                     "the role's certificate and password (the router: its certificate, the "
                                     "passwords and the access control)")
