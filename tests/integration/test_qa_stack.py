@@ -23,7 +23,7 @@ from bus.session import Bus
 from bus.settings import BusSettings
 from iqa.launch import TokenWatch
 from support.endpoints import free_endpoint
-from support.episodes import fixed_arrangement
+from support.episodes import fixed_arrangement, local_episode
 from support.stack import IQA, ROOT, iqa, running_stack, status
 from world.arrangement import arrangement_to_dict
 from world.scene import DEFAULT_SCENE, load_scene
@@ -53,19 +53,6 @@ def learned_stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
     env = {"IQA_SIM_BRIDGE_MODE": "lockstep", "IQA_PLANNER_BARRIER_TIMEOUT": "120"}
     with running_stack(free_endpoint(), run_dir, env) as s:
         yield s
-
-
-def local_episode(question: str):
-    """The same question on the fast path, without memory (the stack's first task has none)."""
-    from iqa.evaluation.localstack import LocalStack
-    from services.perception.detector import OracleDetector
-    from services.planner.episode import EpisodeRunner
-    from services.planner.question import parse_question
-    from services.planner.settings import PlannerCoreSettings
-
-    local = LocalStack(SCENE, detector=OracleDetector())
-    local.load(fixed_arrangement(SCENE))
-    return EpisodeRunner(local.layout, local, PlannerCoreSettings()).run(parse_question(question), question, "local")
 
 
 def reset(endpoint: str) -> None:

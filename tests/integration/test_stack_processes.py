@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -34,6 +35,14 @@ def test_every_service_is_up_with_its_token(stack) -> None:
     for name in load_stack().processes:
         assert rows[name]["state"] == "RUNNING"
     assert all(rows[n]["token"] for n in load_stack().services)
+
+
+@pytest.mark.skipif(shutil.which("ss") is None, reason="needs ss (iproute2)")
+def test_with_plain_defaults_the_stack_listens_once_on_loopback(stack) -> None:
+    pids = {row["pid"] for row in status(*stack).values()}
+    sockets = subprocess.run(["ss", "-ltnupH"], capture_output=True, text=True, check=True).stdout.splitlines()
+    ours = [line.split()[4] for line in sockets if any(f"pid={pid}," in line for pid in pids)]
+    assert ours == [stack[0].removeprefix("tcp/")]  # the router's one listener; services only dial out
 
 
 def test_separate_client_receives_each_sensor_stream_decoded(stack) -> None:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from world.arrangement import Arrangement, ObjectInstance
-from world.scene import Scene
+from world.scene import DEFAULT_SCENE, Scene, load_scene
 
 
 def place(scene: Scene, cls: str, instance: int, receptacle: str, dx: float = 0.0, dy: float = 0.0) -> ObjectInstance:
@@ -23,3 +23,18 @@ def fixed_arrangement(scene: Scene) -> Arrangement:
         place(scene, "bowl", 0, "sink"),
     )
     return Arrangement(scene_name=scene.name, seed=-1, objects=objects)
+
+
+def local_episode(question: str):
+    """The question on the fast path in the fixed arrangement, oracle eyes, no memory: what the distributed stack
+    answers on its first task, episode for episode."""
+    from iqa.evaluation.localstack import LocalStack
+    from services.perception.detector import OracleDetector
+    from services.planner.episode import EpisodeRunner
+    from services.planner.question import parse_question
+    from services.planner.settings import PlannerCoreSettings
+
+    scene = load_scene(DEFAULT_SCENE)
+    local = LocalStack(scene, detector=OracleDetector())
+    local.load(fixed_arrangement(scene))
+    return EpisodeRunner(local.layout, local, PlannerCoreSettings()).run(parse_question(question), question, "local")
