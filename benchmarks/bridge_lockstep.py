@@ -27,6 +27,7 @@ from bus.session import Bus, session_config
 from bus.settings import BusSettings
 from iqa.launch import TokenWatch
 from schemas import registry
+from schemas.registry import ServiceName, TopicName
 from schemas.types import new
 from services.sim_bridge.settings import SimBridgeSettings
 from world.scene import load_scene
@@ -53,7 +54,7 @@ def main() -> None:
            "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([sys.executable, "-m", "services.sim_bridge"], env=env, cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    counts = {"scan_front": 0, "camera/color/image_raw": 0}
+    counts = {TopicName.SCAN_FRONT: 0, TopicName.CAMERA_COLOR: 0}
     lock = threading.Lock()
     try:
         with Bus(settings, "bench") as bus:
@@ -71,7 +72,7 @@ def main() -> None:
             req = new(f"{registry.FOLLOW_PATH}_Request", path=path_msg([fwd, (x, y, yaw)]),
                       max_linear_speed=0.5, max_angular_speed=1.5)
             t0 = time.perf_counter()
-            resp = bus.call("base/follow_path", req, timeout=300)
+            resp = bus.call(ServiceName.FOLLOW_PATH, req, timeout=300)
             wall = time.perf_counter() - t0
             time.sleep(0.5)  # let the last samples in flight arrive before counting
             sim = to_seconds(resp.end_time)
@@ -79,8 +80,8 @@ def main() -> None:
             report = {
                 "command": command_line(), "machine": machine(), "success": resp.success,
                 "sim_seconds": round(sim, 3), "wall_seconds": round(wall, 3), "rtf": round(sim / wall, 2),
-                "scans_received": counts["scan_front"], "scans_due": int(sim * s.laser.rate_hz),
-                "frames_received": counts["camera/color/image_raw"], "frames_due": int(sim * s.camera.rate_hz),
+                "scans_received": counts[TopicName.SCAN_FRONT], "scans_due": int(sim * s.laser.rate_hz),
+                "frames_received": counts[TopicName.CAMERA_COLOR], "frames_due": int(sim * s.camera.rate_hz),
             }
             watch.close()
     finally:

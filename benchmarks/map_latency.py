@@ -1,9 +1,12 @@
 """Camera-frame-to-map latency on the bus, map message sizes and odometry error, on the real stack.
 
-Starts the stack (realtime mode) under the process manager, drives a route, and for every camera
-frame measures the wall time from the frame's publication (its rmw_zenoh source timestamp) to
-(a) its detections arriving and (b) the first semantic map that includes it arriving, in a separate
-client process (this one). Reports p50/p95, message sizes, and odometry error against sim truth.
+Starts the stack under the process manager, drives a route, and for every camera frame measures the
+wall time from the frame's publication (its rmw_zenoh source timestamp) to (a) its detections arriving
+and (b) the first semantic map that includes it arriving, in a separate client process (this one).
+Reports p50/p95, message sizes, odometry error against sim truth, and the real-time factor (sim seconds
+of the route per wall second until all of it is mapped; in lockstep mode the simulation runs as fast as
+it can). `--secure` runs the stack with mutual TLS, passwords and access control; `--compare` runs plain
+and secure stacks alternately, `--rounds` times each, for a side-by-side table.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -26,6 +30,7 @@ from bus.rosmsg import pose_matrix, to_seconds
 from bus.session import Bus
 from bus.settings import BusSettings
 from schemas import registry
+from schemas.registry import TopicName
 from schemas.types import encode
 from world.geometry import pose_xyz_yaw
 from world.scene import DEFAULT_SCENE, load_scene
@@ -69,12 +74,12 @@ class Timings:
         self.sizes: dict[str, int] = {}
         self.odom: dict[float, np.ndarray] = {}
         self.truth: dict[float, np.ndarray] = {}
-        bus.subscribe("camera/depth/image_raw", self._frame)
-        bus.subscribe("perception/detections", self._det)
-        bus.subscribe("map/semantic", lambda s: self._map(s, "map/semantic"))
-        bus.subscribe("map/occupancy", lambda s: self._size(s, "map/occupancy"))
-        bus.subscribe("odom", self._odom)
-        bus.subscribe("sim/truth", self._truth)
+        bus.subscribe(TopicName.CAMERA_DEPTH, self._frame)
+        bus.subscribe(TopicName.DETECTIONS, self._det)
+        bus.subscribe(TopicName.MAP_SEMANTIC, lambda s: self._map(s, TopicName.MAP_SEMANTIC))
+        bus.subscribe(TopicName.MAP_OCCUPANCY, lambda s: self._size(s, TopicName.MAP_OCCUPANCY))
+        bus.subscribe(TopicName.ODOM, self._odom)
+        bus.subscribe(TopicName.SIM_TRUTH, self._truth)
 
     def _stamp(self, s) -> float:
         return round(to_seconds(s.msg.header.stamp), 3)
@@ -117,33 +122,42 @@ class Timings:
             return det, to_map
 
 
-def main() -> None:
-    """Measure and print."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--map-rate", type=float, default=None, help="max map rate (Hz)")
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
+def measure(secure: bool, lockstep: bool, map_rate: float | None) -> dict:
+    """One stack up, the route driven and measured, the stack down."""
     endpoint = free_endpoint()
-    run_dir = Path(f"/tmp/iqa-bench-{os.getpid()}")
-    env = {"IQA_MAPPING_MAP_RATE_HZ": str(args.map_rate)} if args.map_rate else {}
-    iqa("up", "--endpoint", endpoint, "--run-dir", str(run_dir), env=env)
+    run_dir = Path(tempfile.mkdtemp(prefix="iqa-bench-"))
+    env = {"IQA_MAPPING_MAP_RATE_HZ": str(map_rate)} if map_rate else {}
+    env["IQA_SIM_BRIDGE_MODE"] = "lockstep" if lockstep else "realtime"
+    creds = None
+    up = ["up", "--endpoint", endpoint, "--run-dir", str(run_dir)]
+    if secure:
+        from iqa.secure import init
+
+        creds = run_dir / "creds"
+        init(creds, [])
+        endpoint = endpoint.replace("tcp/", "tls/")
+        up = ["up", "--secure", str(creds), "--endpoint", endpoint, "--run-dir", str(run_dir)]
+    iqa(*up, env=env)
     try:
-        with Bus(BusSettings(endpoint=endpoint), "bench") as bus:
+        with Bus(BusSettings(endpoint=endpoint, secure_dir=creds), "bench") as bus:
             timings = Timings(bus)
             client = StackClient(bus)
             scene = load_scene(DEFAULT_SCENE)
             client.reset()
             client.begin_task("default", "bench", pose_xyz_yaw(scene.dock.x, scene.dock.y, 0.0, scene.dock.yaw))
+            t0 = time.perf_counter()
             motion = client.follow_path(ROUTE, vmax=0.3)
             client.wait_integrated(motion.end_time)
+            wall = time.perf_counter() - t0
             time.sleep(1.0)  # the last maps in flight
             det, to_map = timings.latencies()
             dock = pose_xyz_yaw(scene.dock.x, scene.dock.y, 0.0, scene.dock.yaw)
             errs = [np.linalg.norm((dock @ T)[:2, 3] - timings.truth[t][:2, 3])
                     for t, T in timings.odom.items() if t in timings.truth and t > 0.05]
-            report = {
-                "command": command_line(), "machine": machine(), "map_rate_hz": args.map_rate,
-                "route": {"sim_s": round(motion.end_time, 2), "distance_m": round(motion.distance, 2)},
+            return {
+                "secure": secure, "mode": env["IQA_SIM_BRIDGE_MODE"], "map_rate_hz": map_rate,
+                "route": {"sim_s": round(motion.end_time, 2), "distance_m": round(motion.distance, 2),
+                          "wall_s_until_mapped": round(wall, 2), "real_time_factor": round(motion.end_time / wall, 2)},
                 "frame_to_detections": percentiles(det), "frame_to_semantic_map": percentiles(to_map),
                 "message_bytes": timings.sizes,
                 "odometry_error_m": {"final": round(float(errs[-1]), 4), "max": round(float(max(errs)), 4),
@@ -151,6 +165,21 @@ def main() -> None:
             }
     finally:
         iqa("down", "--endpoint", endpoint, "--run-dir", str(run_dir), env={})
+
+
+def main() -> None:
+    """Measure and print."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--map-rate", type=float, default=None, help="max map rate (Hz)")
+    parser.add_argument("--secure", action="store_true", help="the stack with mutual TLS, passwords and ACL")
+    parser.add_argument("--lockstep", action="store_true", help="the simulation as fast as it can (lockstep)")
+    parser.add_argument("--compare", action="store_true", help="plain and secure alternately, side by side")
+    parser.add_argument("--rounds", type=int, default=1, help="rounds of --compare")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    modes = [False, True] * args.rounds if args.compare else [args.secure]
+    runs = [measure(secure, args.lockstep, args.map_rate) for secure in modes]
+    report = {"command": command_line(), "machine": machine(), "runs": runs}
     print(json.dumps(report, indent=2 if args.json else None))
     os._exit(0)
 

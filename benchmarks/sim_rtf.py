@@ -14,6 +14,7 @@ import numpy as np
 from common import command_line, machine, median_ms
 
 from bus.rosmsg import tf_message
+from schemas.registry import TopicName
 from schemas.types import encode
 from services.sim_bridge import messages
 from services.sim_bridge.core import SimCore
@@ -56,7 +57,7 @@ def encode_costs(runs: int) -> dict[str, float]:
     core = SimCore(settings, scene, sample_arrangement(scene, 0))
     r = core.step()
     t = r.time
-    scan = messages.laser_scan(t, "laser_front_link", r.scans["scan_front"], core.laser_spec)
+    scan = messages.laser_scan(t, "laser_front_link", r.scans[TopicName.SCAN_FRONT], core.laser_spec)
     out = {"scan": median_ms(lambda: encode(scan, "sensor_msgs/msg/LaserScan"), runs)}
     for topic, msg in messages.camera_images(t, r.camera).items():
         out[topic] = median_ms(lambda msg=msg: encode(msg, "sensor_msgs/msg/Image"), runs)

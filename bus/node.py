@@ -12,6 +12,7 @@ from typing import Any
 from bus.session import Bus
 from bus.settings import ServiceSettings, log_settings
 from schemas import registry
+from schemas.registry import TopicName
 from schemas.types import new
 
 log = logging.getLogger(__name__)
@@ -39,7 +40,7 @@ def publish_state(bus: Bus, state: str, detail: str) -> None:
     """Publish this process's state on the status topic."""
     header = new("std_msgs/msg/Header", stamp=stamp_now(), frame_id="")
     msg = new(registry.SERVICE_STATE, header=header, service=bus.process, state=state, detail=detail)
-    bus.publisher("status").publish(msg)
+    bus.publisher(TopicName.STATUS).publish(msg)
 
 
 def run_node(process: str, settings: ServiceSettings, setup: Setup) -> None:

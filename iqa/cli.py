@@ -16,7 +16,7 @@ from iqa.bench_commands import bench, compare, replay, results_app
 from iqa.detector_commands import eval_app, train_app
 from iqa.exits import fail
 from iqa.secure_commands import secure_app
-from schemas.registry import Role
+from schemas.registry import Role, ServiceName
 
 app = typer.Typer(help="memorial-iqa: a home robot that answers questions, with a memory of the home.",
                   no_args_is_help=True, add_completion=False)
@@ -275,7 +275,8 @@ def ask(
 
     with connect(bus_settings(endpoint, robot, secure, role), "iqa-ask") as bus:
         try:
-            r = bus.call("qa/ask", new(f"{registry.ASK_QUESTION}_Request", question=question, task_id=""), timeout)
+            request = new(f"{registry.ASK_QUESTION}_Request", question=question, task_id="")
+            r = bus.call(ServiceName.ASK, request, timeout)
         except BusError as exc:
             fail(str(exc))
     if not r.success:

@@ -22,6 +22,7 @@ from iqa.evaluation.truth import true_answer
 from iqa.memoryviz import memorial_sequence_png
 from iqa.record import Recorder
 from schemas import registry
+from schemas.registry import ServiceName
 from schemas.types import new
 from services.planner.question import parse_question
 from world.arrangement import arrangement_to_dict, sample_arrangement
@@ -47,7 +48,7 @@ class DemoRow:
 
 def ask(bus: Bus, question: str, task_id: str) -> object:
     """One question through the planner's service."""
-    return bus.call("qa/ask", new(f"{registry.ASK_QUESTION}_Request", question=question, task_id=task_id), 900)
+    return bus.call(ServiceName.ASK, new(f"{registry.ASK_QUESTION}_Request", question=question, task_id=task_id), 900)
 
 
 def run_demo(settings: BusSettings, out_dir: Path, run_dir: Path, arrangements: int = 3,

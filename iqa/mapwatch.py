@@ -12,10 +12,11 @@ from typing import Any
 import numpy as np
 
 from bus.session import Bus, ReceivedSample
+from schemas.registry import TopicName
 from services.mapping.messages import grid_spec, semantic_layers
 from world.vocabulary import CLASS_NAMES
 
-MAP_TOPICS = ("map/occupancy", "map/semantic", "map/memorial")
+MAP_TOPICS = (TopicName.MAP_OCCUPANCY, TopicName.MAP_SEMANTIC, TopicName.MAP_MEMORIAL)
 SEEN_THRESHOLD = 0.5
 
 
@@ -35,7 +36,7 @@ class MapUpdate:
 
     def line(self) -> str:
         """One printable line."""
-        what = (f"occupied cells {self.occupied_cells}" if self.topic == "map/occupancy"
+        what = (f"occupied cells {self.occupied_cells}" if self.topic == TopicName.MAP_OCCUPANCY
                 else f"classes seen: {', '.join(self.classes) or '-'}")
         return (f"{self.topic:<14} {self.width}x{self.height} @ {self.resolution:.2f} m  sim t {self.stamp:8.2f} s  "
                 f"age {1e3 * self.age_s:7.1f} ms  {self.bytes / 1024:7.1f} kB  {what}")
@@ -50,7 +51,7 @@ def summarise(sample: ReceivedSample, topic: str) -> MapUpdate:
     msg = sample.msg
     age = (time.time_ns() - sample.attachment.source_timestamp) * 1e-9 if sample.attachment else float("nan")
     size = len(encode(msg, registry.topic(topic).type))
-    if topic == "map/occupancy":
+    if topic == TopicName.MAP_OCCUPANCY:
         spec = grid_spec(msg.info)
         occupied = int(np.count_nonzero(np.asarray(msg.data) >= 65))
         return MapUpdate(topic, spec.width, spec.height, spec.resolution, to_seconds(msg.header.stamp), age, size,
@@ -67,7 +68,7 @@ def save_png(sample: ReceivedSample, topic: str, folder: Path, index: int) -> Pa
     from iqa.mapviz import class_layers_png, occupancy_png
 
     name = topic.replace("/", "_")
-    if topic == "map/occupancy":
+    if topic == TopicName.MAP_OCCUPANCY:
         spec = grid_spec(sample.msg.info)
         return occupancy_png(np.asarray(sample.msg.data), spec, folder / f"{name}_{index:04d}.png")
     layers = semantic_layers(sample.msg)

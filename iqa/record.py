@@ -16,6 +16,7 @@ from bus.rosmsg import image_array, pose_matrix, to_seconds
 from bus.session import Bus, ReceivedSample
 from bus.tfbuffer import TfBuffer
 from schemas import registry
+from schemas.registry import TopicName
 from world.robot import BASE_LINK
 from world.vocabulary import CLASS_NAMES, LABEL_STRIDE
 
@@ -52,10 +53,11 @@ class Recorder:
         self.rec.log("world/camera/image/labels", rr.AnnotationContext(
             [(i, name) for i, name in enumerate(CLASS_NAMES)]), static=True)
         handlers = {
-            "robot_description": self._on_urdf, "sim/scene": self._on_scene, "sim/truth": self._on_truth,
-            "tf_static": self._on_tf, "tf": self._on_tf, "camera/color/image_raw": self._on_color,
-            "camera/depth/image_raw": self._on_depth, "camera/labels/image_raw": self._on_labels,
-            "camera/camera_info": self._on_info, **dict.fromkeys(registry.LASER_TOPICS, self._on_scan),
+            TopicName.ROBOT_DESCRIPTION: self._on_urdf, TopicName.SIM_SCENE: self._on_scene,
+            TopicName.SIM_TRUTH: self._on_truth,
+            TopicName.TF_STATIC: self._on_tf, TopicName.TF: self._on_tf, TopicName.CAMERA_COLOR: self._on_color,
+            TopicName.CAMERA_DEPTH: self._on_depth, TopicName.CAMERA_LABELS: self._on_labels,
+            TopicName.CAMERA_INFO: self._on_info, **dict.fromkeys(registry.LASER_TOPICS, self._on_scan),
         }
         for topic, handler in handlers.items():
             if bus.may_read(topic):  # a viewer records what the robot senses, not the simulation's truth
@@ -81,7 +83,7 @@ class Recorder:
     def _on_scene(self, msg: Any) -> None:
         from world.scene import scene_from_dict, scene_solids
 
-        self.scene = scene_from_dict(yaml.safe_load(msg.data), "sim/scene")
+        self.scene = scene_from_dict(yaml.safe_load(msg.data), TopicName.SIM_SCENE)
         solids = [s for s in scene_solids(self.scene) if "/door" not in s.name and "/handle" not in s.name
                   and s.name != "floor"]
         self.rec.log("world/scene", boxes_of(solids), static=True)

@@ -7,6 +7,7 @@ import time
 from dataclasses import dataclass
 
 from bus.session import Bus, ReceivedSample
+from schemas.registry import TopicName
 
 
 @dataclass(frozen=True)
@@ -27,7 +28,7 @@ def latest_states(bus: Bus, expected: list[str], wait: float = 3.0) -> dict[str,
             states[sample.msg.service] = ProcessState(sample.msg.state, sample.msg.detail)
             changed.notify_all()
 
-    sub = bus.subscribe("status", on_status)
+    sub = bus.subscribe(TopicName.STATUS, on_status)
     deadline = time.monotonic() + wait
     with changed:
         while not set(expected) <= set(states) and (left := deadline - time.monotonic()) > 0:

@@ -92,10 +92,49 @@ class Service:
         _check_roles(f"service {self.name}", self.callers)
 
 
+class TopicName(StrEnum):
+    """Every topic's name: code names a topic through these, never by its string."""
+
+    SCAN_FRONT = "scan_front"
+    SCAN_REAR = "scan_rear"
+    CAMERA_COLOR = "camera/color/image_raw"
+    CAMERA_DEPTH = "camera/depth/image_raw"
+    CAMERA_LABELS = "camera/labels/image_raw"
+    CAMERA_INFO = "camera/camera_info"
+    JOINT_STATES = "joint_states"
+    TF = "tf"
+    TF_STATIC = "tf_static"
+    CLOCK = "clock"
+    ROBOT_DESCRIPTION = "robot_description"
+    SIM_SCENE = "sim/scene"
+    SIM_TRUTH = "sim/truth"
+    STATUS = "status"
+    ODOM = "odom"
+    DETECTIONS = "perception/detections"
+    MAP_OCCUPANCY = "map/occupancy"
+    MAP_SEMANTIC = "map/semantic"
+    MAP_MEMORIAL = "map/memorial"
+
+
+class ServiceName(StrEnum):
+    """Every service's name: code names a service through these, never by its string."""
+
+    SIM_RESET = "sim/reset"
+    SIM_STEP = "sim/step"
+    FOLLOW_PATH = "base/follow_path"
+    FOLLOW_JOINT_TRAJECTORY = "arm/follow_joint_trajectory"
+    GRIPPER_COMMAND = "gripper/command"
+    DOOR_GRASP = "gripper/door_grasp"
+    MAP_GET = "map/get"
+    BEGIN_TASK = "mapping/begin_task"
+    FINISH_TASK = "mapping/finish_task"
+    WAIT_INTEGRATED = "mapping/wait_integrated"
+    ASK = "qa/ask"
+    ARM_PRIMITIVE = "manipulation/primitive"
+
+
 # The two laser scanners' topics.
-SCAN_FRONT = "scan_front"
-SCAN_REAR = "scan_rear"
-LASER_TOPICS: tuple[str, ...] = (SCAN_FRONT, SCAN_REAR)
+LASER_TOPICS: tuple[TopicName, ...] = (TopicName.SCAN_FRONT, TopicName.SCAN_REAR)
 
 # Message types.
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
@@ -137,43 +176,43 @@ ASK_QUESTION = "iqa_msgs/srv/AskQuestion"
 TOPICS: dict[str, Topic] = {
     t.name: t
     for t in (
-        Topic(SCAN_FRONT, LASER_SCAN, SENSOR, "front-left laser range finder", EVERYONE),
-        Topic(SCAN_REAR, LASER_SCAN, SENSOR, "rear-right laser range finder", EVERYONE),
-        Topic("camera/color/image_raw", IMAGE, SENSOR, "wrist camera color, rgb8", EVERYONE),
-        Topic("camera/depth/image_raw", IMAGE, SENSOR, "wrist camera depth, 32FC1 metres along z", EVERYONE),
-        Topic("camera/labels/image_raw", IMAGE, SENSOR, "wrist camera instance labels, 16UC1", EVERYONE),
-        Topic("camera/camera_info", CAMERA_INFO, SENSOR, "wrist camera intrinsics", EVERYONE),
-        Topic("joint_states", JOINT_STATE, SENSOR, "arm, gripper and wheel joints", EVERYONE),
-        Topic("tf", TF_MESSAGE, SENSOR, "moving frames (odom->base_link, arm links)", EVERYONE),
-        Topic("tf_static", TF_MESSAGE, LATCHED, "fixed frames (sensor mounts)", EVERYONE),
-        Topic("clock", CLOCK, SENSOR, "simulation time", EVERYONE),
-        Topic("robot_description", STRING, LATCHED, "the robot's URDF", EVERYONE),
-        Topic("sim/scene", STRING, LATCHED, "sim truth: the loaded scene file (YAML)", OPERATORS),
-        Topic("sim/truth", SIM_TRUTH, RELIABLE, "sim truth: robot pose, objects, door angles", OPERATORS),
-        Topic("status", SERVICE_STATE, LATCHED, "service states and what they do", EVERYONE),
-        Topic("odom", ODOMETRY, RELIABLE, "LiDAR odometry: base_link in odom (pose) and its velocity", EVERYONE),
-        Topic("perception/detections", DETECTIONS, RELIABLE, "each camera frame's detections, map frame", OPERATORS),
-        Topic("map/occupancy", OCCUPANCY_GRID, LATCHED, "this task's occupancy grid (log-odds of scans)", EVERYONE),
-        Topic("map/semantic", SEMANTIC_MAP, LATCHED, "live semantic map of this task", EVERYONE),
-        Topic("map/memorial", SEMANTIC_MAP, LATCHED, "memorial semantic map of the home", EVERYONE),
+        Topic(TopicName.SCAN_FRONT, LASER_SCAN, SENSOR, "front-left laser range finder", EVERYONE),
+        Topic(TopicName.SCAN_REAR, LASER_SCAN, SENSOR, "rear-right laser range finder", EVERYONE),
+        Topic(TopicName.CAMERA_COLOR, IMAGE, SENSOR, "wrist camera color, rgb8", EVERYONE),
+        Topic(TopicName.CAMERA_DEPTH, IMAGE, SENSOR, "wrist camera depth, 32FC1 metres along z", EVERYONE),
+        Topic(TopicName.CAMERA_LABELS, IMAGE, SENSOR, "wrist camera instance labels, 16UC1", EVERYONE),
+        Topic(TopicName.CAMERA_INFO, CAMERA_INFO, SENSOR, "wrist camera intrinsics", EVERYONE),
+        Topic(TopicName.JOINT_STATES, JOINT_STATE, SENSOR, "arm, gripper and wheel joints", EVERYONE),
+        Topic(TopicName.TF, TF_MESSAGE, SENSOR, "moving frames (odom->base_link, arm links)", EVERYONE),
+        Topic(TopicName.TF_STATIC, TF_MESSAGE, LATCHED, "fixed frames (sensor mounts)", EVERYONE),
+        Topic(TopicName.CLOCK, CLOCK, SENSOR, "simulation time", EVERYONE),
+        Topic(TopicName.ROBOT_DESCRIPTION, STRING, LATCHED, "the robot's URDF", EVERYONE),
+        Topic(TopicName.SIM_SCENE, STRING, LATCHED, "sim truth: the loaded scene file (YAML)", OPERATORS),
+        Topic(TopicName.SIM_TRUTH, SIM_TRUTH, RELIABLE, "sim truth: robot pose, objects, door angles", OPERATORS),
+        Topic(TopicName.STATUS, SERVICE_STATE, LATCHED, "service states and what they do", EVERYONE),
+        Topic(TopicName.ODOM, ODOMETRY, RELIABLE, "LiDAR odometry: base_link in odom, and its velocity", EVERYONE),
+        Topic(TopicName.DETECTIONS, DETECTIONS, RELIABLE, "each camera frame's detections, map frame", OPERATORS),
+        Topic(TopicName.MAP_OCCUPANCY, OCCUPANCY_GRID, LATCHED, "this task's occupancy grid (scan log-odds)", EVERYONE),
+        Topic(TopicName.MAP_SEMANTIC, SEMANTIC_MAP, LATCHED, "live semantic map of this task", EVERYONE),
+        Topic(TopicName.MAP_MEMORIAL, SEMANTIC_MAP, LATCHED, "memorial semantic map of the home", EVERYONE),
     )
 }
 
 SERVICES: dict[str, Service] = {
     s.name: s
     for s in (
-        Service("sim/reset", RESET_SIM, "load a scene and an arrangement, robot at the dock", STACK_ONLY),
-        Service("sim/step", STEP_SIM, "advance sim time (lockstep mode)", STACK_ONLY),
-        Service("base/follow_path", FOLLOW_PATH, "drive the base along a path", STACK_ONLY),
-        Service("arm/follow_joint_trajectory", FOLLOW_JOINT_TRAJECTORY, "execute an arm trajectory", STACK_ONLY),
-        Service("gripper/command", SET_GRIPPER, "open or close the gripper", STACK_ONLY),
-        Service("gripper/door_grasp", DOOR_GRASP, "grasp or release a door handle", STACK_ONLY),
-        Service("map/get", GET_MAP, "the latest occupancy, semantic or memorial map", STACK_ONLY),
-        Service("mapping/begin_task", BEGIN_TASK, "start a task at the dock: fresh odometry and live maps", STACK_ONLY),
-        Service("mapping/finish_task", FINISH_TASK, "store the task's semantic map in the home's memory", STACK_ONLY),
-        Service("qa/ask", ASK_QUESTION, "answer a question about the room (one episode)", OPERATORS),
-        Service("manipulation/primitive", ARM_PRIMITIVE, "scan poses, home, open/close a container door", STACK_ONLY),
-        Service("mapping/wait_integrated", WAIT_INTEGRATED, "sim-time barrier: all up to a stamp mapped", STACK_ONLY),
+        Service(ServiceName.SIM_RESET, RESET_SIM, "load a scene and an arrangement, robot at the dock", STACK_ONLY),
+        Service(ServiceName.SIM_STEP, STEP_SIM, "advance sim time (lockstep mode)", STACK_ONLY),
+        Service(ServiceName.FOLLOW_PATH, FOLLOW_PATH, "drive the base along a path", STACK_ONLY),
+        Service(ServiceName.FOLLOW_JOINT_TRAJECTORY, FOLLOW_JOINT_TRAJECTORY, "execute an arm trajectory", STACK_ONLY),
+        Service(ServiceName.GRIPPER_COMMAND, SET_GRIPPER, "open or close the gripper", STACK_ONLY),
+        Service(ServiceName.DOOR_GRASP, DOOR_GRASP, "grasp or release a door handle", STACK_ONLY),
+        Service(ServiceName.MAP_GET, GET_MAP, "the latest occupancy, semantic or memorial map", STACK_ONLY),
+        Service(ServiceName.BEGIN_TASK, BEGIN_TASK, "start a task at the dock: new odometry, maps", STACK_ONLY),
+        Service(ServiceName.FINISH_TASK, FINISH_TASK, "store the task's semantic map in the home's memory", STACK_ONLY),
+        Service(ServiceName.ASK, ASK_QUESTION, "answer a question about the room (one episode)", OPERATORS),
+        Service(ServiceName.ARM_PRIMITIVE, ARM_PRIMITIVE, "scan poses, home, open/close a container door", STACK_ONLY),
+        Service(ServiceName.WAIT_INTEGRATED, WAIT_INTEGRATED, "sim-time barrier: all up to a stamp mapped", STACK_ONLY),
     )
 }
 

@@ -14,6 +14,7 @@ from bus.posetrack import PoseTracker
 from bus.rosmsg import header, time_msg, to_seconds
 from bus.session import Bus, BusError
 from schemas import registry
+from schemas.registry import ServiceName, TopicName
 from schemas.types import new
 from services.manipulation.sequence import (
     TRAJECTORY_TOLERANCE,
@@ -60,16 +61,17 @@ class BusDriver:
     def trajectory(self, traj: Trajectory) -> Step:
         req = new(f"{registry.FOLLOW_JOINT_TRAJECTORY}_Request", trajectory=trajectory_msg(traj),
                   goal_tolerance=TRAJECTORY_TOLERANCE)
-        return self._call("arm/follow_joint_trajectory", req)
+        return self._call(ServiceName.FOLLOW_JOINT_TRAJECTORY, req)
 
     def gripper(self, opening: float) -> Step:
-        return self._call("gripper/command", new(f"{registry.SET_GRIPPER}_Request", opening=float(opening)))
+        return self._call(ServiceName.GRIPPER_COMMAND, new(f"{registry.SET_GRIPPER}_Request", opening=float(opening)))
 
     def grasp(self, container: str) -> Step:
-        return self._call("gripper/door_grasp", new(f"{registry.DOOR_GRASP}_Request", container=container, grasp=True))
+        request = new(f"{registry.DOOR_GRASP}_Request", container=container, grasp=True)
+        return self._call(ServiceName.DOOR_GRASP, request)
 
     def release(self) -> Step:
-        return self._call("gripper/door_grasp", new(f"{registry.DOOR_GRASP}_Request", container="", grasp=False))
+        return self._call(ServiceName.DOOR_GRASP, new(f"{registry.DOOR_GRASP}_Request", container="", grasp=False))
 
     def arm_positions(self) -> np.ndarray | None:
         return self.joints()
@@ -85,10 +87,10 @@ class ManipulationNode:
         self.arm_q: np.ndarray | None = None
         self.doors: dict[str, DoorState] = {}
         self.driver = BusDriver(bus, settings.command_timeout, lambda: self.arm_q)
-        bus.subscribe("odom", lambda s: self.poses.on_odom(s.msg))
-        bus.subscribe("tf", lambda s: self.poses.on_tf(s.msg))
-        bus.subscribe("joint_states", self._on_joints)
-        bus.serve("manipulation/primitive", self._on_primitive)
+        bus.subscribe(TopicName.ODOM, lambda s: self.poses.on_odom(s.msg))
+        bus.subscribe(TopicName.TF, lambda s: self.poses.on_tf(s.msg))
+        bus.subscribe(TopicName.JOINT_STATES, self._on_joints)
+        bus.serve(ServiceName.ARM_PRIMITIVE, self._on_primitive)
 
     def _new_task(self) -> None:
         """A task starts at the dock with every door closed: forget the doors of the last one."""

@@ -16,6 +16,7 @@ from bus.rosmsg import image_array, pose_matrix, tf_message, time_msg, to_second
 from bus.session import Bus, ReceivedSample
 from bus.tfbuffer import TfBuffer
 from schemas import registry
+from schemas.registry import ServiceName, TopicName
 from schemas.types import new
 from services.mapping import messages
 from services.mapping.core import MappingCore, Scan, home_grids
@@ -57,17 +58,19 @@ class MappingNode:
         self.camera_k: np.ndarray | None = None
         self.task_id = ""
         self.last_publish: dict[str, float] = {}
-        self.pubs = {t: bus.publisher(t) for t in ("odom", "tf", "map/occupancy", "map/semantic", "map/memorial")}
-        bus.subscribe("tf_static", self._on_tf_static)
+        published = (TopicName.ODOM, TopicName.TF, TopicName.MAP_OCCUPANCY, TopicName.MAP_SEMANTIC,
+                     TopicName.MAP_MEMORIAL)
+        self.pubs = {t: bus.publisher(t) for t in published}
+        bus.subscribe(TopicName.TF_STATIC, self._on_tf_static)
         for topic in registry.LASER_TOPICS:
             bus.subscribe(topic, self._on_scan)
-        bus.subscribe("camera/depth/image_raw", lambda s: self._on_frame_part(s, "depth"))
-        bus.subscribe("perception/detections", lambda s: self._on_frame_part(s, "detections"))
-        bus.subscribe("camera/camera_info", self._on_info)
-        bus.serve("map/get", self._on_get_map)
-        bus.serve("mapping/begin_task", self._on_begin)
-        bus.serve("mapping/finish_task", self._on_finish)
-        bus.serve("mapping/wait_integrated", self._on_wait)
+        bus.subscribe(TopicName.CAMERA_DEPTH, lambda s: self._on_frame_part(s, "depth"))
+        bus.subscribe(TopicName.DETECTIONS, lambda s: self._on_frame_part(s, "detections"))
+        bus.subscribe(TopicName.CAMERA_INFO, self._on_info)
+        bus.serve(ServiceName.MAP_GET, self._on_get_map)
+        bus.serve(ServiceName.BEGIN_TASK, self._on_begin)
+        bus.serve(ServiceName.FINISH_TASK, self._on_finish)
+        bus.serve(ServiceName.WAIT_INTEGRATED, self._on_wait)
         self._publish_memorial(0.0)
 
     # ------------------------------------------------------------------ inputs
@@ -111,11 +114,11 @@ class MappingNode:
     def _integrate_scans(self, t: float, parts: dict[str, Scan]) -> None:
         est = self.core.add_scans(t, parts)
         stamp_tf = [("map", "odom", est.T_map_odom), ("odom", BASE, est.T_odom_base)]
-        self.pubs["tf"].publish(tf_message(t, stamp_tf))
-        self.pubs["odom"].publish(messages.odometry_msg(t, est.T_odom_base, *est.velocity))
+        self.pubs[TopicName.TF].publish(tf_message(t, stamp_tf))
+        self.pubs[TopicName.ODOM].publish(messages.odometry_msg(t, est.T_odom_base, *est.velocity))
         self._drain_frames()
         self.integrated.notify_all()
-        self._maybe_publish("map/occupancy")
+        self._maybe_publish(TopicName.MAP_OCCUPANCY)
 
     def _on_frame_part(self, sample: ReceivedSample, part: str) -> None:
         msg = sample.msg
@@ -147,7 +150,7 @@ class MappingNode:
             self.core.add_frame(t, detections_from_msg(det_msg), pose_matrix(det_msg.camera_pose), depth,
                                 self.camera_k)
             self.integrated.notify_all()
-            self._maybe_publish("map/semantic")
+            self._maybe_publish(TopicName.MAP_SEMANTIC)
 
     # ------------------------------------------------------------------ outputs
 
@@ -157,7 +160,7 @@ class MappingNode:
         if not force and now - self.last_publish.get(kind, 0.0) < 1.0 / self.settings.map_rate_hz:
             return
         self.last_publish[kind] = now
-        if kind == "map/occupancy":
+        if kind == TopicName.MAP_OCCUPANCY:
             self.pubs[kind].publish(self._occupancy_msg(max(self.core.last_scan_t, 0.0)))
         else:
             self.pubs[kind].publish(self._semantic_msg(self._semantic_stamp()))
@@ -188,7 +191,7 @@ class MappingNode:
             self.semantic_spec, probs, coverage, "memorial", self.settings.home, n, lam, mem.decay_mode, stamp=t))
 
     def _publish_memorial(self, t: float) -> None:
-        self.pubs["map/memorial"].publish(self._memorial_msg(t))
+        self.pubs[TopicName.MAP_MEMORIAL].publish(self._memorial_msg(t))
 
     # ------------------------------------------------------------------ services
 
@@ -254,8 +257,8 @@ class MappingNode:
             ok = self.integrated.wait_for(lambda: self.core is not None and self.core.integrated(t), timeout)
             until = min(self.core.last_scan_t, self.core.last_frame_t) if self.core is not None else 0.0
             if ok:
-                self._maybe_publish("map/occupancy", force=True)
-                self._maybe_publish("map/semantic", force=True)
+                self._maybe_publish(TopicName.MAP_OCCUPANCY, force=True)
+                self._maybe_publish(TopicName.MAP_SEMANTIC, force=True)
         message = "integrated" if ok else (f"not integrated up to {t:.3f} s within {timeout:.1f} s "
                                            f"(scans until {self.core.last_scan_t if self.core else -1:.3f}, "
                                            f"frames until {self.core.last_frame_t if self.core else -1:.3f})")

@@ -13,6 +13,7 @@ from bus.node import publish_state
 from bus.posetrack import PoseTracker
 from bus.rosmsg import image_array, to_seconds
 from bus.session import Bus, ReceivedSample
+from schemas.registry import TopicName
 from services.perception.detector import make_detector
 from services.perception.messages import detections_msg
 from services.perception.settings import PerceptionSettings
@@ -21,8 +22,8 @@ from world.robot import BASE_LINK, CAMERA_OPTICAL_FRAME
 
 log = logging.getLogger(__name__)
 
-IMAGE_TOPICS = {"color": "camera/color/image_raw", "depth": "camera/depth/image_raw",
-                "labels": "camera/labels/image_raw"}
+IMAGE_TOPICS = {"color": TopicName.CAMERA_COLOR, "depth": TopicName.CAMERA_DEPTH,
+                "labels": TopicName.CAMERA_LABELS}
 
 
 class PerceptionNode:
@@ -36,11 +37,11 @@ class PerceptionNode:
         self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()
         self.camera_k: np.ndarray | None = None
         self.published = 0
-        self.pub = bus.publisher("perception/detections")
-        bus.subscribe("tf_static", lambda s: self.poses.on_tf(s.msg, static=True))
-        bus.subscribe("tf", self._on_tf)
-        bus.subscribe("odom", self._on_odom)
-        bus.subscribe("camera/camera_info", self._on_info)
+        self.pub = bus.publisher(TopicName.DETECTIONS)
+        bus.subscribe(TopicName.TF_STATIC, lambda s: self.poses.on_tf(s.msg, static=True))
+        bus.subscribe(TopicName.TF, self._on_tf)
+        bus.subscribe(TopicName.ODOM, self._on_odom)
+        bus.subscribe(TopicName.CAMERA_INFO, self._on_info)
         for part in sorted(self.detector.images):
             bus.subscribe(IMAGE_TOPICS[part], lambda s, part=part: self._on_image(s, part))
 

@@ -12,6 +12,7 @@ from bus.posetrack import PoseTracker
 from bus.rosmsg import to_seconds
 from bus.session import Bus, ServiceFailed
 from schemas import registry
+from schemas.registry import ServiceName, TopicName
 from schemas.types import new
 from services.mapping.messages import SemanticLayers, grid_spec, semantic_layers, tracks_from_msgs
 from services.planner.episode import SETTLE_SECONDS
@@ -38,9 +39,9 @@ class BusExecutor:
         self.poses = PoseTracker()
         self.clock = 0.0
         self._lock = threading.Lock()
-        bus.subscribe("odom", lambda s: self.poses.on_odom(s.msg))
-        bus.subscribe("tf", lambda s: self.poses.on_tf(s.msg))
-        bus.subscribe("clock", self._on_clock)
+        bus.subscribe(TopicName.ODOM, lambda s: self.poses.on_odom(s.msg))
+        bus.subscribe(TopicName.TF, lambda s: self.poses.on_tf(s.msg))
+        bus.subscribe(TopicName.CLOCK, self._on_clock)
         dock = layout.scene.dock
         self.dock = pose_xyz_yaw(dock.x, dock.y, 0.0, dock.yaw)
 
@@ -60,7 +61,7 @@ class BusExecutor:
         """Start mapping's task at the dock and let a little sim time pass (lockstep: a step)."""
         self.client.begin_task(self.settings.home, task_id, self.dock)
         try:
-            resp = self.bus.call("sim/step", new(f"{registry.STEP_SIM}_Request", duration=SETTLE_SECONDS), 60)
+            resp = self.bus.call(ServiceName.SIM_STEP, new(f"{registry.STEP_SIM}_Request", duration=SETTLE_SECONDS), 60)
             t = to_seconds(resp.end_time)
         except ServiceFailed:  # realtime mode: time runs by itself
             with self._lock:

@@ -10,6 +10,7 @@ from typing import Any
 from bus.node import publish_state
 from bus.session import Bus
 from schemas import registry
+from schemas.registry import ServiceName
 from schemas.types import new
 from services.planner.bus_executor import BusExecutor
 from services.planner.episode import EpisodeRunner
@@ -37,7 +38,7 @@ class PlannerNode:
         self.layout = HomeLayout(load_scene(settings.home_file))
         self.executor = BusExecutor(bus, settings, self.layout)
         self.runner = EpisodeRunner(self.layout, self.executor, settings.policy)
-        bus.serve("qa/ask", self._on_ask)
+        bus.serve(ServiceName.ASK, self._on_ask)
 
     def _on_ask(self, req: Any) -> Any:
         try:

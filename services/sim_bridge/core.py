@@ -15,6 +15,7 @@ from typing import Any
 import dartpy as dart
 import numpy as np
 
+from schemas.registry import TopicName
 from services.sim_bridge.controllers import GripperMover, Outcome, PathFollower, TrajectoryFollower
 from services.sim_bridge.raycast import BatchRaycaster
 from services.sim_bridge.sensors import render_rgbd, simulate_scan
@@ -38,7 +39,7 @@ from world.sensors import CameraFrame
 
 log = logging.getLogger(__name__)
 
-LASERS = {"scan_front": LASER_FRONT_LINK, "scan_rear": LASER_REAR_LINK}
+LASERS = {TopicName.SCAN_FRONT: LASER_FRONT_LINK, TopicName.SCAN_REAR: LASER_REAR_LINK}
 DOOR_EPS = 1e-4  # rad: door motion below this does not rebuild the ray caster
 
 

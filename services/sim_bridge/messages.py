@@ -8,6 +8,7 @@ import numpy as np
 
 from bus.rosmsg import header, image_msg, pose_msg, time_msg
 from schemas import registry
+from schemas.registry import TopicName
 from schemas.types import new
 from world.arrangement import Arrangement, object_label
 from world.robot import CAMERA_OPTICAL_FRAME
@@ -28,9 +29,9 @@ def camera_images(t: float, frame: CameraFrame) -> dict[str, Any]:
     """Color, depth and label images of one camera frame, by topic."""
     f = CAMERA_OPTICAL_FRAME
     return {
-        "camera/color/image_raw": image_msg(t, f, frame.color, "rgb8"),
-        "camera/depth/image_raw": image_msg(t, f, frame.depth, "32FC1"),
-        "camera/labels/image_raw": image_msg(t, f, frame.labels, "16UC1"),
+        TopicName.CAMERA_COLOR: image_msg(t, f, frame.color, "rgb8"),
+        TopicName.CAMERA_DEPTH: image_msg(t, f, frame.depth, "32FC1"),
+        TopicName.CAMERA_LABELS: image_msg(t, f, frame.labels, "16UC1"),
     }
 
 

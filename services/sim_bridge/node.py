@@ -18,6 +18,7 @@ from bus.node import publish_state
 from bus.rosmsg import rotation, tf_message, time_msg, to_seconds, yaw_of
 from bus.session import Bus
 from schemas import registry
+from schemas.registry import ServiceName, TopicName
 from schemas.types import new
 from services.sim_bridge import messages
 from services.sim_bridge.core import LASERS, JobResult, Readings, SimCore
@@ -29,8 +30,9 @@ from world.scene import Scene, load_scene, scene_from_dict, scene_yaml
 log = logging.getLogger(__name__)
 
 SENSOR_TOPICS = (
-    "scan_front", "scan_rear", "camera/color/image_raw", "camera/depth/image_raw", "camera/labels/image_raw",
-    "camera/camera_info", "joint_states", "tf", "tf_static", "clock", "robot_description", "sim/scene", "sim/truth",
+    TopicName.SCAN_FRONT, TopicName.SCAN_REAR, TopicName.CAMERA_COLOR, TopicName.CAMERA_DEPTH, TopicName.CAMERA_LABELS,
+    TopicName.CAMERA_INFO, TopicName.JOINT_STATES, TopicName.TF, TopicName.TF_STATIC, TopicName.CLOCK,
+    TopicName.ROBOT_DESCRIPTION, TopicName.SIM_SCENE, TopicName.SIM_TRUTH,
 )
 MAX_LAG = 0.5  # s: a realtime loop further behind than this stops trying to catch up
 
@@ -60,9 +62,10 @@ class SimBridgeNode:
         self.step_waiters: list[Future] = []
         self._publish_static()
         for name, handler in {
-            "sim/reset": self._on_reset, "sim/step": self._on_step, "base/follow_path": self._on_follow_path,
-            "arm/follow_joint_trajectory": self._on_trajectory, "gripper/command": self._on_gripper,
-            "gripper/door_grasp": self._on_door_grasp,
+            ServiceName.SIM_RESET: self._on_reset, ServiceName.SIM_STEP: self._on_step,
+            ServiceName.FOLLOW_PATH: self._on_follow_path,
+            ServiceName.FOLLOW_JOINT_TRAJECTORY: self._on_trajectory, ServiceName.GRIPPER_COMMAND: self._on_gripper,
+            ServiceName.DOOR_GRASP: self._on_door_grasp,
         }.items():
             bus.serve(name, handler)
         self.thread = threading.Thread(target=self._loop, name="sim", daemon=True)
@@ -131,29 +134,29 @@ class SimBridgeNode:
 
     def _publish_static(self) -> None:
         t = self.core.time
-        self.pubs["robot_description"].publish(new(registry.STRING, data=urdf_path().read_text()))
-        self.pubs["sim/scene"].publish(new(registry.STRING, data=scene_yaml(self.core.sim.scene)))
-        self.pubs["tf_static"].publish(tf_message(t, self.core.link_transforms(moving=False)))
+        self.pubs[TopicName.ROBOT_DESCRIPTION].publish(new(registry.STRING, data=urdf_path().read_text()))
+        self.pubs[TopicName.SIM_SCENE].publish(new(registry.STRING, data=scene_yaml(self.core.sim.scene)))
+        self.pubs[TopicName.TF_STATIC].publish(tf_message(t, self.core.link_transforms(moving=False)))
 
     def _publish(self, r: Readings) -> None:
         core, t = self.core, r.time
         if r.clock:
-            self.pubs["clock"].publish(messages.clock(t))
+            self.pubs[TopicName.CLOCK].publish(messages.clock(t))
         if r.scans is not None:
             for topic, ranges in r.scans.items():
                 self.pubs[topic].publish(messages.laser_scan(t, LASERS[topic], ranges, core.laser_spec))
         if r.joints or r.camera is not None:  # the arm's transforms of a frame's instant come first
-            self.pubs["joint_states"].publish(messages.joint_state(t, *core.joint_state()))
-            self.pubs["tf"].publish(tf_message(t, core.link_transforms(moving=True)))
+            self.pubs[TopicName.JOINT_STATES].publish(messages.joint_state(t, *core.joint_state()))
+            self.pubs[TopicName.TF].publish(tf_message(t, core.link_transforms(moving=True)))
         if r.camera is not None:
             for topic, msg in messages.camera_images(t, r.camera).items():
                 self.pubs[topic].publish(msg)
-            self.pubs["camera/camera_info"].publish(messages.camera_info(t, core.camera_spec))
+            self.pubs[TopicName.CAMERA_INFO].publish(messages.camera_info(t, core.camera_spec))
         if r.truth:
             sim = core.sim
             truth = messages.sim_truth(t, sim.scene.name, sim.arrangement, sim.robot.frame_pose(BASE_LINK),
                                        sim.door_angles())
-            self.pubs["sim/truth"].publish(truth)
+            self.pubs[TopicName.SIM_TRUTH].publish(truth)
 
     # ------------------------------------------------------------------ services
 
