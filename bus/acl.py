@@ -57,7 +57,9 @@ def robot_rules(domain: int, robot: str) -> list[dict[str, Any]]:
 def remote_rules(role: Role, domain: int, robot: str) -> list[dict[str, Any]]:
     """A remote role: read the topics and call the services the registry grants it; see liveliness."""
     readable = [topic_key(t, domain, robot) for t in registry.TOPICS.values() if role in t.readers]
+    writable = [topic_key(t, domain, robot) for t in registry.TOPICS.values() if role in t.writers]
     callable_ = [service_key(s, domain, robot) for s in registry.SERVICES.values() if role in s.callers]
+    servable = [service_key(s, domain, robot) for s in registry.SERVICES.values() if role in s.servers]
     caches = [cache_key(k) for k in readable]
     alive = liveliness_keys(domain, robot)
     r = role.value
@@ -72,6 +74,11 @@ def remote_rules(role: Role, domain: int, robot: str) -> list[dict[str, Any]]:
     if callable_:
         rules += [_rule(f"{r}-call", ["query"], "ingress", callable_),
                   _rule(f"{r}-replies", ["reply"], "egress", callable_)]
+    if writable:  # no remote role publishes today; an entry that grants it opens exactly this
+        rules.append(_rule(f"{r}-publish", ["put", "delete"], "ingress", writable))
+    if servable:
+        rules += [_rule(f"{r}-serve", ["declare_queryable", "reply"], "ingress", servable),
+                  _rule(f"{r}-queries", ["query"], "egress", servable)]
     return rules
 
 

@@ -27,7 +27,8 @@ def open_router(settings: BusSettings) -> zenoh.Session:
         refusal = security.exposure_error(settings.endpoint, secure, settings.insecure)
         if refusal is not None:
             raise RouterRefused(refusal)
-        security.warn_if_insecure(settings.endpoint, secure)
+        if (warning := security.insecure_warning(settings.endpoint, secure)) is not None:
+            log.warning("%s", warning)
         cfg = session_config(settings, router=True)
     except (security.SecurityError, CredentialsError, OSError, ValueError) as exc:
         raise RouterRefused(str(exc)) from None

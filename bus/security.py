@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import ipaddress
 import json
-import logging
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,8 +16,6 @@ from typing import Any
 from bus.acl import access_control
 from bus.credentials import SecureDir
 from schemas.registry import Role
-
-log = logging.getLogger(__name__)
 
 _ENDPOINT_RE = re.compile(r"^(?P<proto>[a-z]+)/(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(?P<port>\d{1,5})(?:#.*)?$")
 WILDCARDS = {"0.0.0.0": "127.0.0.1", "[::]": "[::1]"}
@@ -82,15 +79,13 @@ def exposure_error(endpoint: str, secure: bool, insecure: bool) -> str | None:
             f"tls/{ep.host}:{ep.port}`, or pass --insecure to accept an open, unauthenticated bus")
 
 
-def warn_if_insecure(endpoint: str, secure: bool) -> str | None:
-    """Log (and return) the warning for an open listener beyond loopback."""
+def insecure_warning(endpoint: str, secure: bool) -> str | None:
+    """The warning for an open listener beyond loopback, or None."""
     ep = parse_endpoint(endpoint)
     if secure or ep.loopback:
         return None
-    warning = (f"INSECURE: the bus listens on {endpoint} in plain TCP with no authentication and no access "
-               f"control; anyone who reaches it has full control of the robot (see docs/security.md)")
-    log.warning(warning)
-    return warning
+    return (f"INSECURE: the bus listens on {endpoint} in plain TCP with no authentication and no access "
+            f"control; anyone who reaches it has full control of the robot (see docs/security.md)")
 
 
 def router_security(secure_dir: Path, domain: int, robot: str) -> dict[str, Any]:

@@ -264,8 +264,11 @@ class Bus:
     def publisher(self, topic: str, lossless: bool = False) -> Publisher:
         """Declare a publisher on a registry topic; `lossless` blocks instead of dropping under congestion
         (lockstep runs, where every sample must reach mapping before the sim-time barrier opens)."""
-        self._require_robot(f"publish on {topic}")
-        return self._keep(Publisher(self, registry.topic(topic), lossless))
+        spec = registry.topic(topic)
+        if self.settings.role not in spec.writers:
+            raise BusError(f"the {self.settings.role.value} role may not publish on {spec.name} (the router would "
+                           f"drop it)")
+        return self._keep(Publisher(self, spec, lossless))
 
     def may_read(self, topic: str) -> bool:
         """Whether this process's role may read a registry topic."""
@@ -280,8 +283,10 @@ class Bus:
 
     def serve(self, service: str, handler: Callable[[Any], Any]) -> ServiceServer:
         """Serve a registry service with `handler(request) -> response`."""
-        self._require_robot(f"serve {service}")
-        return self._keep(ServiceServer(self, registry.service(service), handler))
+        spec = registry.service(service)
+        if self.settings.role not in spec.servers:
+            raise BusError(f"the {self.settings.role.value} role may not serve {spec.name} (the router would drop it)")
+        return self._keep(ServiceServer(self, spec, handler))
 
     def call(self, service: str, request: Any, timeout: float = 10.0) -> Any:
         """Call a registry service and return its decoded response; raises BusError subclasses."""
@@ -306,7 +311,9 @@ class Bus:
 
     def declare_alive(self) -> None:
         """Declare this process's liveliness token (readiness and health)."""
-        self._require_robot("declare a process token")
+        if self.settings.role is not registry.Role.ROBOT:
+            raise BusError(f"the {self.settings.role.value} role may not declare a process token: only the "
+                           f"stack's processes may")
         key = registry.liveliness_key(self.settings.domain, self.settings.robot, self.process)
         self._token = self.session.liveliness().declare_token(key)
 
@@ -318,10 +325,6 @@ class Bus:
             if reply.ok is not None:
                 names.add(str(reply.ok.key_expr).rsplit("/", 1)[-1])
         return names
-
-    def _require_robot(self, what: str) -> None:
-        if self.settings.role is not registry.Role.ROBOT:
-            raise BusError(f"the {self.settings.role.value} role may not {what}: only the stack's processes may")
 
     def _keep(self, entity: Any) -> Any:
         self._closables.append(entity)

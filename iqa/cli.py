@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from bus.security import SecurityError, exposure_error, local_endpoint, warn_if_insecure
+from bus.security import SecurityError, exposure_error, insecure_warning, local_endpoint
 from bus.settings import DEFAULT_ENDPOINT, BusSettings
 from iqa.bench_commands import bench, compare, replay, results_app
 from iqa.detector_commands import eval_app, train_app
@@ -81,7 +81,7 @@ def up(
             SecureDir(secure).role(Role.ROBOT).checked()
         except CredentialsError as exc:
             fail(str(exc), code=2)
-    if (warning := warn_if_insecure(endpoint, secure is not None)) is not None:
+    if (warning := insecure_warning(endpoint, secure is not None)) is not None:
         typer.secho(f"warning: {warning}", fg=typer.colors.YELLOW, err=True)
     listen = BusSettings(endpoint=endpoint, robot=robot, secure_dir=secure.resolve() if secure else None,
                          insecure=insecure)

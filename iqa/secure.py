@@ -28,6 +28,9 @@ _LABEL = r"[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?"
 _HOSTNAME_RE = re.compile(rf"^(?=.{{1,253}}$){_LABEL}(\.{_LABEL})*$")
 
 
+Authority = tuple[ec.EllipticCurvePrivateKey, x509.Certificate]  # the CA's key and certificate
+
+
 class SecureInitError(RuntimeError):
     """The secure folder could not be made as asked (it exists, a host is invalid, the CA is missing)."""
 
@@ -73,7 +76,7 @@ def san(host: str) -> x509.GeneralName:
     return x509.DNSName(host)
 
 
-def make_ca(days: int) -> tuple[ec.EllipticCurvePrivateKey, x509.Certificate]:
+def make_ca(days: int) -> Authority:
     """A self-signed CA that may sign leaf certificates only."""
     key = _key()
     now = dt.datetime.now(dt.UTC)
@@ -132,7 +135,7 @@ def _write(path: Path, data: bytes, what: str, made: list[Made]) -> None:
     made.append(Made(path, what))
 
 
-def _write_role(folder: SecureDir, role: Role, ca: tuple, days: int, made: list[Made]) -> None:
+def _write_role(folder: SecureDir, role: Role, ca: Authority, days: int, made: list[Made]) -> None:
     files = folder.role(role)
     key, cert = issue(ca[0], ca[1], common_name(role), days)
     _write(files.ca_cert, _pem_cert(ca[1]), "CA certificate (verifies the router)", made)
@@ -141,7 +144,7 @@ def _write_role(folder: SecureDir, role: Role, ca: tuple, days: int, made: list[
     _write(files.password_file, (secrets.token_urlsafe(24) + "\n").encode(), f"{role.value} password", made)
 
 
-def _write_router(folder: SecureDir, hosts: list[str], ca: tuple, days: int, made: list[Made]) -> None:
+def _write_router(folder: SecureDir, hosts: list[str], ca: Authority, days: int, made: list[Made]) -> None:
     names = list(dict.fromkeys([*LOCAL_HOSTS, *hosts]))
     key, cert = issue(ca[0], ca[1], ROUTER_CN, days, names)
     _write(folder.router.cert, _pem_cert(cert), f"router certificate for {', '.join(names)}", made)
@@ -173,7 +176,7 @@ def init(root: Path, hosts: list[str], days: int = 365, force: bool = False) -> 
     return made
 
 
-def _load_ca(folder: SecureDir) -> tuple[ec.EllipticCurvePrivateKey, x509.Certificate]:
+def _load_ca(folder: SecureDir) -> Authority:
     if not folder.ca_key.exists():
         raise SecureInitError(f"no CA in {folder.root}; run `iqa secure init {folder.root}` first")
     try:

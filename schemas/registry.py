@@ -1,9 +1,10 @@
 """The one registry of every topic and service on the bus, with its ROS 2 type and QoS.
 
 Names here are relative to the robot namespace (`/robot0/scan_front`); nothing else in the
-project spells a topic, a service or a type. Each topic names the roles that may read it and each
-service the roles that may call it: the router's access control is generated from these alone, so a
-new entry is open to nobody but the stack until it says otherwise.
+project spells a topic, a service or a type. Each topic names the roles that may read and publish it,
+each service the roles that may call and serve it (publishing and serving are the stack's alone unless an
+entry says otherwise): the router's access control is generated from these, so a new entry is open to
+nobody but the stack until it says so.
 """
 
 from __future__ import annotations
@@ -67,29 +68,33 @@ LATCHED = QoS(Reliability.RELIABLE, Durability.TRANSIENT_LOCAL, depth=1)
 
 @dataclass(frozen=True)
 class Topic:
-    """A stream: its name, ROS 2 type, QoS, what it carries and who may read it (only the robot writes)."""
+    """A stream: its name, ROS 2 type, QoS, what it carries, who may read it and who may publish on it."""
 
     name: str
     type: str
     qos: QoS
     doc: str
     readers: frozenset[Role]
+    writers: frozenset[Role] = STACK_ONLY
 
     def __post_init__(self) -> None:
-        _check_roles(f"topic {self.name}", self.readers)
+        _check_roles(f"topic {self.name} readers", self.readers)
+        _check_roles(f"topic {self.name} writers", self.writers)
 
 
 @dataclass(frozen=True)
 class Service:
-    """A request/reply service (a Zenoh queryable): its ROS 2 type and who may call it (only the robot serves)."""
+    """A request/reply service (a Zenoh queryable): its ROS 2 type, who may call it and who may serve it."""
 
     name: str
     type: str
     doc: str
     callers: frozenset[Role]
+    servers: frozenset[Role] = STACK_ONLY
 
     def __post_init__(self) -> None:
-        _check_roles(f"service {self.name}", self.callers)
+        _check_roles(f"service {self.name} callers", self.callers)
+        _check_roles(f"service {self.name} servers", self.servers)
 
 
 class TopicName(StrEnum):

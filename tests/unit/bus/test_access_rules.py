@@ -99,3 +99,17 @@ def test_endpoints_parse_strictly_and_a_wildcard_is_dialled_on_loopback() -> Non
     for bad in ("udp/1.2.3.4:1", "tcp/1.2.3.4", "tcp/1.2.3.4:99999", "tcp//x:1", "tcp/a b:1"):
         with pytest.raises(SecurityError):
             parse_endpoint(bad)
+
+
+def test_granting_a_role_a_topics_writers_or_a_services_servers_opens_exactly_that(monkeypatch) -> None:
+    topic = registry.Topic("ui/pointer", registry.POSE_STAMPED, registry.RELIABLE, "a remote pointer",
+                           registry.EVERYONE, writers=registry.OPERATORS)
+    service = registry.Service("ui/confirm", registry.ASK_QUESTION, "a remote confirmation", registry.STACK_ONLY,
+                               servers=registry.OPERATORS)
+    monkeypatch.setitem(registry.TOPICS, topic.name, topic)
+    monkeypatch.setitem(registry.SERVICES, service.name, service)
+    key, served = topic_key(topic, 0, "robot0"), service_key(service, 0, "robot0")
+    assert keys_for(Role.OPERATOR, "put", "ingress") == {key}
+    assert keys_for(Role.OPERATOR, "declare_queryable", "ingress") == {served}
+    assert keys_for(Role.VIEWER, "put", "ingress") == set()
+    assert key in keys_for(Role.VIEWER, "put", "egress")  # every role may read it
