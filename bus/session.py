@@ -26,6 +26,8 @@ from schemas.types import decode, encode
 
 log = logging.getLogger(__name__)
 
+MAX_MESSAGE_BYTES = 8 * 1024 * 1024
+
 
 class BusError(RuntimeError):
     """A bus operation failed (no server, timeout, error reply)."""
@@ -61,6 +63,8 @@ def session_config(settings: BusSettings, *, router: bool = False) -> zenoh.Conf
     cfg.insert_json5("scouting/multicast/enabled", "false")
     cfg.insert_json5("timestamping/enabled", "true")
     cfg.insert_json5("transport/link/tx/lease", str(settings.lease_ms))
+    # The largest real message is a camera image (~0.3 MB); Zenoh's default would take 1 GiB from anyone.
+    cfg.insert_json5("transport/link/rx/max_message_size", str(MAX_MESSAGE_BYTES))
     if not router:
         # Wait for the router at start instead of failing when it is a moment late.
         cfg.insert_json5("connect/timeout_ms", str(int(settings.connect_timeout_s * 1000)))
@@ -227,6 +231,7 @@ class Bus:
         self._announces = settings.role is registry.Role.ROBOT
         self._entity_ids = itertools.count()
         self._closables: list[Any] = []
+        self._publishers: dict[tuple[str, bool], Publisher] = {}
         self._token: Any = None
         self._node_token = self.graph_token("NN")
 
@@ -262,13 +267,16 @@ class Bus:
         return found
 
     def publisher(self, topic: str, lossless: bool = False) -> Publisher:
-        """Declare a publisher on a registry topic; `lossless` blocks instead of dropping under congestion
-        (lockstep runs, where every sample must reach mapping before the sim-time barrier opens)."""
+        """The publisher of a registry topic, declared on first use; `lossless` blocks instead of dropping under
+        congestion (lockstep runs, where every sample must reach mapping before the sim-time barrier opens)."""
         spec = registry.topic(topic)
+        if (known := self._publishers.get((spec.name, lossless))) is not None:
+            return known
         if self.settings.role not in spec.writers:
             raise BusError(f"the {self.settings.role.value} role may not publish on {spec.name} (the router would "
                            f"drop it)")
-        return self._keep(Publisher(self, spec, lossless))
+        self._publishers[(spec.name, lossless)] = self._keep(Publisher(self, spec, lossless))
+        return self._publishers[(spec.name, lossless)]
 
     def may_read(self, topic: str) -> bool:
         """Whether this process's role may read a registry topic."""
@@ -341,6 +349,7 @@ class Bus:
             except Exception as exc:  # noqa: BLE001 - shutting down anyway
                 log.debug("close %s: %s", entity, exc)
         self._closables.clear()
+        self._publishers.clear()
         self._node_token.undeclare()
         self.session.close()
 

@@ -13,6 +13,7 @@ from bus.rosmsg import to_seconds, transform_matrix
 
 EPS = 1e-6
 HISTORY_SECONDS = 20.0  # of stamps kept per moving link: more than any consumer lags behind the sim
+MAX_FRAMES = 256  # links kept: the robot has a few dozen; a flood of new frame names is refused beyond this
 
 
 class _Edge:
@@ -51,17 +52,27 @@ class _Edge:
 class TfBuffer:
     """Parent->child transforms with their stamps; chains them to any ancestor, newest or at a stamp."""
 
-    def __init__(self) -> None:
+    def __init__(self, max_frames: int = MAX_FRAMES) -> None:
         self._edges: dict[str, _Edge] = {}
         self._lock = threading.Lock()
+        self.max_frames = max_frames
+        self.refused = 0  # transforms dropped: a new frame beyond the bound, or not finite
 
     def add_message(self, msg: Any, static: bool = False) -> None:
-        """Store every transform of a tf2_msgs/TFMessage (static ones never age)."""
+        """Store every finite transform of a tf2_msgs/TFMessage (static ones never age); count what is refused."""
         with self._lock:
             for ts in msg.transforms:
                 stamp = math.inf if static else to_seconds(ts.header.stamp)
+                try:
+                    T = transform_matrix(ts)
+                except ValueError:  # a zero quaternion
+                    T = np.full((4, 4), np.nan)
+                known = ts.child_frame_id in self._edges
+                if not np.isfinite(T).all() or (not known and len(self._edges) >= self.max_frames):
+                    self.refused += 1
+                    continue
                 edge = self._edges.setdefault(ts.child_frame_id, _Edge(ts.header.frame_id))
-                edge.add(ts.header.frame_id, transform_matrix(ts), stamp)
+                edge.add(ts.header.frame_id, T, stamp)
 
     def edges(self) -> dict[str, tuple[str, np.ndarray]]:
         """A copy of child -> (parent, newest T_parent_child)."""

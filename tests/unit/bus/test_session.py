@@ -130,3 +130,31 @@ def test_graph_token_format_matches_rmw_zenoh_example() -> None:
 
     token = GraphEntity(2, "f9980ee0495eaafb3e38f0d19e2eae12", 0, 10, "NN", "", "add_two_ints_server").token()
     assert token == "@ros2_lv/2/f9980ee0495eaafb3e38f0d19e2eae12/0/10/NN/%/%/add_two_ints_server"
+
+
+def test_a_state_published_many_times_leaves_one_publisher_and_a_late_subscriber_gets_the_last(bus_settings) -> None:
+    from bus.node import publish_state
+
+    got: queue.Queue = queue.Queue()
+    with Bus(bus_settings, "often") as a, Bus(bus_settings, "late") as b:
+        for k in range(50):
+            publish_state(a, "busy", f"state {k}")
+        assert a.publisher("status") is a.publisher("status")
+        b.subscribe("status", lambda s: got.put(s.msg.detail))
+        assert wait_for(got) == "state 49"
+        time.sleep(0.5)
+        assert got.empty()
+
+
+def test_a_message_larger_than_the_bound_is_not_delivered(bus_settings) -> None:
+    from bus.session import MAX_MESSAGE_BYTES
+
+    got: queue.Queue = queue.Queue()
+    with Bus(bus_settings, "a") as a, Bus(bus_settings, "b") as b:
+        b.subscribe("robot_description", lambda s: got.put(len(s.msg.data)))
+        pub = a.publisher("robot_description")
+        time.sleep(0.3)
+        pub.publish(string_msg("x" * (MAX_MESSAGE_BYTES + 1024)))
+        pub.publish(string_msg("y" * 1000))
+        assert wait_for(got) == 1000
+        assert got.empty()

@@ -36,3 +36,19 @@ def test_history_is_bounded_and_restarts_when_stamps_go_back() -> None:
     tf.add_message(tf_message(0.05, [("a", "b", shift(-1.0))]))  # the sim was reset
     assert tf.lookup("a", "b")[0, 3] == -1.0
     assert tf.lookup("a", "b", at=1.0) is None
+
+
+def test_new_frames_beyond_the_bound_and_non_finite_transforms_are_refused_and_counted() -> None:
+    tf = TfBuffer(max_frames=4)
+    tf.add_message(tf_message(0.0, [("odom", "base", shift(1.0))]))
+    tf.add_message(tf_message(0.0, [("base", f"junk{i}", shift(0.0)) for i in range(100)]))
+    assert len(tf.edges()) == 4 and tf.refused == 97
+    tf.add_message(tf_message(0.1, [("odom", "base", shift(2.0))]))  # a known frame still updates
+    assert tf.lookup("odom", "base")[0, 3] == 2.0
+    bad = tf_message(0.2, [("odom", "base", shift(np.nan))])
+    tf.add_message(bad)
+    zero = tf_message(0.3, [("odom", "base", shift(3.0))])
+    q = zero.transforms[0].transform.rotation
+    q.x = q.y = q.z = q.w = 0.0
+    tf.add_message(zero)
+    assert tf.refused == 99 and tf.lookup("odom", "base")[0, 3] == 2.0

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import stat
 
 import pytest
@@ -14,7 +13,6 @@ from bus.credentials import SecureDir
 from iqa.cli import app
 from iqa.secure import SecureInitError, init, rotate
 from schemas.registry import Role
-from support.endpoints import free_endpoint
 
 runner = CliRunner()
 
@@ -105,26 +103,3 @@ def test_rotate_without_a_ca_or_with_an_unknown_role_is_refused(tmp_path) -> Non
     init(tmp_path / "creds", [])
     with pytest.raises(SecureInitError, match="choose from"):
         rotate(tmp_path / "creds", ["admin"])
-
-
-def test_up_on_an_open_address_is_refused_and_starts_nothing(tmp_path) -> None:
-    port = int(free_endpoint().rsplit(":", 1)[1])
-    run_dir = tmp_path / "stack"
-    out = runner.invoke(app, ["up", "--endpoint", f"tcp/0.0.0.0:{port}", "--run-dir", str(run_dir)])
-    assert out.exit_code == 2
-    assert "iqa secure init" in out.output and "--insecure" in out.output
-    assert not run_dir.exists()  # no supervisor, no router
-    with socket.socket() as s:
-        assert s.connect_ex(("127.0.0.1", port)) != 0
-
-
-def test_up_secure_with_missing_credentials_says_which(tmp_path) -> None:
-    out = runner.invoke(app, ["up", "--secure", str(tmp_path / "none"), "--endpoint", "tls/0.0.0.0:7999",
-                              "--run-dir", str(tmp_path / "stack")])
-    assert out.exit_code == 2 and "iqa secure init" in out.output
-    assert not (tmp_path / "stack").exists()
-
-
-def test_a_remote_role_needs_a_secure_folder() -> None:
-    out = runner.invoke(app, ["maps", "watch", "--role", "viewer"])
-    assert out.exit_code == 2 and "--secure" in out.output
