@@ -25,7 +25,7 @@ processes:
     priority: 30
     publishes: [odom, tf, map/occupancy, map/semantic, map/memorial, status]
     subscribes: [scan_front, scan_rear, tf_static, camera/depth/image_raw, camera/camera_info,
-                 perception/detections]
+                 perception/detections, clock]
     serves: [map/get, mapping/begin_task, mapping/finish_task, mapping/wait_integrated]
   planner:
     module: services.planner

@@ -19,6 +19,15 @@ from schemas import registry
 from schemas.registry import ServiceName, TopicName
 from schemas.types import new
 from services.mapping import messages
+from services.mapping.admission import (
+    Refusals,
+    ScanPairs,
+    StampGate,
+    depth_refusal,
+    detections_refusal,
+    finite_depth,
+    scan_refusal,
+)
 from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.settings import MappingSettings
 from services.mapping.store import MemoryStore
@@ -53,7 +62,10 @@ class MappingNode:
         self.integrated = threading.Condition(self.lock)
         self.tf = TfBuffer()
         self.core: MappingCore | None = None
-        self.scans: dict[float, dict[str, Scan]] = {}
+        self.scans = ScanPairs((LASER_FRONT_LINK, LASER_REAR_LINK), PENDING)
+        self.gate = StampGate(settings.max_stamp_lead_s)
+        self.refused = Refusals()
+        self.image_size: tuple[int, int] | None = None
         self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()
         self.camera_k: np.ndarray | None = None
         self.task_id = ""
@@ -67,6 +79,7 @@ class MappingNode:
         bus.subscribe(TopicName.CAMERA_DEPTH, lambda s: self._on_frame_part(s, "depth"))
         bus.subscribe(TopicName.DETECTIONS, lambda s: self._on_frame_part(s, "detections"))
         bus.subscribe(TopicName.CAMERA_INFO, self._on_info)
+        bus.subscribe(TopicName.CLOCK, lambda s: self.gate.on_clock(to_seconds(s.msg.clock)))
         bus.serve(ServiceName.MAP_GET, self._on_get_map)
         bus.serve(ServiceName.BEGIN_TASK, self._on_begin)
         bus.serve(ServiceName.FINISH_TASK, self._on_finish)
@@ -92,24 +105,33 @@ class MappingNode:
             log.info("laser mounts known; odometry starts at the dock %s", self.dock[:2, 3])
 
     def _on_info(self, sample: ReceivedSample) -> None:
-        self.camera_k = np.asarray(sample.msg.k, dtype=float).reshape(3, 3)
+        k = np.asarray(sample.msg.k, dtype=float)
+        if k.shape != (9,) or not np.isfinite(k).all() or k[0] <= 0 or k[4] <= 0 or not sample.msg.width:
+            self._refuse(TopicName.CAMERA_INFO, "intrinsics not finite or positive")
+            return
+        self.camera_k = k.reshape(3, 3)
+        self.image_size = (int(sample.msg.height), int(sample.msg.width))
+
+    def _refuse(self, topic: str, reason: str) -> None:
+        """Count a refused sample; log the first of each kind and every hundredth after."""
+        key = f"{topic}: {reason}"
+        self.refused.add(key)
+        if self.refused[key] % 100 == 1:
+            log.warning("refused %s (%d so far)", key, self.refused[key])
 
     def _on_scan(self, sample: ReceivedSample) -> None:
         msg = sample.msg
         t = to_seconds(msg.header.stamp)
+        if (why := self.gate.refusal(t) or scan_refusal(msg, self.scans.lasers)) is not None:
+            self._refuse("scan", why)
+            return
         angles = msg.angle_min + msg.angle_increment * np.arange(len(msg.ranges))
         scan = Scan(np.asarray(msg.ranges, dtype=np.float32), angles, float(msg.range_max))
         with self.lock:
             if self.core is None:
                 return
-            parts = self.scans.setdefault(t, {})
-            parts[msg.header.frame_id] = scan
-            if len(parts) < len(registry.LASER_TOPICS):
-                return
-            del self.scans[t]
-            for old in [s for s in self.scans if s < t]:  # a lost partner: use what came alone
-                self._integrate_scans(old, self.scans.pop(old))
-            self._integrate_scans(t, parts)
+            for stamp, parts in self.scans.add(t, msg.header.frame_id, scan):
+                self._integrate_scans(stamp, parts)
 
     def _integrate_scans(self, t: float, parts: dict[str, Scan]) -> None:
         est = self.core.add_scans(t, parts)
@@ -123,6 +145,11 @@ class MappingNode:
     def _on_frame_part(self, sample: ReceivedSample, part: str) -> None:
         msg = sample.msg
         t = to_seconds(msg.header.stamp)
+        why = self.gate.refusal(t) or (detections_refusal(msg, len(CLASS_NAMES)) if part == "detections"
+                                       else depth_refusal(msg, self.image_size))
+        if why is not None:
+            self._refuse(part, why)
+            return
         with self.lock:
             self.frames.setdefault(t, {})[part] = msg
             while len(self.frames) > PENDING:
@@ -147,8 +174,8 @@ class MappingNode:
             except ValueError as exc:
                 log.warning("bad depth image at %.3f: %s", t, exc)
                 continue
-            self.core.add_frame(t, detections_from_msg(det_msg), pose_matrix(det_msg.camera_pose), depth,
-                                self.camera_k)
+            self.core.add_frame(t, detections_from_msg(det_msg), pose_matrix(det_msg.camera_pose),
+                                finite_depth(depth), self.camera_k)
             self.integrated.notify_all()
             self._maybe_publish(TopicName.MAP_SEMANTIC)
 

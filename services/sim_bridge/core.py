@@ -41,6 +41,11 @@ log = logging.getLogger(__name__)
 
 LASERS = {TopicName.SCAN_FRONT: LASER_FRONT_LINK, TopicName.SCAN_REAR: LASER_REAR_LINK}
 DOOR_EPS = 1e-4  # rad: door motion below this does not rebuild the ray caster
+# Bounds of a command: far beyond any real one, so that hostile values get a clear refusal, not a hang.
+MAX_POINTS = 10_000  # waypoints of a path, points of a trajectory
+MAX_COORD = 1_000.0  # m from the origin
+MAX_SPEED = 10.0  # m/s, rad/s
+MAX_DURATION = 600.0  # s of a trajectory
 
 
 @dataclass
@@ -228,6 +233,10 @@ class SimCore:
     def follow_path(self, waypoints: np.ndarray, max_linear: float, max_angular: float, done: Done) -> None:
         """Drive the base through (x, y, yaw) waypoints in the map frame (the world of the simulation)."""
         path = np.asarray(waypoints, dtype=float).reshape(-1, 3)
+        if not 0 < len(path) <= MAX_POINTS or not np.isfinite(path).all() or np.abs(path[:, :2]).max() > MAX_COORD:
+            raise ValueError(f"a path needs 1..{MAX_POINTS} finite waypoints within {MAX_COORD:g} m")
+        if not (math.isfinite(max_linear) and math.isfinite(max_angular)) or max(max_linear, max_angular) > MAX_SPEED:
+            raise ValueError(f"speed limits must be finite and at most {MAX_SPEED:g} (0 = default)")
         x, y, _ = self.sim.robot.base_pose()
         pts = np.vstack([[x, y], path[:, :2]])
         length = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
@@ -239,6 +248,13 @@ class SimCore:
     def follow_trajectory(self, names: list[str], times: np.ndarray, positions: np.ndarray,
                           tolerance: float, done: Done) -> None:
         """Execute an arm trajectory given by joint names, times from start and positions."""
+        times, positions = np.asarray(times, dtype=float), np.asarray(positions, dtype=float)
+        if not 0 < len(times) <= MAX_POINTS or not (np.isfinite(times).all() and np.isfinite(positions).all()):
+            raise ValueError(f"a trajectory needs 1..{MAX_POINTS} points with finite times and positions")
+        if times[0] < 0 or times.max() > MAX_DURATION:
+            raise ValueError(f"trajectory times must lie in [0, {MAX_DURATION:g}] s")
+        if not math.isfinite(tolerance) or tolerance < 0:
+            raise ValueError(f"goal tolerance must be finite and >= 0, got {tolerance}")
         if sorted(names) != sorted(ARM_JOINTS):
             raise ValueError(f"trajectory must name exactly the arm joints {list(ARM_JOINTS)}, got {names}")
         order = [names.index(n) for n in ARM_JOINTS]
@@ -249,7 +265,7 @@ class SimCore:
     def move_gripper(self, opening: float, done: Done) -> None:
         """Move both fingers to an opening (m per finger)."""
         lo, hi = 0.0, float(self.sim.robot.finger_joints[0].getPositionUpperLimit(0))
-        if not lo <= opening <= hi:
+        if not (math.isfinite(opening) and lo <= opening <= hi):
             raise ValueError(f"opening {opening} outside {lo}..{hi} m")
         self._start("gripper", GripperMover(opening), done)
 

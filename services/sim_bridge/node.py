@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import queue
 import threading
@@ -191,8 +192,8 @@ class SimBridgeNode:
     def _on_step(self, req: Any) -> Any:
         if self.settings.mode != "lockstep":
             raise ValueError("sim/step works in lockstep mode only (set IQA_SIM_BRIDGE_MODE=lockstep)")
-        if req.duration < 0:
-            raise ValueError(f"duration must be >= 0, got {req.duration}")
+        if not (math.isfinite(req.duration) and 0 <= req.duration <= self.settings.max_step_s):
+            raise ValueError(f"duration must be in [0, {self.settings.max_step_s:g}] s, got {req.duration}")
 
         def step(core: SimCore, fut: Future) -> None:
             n = int(round(req.duration / core.dt))

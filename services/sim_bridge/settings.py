@@ -80,6 +80,8 @@ class SimBridgeSettings(ServiceSettings, SimCoreSettings):
     """Typed settings of the sim_bridge service (env prefix IQA_SIM_BRIDGE_): the core's and the node's."""
 
     model_config = SettingsConfigDict(env_prefix="IQA_SIM_BRIDGE_", env_nested_delimiter="__", extra="forbid")
+    max_step_s: float = Field(60.0, gt=0, le=3600, description="longest sim/step (one call holds the service "
+                              "for everyone until it ends)")
     mode: Literal["realtime", "lockstep"] = Field(
         "realtime", description="realtime: sim time follows the wall clock; lockstep: as fast as possible, "
         "and only while a command runs")

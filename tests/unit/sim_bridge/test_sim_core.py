@@ -219,6 +219,12 @@ def test_arm_trajectory_rejects_bad_requests(core: SimCore) -> None:
         core.follow_trajectory(list(ARM_JOINTS[:5]), np.array([1.0, 2.0]), q[:, :5], 0.01, lambda r: None)
     with pytest.raises(ValueError, match="strictly increasing"):
         core.follow_trajectory(list(ARM_JOINTS), np.array([2.0, 1.0]), q, 0.01, lambda r: None)
+    for times, positions in ((np.array([1.0, np.nan]), q), (np.array([1.0, 2.0]), q * np.nan),
+                             (np.array([1.0, 1e308]), q), (np.array([-1.0, 1.0]), q)):
+        with pytest.raises(ValueError, match="finite|lie in"):
+            core.follow_trajectory(list(ARM_JOINTS), times, positions, 0.01, lambda r: None)
+    with pytest.raises(ValueError, match="tolerance"):
+        core.follow_trajectory(list(ARM_JOINTS), np.array([1.0, 2.0]), q, float("nan"), lambda r: None)
     assert not core.busy
 
 
@@ -236,6 +242,8 @@ def test_gripper_moves_to_opening(core: SimCore) -> None:
         core.move_gripper(0.2, results.append)
     with pytest.raises(ValueError, match="outside"):
         core.move_gripper(-0.01, results.append)
+    with pytest.raises(ValueError, match="outside"):
+        core.move_gripper(float("nan"), results.append)
 
 
 # ---------------------------------------------------------------------------------------------- doors

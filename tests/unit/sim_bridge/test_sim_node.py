@@ -42,8 +42,29 @@ def test_lockstep_time_advances_only_when_asked(lockstep_node) -> None:
     assert first == pytest.approx(0.5, abs=1e-6)
     assert node.core.time == pytest.approx(0.5, abs=1e-6)  # idle: no steps between calls
     assert to_seconds(step(client, 0.25).end_time) == pytest.approx(0.75, abs=1e-6)
-    with pytest.raises(ServiceFailed, match="duration must be >= 0"):
+    with pytest.raises(ServiceFailed, match="duration must be in"):
         step(client, -1.0)
+
+
+@pytest.mark.parametrize("duration", [float("nan"), float("inf"), 1e308, 3601.0])
+def test_a_hostile_step_is_refused_at_once_and_the_next_one_works(lockstep_node, duration: float) -> None:
+    node, client = lockstep_node
+    before = node.core.time
+    with pytest.raises(ServiceFailed, match="duration must be in"):
+        step(client, duration)
+    assert to_seconds(step(client, 0.1).end_time) == pytest.approx(before + 0.1, abs=1e-6)
+
+
+def test_hostile_paths_and_trajectories_get_a_clear_error(lockstep_node) -> None:
+    _, client = lockstep_node
+    nan = float("nan")
+    for path, speed in (([(nan, 0.0, 0.0)], 0.4), ([(1e308, 0.0, 0.0)], 0.4), ([(1.0, 1.0, 0.0)], nan)):
+        req = new(f"{registry.FOLLOW_PATH}_Request", path=path_msg(path), max_linear_speed=speed,
+                  max_angular_speed=1.0)
+        with pytest.raises(ServiceFailed, match="finite"):
+            client.call("base/follow_path", req, timeout=30)
+    with pytest.raises(ServiceFailed, match="outside"):
+        client.call("gripper/command", new(f"{registry.SET_GRIPPER}_Request", opening=nan), timeout=30)
 
 
 def test_follow_path_service_replies_with_end_time(lockstep_node) -> None:
