@@ -24,16 +24,25 @@ class PoseTracker:
         self._lock = threading.Lock()
         self._arrived = threading.Condition(self._lock)
         self._on_restart = on_restart
+        self.refused = 0  # odometry messages with a stamp or pose that is not finite
 
     def on_odom(self, msg: Any) -> None:
-        """Store one nav_msgs/Odometry (a pose older than the last one means odometry restarted)."""
+        """Store one nav_msgs/Odometry (a pose older than the last one means odometry restarted); one whose stamp
+        or pose is not finite, or whose orientation is no rotation, is refused and counted."""
         t = to_seconds(msg.header.stamp)
+        try:
+            T = pose_matrix(msg.pose.pose)
+        except ValueError:  # a zero quaternion
+            T = None
+        if T is None or not (np.isfinite(T).all() and np.isfinite(t) and t >= 0):
+            self.refused += 1
+            return
         restarted = False
         with self._lock:
             if self._poses and t < self._poses[-1][0] - EPS:
                 self._poses.clear()
                 restarted = True
-            self._poses.append((t, pose_matrix(msg.pose.pose)))
+            self._poses.append((t, T))
             del self._poses[:-HISTORY]
             self._arrived.notify_all()
         if restarted and self._on_restart is not None:

@@ -1,0 +1,32 @@
+"""The pose tracker: odometry by stamp with map->odom from tf; hostile odometry is refused, not stored."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bus.posetrack import PoseTracker
+from bus.rosmsg import tf_message
+from services.mapping.messages import odometry_msg
+
+
+def at(x: float) -> np.ndarray:
+    T = np.eye(4)
+    T[0, 3] = x
+    return T
+
+
+def test_odometry_with_a_negative_stamp_or_a_non_finite_pose_is_refused_and_the_last_good_pose_stays() -> None:
+    restarts = []
+    poses = PoseTracker(on_restart=lambda: restarts.append(1))
+    poses.on_tf(tf_message(0.0, [("map", "odom", np.eye(4))]), static=True)
+    poses.on_odom(odometry_msg(1.0, at(0.5), 0.0, 0.0))
+    poses.on_odom(odometry_msg(2.0, at(np.nan), 0.0, 0.0))
+    before_time = odometry_msg(2.5, at(0.7), 0.0, 0.0)
+    before_time.header.stamp.sec = -5  # a stamp's seconds are an int32: negative is the worst it gets
+    poses.on_odom(before_time)
+    zero = odometry_msg(3.0, at(0.9), 0.0, 0.0)
+    q = zero.pose.pose.orientation
+    q.x = q.y = q.z = q.w = 0.0
+    poses.on_odom(zero)
+    assert poses.refused == 3 and restarts == []
+    assert poses.latest_planar() == (0.5, 0.0, 0.0)
