@@ -294,12 +294,20 @@ class MemoryStore:
     # tasks
 
     def add_task(self, home: str, probs: np.ndarray, coverage: np.ndarray, meta: dict[str, Any] | None = None) -> int:
-        """Store one finished task and update the tracked memorial caches atomically; return its seq."""
+        """Store one finished task and update the tracked memorial caches atomically; return its seq. A task whose
+        meta names a `task_id` already stored for the home is not stored again: its seq is returned (a caller that
+        lost the reply may retry)."""
         h = self.home(home)
         probs, coverage = validate_task(h, probs, coverage)
         meta_json = json.dumps(meta or {}, sort_keys=True, allow_nan=False)
         probs_blob, cov_blob = encode_probs(probs), encode_coverage(coverage)
+        task_id = (meta or {}).get("task_id")
         with self._write() as db:
+            if task_id:
+                known = db.execute("SELECT seq FROM tasks WHERE home = ? AND json_extract(meta, '$.task_id') = ?",
+                                   (home, str(task_id))).fetchone()
+                if known is not None:
+                    return int(known[0])
             seq = db.execute("SELECT coalesce(max(seq), 0) + 1 FROM tasks WHERE home = ?", (home,)).fetchone()[0]
             db.execute(
                 "INSERT INTO tasks VALUES (?, ?, ?, ?, ?, ?)", (home, seq, meta_json, probs_blob, cov_blob, _now())

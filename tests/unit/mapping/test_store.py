@@ -260,3 +260,14 @@ def check_store(path: Path, reported: set[int]) -> None:
             for rec in recs:
                 fresh.add(rec.probs, rec.coverage)
             np.testing.assert_array_equal(s.state("kitchen", lam, decay).S, fresh.S)  # type: ignore[arg-type]
+
+
+def test_a_task_id_is_stored_once_and_a_retry_gets_its_seq(store: MemoryStore) -> None:
+    fill(store, 2)
+    probs, cov = task_of(3)
+    assert store.add_task("kitchen", probs, cov, {"task_id": "a1b2"}) == 3
+    other, other_cov = task_of(4)
+    assert store.add_task("kitchen", other, other_cov, {"task_id": "a1b2"}) == 3  # a retry after a lost reply
+    assert store.count("kitchen") == 3
+    np.testing.assert_array_equal(store.task("kitchen", 3).probs, probs)
+    assert store.add_task("kitchen", other, other_cov, {"task_id": "c3d4"}) == 4
