@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from bus.rosmsg import pose_matrix, to_seconds, yaw_of
+from bus.stamps import StampGate
 from bus.tfbuffer import TfBuffer
 
 EPS = 1e-6
@@ -18,18 +19,23 @@ HISTORY = 500
 class PoseTracker:
     """Keeps odometry poses by stamp and the latest transforms; answers T_map_base at a stamp."""
 
-    def __init__(self, on_restart: Callable[[], None] | None = None) -> None:
+    def __init__(self, on_restart: Callable[[], None] | None = None, gate: StampGate | None = None) -> None:
         self.tf = TfBuffer()
         self._poses: list[tuple[float, np.ndarray]] = []
         self._lock = threading.Lock()
         self._arrived = threading.Condition(self._lock)
         self._on_restart = on_restart
-        self.refused = 0  # odometry messages with a stamp or pose that is not finite
+        self.gate = gate
+        self.refused = 0  # odometry refused: a bad stamp or pose, ahead of the clock, or stale
 
     def on_odom(self, msg: Any) -> None:
-        """Store one nav_msgs/Odometry (a pose older than the last one means odometry restarted); one whose stamp
-        or pose is not finite, or whose orientation is no rotation, is refused and counted."""
+        """Store one nav_msgs/Odometry. A pose older than the last one means odometry restarted, if the clock went
+        back too (with a gate fed by /clock; a stale pose is refused otherwise). One whose stamp is negative or
+        ahead of the clock, or whose pose is no rigid transform, is refused and counted."""
         t = to_seconds(msg.header.stamp)
+        if self.gate is not None and self.gate.refusal(t) is not None:
+            self.refused += 1
+            return
         try:
             T = pose_matrix(msg.pose.pose)
         except ValueError:  # a zero quaternion
@@ -40,6 +46,9 @@ class PoseTracker:
         restarted = False
         with self._lock:
             if self._poses and t < self._poses[-1][0] - EPS:
+                if self.gate is not None and not self.gate.went_back_before(self._poses[-1][0] - EPS):
+                    self.refused += 1
+                    return
                 self._poses.clear()
                 restarted = True
             self._poses.append((t, T))

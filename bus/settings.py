@@ -30,6 +30,8 @@ class BusSettings(BaseSettings):
                           "pending queries end unanswered)")
     connect_timeout_s: float = Field(10.0, gt=0, le=600, description="how long a client retries joining the "
                                      "router before giving up (it may start a moment after the client)")
+    max_stamp_lead_s: float = Field(5.0, gt=0, description="a sample stamped further ahead of the last /clock is "
+                                    "refused (a scan from the future would open every later sim-time barrier)")
     secure_dir: Path | None = Field(None, description="folder made by `iqa secure init`: join over mutual TLS with "
                                     "the role's certificate and password (the router: its certificate, the "
                                     "passwords and the access control)")

@@ -19,7 +19,7 @@ processes:
     priority: 30
     publishes: [perception/detections, status]
     subscribes: [camera/color/image_raw, camera/labels/image_raw, camera/depth/image_raw, camera/camera_info, odom,
-                 tf, tf_static]
+                 tf, tf_static, clock]
   mapping:
     module: services.mapping
     priority: 30
@@ -39,6 +39,6 @@ processes:
     module: services.manipulation
     priority: 40
     publishes: [status]
-    subscribes: [odom, tf, joint_states]
+    subscribes: [odom, tf, joint_states, clock]
     serves: [manipulation/primitive]
     calls: [arm/follow_joint_trajectory, gripper/command, gripper/door_grasp]

@@ -13,6 +13,7 @@ from bus.node import publish_state
 from bus.posetrack import PoseTracker
 from bus.rosmsg import header, time_msg, to_seconds
 from bus.session import Bus, BusError
+from bus.stamps import StampGate
 from schemas import registry
 from schemas.registry import ServiceName, TopicName
 from schemas.types import new
@@ -83,12 +84,14 @@ class ManipulationNode:
     def __init__(self, bus: Bus, settings: ManipulationSettings) -> None:
         self.bus, self.settings = bus, settings
         self.scene = load_scene(settings.home_file)
-        self.poses = PoseTracker(on_restart=self._new_task)
+        self.gate = StampGate(settings.bus.max_stamp_lead_s)
+        self.poses = PoseTracker(on_restart=self._new_task, gate=self.gate)
         self.arm_q: np.ndarray | None = None
         self.doors: dict[str, DoorState] = {}
         self.driver = BusDriver(bus, settings.command_timeout, lambda: self.arm_q)
         bus.subscribe(TopicName.ODOM, lambda s: self.poses.on_odom(s.msg))
         bus.subscribe(TopicName.TF, lambda s: self.poses.on_tf(s.msg))
+        bus.subscribe(TopicName.CLOCK, lambda s: self.gate.on_clock(to_seconds(s.msg.clock)))
         bus.subscribe(TopicName.JOINT_STATES, self._on_joints)
         bus.serve(ServiceName.ARM_PRIMITIVE, self._on_primitive)
 

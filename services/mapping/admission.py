@@ -20,27 +20,6 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
-class StampGate:
-    """Refuses stamps that are not finite, negative, or ahead of the last /clock by more than `max_lead` s."""
-
-    def __init__(self, max_lead: float) -> None:
-        self.max_lead = max_lead
-        self.clock: float | None = None
-
-    def on_clock(self, t: float) -> None:
-        """The simulation's latest time (it may go back: a reset restarts it)."""
-        if math.isfinite(t) and t >= 0:
-            self.clock = t
-
-    def refusal(self, t: float) -> str | None:
-        """Why a stamp is refused, or None."""
-        if not math.isfinite(t) or t < 0:
-            return "stamp not finite or negative"
-        if self.clock is not None and t > self.clock + self.max_lead:
-            return "stamp ahead of /clock"
-        return None
-
-
 def scan_refusal(msg: Any, lasers: Iterable[str]) -> str | None:
     """Why a sensor_msgs/LaserScan is refused, or None (ranges may hold inf and NaN: no return)."""
     if msg.header.frame_id not in set(lasers):

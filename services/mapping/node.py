@@ -14,6 +14,7 @@ import numpy as np
 from bus.node import publish_state
 from bus.rosmsg import image_array, pose_matrix, tf_message, time_msg, to_seconds
 from bus.session import Bus, ReceivedSample
+from bus.stamps import StampGate
 from bus.tfbuffer import TfBuffer
 from schemas import registry
 from schemas.registry import ServiceName, TopicName
@@ -22,7 +23,6 @@ from services.mapping import messages
 from services.mapping.admission import (
     Refusals,
     ScanPairs,
-    StampGate,
     depth_refusal,
     detections_refusal,
     finite_depth,
@@ -63,7 +63,7 @@ class MappingNode:
         self.tf = TfBuffer()
         self.core: MappingCore | None = None
         self.scans = ScanPairs((LASER_FRONT_LINK, LASER_REAR_LINK), PENDING)
-        self.gate = StampGate(settings.max_stamp_lead_s)
+        self.gate = StampGate(settings.bus.max_stamp_lead_s)
         self.refused = Refusals()
         self.image_size: tuple[int, int] | None = None
         self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()

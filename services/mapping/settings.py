@@ -100,5 +100,3 @@ class MappingSettings(ServiceSettings, MappingCoreSettings):
     home_file: Path = Field(DEFAULT_SCENE, description="the home's static layout (walls, dock, containers)")
     memory: MemorySettings = Field(default_factory=MemorySettings)
     map_rate_hz: float = Field(10.0, gt=0, description="max rate of map publications (wall clock)")
-    max_stamp_lead_s: float = Field(5.0, gt=0, description="a scan or camera frame stamped further ahead of the "
-                                    "last /clock is refused (it would open every sim-time barrier early)")

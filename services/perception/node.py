@@ -13,6 +13,7 @@ from bus.node import publish_state
 from bus.posetrack import PoseTracker
 from bus.rosmsg import image_array, to_seconds
 from bus.session import Bus, ReceivedSample
+from bus.stamps import StampGate
 from schemas.registry import TopicName
 from services.perception.detector import make_detector
 from services.perception.messages import detections_msg
@@ -33,7 +34,8 @@ class PerceptionNode:
         self.bus, self.settings = bus, settings
         self.detector = detector or make_detector(settings.core())
         self.lock = threading.Lock()
-        self.poses = PoseTracker()
+        self.gate = StampGate(settings.bus.max_stamp_lead_s)
+        self.poses = PoseTracker(gate=self.gate)
         self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()
         self.camera_k: np.ndarray | None = None
         self.published = 0
@@ -42,6 +44,7 @@ class PerceptionNode:
         bus.subscribe(TopicName.TF, self._on_tf)
         bus.subscribe(TopicName.ODOM, self._on_odom)
         bus.subscribe(TopicName.CAMERA_INFO, self._on_info)
+        bus.subscribe(TopicName.CLOCK, lambda s: self.gate.on_clock(to_seconds(s.msg.clock)))
         for part in sorted(self.detector.images):
             bus.subscribe(IMAGE_TOPICS[part], lambda s, part=part: self._on_image(s, part))
 

@@ -11,6 +11,7 @@ from bus.motion import Motion
 from bus.posetrack import PoseTracker
 from bus.rosmsg import to_seconds
 from bus.session import Bus, ServiceFailed
+from bus.stamps import StampGate
 from schemas import registry
 from schemas.registry import ServiceName, TopicName
 from schemas.types import new
@@ -36,7 +37,8 @@ class BusExecutor:
     def __init__(self, bus: Bus, settings: PlannerSettings, layout: HomeLayout) -> None:
         self.bus, self.settings, self.layout = bus, settings, layout
         self.client = StackClient(bus)
-        self.poses = PoseTracker()
+        self.gate = StampGate(settings.bus.max_stamp_lead_s)
+        self.poses = PoseTracker(gate=self.gate)
         self.clock = 0.0
         self._lock = threading.Lock()
         bus.subscribe(TopicName.ODOM, lambda s: self.poses.on_odom(s.msg))
@@ -46,8 +48,10 @@ class BusExecutor:
         self.dock = pose_xyz_yaw(dock.x, dock.y, 0.0, dock.yaw)
 
     def _on_clock(self, sample) -> None:
+        t = to_seconds(sample.msg.clock)
+        self.gate.on_clock(t)
         with self._lock:
-            self.clock = max(self.clock, to_seconds(sample.msg.clock))
+            self.clock = max(self.clock, t)
 
     def _barrier(self, t: float) -> None:
         """Mapping has integrated everything up to t, and the odometry of that moment has reached us too."""

@@ -30,3 +30,20 @@ def test_odometry_with_a_negative_stamp_or_a_non_finite_pose_is_refused_and_the_
     poses.on_odom(zero)
     assert poses.refused == 3 and restarts == []
     assert poses.latest_planar() == (0.5, 0.0, 0.0)
+
+
+def test_with_a_clock_a_future_or_stale_pose_is_refused_and_a_reset_still_restarts() -> None:
+    from bus.stamps import StampGate
+
+    restarts = []
+    gate = StampGate(max_lead=5.0)
+    poses = PoseTracker(on_restart=lambda: restarts.append(1), gate=gate)
+    poses.on_tf(tf_message(0.0, [("map", "odom", np.eye(4))]), static=True)
+    gate.on_clock(10.0)
+    poses.on_odom(odometry_msg(10.0, at(1.0), 0.0, 0.0))
+    poses.on_odom(odometry_msg(2_000_000.0, at(9.0), 0.0, 0.0))  # from the future
+    poses.on_odom(odometry_msg(3.0, at(7.0), 0.0, 0.0))  # stale: the clock did not go back
+    assert poses.refused == 2 and restarts == [] and poses.latest_planar() == (1.0, 0.0, 0.0)
+    gate.on_clock(0.2)  # the simulation was reset
+    poses.on_odom(odometry_msg(0.1, at(0.0), 0.0, 0.0))
+    assert restarts == [1] and poses.latest_planar() == (0.0, 0.0, 0.0)

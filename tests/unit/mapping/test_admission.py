@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bus.stamps import StampGate
 from services.mapping.admission import (
     MAX_RANGES,
     ScanPairs,
-    StampGate,
     detections_refusal,
     finite_depth,
     scan_refusal,

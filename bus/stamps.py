@@ -1,0 +1,30 @@
+"""Stamps checked against the simulation's clock: a sample from the future is refused, not trusted."""
+
+from __future__ import annotations
+
+import math
+
+
+class StampGate:
+    """Refuses stamps that are negative, not finite, or ahead of the last /clock by more than `max_lead` s."""
+
+    def __init__(self, max_lead: float) -> None:
+        self.max_lead = max_lead
+        self.clock: float | None = None
+
+    def on_clock(self, t: float) -> None:
+        """The simulation's latest time (it may go back: a reset restarts it)."""
+        if math.isfinite(t) and t >= 0:
+            self.clock = t
+
+    def refusal(self, t: float) -> str | None:
+        """Why a stamp is refused, or None."""
+        if not math.isfinite(t) or t < 0:
+            return "stamp not finite or negative"
+        if self.clock is not None and t > self.clock + self.max_lead:
+            return "stamp ahead of /clock"
+        return None
+
+    def went_back_before(self, t: float) -> bool:
+        """Whether the clock now reads earlier than `t` (the simulation was reset since a sample stamped t)."""
+        return self.clock is not None and self.clock < t
