@@ -19,6 +19,9 @@ log = logging.getLogger(__name__)
 
 Setup = Callable[[Bus, threading.Event], Callable[[], None] | None]
 
+# Exit code of a process that cannot start (a corrupt store, a bad scene file): the process manager keeps it down.
+CANNOT_START = 3
+
 
 def configure_logging() -> None:
     """Log lines with time, process and level to stderr (level from IQA_LOG_LEVEL)."""
@@ -50,17 +53,22 @@ def run_node(process: str, settings: ServiceSettings, setup: Setup) -> None:
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
-    bus = Bus(settings.bus, process)
-    teardown = None
+    bus = Bus(settings.bus, process)  # no router yet: an error, and the process manager tries again
+    teardown, code = None, 0
     try:
-        teardown = setup(bus, stop)
-        bus.declare_alive()
-        log.info("%s is up", process)
-        stop.wait()
+        try:
+            teardown = setup(bus, stop)
+            bus.declare_alive()
+        except Exception as exc:  # noqa: BLE001 - whatever stops the start is the reason shown
+            log.exception("cannot start: %s", exc)
+            code = CANNOT_START
+        else:
+            log.info("%s is up", process)
+            stop.wait()
     finally:
         log.info("%s stopping", process)
         if teardown is not None:
             teardown()
         bus.close()
     # zenoh's threads can keep a finished interpreter alive; leave at once.
-    os._exit(0)
+    os._exit(code)

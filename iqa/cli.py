@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import Annotated
 
@@ -88,13 +89,22 @@ def up(
     stack = launch.load_stack()
     run_dir = run_dir or launch.default_run_dir(endpoint)
     try:
-        launch.start(stack, listen, run_dir)
+        sup = launch.start(stack, listen, run_dir)
     except launch.LaunchError as exc:
         fail(str(exc))
+    deadline = time.monotonic() + timeout
     with connect(bus_settings(endpoint, robot, secure, Role.ROBOT if secure else None), "iqa-up") as bus:
         watch = launch.TokenWatch(bus, stack.services)
-        missing = watch.wait_all(timeout)
+        missing = set(stack.services)
+        while missing and time.monotonic() < deadline:
+            missing = watch.wait_all(min(2.0, max(deadline - time.monotonic(), 0.0)))
+            if missing and sup.ended():  # a process that cannot start will not bring its token
+                break
         watch.close()
+    if missing and (ended := sup.ended()):
+        reasons = "; ".join(f"{name}: {launch.start_failure(run_dir, name)}" for name in ended)
+        fail(f"cannot start {', '.join(ended)} ({reasons}); the rest is up, stop it with `iqa down` "
+             f"(logs in {run_dir})")
     if missing:
         for name in sorted(missing):
             typer.echo(f"--- {name} log ---\n{launch.log_tail(run_dir, name)}", err=True)
@@ -143,7 +153,9 @@ def status(
                 for name in launch.load_stack().services]
     else:
         rows = [
-            {"name": p["name"], "state": p["statename"], "pid": p["pid"], "detail": p["description"],
+            {"name": p["name"], "state": p["statename"], "pid": p["pid"],
+             "detail": (f"{p['description']}: {launch.start_failure(sup.run_dir, p['name'])}"
+                        if p["statename"] in ("EXITED", "FATAL") else p["description"]),
              "token": p["name"] in alive if p["name"] != "router" else None}
             for p in sup.processes()
         ]
@@ -354,12 +366,10 @@ def demo(
     arrangements: Annotated[int, typer.Option(min=1, help="arrangements of the default home")] = 3,
 ) -> None:
     """The main job on the default home: the thesis's three questions over several arrangements, with memory."""
-    import time as _time
-
     from iqa import launch
     from iqa.demo import run_demo, table
 
-    out_dir = out / f"demo-{_time.strftime('%Y%m%d-%H%M%S')}"
+    out_dir = out / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
     try:
         rows = run_demo(bus_settings(endpoint), out_dir, out_dir / "stack", arrangements, typer.echo)
     except (launch.LaunchError, RuntimeError) as exc:

@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from bus.node import CANNOT_START
 from bus.security import local_endpoint
 from bus.settings import BusSettings
 
@@ -89,8 +90,8 @@ def process_environments(settings: BusSettings, run_dir: Path) -> tuple[dict[str
 
 
 def supervisor_config(stack: StackSpec, settings: BusSettings, run_dir: Path) -> str:
-    """The supervisord configuration that runs every process and restarts any that dies (a router that refuses
-    its settings exits 2 and stays down: restarting it would only be refused again)."""
+    """The supervisord configuration that runs every process and restarts any that dies; a router that refuses
+    its settings (exit 2) and a service that cannot start (exit 3) stay down: they would only fail again."""
     router_env, service_env = process_environments(settings, run_dir)
     lines = [
         "[unix_http_server]", f"file={run_dir / 'supervisor.sock'}", "chmod=0700", "",
@@ -101,7 +102,8 @@ def supervisor_config(stack: StackSpec, settings: BusSettings, run_dir: Path) ->
     ]
     for name, proc in stack.processes.items():
         is_router = name == "router"
-        restart = ["autorestart=unexpected", "exitcodes=0,2"] if is_router else ["autorestart=true"]
+        # a router refused (exit 2) or a service that cannot start (exit 3) stays down; a crash restarts
+        restart = ["autorestart=unexpected", f"exitcodes=0,{2 if is_router else CANNOT_START}"]
         lines += [
             f"[program:{name}]",
             f"command={sys.executable} -m {proc.module}",
@@ -146,6 +148,10 @@ class Supervisor:
     def processes(self) -> list[dict[str, Any]]:
         """Supervisor's view of every process (name, statename, pid, description)."""
         return self.proxy().getAllProcessInfo()
+
+    def ended(self) -> list[str]:
+        """Processes that stopped for good (EXITED: could not start; FATAL: failed too often at start)."""
+        return [p["name"] for p in self.processes() if p["statename"] in ("EXITED", "FATAL")]
 
     def shutdown(self) -> None:
         """Stop every process and supervisord itself."""
@@ -206,6 +212,17 @@ class TokenWatch:
     def close(self) -> None:
         """Undeclare the liveliness subscriber."""
         self._sub.undeclare()
+
+
+def start_failure(run_dir: Path, name: str) -> str:
+    """Why a process could not start: the last `cannot start:` (or ERROR) line of its log."""
+    path = run_dir / f"{name}.log"
+    lines = path.read_text(errors="replace").splitlines() if path.exists() else []
+    for marker in ("cannot start:", " ERROR "):
+        found = [line for line in lines if marker in line]
+        if found:
+            return found[-1].split(marker, 1)[1].strip() if marker == "cannot start:" else found[-1]
+    return lines[-1] if lines else f"(no log at {path})"
 
 
 def log_tail(run_dir: Path, name: str, lines: int = 15) -> str:

@@ -40,8 +40,9 @@ def test_supervisor_config_restarts_every_process(tmp_path) -> None:
     conf = supervisor_config(load_stack(), BusSettings(endpoint="tcp/127.0.0.1:7999"), tmp_path)
     for name in load_stack().processes:
         assert f"[program:{name}]" in conf
-    assert conf.count("autorestart=true") == len(load_stack().services)
-    assert conf.count("autorestart=unexpected") == 1  # the router stays down after a refusal (exit 2)
+    # a crash restarts; a refused router (exit 2) and a service that cannot start (exit 3) stay down
+    assert conf.count("autorestart=unexpected") == len(load_stack().processes)
+    assert conf.count("exitcodes=0,2") == 1 and conf.count("exitcodes=0,3") == len(load_stack().services)
     assert 'IQA_BUS_ENDPOINT="tcp/127.0.0.1:7999"' in conf
 
 
