@@ -26,7 +26,7 @@ from schemas.types import decode, encode
 
 log = logging.getLogger(__name__)
 
-MAX_MESSAGE_BYTES = 8 * 1024 * 1024
+MAX_MESSAGE_BYTES = 16 * 1024 * 1024
 
 
 class BusError(RuntimeError):
@@ -63,7 +63,8 @@ def session_config(settings: BusSettings, *, router: bool = False) -> zenoh.Conf
     cfg.insert_json5("scouting/multicast/enabled", "false")
     cfg.insert_json5("timestamping/enabled", "true")
     cfg.insert_json5("transport/link/tx/lease", str(settings.lease_ms))
-    # The largest real message is a camera image (~0.3 MB); Zenoh's default would take 1 GiB from anyone.
+    # The largest real message is a camera image (~0.3 MB); a hostile request of 10 MB still gets its error reply,
+# and Zenoh's default would take 1 GiB from anyone.
     cfg.insert_json5("transport/link/rx/max_message_size", str(MAX_MESSAGE_BYTES))
     if not router:
         # Wait for the router at start instead of failing when it is a moment late.
@@ -312,7 +313,7 @@ class Bus:
             if reply.ok is not None:
                 return decode(reply.ok.payload.to_bytes(), f"{spec.type}_Response")
             message = reply.err.payload.to_string()
-            if "timeout" in message.lower():
+            if message.strip() == "Timeout":  # Zenoh's own reply when the query times out
                 raise ServiceUnavailable(f"{service}: no reply within {timeout:.1f} s")
             raise ServiceFailed(f"{service}: {message}")
         raise ServiceUnavailable(f"{service}: no server answered (is its process up?)")

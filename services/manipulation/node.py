@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -109,9 +110,12 @@ class ManipulationNode:
         if req.primitive in SCANS:
             res = run_scan(self.driver, req.primitive.removeprefix("scan_"))
         elif req.primitive in ("open", "close"):
+            if not math.isfinite(req.max_angle):
+                raise ValueError(f"max_angle must be finite, got {req.max_angle}")
             res = self._door(req.primitive, req.container, float(req.max_angle))
         else:
-            raise ValueError(f"unknown primitive {req.primitive!r}; known: {', '.join((*SCANS, 'open', 'close'))}")
+            known = ", ".join((*SCANS, "open", "close"))
+            raise ValueError(f"unknown primitive {req.primitive[:40]!r}; known: {known}")
         if not res.success:
             log.warning("%s %s: %s", req.primitive, req.container, res.message)
         return new(f"{registry.ARM_PRIMITIVE}_Response", success=res.success, message=res.message,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import threading
 import time
 from collections import OrderedDict
@@ -41,6 +42,9 @@ from world.vocabulary import CLASS_NAMES
 log = logging.getLogger(__name__)
 
 PENDING = 20  # camera stamps kept while waiting for their other half
+MAX_META = 65_536  # characters of a finished task's meta (JSON)
+MAX_TEXT = 256  # characters of a task id
+MAX_WAIT = 300.0  # s: the longest sim-time barrier wait
 
 
 class MappingNode:
@@ -236,13 +240,18 @@ class MappingNode:
                 raise RuntimeError("mapping has no laser mounts yet (is sim_bridge publishing tf_static?)")
             if req.home and req.home != self.settings.home:
                 raise ValueError(f"this mapping serves home {self.settings.home!r}, not {req.home!r}")
-            self._begin(pose_matrix(req.dock_pose), req.task_id)
+            dock = pose_matrix(req.dock_pose)
+            if not np.isfinite(dock).all() or len(req.task_id) > MAX_TEXT:
+                raise ValueError("the dock pose must be finite and the task id short")
+            self._begin(dock, req.task_id)
             n = self.store.count(self.settings.home)
         publish_state(self.bus, "mapping", f"task {req.task_id!r} started; {n} finished tasks in memory")
         return new(f"{registry.BEGIN_TASK}_Response", success=True, message=f"task {req.task_id!r} started",
                    finished_tasks=n)
 
     def _on_finish(self, req: Any) -> Any:
+        if len(req.meta_json) > MAX_META:
+            raise ValueError(f"meta_json of {len(req.meta_json)} characters is too long (at most {MAX_META})")
         meta = json.loads(req.meta_json) if req.meta_json else {}
         if not isinstance(meta, dict):
             raise ValueError("meta_json must be a JSON object")
@@ -279,7 +288,9 @@ class MappingNode:
 
     def _on_wait(self, req: Any) -> Any:
         t = to_seconds(req.stamp)
-        timeout = req.timeout if req.timeout > 0 else 30.0
+        if not math.isfinite(req.timeout):
+            raise ValueError(f"timeout must be finite, got {req.timeout}")
+        timeout = min(req.timeout, MAX_WAIT) if req.timeout > 0 else 30.0  # one call may not hold the service
         with self.integrated:
             ok = self.integrated.wait_for(lambda: self.core is not None and self.core.integrated(t), timeout)
             until = min(self.core.last_scan_t, self.core.last_frame_t) if self.core is not None else 0.0

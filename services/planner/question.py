@@ -253,8 +253,13 @@ def _container(norm: list[str], mentions: list[_Mention]) -> str | None:
     return containers.pop() if containers else None
 
 
+MAX_QUESTION_CHARS = 500  # the longest IQUAD question is under 60
+
+
 def parse_question(text: str) -> Question:
     """Parse an English question into a Question, raising QuestionError if it is not understood."""
+    if len(text) > MAX_QUESTION_CHARS:
+        raise QuestionError(f"a question of {len(text)} characters is too long (at most {MAX_QUESTION_CHARS})")
     words = _tokenise(text)
     if not words:
         raise QuestionError("empty question")

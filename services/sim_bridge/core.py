@@ -272,7 +272,7 @@ class SimCore:
     def grasp_door(self, container: str) -> JobResult:
         """Attach the gripper to a door's handle if the tool is within reach of it."""
         if container not in self.sim.hinges:
-            raise ValueError(f"no container {container!r}; known: {', '.join(sorted(self.sim.hinges))}")
+            raise ValueError(f"no container {container[:40]!r}; known: {', '.join(sorted(self.sim.hinges))}")
         if self.grasp is not None:
             return JobResult(False, f"already holding the {self.grasp[0]} door", self.time)
         tool = self.sim.robot.frame_pose(EE_LINK)[:3, 3]

@@ -35,6 +35,7 @@ SENSOR_TOPICS = (
     TopicName.CAMERA_INFO, TopicName.JOINT_STATES, TopicName.TF, TopicName.TF_STATIC, TopicName.CLOCK,
     TopicName.ROBOT_DESCRIPTION, TopicName.SIM_SCENE, TopicName.SIM_TRUTH,
 )
+MAX_DOCUMENT = 1_000_000  # characters of a scene (YAML) or an arrangement (JSON) in a reset request
 MAX_LAG = 0.5  # s: a realtime loop further behind than this stops trying to catch up
 
 
@@ -170,6 +171,8 @@ class SimBridgeNode:
                     return JobResult(False, "sim_bridge is shutting down", self.core.time)
 
     def _on_reset(self, req: Any) -> Any:
+        if max(len(req.scene_yaml), len(req.arrangement_json)) > MAX_DOCUMENT:
+            raise ValueError(f"a scene or arrangement of more than {MAX_DOCUMENT} characters is refused")
         scene: Scene | None = scene_from_dict(_yaml(req.scene_yaml), "request") if req.scene_yaml else None
         arrangement: Arrangement | None = (
             arrangement_from_dict(json.loads(req.arrangement_json), "request") if req.arrangement_json else None

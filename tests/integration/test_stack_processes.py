@@ -103,3 +103,56 @@ def test_record_survives_garbage_and_rerun_verifies(stack, tmp_path) -> None:
     assert verify.returncode == 0, verify.stdout + verify.stderr
     rows = status(*stack)
     assert all(r["state"] == "RUNNING" for r in rows.values())
+
+
+def hostile_requests() -> dict[str, object]:
+    """One well-formed request with hostile values for each service of the registry."""
+    from bus.paths import path_msg
+    from bus.rosmsg import time_msg
+    from schemas import registry
+    from schemas.types import new
+    from world.robot import ARM_JOINTS
+
+    nan = float("nan")
+    point = new(registry.JOINT_TRAJECTORY_POINT, positions=np.full(len(ARM_JOINTS), nan), velocities=np.zeros(0),
+                accelerations=np.zeros(0), effort=np.zeros(0),
+                time_from_start=new("builtin_interfaces/msg/Duration", sec=1, nanosec=0))
+    trajectory = new(registry.JOINT_TRAJECTORY, header=new("std_msgs/msg/Header", stamp=time_msg(0.0), frame_id=""),
+                     joint_names=list(ARM_JOINTS), points=[point])
+    dock = new("geometry_msgs/msg/Pose", position=new("geometry_msgs/msg/Point", x=nan, y=0.0, z=0.0),
+               orientation=new("geometry_msgs/msg/Quaternion", x=0.0, y=0.0, z=0.0, w=1.0))
+    return {
+        "sim/reset": new(f"{registry.RESET_SIM}_Request", scene_yaml="x" * 2_000_000, arrangement_json=""),
+        "sim/step": new(f"{registry.STEP_SIM}_Request", duration=nan),
+        "base/follow_path": new(f"{registry.FOLLOW_PATH}_Request", path=path_msg([(nan, 1e308, 0.0)]),
+                                max_linear_speed=0.3, max_angular_speed=1.0),
+        "arm/follow_joint_trajectory": new(f"{registry.FOLLOW_JOINT_TRAJECTORY}_Request", trajectory=trajectory,
+                                           goal_tolerance=0.01),
+        "gripper/command": new(f"{registry.SET_GRIPPER}_Request", opening=float("inf")),
+        "gripper/door_grasp": new(f"{registry.DOOR_GRASP}_Request", container="x" * 1_000_000, grasp=True),
+        "map/get": new(f"{registry.GET_MAP}_Request", kind="memorial", decay_lambda=nan),
+        "mapping/begin_task": new(f"{registry.BEGIN_TASK}_Request", home="", task_id="hostile", dock_pose=dock),
+        "mapping/finish_task": new(f"{registry.FINISH_TASK}_Request", meta_json="{" + " " * 10_000_000 + "}"),
+        "mapping/wait_integrated": new(f"{registry.WAIT_INTEGRATED}_Request", stamp=time_msg(1e9), timeout=nan),
+        "qa/ask": new(f"{registry.ASK_QUESTION}_Request", question="Is there " + "a" * 1_000_000, task_id=""),
+        "manipulation/primitive": new(f"{registry.ARM_PRIMITIVE}_Request", primitive="open", container="fridge",
+                                      max_angle=nan),
+    }
+
+
+def test_every_service_answers_hostile_requests_with_a_clear_error_and_then_serves(stack) -> None:
+    from bus.client import StackClient
+    from bus.session import ServiceFailed
+    from schemas import registry
+
+    requests = hostile_requests()
+    assert set(requests) == set(registry.SERVICES)
+    with Bus(BusSettings(endpoint=stack[0]), "test-hostile") as bus:
+        for name, request in requests.items():
+            try:
+                reply = bus.call(name, request, timeout=5.0)  # no reply within 5 s fails the test
+            except ServiceFailed as exc:
+                assert str(exc).startswith(name) and len(str(exc)) < 2000, name
+            else:
+                assert not reply.success and "too long" in reply.message, name  # qa/ask refuses in its reply
+        assert StackClient(bus).get_map("occupancy").success
