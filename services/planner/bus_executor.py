@@ -51,7 +51,7 @@ class BusExecutor:
         t = to_seconds(sample.msg.clock)
         self.gate.on_clock(t)
         with self._lock:
-            self.clock = max(self.clock, t)
+            self.clock = t  # the latest, not the largest: a restarted or reset simulation starts again at 0
 
     def _barrier(self, t: float) -> None:
         """Mapping has integrated everything up to t, and the odometry of that moment has reached us too."""
