@@ -271,3 +271,33 @@ def test_a_task_id_is_stored_once_and_a_retry_gets_its_seq(store: MemoryStore) -
     assert store.count("kitchen") == 3
     np.testing.assert_array_equal(store.task("kitchen", 3).probs, probs)
     assert store.add_task("kitchen", other, other_cov, {"task_id": "c3d4"}) == 4
+
+
+def test_a_write_ahead_log_cut_anywhere_keeps_every_task_before_the_cut(tmp_path: Path) -> None:
+    import shutil
+
+    path = tmp_path / "wal.db"
+    s = MemoryStore(path)
+    s.add_home("kitchen", SPEC, C)
+    s.track("kitchen", 0.5, "uniform")
+    fill_meta = [s.add_task("kitchen", *task_of(seq), {"seq": seq, "crc": crc_of(*task_of(seq))})
+                 for seq in range(1, 9)]
+    assert fill_meta == list(range(1, 9))
+    wal = path.with_name(path.name + "-wal")
+    assert wal.exists() and wal.stat().st_size > 0  # the tasks are in the log, not yet in the database file
+    size = wal.stat().st_size
+    survivors = []
+    for k, cut in enumerate(np.linspace(0, size, 20).astype(int)):
+        copy = tmp_path / f"cut{k}.db"
+        shutil.copy(path, copy)
+        shutil.copy(wal, copy.with_name(copy.name + "-wal"))
+        with open(copy.with_name(copy.name + "-wal"), "r+b") as f:
+            f.truncate(int(cut))
+        with MemoryStore(copy) as cut_store:  # opens, whatever the cut
+            kept = cut_store.count("kitchen") if "kitchen" in cut_store.homes() else 0
+        if kept:
+            check_store(copy, set())  # seqs 1..n contiguous, every task intact, caches consistent
+        survivors.append(kept)
+    s.close()
+    assert survivors == sorted(survivors) and survivors[0] == 0 and survivors[-1] == 8  # longer logs keep more
+    assert len(set(survivors)) > 4  # cuts fell between tasks
