@@ -63,8 +63,8 @@ def session_config(settings: BusSettings, *, router: bool = False) -> zenoh.Conf
     cfg.insert_json5("scouting/multicast/enabled", "false")
     cfg.insert_json5("timestamping/enabled", "true")
     cfg.insert_json5("transport/link/tx/lease", str(settings.lease_ms))
-    # The largest real message is a camera image (~0.3 MB); a hostile request of 10 MB still gets its error reply,
-# and Zenoh's default would take 1 GiB from anyone.
+    # The largest real message is a camera image (~0.3 MB); a hostile request of 10 MB still gets its error
+    # reply, and Zenoh's default would take 1 GiB from anyone.
     cfg.insert_json5("transport/link/rx/max_message_size", str(MAX_MESSAGE_BYTES))
     if not router:
         # Wait for the router at start instead of failing when it is a moment late.

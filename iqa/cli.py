@@ -7,7 +7,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -18,6 +18,9 @@ from iqa.detector_commands import eval_app, train_app
 from iqa.exits import fail
 from iqa.secure_commands import secure_app
 from schemas.registry import Role, ServiceName
+
+if TYPE_CHECKING:
+    from bus.session import Bus
 
 app = typer.Typer(help="memorial-iqa: a home robot that answers questions, with a memory of the home.",
                   no_args_is_help=True, add_completion=False)
@@ -45,7 +48,7 @@ def bus_settings(endpoint: str, robot: str = "robot0", secure: Path | None = Non
                        role=role or (Role.VIEWER if secure else Role.ROBOT))
 
 
-def connect(settings: BusSettings, process: str):
+def connect(settings: BusSettings, process: str) -> Bus:
     """Open the bus, or exit with why not (bad credentials, no router, refused)."""
     from bus.session import Bus, BusError
 
