@@ -11,7 +11,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -107,19 +106,18 @@ def test_a_viewer_can_neither_reset_nor_ask_nor_write_the_memory(robot) -> None:
     assert ask.returncode == 1 and "viewer role may not call qa/ask" in ask.stderr
 
 
-@pytest.mark.parametrize("role", ["viewer", "operator"])
-def test_remote_puts_on_scans_and_tf_reach_no_trusted_subscriber(robot, role: str) -> None:
-    listener = subprocess.Popen(robot.hosts.cmd(robot.hosts.a, [*PROBES, "listen", robot.endpoint, str(robot.creds),
-                                                                "4"]),
-                                cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def test_remote_puts_on_scans_and_tf_reach_no_trusted_subscriber(robot) -> None:
+    listener = subprocess.Popen(robot.hosts.cmd(robot.hosts.a, [*PROBES, "listen", robot.endpoint, str(robot.creds)]),
+                                cwd=ROOT, env=ENV, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
     try:
         assert listener.stdout.readline().strip() == "listening"
-        time.sleep(0.3)
-        assert robot.probe(robot.hosts.b, "forge", role) == {"sent": 10}
-        out, err = listener.communicate(timeout=30)
+        for role in ("viewer", "operator", "robot"):  # the robot's own puts are the control: they must be heard
+            assert robot.probe(robot.hosts.b, "forge", role) == {"sent": 10}
+        out, err = listener.communicate("stop\n", timeout=30)  # it stops counting only now
     finally:
         listener.kill()
-    assert json.loads(out.splitlines()[-1])["forged"] == 0, err
+    assert json.loads(out.splitlines()[-1])["forged"] == 10, err  # the robot's ten, none of the others'
 
 
 def test_an_operator_gets_the_same_answer_as_plain_mode_and_cannot_reset(robot) -> None:
@@ -156,10 +154,12 @@ def test_an_open_router_is_refused_and_an_insecure_one_warns_at_every_start(robo
     refused = subprocess.run(robot.hosts.cmd(host_b, router), capture_output=True, text=True, env=env, cwd=ROOT,
                              timeout=60, check=False)
     assert refused.returncode == 2 and "iqa secure init" in refused.stderr and "--insecure" in refused.stderr
-    for _ in range(2):
+    for _ in range(2):  # each start warns
         proc = subprocess.Popen(robot.hosts.cmd(host_b, router), env={**env, "IQA_BUS_INSECURE": "true"}, cwd=ROOT,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        time.sleep(2.0)
-        proc.terminate()
-        out, _ = proc.communicate(timeout=30)
-        assert "INSECURE" in out and f"tcp/0.0.0.0:{PORT + 1}" in out
+        try:
+            warning = next(line for line in proc.stdout if "INSECURE" in line or "listening" in line)
+        finally:
+            proc.terminate()
+            proc.communicate(timeout=30)
+        assert "INSECURE" in warning and f"tcp/0.0.0.0:{PORT + 1}" in warning

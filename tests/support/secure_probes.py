@@ -87,8 +87,9 @@ def forge(endpoint: str, creds: str, role: str) -> dict[str, int]:
     return {"sent": 5 * len(FORGED_TOPICS)}
 
 
-def listen(endpoint: str, creds: str, seconds: str) -> dict[str, int]:
-    """As the robot, count forged payloads on the forged topics for a while (prints `listening` first)."""
+def listen(endpoint: str, creds: str) -> dict[str, int]:
+    """As the robot, count forged payloads on the forged topics: prints `listening`, then counts until a line
+    arrives on stdin."""
     counts = {"forged": 0, "total": 0}
     lock = threading.Lock()
 
@@ -101,7 +102,8 @@ def listen(endpoint: str, creds: str, seconds: str) -> dict[str, int]:
         for name in FORGED_TOPICS:
             bus.session.declare_subscriber(topic_key(registry.topic(name), 0, "robot0"), hear)
         print("listening", flush=True)
-        time.sleep(float(seconds))
+        sys.stdin.readline()
+        time.sleep(0.5)  # samples in flight
     return counts
 
 
