@@ -35,6 +35,7 @@ SENSOR_TOPICS = (
     TopicName.CAMERA_INFO, TopicName.JOINT_STATES, TopicName.TF, TopicName.TF_STATIC, TopicName.CLOCK,
     TopicName.ROBOT_DESCRIPTION, TopicName.SIM_SCENE, TopicName.SIM_TRUTH,
 )
+COMMAND_DEADLINE = 900.0  # s of wall time a service call may wait for its command
 MAX_DOCUMENT = 1_000_000  # characters of a scene (YAML) or an arrangement (JSON) in a reset request
 MAX_LAG = 0.5  # s: a realtime loop further behind than this stops trying to catch up
 
@@ -163,12 +164,18 @@ class SimBridgeNode:
     # ------------------------------------------------------------------ services
 
     def _wait(self, fut: Future) -> JobResult:
+        """The command's result; a failure if the process stops or the command outlives its deadline (every
+        controller has its own timeout, far shorter: this one only keeps a stuck command from holding the
+        service for ever)."""
+        deadline = time.monotonic() + COMMAND_DEADLINE
         while True:
             try:
                 return fut.result(timeout=1.0)
             except TimeoutError:
                 if self.stop.is_set():
                     return JobResult(False, "sim_bridge is shutting down", self.core.time)
+                if time.monotonic() > deadline:
+                    return JobResult(False, f"no result within {COMMAND_DEADLINE:.0f} s", self.core.time)
 
     def _on_reset(self, req: Any) -> Any:
         if max(len(req.scene_yaml), len(req.arrangement_json)) > MAX_DOCUMENT:
