@@ -209,9 +209,13 @@ def echo(
     from schemas import registry
 
     try:
-        registry.topic(topic)
+        spec = registry.topic(topic)
     except KeyError as exc:
         fail(str(exc.args[0]))
+    settings = bus_settings(endpoint, robot, secure, role)
+    if settings.role not in spec.readers:
+        fail(f"the {settings.role.value} role may not read {spec.name}; its readers: "
+             f"{', '.join(sorted(r.value for r in spec.readers))}", code=2)
     got = threading.Semaphore(0)
     seen = [0]
 
@@ -220,7 +224,7 @@ def echo(
         typer.echo(json.dumps(message_summary(sample.msg), default=str))
         got.release()
 
-    with connect(bus_settings(endpoint, robot, secure, role), "iqa-echo") as bus:
+    with connect(settings, "iqa-echo") as bus:
         bus.subscribe(topic, on_sample)
         while count == 0 or seen[0] < count:
             if not got.acquire(timeout=timeout):

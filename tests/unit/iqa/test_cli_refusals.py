@@ -46,3 +46,13 @@ def test_without_a_router_every_client_command_says_so_in_one_line(command, tmp_
     out = runner.invoke(app, [*command, "--endpoint", free_endpoint()])
     assert out.exit_code == 1 and isinstance(out.exception, SystemExit), out.output
     assert out.output.startswith("error: cannot join the bus at tcp/127.0.0.1:") and "Traceback" not in out.output
+
+
+def test_echo_of_a_topic_the_role_may_not_read_is_refused_before_connecting(tmp_path) -> None:
+    from iqa.secure import init
+
+    init(tmp_path / "creds", [])
+    out = runner.invoke(app, ["echo", "sim/truth", "--connect", "tls/127.0.0.1:7999", "--secure",
+                              str(tmp_path / "creds"), "--role", "viewer"])
+    assert out.exit_code == 2 and out.output.startswith("error: the viewer role may not read sim/truth")
+    assert "Traceback" not in out.output
