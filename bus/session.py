@@ -188,8 +188,8 @@ class ServiceServer:
         self.service = service
         self.key = bus.key(service.name, service.type)
         self._handler = handler
-        self._token = bus.graph_token("SS", service.name, service.type, None)
         self._queryable = bus.session.declare_queryable(self.key, complete=True)
+        self._token = bus.graph_token("SS", service.name, service.type, None)  # announced once it serves
         self._thread = threading.Thread(target=self._serve, name=f"srv:{service.name}", daemon=True)
         self._thread.start()
 

@@ -80,6 +80,8 @@ def test_service_call_reply_error_and_unavailable(bus_settings) -> None:
                        end_time=new("builtin_interfaces/msg/Time", sec=int(req.duration), nanosec=0))
 
         server.serve("sim/step", handler)
+        # the router learns of the queryable a moment later (the stack waits on liveliness tokens for this)
+        assert eventually(lambda: ("SS", "/robot0/sim/step") in {(e.kind, e.name) for e in client.graph(0.5)})
         resp = client.call("sim/step", new(f"{registry.STEP_SIM}_Request", duration=2.0))
         assert resp.success and resp.end_time.sec == 2
         with pytest.raises(ServiceFailed, match="duration must be"):
@@ -136,10 +138,16 @@ def test_a_state_published_many_times_leaves_one_publisher_and_a_late_subscriber
     from bus.node import publish_state
 
     got: queue.Queue = queue.Queue()
-    with Bus(bus_settings, "often") as a, Bus(bus_settings, "late") as b:
+    passed: queue.Queue = queue.Queue()
+    with Bus(bus_settings, "often") as a, Bus(bus_settings, "late") as b, Bus(bus_settings, "witness") as w:
+        w.subscribe("status", lambda s: passed.put(s.msg.detail))
+        publish_state(a, "busy", "warm-up")
+        assert wait_for(passed) == "warm-up"  # the witness is connected to the publisher
         for k in range(50):
             publish_state(a, "busy", f"state {k}")
         assert a.publisher("status") is a.publisher("status")
+        while wait_for(passed) != "state 49":  # every put has gone through the router: none is in flight
+            pass
         b.subscribe("status", lambda s: got.put(s.msg.detail))
         assert wait_for(got) == "state 49"
         time.sleep(0.5)
