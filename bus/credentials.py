@@ -44,6 +44,13 @@ def check_private(path: Path) -> Path:
     return path
 
 
+def require_file(path: Path) -> Path:
+    """The path, if it is a file; else an error that says how to make it."""
+    if not path.is_file():
+        raise CredentialsError(f"missing {path}; create the folder with `iqa secure init`")
+    return path
+
+
 @dataclass(frozen=True)
 class RoleFiles:
     """The files one role needs to join the bus."""
@@ -79,9 +86,8 @@ class RoleFiles:
 
     def checked(self) -> RoleFiles:
         """Self, after checking that every file is there and the secrets are private."""
-        for path in (self.ca_cert, self.cert):
-            if not path.is_file():
-                raise CredentialsError(f"missing {path}; create the folder with `iqa secure init`")
+        require_file(self.ca_cert)
+        require_file(self.cert)
         check_private(self.key)
         check_private(self.password_file)
         return self
@@ -110,8 +116,7 @@ class RouterFiles:
 
     def checked(self) -> RouterFiles:
         """Self, after checking that every file is there and the secrets are private."""
-        if not self.cert.is_file():
-            raise CredentialsError(f"missing {self.cert}; create the folder with `iqa secure init`")
+        require_file(self.cert)
         check_private(self.key)
         check_private(self.users)
         return self

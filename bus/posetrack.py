@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from bus.admission import StampGate
 from bus.rosmsg import pose_matrix, to_seconds, yaw_of
-from bus.stamps import StampGate
 from bus.tfbuffer import TfBuffer
 
 EPS = 1e-6

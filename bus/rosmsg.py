@@ -88,6 +88,14 @@ def transform_matrix(ts: Any) -> np.ndarray:
     return T
 
 
+def camera_matrix(info: Any) -> np.ndarray | None:
+    """The 3x3 intrinsics of a sensor_msgs/CameraInfo, or None if they are not finite with positive focal lengths."""
+    k = np.asarray(info.k, dtype=float)
+    if k.shape != (9,) or not np.isfinite(k).all() or k[0] <= 0 or k[4] <= 0:
+        return None
+    return k.reshape(3, 3)
+
+
 def yaw_of(R: np.ndarray) -> float:
     """Rotation about z of a (mostly planar) rotation matrix."""
     return float(np.arctan2(R[1, 0], R[0, 0]))

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from bus.acl import access_control
-from bus.credentials import SecureDir
+from bus.credentials import SecureDir, require_file
 from schemas.registry import Role
 
 _ENDPOINT_RE = re.compile(r"^(?P<proto>[a-z]+)/(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(?P<port>\d{1,5})(?:#.*)?$")
@@ -92,8 +92,7 @@ def router_security(secure_dir: Path, domain: int, robot: str) -> dict[str, Any]
     """Config sections of a secure router: TLS listener demanding client certificates, passwords, access control."""
     folder = SecureDir(secure_dir)
     files = folder.router.checked()
-    if not folder.ca_cert.is_file():
-        raise SecurityError(f"missing {folder.ca_cert}; create the folder with `iqa secure init`")
+    require_file(folder.ca_cert)
     return {
         "transport/link/tls": {"listen_certificate": str(files.cert), "listen_private_key": str(files.key),
                                "root_ca_certificate": str(folder.ca_cert), "enable_mtls": True},

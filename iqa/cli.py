@@ -81,8 +81,9 @@ def up(
         fail(refusal, code=2)
     if secure is not None:
         try:
-            SecureDir(secure).router.checked()
-            SecureDir(secure).role(Role.ROBOT).checked()
+            folder = SecureDir(secure)
+            folder.router.checked()
+            folder.role(Role.ROBOT).checked()
         except CredentialsError as exc:
             fail(str(exc), code=2)
     if (warning := insecure_warning(endpoint, secure is not None)) is not None:
@@ -140,20 +141,21 @@ def status(
 ) -> None:
     """Each process's state and whether its liveliness token is up."""
     from iqa import launch
-    from iqa.stackstate import latest_states
+    from iqa.stackstate import ProcessState, latest_states
 
     settings = bus_settings(endpoint, robot, secure, role)
     remote = remote or settings.role is not Role.ROBOT
+    services = launch.load_stack().services
     sup = launch.Supervisor(run_dir or launch.default_run_dir(endpoint))
     if not remote and not sup.running():
         fail(f"no stack is running from {sup.run_dir} (for a stack on another machine, pass --remote)")
     with connect(settings, "iqa-status") as bus:
         alive = bus.alive_processes()
-        states = latest_states(bus, launch.load_stack().services) if remote else {}
+        states = latest_states(bus, services) if remote else {}
     if remote:
-        rows = [{"name": name, "state": states[name].state if name in states else "UNKNOWN", "pid": None,
-                 "detail": states[name].detail if name in states else "", "token": name in alive}
-                for name in launch.load_stack().services]
+        unknown = ProcessState("UNKNOWN", "")
+        rows = [{"name": name, "state": states.get(name, unknown).state, "pid": None,
+                 "detail": states.get(name, unknown).detail, "token": name in alive} for name in services]
     else:
         rows = [
             {"name": p["name"], "state": p["statename"], "pid": p["pid"],

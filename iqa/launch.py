@@ -16,6 +16,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from bus.node import CANNOT_START
+from bus.router_main import REFUSED
 from bus.security import local_endpoint
 from bus.settings import BusSettings
 
@@ -103,7 +104,7 @@ def supervisor_config(stack: StackSpec, settings: BusSettings, run_dir: Path) ->
     for name, proc in stack.processes.items():
         is_router = name == "router"
         # a router refused (exit 2) or a service that cannot start (exit 3) stays down; a crash restarts
-        restart = ["autorestart=unexpected", f"exitcodes=0,{2 if is_router else CANNOT_START}"]
+        restart = ["autorestart=unexpected", f"exitcodes=0,{REFUSED if is_router else CANNOT_START}"]
         lines += [
             f"[program:{name}]",
             f"command={sys.executable} -m {proc.module}",

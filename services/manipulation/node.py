@@ -10,11 +10,11 @@ from typing import Any
 
 import numpy as np
 
+from bus.admission import StampGate
 from bus.node import publish_state
 from bus.posetrack import PoseTracker
 from bus.rosmsg import header, time_msg, to_seconds
 from bus.session import Bus, BusError
-from bus.stamps import StampGate
 from schemas import registry
 from schemas.registry import ServiceName, TopicName
 from schemas.types import new

@@ -7,7 +7,7 @@ future, an unknown laser, a flood of pairs that never complete) reaches the core
 from __future__ import annotations
 
 import math
-from collections import Counter, OrderedDict
+from collections import OrderedDict
 from collections.abc import Iterable
 from typing import Any
 
@@ -55,14 +55,6 @@ def depth_refusal(msg: Any, expected: tuple[int, int] | None) -> str | None:
     if expected is not None and (msg.height, msg.width) != expected:
         return "depth image size"
     return None
-
-
-class Refusals(Counter):
-    """Refused samples by reason."""
-
-    def add(self, reason: str) -> None:
-        """Count one."""
-        self[reason] += 1
 
 
 class ScanPairs:

@@ -12,17 +12,16 @@ from typing import Any
 
 import numpy as np
 
+from bus.admission import Refusals, StampGate
 from bus.node import publish_state
-from bus.rosmsg import image_array, pose_matrix, tf_message, time_msg, to_seconds
+from bus.rosmsg import camera_matrix, image_array, pose_matrix, tf_message, time_msg, to_seconds
 from bus.session import Bus, ReceivedSample
-from bus.stamps import StampGate
 from bus.tfbuffer import TfBuffer
 from schemas import registry
 from schemas.registry import ServiceName, TopicName
 from schemas.types import new
 from services.mapping import messages
 from services.mapping.admission import (
-    Refusals,
     ScanPairs,
     depth_refusal,
     detections_refusal,
@@ -68,7 +67,7 @@ class MappingNode:
         self.core: MappingCore | None = None
         self.scans = ScanPairs((LASER_FRONT_LINK, LASER_REAR_LINK), PENDING)
         self.gate = StampGate(settings.bus.max_stamp_lead_s)
-        self.refused = Refusals()
+        self.refused = Refusals(log)
         self.image_size: tuple[int, int] | None = None
         self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()
         self.camera_k: np.ndarray | None = None
@@ -109,25 +108,18 @@ class MappingNode:
             log.info("laser mounts known; odometry starts at the dock %s", self.dock[:2, 3])
 
     def _on_info(self, sample: ReceivedSample) -> None:
-        k = np.asarray(sample.msg.k, dtype=float)
-        if k.shape != (9,) or not np.isfinite(k).all() or k[0] <= 0 or k[4] <= 0 or not sample.msg.width:
-            self._refuse(TopicName.CAMERA_INFO, "intrinsics not finite or positive")
+        k = camera_matrix(sample.msg)
+        if k is None or not sample.msg.width:
+            self.refused.add(f"{TopicName.CAMERA_INFO}: intrinsics not finite or positive")
             return
-        self.camera_k = k.reshape(3, 3)
+        self.camera_k = k
         self.image_size = (int(sample.msg.height), int(sample.msg.width))
-
-    def _refuse(self, topic: str, reason: str) -> None:
-        """Count a refused sample; log the first of each kind and every hundredth after."""
-        key = f"{topic}: {reason}"
-        self.refused.add(key)
-        if self.refused[key] % 100 == 1:
-            log.warning("refused %s (%d so far)", key, self.refused[key])
 
     def _on_scan(self, sample: ReceivedSample) -> None:
         msg = sample.msg
         t = to_seconds(msg.header.stamp)
         if (why := self.gate.refusal(t) or scan_refusal(msg, self.scans.lasers)) is not None:
-            self._refuse("scan", why)
+            self.refused.add(f"scan: {why}")
             return
         angles = msg.angle_min + msg.angle_increment * np.arange(len(msg.ranges))
         scan = Scan(np.asarray(msg.ranges, dtype=np.float32), angles, float(msg.range_max))
@@ -152,7 +144,7 @@ class MappingNode:
         why = self.gate.refusal(t) or (detections_refusal(msg, len(CLASS_NAMES)) if part == "detections"
                                        else depth_refusal(msg, self.image_size))
         if why is not None:
-            self._refuse(part, why)
+            self.refused.add(f"{part}: {why}")
             return
         with self.lock:
             self.frames.setdefault(t, {})[part] = msg

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections import Counter, OrderedDict
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
 
+from bus.admission import Refusals, StampGate
 from bus.node import publish_state
 from bus.posetrack import PoseTracker
-from bus.rosmsg import image_array, to_seconds
+from bus.rosmsg import camera_matrix, image_array, to_seconds
 from bus.session import Bus, ReceivedSample
-from bus.stamps import StampGate
 from schemas.registry import TopicName
 from services.perception.detector import make_detector
 from services.perception.messages import detections_msg
@@ -39,7 +39,7 @@ class PerceptionNode:
         self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()
         self.camera_k: np.ndarray | None = None
         self.published = 0
-        self.refused: Counter[str] = Counter()
+        self.refused = Refusals(log)
         self.pub = bus.publisher(TopicName.DETECTIONS)
         bus.subscribe(TopicName.TF_STATIC, lambda s: self.poses.on_tf(s.msg, static=True))
         bus.subscribe(TopicName.TF, self._on_tf)
@@ -55,17 +55,13 @@ class PerceptionNode:
             self._drain()
 
     def _on_info(self, sample: ReceivedSample) -> None:
-        k = np.asarray(sample.msg.k, dtype=float)
-        if k.shape != (9,) or not np.isfinite(k).all() or k[0] <= 0 or k[4] <= 0:
-            self._refuse("camera_info: intrinsics not finite or positive")
+        k = camera_matrix(sample.msg)
+        if k is None:
+            self.refused.add("camera_info: intrinsics not finite or positive")
             return
-        self.camera_k = k.reshape(3, 3)
+        self.camera_k = k
 
-    def _refuse(self, reason: str) -> None:
-        """Count a refused sample; log the first of each kind and every hundredth after."""
-        self.refused[reason] += 1
-        if self.refused[reason] % 100 == 1:
-            log.warning("refused %s (%d so far)", reason, self.refused[reason])
+
 
     def _on_odom(self, sample: ReceivedSample) -> None:
         self.poses.on_odom(sample.msg)
@@ -75,7 +71,7 @@ class PerceptionNode:
     def _on_image(self, sample: ReceivedSample, part: str) -> None:
         t = to_seconds(sample.msg.header.stamp)
         if (why := self.gate.refusal(t)) is not None:  # a frame from the future would hold up every later one
-            self._refuse(f"{part} image: {why}")
+            self.refused.add(f"{part} image: {why}")
             return
         with self.lock:
             self.frames.setdefault(t, {})[part] = sample.msg

@@ -6,12 +6,12 @@ import threading
 
 import numpy as np
 
+from bus.admission import StampGate
 from bus.client import StackClient
 from bus.motion import Motion
 from bus.posetrack import PoseTracker
 from bus.rosmsg import to_seconds
 from bus.session import Bus, ServiceFailed
-from bus.stamps import StampGate
 from schemas import registry
 from schemas.registry import ServiceName, TopicName
 from schemas.types import new

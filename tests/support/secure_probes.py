@@ -36,7 +36,9 @@ def settings(endpoint: str, creds: str, role: str, **kw) -> BusSettings:
     return BusSettings(endpoint=endpoint, secure_dir=Path(creds), role=Role(role), **kw)
 
 
-def _raw_client(endpoint: str, creds: Path, cert: bool, password: str | None) -> zenoh.Config:
+def raw_viewer_config(endpoint: str, creds: Path, cert: bool, password: str | None) -> zenoh.Config:
+    """A Zenoh client config built by hand from the viewer's files: with or without its certificate and a
+    password (the ways in that the router must refuse)."""
     cfg = zenoh.Config()
     cfg.insert_json5("mode", '"client"')
     cfg.insert_json5("connect/endpoints", json.dumps([endpoint]))
@@ -67,7 +69,7 @@ def refusals(endpoint: str, creds: str) -> dict[str, str]:
 
     def attempt(case: tuple) -> str:
         try:
-            session = zenoh.open(_raw_client(case[0], root, case[1], case[2]))
+            session = zenoh.open(raw_viewer_config(case[0], root, case[1], case[2]))
         except zenoh.ZError:
             return "refused"
         session.close()

@@ -33,7 +33,7 @@ def test_odometry_with_a_negative_stamp_or_a_non_finite_pose_is_refused_and_the_
 
 
 def test_with_a_clock_a_future_or_stale_pose_is_refused_and_a_reset_still_restarts() -> None:
-    from bus.stamps import StampGate
+    from bus.admission import StampGate
 
     restarts = []
     gate = StampGate(max_lead=5.0)

@@ -6,7 +6,6 @@ past them, on the raw Zenoh session, and a trusted (robot) client looks for what
 
 from __future__ import annotations
 
-import json
 import shutil
 import threading
 import time
@@ -26,6 +25,7 @@ from schemas import registry
 from schemas.registry import Role
 from schemas.types import new
 from support.endpoints import free_endpoint
+from support.secure_probes import raw_viewer_config
 
 FORGED = b"forged by a remote client"
 
@@ -161,17 +161,9 @@ def test_plain_tcp_to_the_tls_port_is_refused(secure) -> None:
 
 @pytest.mark.parametrize("with_password", [True, False])
 def test_tls_without_a_client_certificate_is_refused(secure, with_password: bool) -> None:
-    cfg = zenoh.Config()
-    cfg.insert_json5("mode", '"client"')
-    cfg.insert_json5("connect/endpoints", json.dumps([secure.endpoint]))
-    cfg.insert_json5("connect/timeout_ms", "1000")
-    cfg.insert_json5("scouting/multicast/enabled", "false")
-    cfg.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(str(secure.creds / "ca" / "ca.pem")))
-    if with_password:
-        password = (secure.creds / "viewer" / "password").read_text().strip()
-        cfg.insert_json5("transport/auth/usrpwd", json.dumps({"user": "viewer", "password": password}))
+    password = (secure.creds / "viewer" / "password").read_text().strip() if with_password else None
     with pytest.raises(zenoh.ZError):
-        zenoh.open(cfg)
+        zenoh.open(raw_viewer_config(secure.endpoint, secure.creds, cert=False, password=password))
 
 
 def test_a_secret_readable_by_others_is_refused_before_connecting(secure, tmp_path) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bus.stamps import StampGate
+from bus.admission import StampGate
 from services.mapping.admission import (
     MAX_RANGES,
     ScanPairs,

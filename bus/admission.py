@@ -1,8 +1,14 @@
-"""Stamps checked against the simulation's clock: a sample from the future is refused, not trusted."""
+"""What a subscriber admits from the bus: stamps checked against the simulation's clock, refusals counted.
+
+A sample from the future is refused, not trusted; every refusal is counted by reason and logged (the first of
+each kind, then every hundredth), so that a flood of hostile samples neither passes nor floods the log.
+"""
 
 from __future__ import annotations
 
+import logging
 import math
+from collections import Counter
 
 
 class StampGate:
@@ -28,3 +34,17 @@ class StampGate:
     def went_back_before(self, t: float) -> bool:
         """Whether the clock now reads earlier than `t` (the simulation was reset since a sample stamped t)."""
         return self.clock is not None and self.clock < t
+
+
+class Refusals(Counter):
+    """Refused samples by reason, logged to `log` the first time of each reason and every hundredth after."""
+
+    def __init__(self, log: logging.Logger) -> None:
+        super().__init__()
+        self.log = log
+
+    def add(self, reason: str) -> None:
+        """Count one refusal."""
+        self[reason] += 1
+        if self[reason] % 100 == 1:
+            self.log.warning("refused %s (%d so far)", reason, self[reason])
