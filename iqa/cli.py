@@ -71,6 +71,7 @@ def up(
 ) -> None:
     """Start the router and every service under supervisord; wait until each one's token is up."""
     from bus.credentials import CredentialsError, SecureDir
+    from bus.session import Bus, BusError
     from iqa import launch
 
     try:
@@ -97,7 +98,15 @@ def up(
     except launch.LaunchError as exc:
         fail(str(exc))
     deadline = time.monotonic() + timeout
-    with connect(bus_settings(endpoint, robot, secure, Role.ROBOT if secure else None), "iqa-up") as bus:
+    # the router was started a moment ago and may take longer than a client's usual wait on a busy machine
+    joiner = bus_settings(endpoint, robot, secure, Role.ROBOT if secure else None).model_copy(
+        update={"connect_timeout_s": min(timeout, 600.0)})
+    try:
+        joined = Bus(joiner, "iqa-up")
+    except BusError as exc:
+        typer.echo(f"--- router log ---\n{launch.log_tail(run_dir, 'router')}", err=True)
+        fail(f"{exc}; the stack was started, stop it with `iqa down` (logs in {run_dir})")
+    with joined as bus:
         watch = launch.TokenWatch(bus, stack.services)
         missing = set(stack.services)
         while missing and time.monotonic() < deadline:
