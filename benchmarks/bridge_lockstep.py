@@ -21,11 +21,11 @@ import numpy as np
 import zenoh
 from common import command_line, machine
 
+from bus.liveliness import TokenWatch
 from bus.paths import path_msg
 from bus.rosmsg import to_seconds
 from bus.session import Bus, session_config
 from bus.settings import BusSettings
-from iqa.launch import TokenWatch
 from schemas import registry
 from schemas.registry import ServiceName, TopicName
 from schemas.types import new

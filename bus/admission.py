@@ -18,10 +18,13 @@ class StampGate:
         self.max_lead = max_lead
         self.clock: float | None = None
 
-    def on_clock(self, t: float) -> None:
-        """The simulation's latest time (it may go back: a reset restarts it)."""
-        if math.isfinite(t) and t >= 0:
-            self.clock = t
+    def on_clock(self, t: float) -> bool:
+        """Take the simulation's latest time (it may go back: a reset restarts it); whether it went back."""
+        if not (math.isfinite(t) and t >= 0):
+            return False
+        back = self.clock is not None and t < self.clock
+        self.clock = t
+        return back
 
     def refusal(self, t: float) -> str | None:
         """Why a stamp is refused, or None."""

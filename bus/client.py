@@ -64,10 +64,15 @@ class StackClient:
 
     def wait_integrated(self, t: float, timeout: float = 30.0) -> None:
         """Block until mapping has integrated everything stamped up to t (the sim-time barrier)."""
+        message = self.try_integrated(t, timeout)
+        if message is not None:
+            raise ServiceFailed(f"mapping/wait_integrated: {message}")
+
+    def try_integrated(self, t: float, timeout: float) -> str | None:
+        """Wait up to `timeout` for mapping's barrier at t: None once passed, else mapping's reason."""
         resp = self.bus.call(ServiceName.WAIT_INTEGRATED, _req(registry.WAIT_INTEGRATED, stamp=time_msg(t),
                              timeout=timeout), timeout + 5.0)
-        if not resp.success:
-            raise ServiceFailed(f"mapping/wait_integrated: {resp.message}")
+        return None if resp.success else str(resp.message)
 
     def get_map(self, kind: str, decay_lambda: float = 0.0) -> Any:
         """The latest map response of a kind (occupancy, semantic, memorial)."""

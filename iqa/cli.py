@@ -71,6 +71,7 @@ def up(
 ) -> None:
     """Start the router and every service under supervisord; wait until each one's token is up."""
     from bus.credentials import CredentialsError, SecureDir
+    from bus.liveliness import TokenWatch
     from bus.session import Bus, BusError
     from iqa import launch
 
@@ -107,7 +108,7 @@ def up(
         typer.echo(f"--- router log ---\n{launch.log_tail(run_dir, 'router')}", err=True)
         fail(f"{exc}; the stack was started, stop it with `iqa down` (logs in {run_dir})")
     with joined as bus:
-        watch = launch.TokenWatch(bus, stack.services)
+        watch = TokenWatch(bus, stack.services)
         missing = set(stack.services)
         while missing and time.monotonic() < deadline:
             missing = watch.wait_all(min(2.0, max(deadline - time.monotonic(), 0.0)))

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bus.client import StackClient
+from bus.liveliness import TokenWatch
 from bus.session import Bus
 from bus.settings import BusSettings
 from iqa import launch
@@ -63,7 +64,7 @@ def run_demo(settings: BusSettings, out_dir: Path, run_dir: Path, arrangements: 
     rows: list[DemoRow] = []
     try:
         with Bus(settings, "iqa-demo") as bus:
-            watch = launch.TokenWatch(bus, stack.services)
+            watch = TokenWatch(bus, stack.services)
             missing = watch.wait_all(90)
             watch.close()
             if missing:

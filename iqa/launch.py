@@ -5,8 +5,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import threading
-import time
 import xmlrpc.client
 from dataclasses import dataclass
 from pathlib import Path
@@ -174,45 +172,6 @@ def start(stack: StackSpec, settings: BusSettings, run_dir: Path) -> Supervisor:
     if result.returncode != 0:
         raise LaunchError(f"supervisord failed to start: {result.stderr.strip() or result.stdout.strip()}")
     return sup
-
-
-class TokenWatch:
-    """Tracks which processes' liveliness tokens are up, from a liveliness subscriber with history."""
-
-    def __init__(self, bus: Any, expected: list[str]) -> None:
-        from schemas import registry
-
-        self.expected = set(expected)
-        self.alive: set[str] = set()
-        self.changed = threading.Condition()
-        prefix = registry.liveliness_prefix(bus.settings.domain, bus.settings.robot)
-        self._sub = bus.session.liveliness().declare_subscriber(prefix, self._on_token, history=True)
-
-    def _on_token(self, sample: Any) -> None:
-        import zenoh
-
-        name = str(sample.key_expr).rsplit("/", 1)[-1]
-        with self.changed:
-            if sample.kind == zenoh.SampleKind.PUT:
-                self.alive.add(name)
-            else:
-                self.alive.discard(name)
-            self.changed.notify_all()
-
-    def wait_all(self, timeout: float) -> set[str]:
-        """Wait until every expected token is up; returns the ones still missing."""
-        deadline = time.monotonic() + timeout
-        with self.changed:
-            while not self.expected <= self.alive:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    break
-                self.changed.wait(left)
-            return self.expected - self.alive
-
-    def close(self) -> None:
-        """Undeclare the liveliness subscriber."""
-        self._sub.undeclare()
 
 
 def start_failure(run_dir: Path, name: str) -> str:

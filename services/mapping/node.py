@@ -82,7 +82,7 @@ class MappingNode:
         bus.subscribe(TopicName.CAMERA_DEPTH, lambda s: self._on_frame_part(s, "depth"))
         bus.subscribe(TopicName.DETECTIONS, lambda s: self._on_frame_part(s, "detections"))
         bus.subscribe(TopicName.CAMERA_INFO, self._on_info)
-        bus.subscribe(TopicName.CLOCK, lambda s: self.gate.on_clock(to_seconds(s.msg.clock)))
+        bus.subscribe(TopicName.CLOCK, self._on_clock)
         bus.serve(ServiceName.MAP_GET, self._on_get_map)
         bus.serve(ServiceName.BEGIN_TASK, self._on_begin)
         bus.serve(ServiceName.FINISH_TASK, self._on_finish)
@@ -106,6 +106,13 @@ class MappingNode:
                                    self.layout)
             self._begin(self.dock, "startup")
             log.info("laser mounts known; odometry starts at the dock %s", self.dock[:2, 3])
+
+    def _on_clock(self, sample: ReceivedSample) -> None:
+        t = to_seconds(sample.msg.clock)
+        if self.gate.on_clock(t):  # a reset: half frames stamped after the new time are the old run's
+            with self.lock:
+                for stale in [s for s in self.frames if s > t]:
+                    del self.frames[stale]
 
     def _on_info(self, sample: ReceivedSample) -> None:
         k = camera_matrix(sample.msg)

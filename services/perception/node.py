@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -36,7 +35,7 @@ class PerceptionNode:
         self.lock = threading.Lock()
         self.gate = StampGate(settings.bus.max_stamp_lead_s)
         self.poses = PoseTracker(gate=self.gate)
-        self.frames: OrderedDict[float, dict[str, Any]] = OrderedDict()
+        self.frames: dict[float, dict[str, Any]] = {}
         self.camera_k: np.ndarray | None = None
         self.published = 0
         self.refused = Refusals(log)
@@ -45,7 +44,7 @@ class PerceptionNode:
         bus.subscribe(TopicName.TF, self._on_tf)
         bus.subscribe(TopicName.ODOM, self._on_odom)
         bus.subscribe(TopicName.CAMERA_INFO, self._on_info)
-        bus.subscribe(TopicName.CLOCK, lambda s: self.gate.on_clock(to_seconds(s.msg.clock)))
+        bus.subscribe(TopicName.CLOCK, self._on_clock)
         for part in sorted(self.detector.images):
             bus.subscribe(IMAGE_TOPICS[part], lambda s, part=part: self._on_image(s, part))
 
@@ -61,7 +60,12 @@ class PerceptionNode:
             return
         self.camera_k = k
 
-
+    def _on_clock(self, sample: ReceivedSample) -> None:
+        t = to_seconds(sample.msg.clock)
+        if self.gate.on_clock(t):  # a reset: frames stamped after the new time are the old run's
+            with self.lock:
+                for stale in [s for s in self.frames if s > t]:
+                    del self.frames[stale]
 
     def _on_odom(self, sample: ReceivedSample) -> None:
         self.poses.on_odom(sample.msg)
@@ -76,14 +80,15 @@ class PerceptionNode:
         with self.lock:
             self.frames.setdefault(t, {})[part] = sample.msg
             while len(self.frames) > self.settings.pending_frames:
-                old, _ = self.frames.popitem(last=False)
+                old = min(self.frames)
+                del self.frames[old]
                 log.warning("camera frame %.3f dropped: no odometry for it", old)
             self._drain()
 
     def _drain(self) -> None:
         if self.camera_k is None:
             return
-        for t in list(self.frames):
+        for t in sorted(self.frames):  # a frame left over from before a reset waits behind the new ones
             parts = self.frames[t]
             if len(parts) < len(self.detector.images):
                 continue

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 
 from bus.admission import StampGate
 from bus.client import StackClient
+from bus.liveliness import TokenWatch
 from bus.motion import Motion
 from bus.posetrack import PoseTracker
 from bus.rosmsg import to_seconds
@@ -23,6 +25,15 @@ from services.planner.settings import PlannerSettings
 from world.geometry import pose_xyz_yaw
 
 OCCUPIED = 65
+
+
+class DependencyLost(ServiceFailed):
+    """A process of the stack was down, or went down, during a question."""
+
+    def __init__(self, down: list[str]) -> None:
+        self.down = down
+        super().__init__(f"{', '.join(down)} {'is' if len(down) == 1 else 'are'} down or went down during the "
+                         f"question")
 
 
 def observation_of(layers: SemanticLayers) -> Observation:
@@ -41,6 +52,8 @@ class BusExecutor:
         self.poses = PoseTracker(gate=self.gate)
         self.clock = 0.0
         self._lock = threading.Lock()
+        self.watch = TokenWatch(bus, [p for p in registry.SERVICE_PROCESSES if p != bus.process])
+        self.mark = self.watch.mark()
         bus.subscribe(TopicName.ODOM, lambda s: self.poses.on_odom(s.msg))
         bus.subscribe(TopicName.TF, lambda s: self.poses.on_tf(s.msg))
         bus.subscribe(TopicName.CLOCK, self._on_clock)
@@ -55,14 +68,29 @@ class BusExecutor:
 
     def _barrier(self, t: float) -> None:
         """Mapping has integrated everything up to t, and the odometry of that moment has reached us too."""
-        self.client.wait_integrated(t, self.settings.barrier_timeout)
+        deadline = time.monotonic() + self.settings.barrier_timeout
+        while (why := self.client.try_integrated(t, min(self.settings.watch_period, self._left(deadline)))):
+            self.check_dependencies()
+            if self._left(deadline) <= 0:
+                raise ServiceFailed(f"mapping/wait_integrated: {why}")
         period = self.settings.laser_period
         last_scan = t - (t % period) if t % period > 1e-6 else t
         if not self.poses.wait_until(last_scan - 1e-6, self.settings.barrier_timeout):
             raise ServiceFailed(f"no odometry up to {last_scan:.3f} s reached the planner")
 
+    @staticmethod
+    def _left(deadline: float) -> float:
+        return max(deadline - time.monotonic(), 0.0)
+
+    def check_dependencies(self) -> None:
+        """Raise DependencyLost if a process of the stack is down or went down since this task began."""
+        if down := self.watch.lost_since(self.mark):
+            raise DependencyLost(down)
+
     def begin(self, task_id: str) -> float:
         """Start mapping's task at the dock and let a little sim time pass (lockstep: a step)."""
+        self.mark = self.watch.mark()
+        self.check_dependencies()  # a question is not started on a stack that misses a process
         self.client.begin_task(self.settings.home, task_id, self.dock)
         try:
             resp = self.bus.call(ServiceName.SIM_STEP, new(f"{registry.STEP_SIM}_Request", duration=SETTLE_SECONDS), 60)

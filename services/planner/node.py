@@ -8,11 +8,11 @@ import uuid
 from typing import Any
 
 from bus.node import publish_state
-from bus.session import Bus
+from bus.session import Bus, BusError
 from schemas import registry
 from schemas.registry import ServiceName
 from schemas.types import new
-from services.planner.bus_executor import BusExecutor
+from services.planner.bus_executor import BusExecutor, DependencyLost
 from services.planner.episode import EpisodeRunner
 from services.planner.layout import HomeLayout
 from services.planner.question import QuestionError, parse_question
@@ -20,6 +20,7 @@ from services.planner.settings import PlannerSettings
 from world.scene import load_scene
 
 log = logging.getLogger(__name__)
+LOSS_GRACE = 1.0  # s a failed call waits for the token of a process that died under it to go too
 
 
 def ask_response(**fields: Any) -> Any:
@@ -28,6 +29,10 @@ def ask_response(**fields: Any) -> Any:
                 sim_time=0.0, early_stop=False, visited=[])
     base.update(fields)
     return new(f"{registry.ASK_QUESTION}_Response", **base)
+
+
+class QuestionFailed(RuntimeError):
+    """A question that could not be answered because the stack failed under it."""
 
 
 class PlannerNode:
@@ -47,15 +52,30 @@ class PlannerNode:
             return ask_response(message=str(exc))
         task_id = req.task_id or uuid.uuid4().hex[:8]
         publish_state(self.bus, "busy", f"task {task_id}: {req.question}")
+        stored = False
         try:
             result = self.runner.run(question, req.question, task_id)
+            stored = None  # unknown until mapping answers: it may die after its commit
             self.executor.finish({"task_id": task_id, "question": req.question, "answer": result.answer})
+        except BusError as exc:
+            raise QuestionFailed(self._failure(exc, task_id, stored)) from None
         finally:
             publish_state(self.bus, "ready", "waiting for a question")
         return ask_response(success=True, message="answered", type=result.type, object=result.object,
                             container=result.container or "", answer=result.answer, steps=result.steps,
                             path_length=result.path_length, sim_time=result.sim_time, early_stop=result.early_stop,
                             visited=result.visited)
+
+
+    def _failure(self, exc: BusError, task_id: str, stored: bool | None) -> str:
+        """Why a question failed: the call that failed, the processes that went down, what became of the task."""
+        why = str(exc)
+        if not isinstance(exc, DependencyLost):
+            down = self.executor.watch.lost_since(self.executor.mark, wait=LOSS_GRACE)
+            why += f" ({', '.join(down)} went down during the question)" if down else ""
+        fate = (f"task {task_id} was not stored" if stored is False else
+                f"task {task_id} may have been stored: finishing it again is harmless")
+        return f"{why}; {fate}"
 
 
 def setup(settings: PlannerSettings):

@@ -77,5 +77,8 @@ class PlannerSettings(ServiceSettings):
     home_file: Path = DEFAULT_SCENE
     policy: PlannerCoreSettings = Field(default_factory=PlannerCoreSettings)
     barrier_timeout: float = Field(30.0, gt=0, description="max wait for mapping after a primitive (s)")
+    watch_period: float = Field(1.0, gt=0, le=5, description="while waiting on mapping's barrier, how often the "
+                                "planner looks whether a process of the stack went down (s): a question in flight "
+                                "then fails at once, naming it, instead of at the barrier's timeout")
     laser_period: float = Field(0.1, gt=0, description="scan period of the lasers (s): the last scan of a primitive "
                                 "ending at t is at most this old")

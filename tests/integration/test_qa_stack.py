@@ -19,9 +19,9 @@ from pathlib import Path
 import pytest
 
 from bus.client import StackClient
+from bus.liveliness import TokenWatch
 from bus.session import Bus
 from bus.settings import BusSettings
-from iqa.launch import TokenWatch
 from support.endpoints import free_endpoint
 from support.episodes import fixed_arrangement, local_episode
 from support.stack import IQA, ROOT, iqa, running_stack, status

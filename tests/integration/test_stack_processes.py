@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bus.liveliness import TokenWatch
 from bus.session import Bus
 from bus.settings import BusSettings
-from iqa.launch import TokenWatch, load_stack
+from iqa.launch import load_stack
 from support.endpoints import free_endpoint
 from support.stack import IQA, ROOT, iqa, running_stack, status
 

@@ -1,0 +1,167 @@
+"""Processes killed and stopped under a question, on one lockstep stack with oracle eyes.
+
+Each round asks a long question (a count searches the whole room), waits until the planner is on it, kills one
+of the six processes (router included) at a seeded random moment, and then checks what docs/faults.md promises:
+the asker gets an error within the bound, the process comes back (a new pid, every token up), the memory holds
+exactly what it held before the failed question, and the next question is answered right.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import sqlite3
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from bus.client import StackClient
+from bus.liveliness import TokenWatch
+from bus.session import Bus
+from bus.settings import BusSettings
+from schemas.registry import SERVICE_PROCESSES, TopicName
+from support.endpoints import free_endpoint
+from support.episodes import fixed_arrangement
+from support.stack import IQA, ROOT, running_stack, status
+from world.arrangement import arrangement_to_dict
+from world.scene import DEFAULT_SCENE, load_scene
+
+pytestmark = pytest.mark.integration
+
+SEED = 36
+PROCESSES = ("router", *SERVICE_PROCESSES)
+KILLS = 2  # per process: twelve in all
+ERROR_BOUND = 20.0  # s from the kill to the asker's error (docs/faults.md)
+LONG_QUESTION = "How many spoons are there in the room?"
+SHORT_QUESTION = "Is there an apple in the room?"
+ARRANGEMENT = arrangement_to_dict(fixed_arrangement(load_scene(DEFAULT_SCENE)))
+
+
+@dataclass
+class Stack:
+    """The stack under test, its memory store, and one watching client."""
+
+    endpoint: str
+    run_dir: Path
+    store: Path
+    bus: Bus
+    watch: TokenWatch
+    busy: threading.Event
+
+    def pid(self, name: str) -> int:
+        return int(status(self.endpoint, self.run_dir)[name]["pid"])
+
+    def tasks(self) -> list[tuple[int, str]]:
+        """(seq, meta) of every finished task in the memory store, read-only."""
+        with sqlite3.connect(f"file:{self.store}?mode=ro", uri=True, timeout=30) as db:
+            return list(db.execute("SELECT seq, meta FROM tasks ORDER BY seq"))
+
+    def reset(self) -> None:
+        StackClient(self.bus, timeout=60).reset(arrangement=ARRANGEMENT)
+
+    def asker(self, question: str) -> subprocess.Popen:
+        self.busy.clear()
+        return subprocess.Popen([*IQA, "ask", question, "--endpoint", self.endpoint, "--json"], cwd=ROOT,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def wait_all_up(self, timeout: float = 90.0) -> None:
+        missing = self.watch.wait_all(timeout)
+        assert not missing, f"not back after {timeout:.0f} s: {missing}"
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory) -> Iterator[Stack]:
+    tmp = tmp_path_factory.mktemp("kills")
+    store = tmp / "memory.sqlite"
+    env = {"IQA_SIM_BRIDGE_MODE": "lockstep", "IQA_PERCEPTION_DETECTOR": "oracle",
+           "IQA_MAPPING_MEMORY__STORE": str(store)}
+    endpoint = free_endpoint()
+    with running_stack(endpoint, tmp / "stack", env) as (_, run_dir), Bus(BusSettings(endpoint=endpoint),
+                                                                             "test-kills") as bus:
+        busy = threading.Event()
+
+        def on_status(sample) -> None:
+            if sample.msg.service == "planner" and sample.msg.state == "busy":
+                busy.set()
+
+        bus.subscribe(TopicName.STATUS, on_status)
+        watch = TokenWatch(bus, list(SERVICE_PROCESSES))
+        s = Stack(endpoint, run_dir, store, bus, watch, busy)
+        s.wait_all_up()
+        answer_right(s)  # the store exists and holds one task before the first kill
+        yield s
+        watch.close()
+
+
+def answer_right(s: Stack) -> None:
+    """The short question, on a freshly reset world, answered right."""
+    s.reset()
+    out = s.asker(SHORT_QUESTION)
+    stdout, stderr = out.communicate(timeout=300)
+    assert out.returncode == 0, stdout + stderr
+    assert json.loads(stdout)["answer"] == "yes"
+
+
+def fail_under(s: Stack, name: str, harm, delay: float) -> tuple[str, float]:
+    """Ask the long question, `harm` the process `name` `delay` s into it; the asker's error and its latency."""
+    s.reset()
+    before = s.tasks()
+    asker = s.asker(LONG_QUESTION)
+    assert s.busy.wait(60), "the planner never started on the question"
+    time.sleep(delay)
+    harmed = time.monotonic()
+    harm()
+    _, stderr = asker.communicate(timeout=300)
+    latency = time.monotonic() - harmed
+    assert asker.returncode != 0, f"the question survived harm to {name}"
+    assert stderr.startswith("error: ") and "Traceback" not in stderr, stderr
+    s.wait_all_up()
+    assert s.tasks() == before, f"the memory changed under a failed question (harm to {name})"
+    return stderr.strip(), latency
+
+
+def schedule() -> list[tuple[str, float]]:
+    """Which process dies in each round and how far into the question: seeded."""
+    rng = random.Random(SEED)
+    names = [name for name in PROCESSES for _ in range(KILLS)]
+    rng.shuffle(names)
+    return [(name, rng.uniform(0.2, 2.5)) for name in names]
+
+
+def test_every_process_killed_under_a_question_fails_it_cleanly_and_comes_back(stack) -> None:
+    latencies = []
+    for name, delay in schedule():
+        pid = stack.pid(name)
+        error, latency = fail_under(stack, name, lambda pid=pid: os.kill(pid, signal.SIGKILL), delay)
+        latencies.append(latency)
+        assert latency <= ERROR_BOUND, f"{name}: the asker waited {latency:.1f} s for: {error}"
+        # the planner names the process that went down; a dead planner or router ends the asker's own call
+        assert (name in error) if name not in ("router", "planner") else error.startswith("error: qa/ask: "), error
+        assert stack.pid(name) != pid
+        answer_right(stack)
+    print(f"kill → error latency: max {max(latencies):.1f} s, median {sorted(latencies)[len(latencies) // 2]:.1f} s")
+
+
+def test_a_mapping_stopped_past_the_lease_fails_the_question_then_recovers(stack) -> None:
+    pid = stack.pid("mapping")
+    lease = BusSettings().lease_ms / 1000.0
+
+    resume = threading.Timer(lease + 3.0, os.kill, (pid, signal.SIGCONT))
+
+    def stop_then_continue() -> None:
+        os.kill(pid, signal.SIGSTOP)
+        resume.start()
+
+    error, latency = fail_under(stack, "mapping", stop_then_continue, 1.0)
+    assert "mapping" in error and latency <= ERROR_BOUND, (error, latency)
+    resume.join()  # the router dropped it at the lease; continued, it joins again
+    stack.wait_all_up()
+    assert stack.pid("mapping") == pid  # the same process, continued and joined again
+    answer_right(stack)
