@@ -80,6 +80,8 @@ def process_environments(settings: BusSettings, run_dir: Path) -> tuple[dict[str
         "PYTHONPATH": str(PROJECT_ROOT),
         # The home's memory lives with the stack unless the environment says where.
         "IQA_MAPPING_MEMORY__STORE": os.environ.get("IQA_MAPPING_MEMORY__STORE", str(run_dir / "memory.sqlite")),
+        # ... and so does the simulated home, which a restarted simulator comes back to.
+        "IQA_SIM_BRIDGE_WORLD_FILE": os.environ.get("IQA_SIM_BRIDGE_WORLD_FILE", str(run_dir / "sim_world.json")),
     }
     if settings.secure_dir is not None:
         base["IQA_BUS_SECURE_DIR"] = str(Path(settings.secure_dir).resolve())

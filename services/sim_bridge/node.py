@@ -24,6 +24,7 @@ from schemas.types import new
 from services.sim_bridge import messages
 from services.sim_bridge.core import LASERS, JobResult, Readings, SimCore
 from services.sim_bridge.settings import SimBridgeSettings
+from services.sim_bridge.worldfile import WorldFileError, load_world, save_world
 from world.arrangement import Arrangement, arrangement_from_dict, sample_arrangement
 from world.robot import BASE_LINK, urdf_path
 from world.scene import Scene, load_scene, scene_from_dict, scene_yaml
@@ -53,10 +54,7 @@ class SimBridgeNode:
 
     def __init__(self, bus: Bus, settings: SimBridgeSettings, stop: threading.Event) -> None:
         self.bus, self.settings, self.stop = bus, settings, stop
-        scene = load_scene(settings.scene_file)
-        seed = settings.arrangement_seed
-        arrangement = None if seed is None else sample_arrangement(scene, seed)
-        self.core = SimCore(settings.core(), scene, arrangement)
+        self.core = SimCore(settings.core(), *self._home())
         lossless = settings.mode == "lockstep"  # the planner's barrier waits for every sample
         self.pubs = {name: bus.publisher(name, lossless) for name in SENSOR_TOPICS}
         self.inbox: queue.Queue[Callable[[], None]] = queue.Queue()
@@ -177,6 +175,22 @@ class SimBridgeNode:
                 if time.monotonic() > deadline:
                     return JobResult(False, f"no result within {COMMAND_DEADLINE:.0f} s", self.core.time)
 
+    def _home(self) -> tuple[Scene, Arrangement | None]:
+        """The home to start in: the world file's if there is a readable one, else the settings'."""
+        path = self.settings.world_file
+        if path is not None and path.exists():
+            try:
+                scene, arrangement = load_world(path)
+            except WorldFileError as exc:
+                log.warning("%s; starting from %s instead", exc, self.settings.scene_file)
+            else:
+                log.info("back in the home of %s: scene %s, arrangement seed %s", path, scene.name,
+                         arrangement.seed if arrangement is not None else None)
+                return scene, arrangement
+        scene = load_scene(self.settings.scene_file)
+        seed = self.settings.arrangement_seed
+        return scene, None if seed is None else sample_arrangement(scene, seed)
+
     def _on_reset(self, req: Any) -> Any:
         if max(len(req.scene_yaml), len(req.arrangement_json)) > MAX_DOCUMENT:
             raise ValueError(f"a scene or arrangement of more than {MAX_DOCUMENT} characters is refused")
@@ -191,6 +205,11 @@ class SimBridgeNode:
             if new_arr is not None and new_arr.scene_name != new_scene.name:
                 raise ValueError(f"arrangement is for scene {new_arr.scene_name!r}, not {new_scene.name!r}")
             core.reset(new_scene, new_arr)
+            if self.settings.world_file is not None:
+                try:
+                    save_world(self.settings.world_file, new_scene, new_arr)
+                except OSError as exc:  # the home is loaded; only a restart would forget it
+                    log.warning("cannot keep the home in %s: %s", self.settings.world_file, exc)
             self._publish_static()
             fut.set_result(JobResult(True, f"loaded {new_scene.name}", core.time))
 

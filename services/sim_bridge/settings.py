@@ -87,3 +87,6 @@ class SimBridgeSettings(ServiceSettings, SimCoreSettings):
         "and only while a command runs")
     scene_file: Path = DEFAULT_SCENE
     arrangement_seed: int | None = Field(0, description="arrangement sampled at start (None: no objects)")
+    world_file: Path | None = Field(None, description="where the last scene and arrangement loaded are kept: a "
+                                    "restarted simulator comes back to that home, not to scene_file and "
+                                    "arrangement_seed (`iqa up` keeps it in the stack's folder)")

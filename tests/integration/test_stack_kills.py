@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import queue
 import random
 import signal
 import sqlite3
@@ -26,7 +27,9 @@ from bus.client import StackClient
 from bus.liveliness import TokenWatch
 from bus.session import Bus
 from bus.settings import BusSettings
-from schemas.registry import SERVICE_PROCESSES, TopicName
+from schemas import registry
+from schemas.registry import SERVICE_PROCESSES, ServiceName, TopicName
+from schemas.types import new
 from support.endpoints import free_endpoint
 from support.episodes import fixed_arrangement
 from support.stack import IQA, ROOT, running_stack, status
@@ -63,6 +66,16 @@ class Stack:
         with sqlite3.connect(f"file:{self.store}?mode=ro", uri=True, timeout=30) as db:
             return list(db.execute("SELECT seq, meta FROM tasks ORDER BY seq"))
 
+    def home_objects(self) -> set[tuple[str, str]]:
+        """(class, receptacle) of every object the simulator holds now (from one sim/truth after a short step)."""
+        got: queue.Queue = queue.Queue()
+        sub = self.bus.subscribe(TopicName.SIM_TRUTH, got.put)
+        try:
+            self.bus.call(ServiceName.SIM_STEP, new(f"{registry.STEP_SIM}_Request", duration=0.2), 30)
+            return {(o.cls, o.receptacle) for o in got.get(timeout=10).msg.objects}
+        finally:
+            sub.close()
+
     def reset(self) -> None:
         StackClient(self.bus, timeout=60).reset(arrangement=ARRANGEMENT)
 
@@ -81,7 +94,8 @@ def stack(tmp_path_factory) -> Iterator[Stack]:
     tmp = tmp_path_factory.mktemp("kills")
     store = tmp / "memory.sqlite"
     env = {"IQA_SIM_BRIDGE_MODE": "lockstep", "IQA_PERCEPTION_DETECTOR": "oracle",
-           "IQA_MAPPING_MEMORY__STORE": str(store)}
+           "IQA_MAPPING_MEMORY__STORE": str(store),
+           "IQA_PLANNER_POLICY__EARLY_STOP": "false"}  # the count searches the whole room, however full the memory
     endpoint = free_endpoint()
     with running_stack(endpoint, tmp / "stack", env) as (_, run_dir), Bus(BusSettings(endpoint=endpoint),
                                                                              "test-kills") as bus:
@@ -145,6 +159,8 @@ def test_every_process_killed_under_a_question_fails_it_cleanly_and_comes_back(s
         # the planner names the process that went down; a dead planner or router ends the asker's own call
         assert (name in error) if name not in ("router", "planner") else error.startswith("error: qa/ask: "), error
         assert stack.pid(name) != pid
+        if name == "sim_bridge":  # it comes back to the home it had, not to its settings' arrangement
+            assert stack.home_objects() == {(o["cls"], o["receptacle"]) for o in ARRANGEMENT["objects"]}
         answer_right(stack)
     print(f"kill → error latency: max {max(latencies):.1f} s, median {sorted(latencies)[len(latencies) // 2]:.1f} s")
 
