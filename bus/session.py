@@ -27,6 +27,7 @@ from schemas.types import decode, encode
 log = logging.getLogger(__name__)
 
 MAX_MESSAGE_BYTES = 16 * 1024 * 1024
+LOG_EVERY = 100  # a subscriber logs its first bad sample of a kind and then every hundredth
 
 
 class BusError(RuntimeError):
@@ -146,6 +147,7 @@ class Subscriber:
         self.key = bus.key(topic.name, topic.type)
         self.received = 0
         self.dropped = 0
+        self.failed = 0  # samples whose callback raised
         self._callback = callback
         self._token = bus.graph_token("MS", topic.name, topic.type, topic.qos)
         if topic.qos.durability is registry.Durability.TRANSIENT_LOCAL:
@@ -161,7 +163,9 @@ class Subscriber:
             msg = decode(sample.payload.to_bytes(), self.topic.type)
         except Exception as exc:  # noqa: BLE001 - any decoding failure means a bad payload
             self.dropped += 1
-            log.warning("dropped undecodable sample on %s (%s: %s)", self.key, type(exc).__name__, exc)
+            if self.dropped % LOG_EVERY == 1:  # a flood of garbage must not flood the log too
+                log.warning("dropped undecodable sample on %s (%s: %s; %d so far)", self.topic.name,
+                            type(exc).__name__, exc, self.dropped)
             return
         self.received += 1
         att = None
@@ -173,7 +177,9 @@ class Subscriber:
         try:
             self._callback(ReceivedSample(msg, str(sample.key_expr), att))
         except Exception:
-            log.exception("subscriber callback failed on %s", self.key)
+            self.failed += 1
+            if self.failed % LOG_EVERY == 1:
+                log.exception("subscriber callback failed on %s (%d so far)", self.topic.name, self.failed)
 
     def close(self) -> None:
         """Undeclare the subscriber and its graph token."""

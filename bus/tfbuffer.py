@@ -19,17 +19,18 @@ MAX_FRAMES = 256  # links kept: the robot has a few dozen; a flood of new frame 
 class _Edge:
     """One parent->child link: its transforms by stamp, oldest first (a static link has one, at +inf)."""
 
-    __slots__ = ("parent", "stamps", "transforms")
+    __slots__ = ("parent", "stamps", "static", "transforms")
 
-    def __init__(self, parent: str) -> None:
+    def __init__(self, parent: str, static: bool) -> None:
         self.parent = parent
+        self.static = static
         self.stamps: list[float] = []
         self.transforms: list[np.ndarray] = []
 
-    def add(self, parent: str, T: np.ndarray, stamp: float) -> None:
-        """Append a transform; an older stamp than the last (the sim was reset) or a new parent starts over."""
-        if parent != self.parent or not math.isfinite(stamp) or (self.stamps and stamp < self.stamps[-1] - EPS):
-            self.parent, self.stamps, self.transforms = parent, [], []
+    def add(self, T: np.ndarray, stamp: float) -> None:
+        """Append a transform; an older stamp than the last (the sim was reset) starts over."""
+        if not math.isfinite(stamp) or (self.stamps and stamp < self.stamps[-1] - EPS):
+            self.stamps, self.transforms = [], []
         if self.stamps and abs(stamp - self.stamps[-1]) <= EPS:
             self.transforms[-1] = T
             return
@@ -67,12 +68,15 @@ class TfBuffer:
                     T = transform_matrix(ts)
                 except ValueError:  # a zero quaternion
                     T = np.full((4, 4), np.nan)
-                known = ts.child_frame_id in self._edges
-                if not np.isfinite(T).all() or (not known and len(self._edges) >= self.max_frames):
+                known = self._edges.get(ts.child_frame_id)
+                if not np.isfinite(T).all() or (known is None and len(self._edges) >= self.max_frames):
                     self.refused += 1
                     continue
-                edge = self._edges.setdefault(ts.child_frame_id, _Edge(ts.header.frame_id))
-                edge.add(ts.header.frame_id, T, stamp)
+                if known is not None and (known.parent != ts.header.frame_id or known.static != static):
+                    self.refused += 1  # the robot's tree is fixed: a link never changes its parent or kind
+                    continue
+                edge = self._edges.setdefault(ts.child_frame_id, _Edge(ts.header.frame_id, static))
+                edge.add(T, stamp)
 
     def edges(self) -> dict[str, tuple[str, np.ndarray]]:
         """A copy of child -> (parent, newest T_parent_child)."""

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from bus.admission import StampGate
+from bus.admission import Refusals, StampGate
 from bus.node import publish_state
 from bus.posetrack import PoseTracker
 from bus.rosmsg import header, time_msg, to_seconds
@@ -86,6 +86,7 @@ class ManipulationNode:
         self.bus, self.settings = bus, settings
         self.scene = load_scene(settings.home_file)
         self.gate = StampGate(settings.bus.max_stamp_lead_s)
+        self.refused = Refusals(log)
         self.poses = PoseTracker(on_restart=self._new_task, gate=self.gate)
         self.arm_q: np.ndarray | None = None
         self.doors: dict[str, DoorState] = {}
@@ -102,9 +103,15 @@ class ManipulationNode:
 
     def _on_joints(self, sample: Any) -> None:
         names = list(sample.msg.name)
-        if all(n in names for n in ARM_JOINTS):
-            pos = np.asarray(sample.msg.position, dtype=float)
-            self.arm_q = np.array([pos[names.index(n)] for n in ARM_JOINTS])
+        pos = np.asarray(sample.msg.position, dtype=float)
+        if len(pos) != len(names) or not all(n in names for n in ARM_JOINTS):
+            self.refused.add("joint_states: names and positions do not match the arm")
+            return
+        q = np.array([pos[names.index(n)] for n in ARM_JOINTS])
+        if not np.isfinite(q).all():
+            self.refused.add("joint_states: positions not finite")
+            return
+        self.arm_q = q
 
     def _on_primitive(self, req: Any) -> Any:
         if req.primitive in SCANS:

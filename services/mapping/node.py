@@ -166,10 +166,16 @@ class MappingNode:
         waits for every older one, which the pending limit drops if its other half never comes."""
         if self.core is None or self.camera_k is None:
             return
+        # both halves come in stamp order, so a half frame older than a whole one will never be whole
+        newest_whole = max((t for t, parts in self.frames.items() if len(parts) == 2), default=-math.inf)
         for t in sorted(self.frames):
             parts = self.frames[t]
             if "depth" not in parts or "detections" not in parts:
-                break
+                if t > newest_whole:
+                    break
+                del self.frames[t]
+                self.refused.add("half camera frame: its other half never came")
+                continue
             del self.frames[t]
             det_msg = parts["detections"]
             try:

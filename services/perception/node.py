@@ -88,7 +88,7 @@ class PerceptionNode:
     def _drain(self) -> None:
         if self.camera_k is None:
             return
-        for t in sorted(self.frames):  # a frame left over from before a reset waits behind the new ones
+        for t in sorted(self.frames):  # in stamp order
             parts = self.frames[t]
             if len(parts) < len(self.detector.images):
                 continue

@@ -8,6 +8,7 @@ exactly what it held before the failed question, and the next question is answer
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import queue
@@ -21,15 +22,20 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bus.client import StackClient
 from bus.liveliness import TokenWatch
+from bus.rosmsg import time_msg
 from bus.session import Bus
 from bus.settings import BusSettings
+from iqa.launch import load_stack
 from schemas import registry
 from schemas.registry import SERVICE_PROCESSES, ServiceName, TopicName
-from schemas.types import new
+from schemas.types import encode, new
+from services.mapping.messages import semantic_layers
+from support import mutator
 from support.endpoints import free_endpoint
 from support.episodes import fixed_arrangement
 from support.stack import IQA, ROOT, running_stack, status
@@ -181,3 +187,78 @@ def test_a_mapping_stopped_past_the_lease_fails_the_question_then_recovers(stack
     stack.wait_all_up()
     assert stack.pid("mapping") == pid  # the same process, continued and joined again
     answer_right(stack)
+
+
+MUTANTS = 200  # per subscribed key
+RSS_GROWTH = 50 * 2**20  # bytes a process may grow by under the flood
+
+
+def subscribed_topics() -> list[str]:
+    """Every topic some process of the stack subscribes to."""
+    return sorted({t for proc in load_stack().processes.values() for t in proc.subscribes})
+
+
+def rss(pid: int) -> int:
+    """Resident set size of a process (bytes), from /proc."""
+    line = next(x for x in Path(f"/proc/{pid}/status").read_text().splitlines() if x.startswith("VmRSS:"))
+    return int(line.split()[1]) * 1024
+
+
+def real_samples(s: Stack, topics: list[str]) -> dict[str, object]:
+    """One decoded sample of each topic from the running stack (a reset and a short step make them)."""
+    got: dict[str, object] = {}
+    subs = [s.bus.subscribe(t, lambda sample, t=t: got.setdefault(t, sample.msg)) for t in topics]
+    try:
+        s.reset()
+        for _ in range(10):
+            s.bus.call(ServiceName.SIM_STEP, new(f"{registry.STEP_SIM}_Request", duration=0.3), 30)
+            if set(got) >= set(topics):
+                return got
+            time.sleep(0.5)
+        raise AssertionError(f"no sample of {sorted(set(topics) - set(got))}")
+    finally:
+        for sub in subs:
+            sub.close()
+
+
+def assert_maps_sane(s: Stack) -> None:
+    client = StackClient(s.bus, timeout=30)
+    for kind, lam in (("semantic", 0.0), ("memorial", 0.5)):
+        layers = semantic_layers(client.get_map(kind, lam).semantic)
+        assert np.isfinite(layers.probs).all() and layers.probs.min() >= 0 and layers.probs.max() <= 1, kind
+    occupancy = np.asarray(client.get_map("occupancy").occupancy.data)
+    assert occupancy.min() >= -1 and occupancy.max() <= 100
+
+
+def test_hostile_messages_on_every_subscribed_key_leave_the_stack_answering(stack) -> None:
+    topics = subscribed_topics()
+    bases = real_samples(stack, topics)
+    pids = {name: stack.pid(name) for name in SERVICE_PROCESSES}
+    before = {name: rss(pid) for name, pid in pids.items()}
+    rng = np.random.default_rng(SEED)
+    for topic in topics:
+        spec = registry.topic(topic)
+        pub = stack.bus.publisher(topic)
+        valid = encode(bases[topic], spec.type)
+        for i in range(MUTANTS):
+            # the clock is the simulation's own time, trusted from the robot role (docs/faults.md): it only
+            # gets payloads that do not decode
+            hostile = topic != TopicName.CLOCK and rng.random() < 0.7
+            pub.publish_raw(mutator.well_formed(rng, bases[topic], spec.type) if hostile
+                            else mutator.damaged(rng, valid)[: len(valid) - 1 if topic == TopicName.CLOCK else None])
+            if i % 25 == 0:
+                time.sleep(0.05)  # let the subscribers keep up rather than the transport drop the rest
+    future = copy.deepcopy(bases[TopicName.SCAN_FRONT])
+    future.header.stamp = time_msg(1e9)
+    for topic in (TopicName.SCAN_FRONT, TopicName.SCAN_REAR):
+        for _ in range(10):
+            stack.bus.publisher(topic).publish(future)
+    time.sleep(2.0)
+    assert {name: stack.pid(name) for name in SERVICE_PROCESSES} == pids  # nobody died
+    growth = {name: rss(pid) - before[name] for name, pid in pids.items()}
+    assert all(g < RSS_GROWTH for g in growth.values()), growth
+    assert StackClient(stack.bus).try_integrated(1e8, 1.0) is not None  # the future stamps opened no barrier
+    assert_maps_sane(stack)
+    answer_right(stack)
+    assert_maps_sane(stack)
+    print("RSS growth under the flood (MB):", {n: round(g / 2**20, 1) for n, g in growth.items()})

@@ -52,3 +52,14 @@ def test_new_frames_beyond_the_bound_and_non_finite_transforms_are_refused_and_c
     q.x = q.y = q.z = q.w = 0.0
     tf.add_message(zero)
     assert tf.refused == 99 and tf.lookup("odom", "base")[0, 3] == 2.0
+
+
+def test_a_transform_that_would_reparent_a_link_or_change_its_kind_is_refused() -> None:
+    tf = TfBuffer()
+    tf.add_message(tf_message(0.0, [("base", "mast", shift(1.0))]), static=True)
+    tf.add_message(tf_message(0.1, [("mast", "camera", shift(0.5))]))
+    tf.add_message(tf_message(0.2, [("map", "camera", shift(9.0))]))  # a new parent
+    tf.add_message(tf_message(0.2, [("base", "mast", shift(9.0))]))  # a fixed link sent as moving
+    tf.add_message(tf_message(0.2, [("mast", "camera", shift(9.0))]), static=True)  # a moving one as fixed
+    assert tf.refused == 3
+    assert tf.lookup("base", "camera", at=0.1)[0, 3] == 1.5  # the chain as the robot publishes it
