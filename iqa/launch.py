@@ -77,6 +77,9 @@ def process_environments(settings: BusSettings, run_dir: Path) -> tuple[dict[str
         "IQA_BUS_DOMAIN": str(settings.domain),
         "IQA_BUS_ROBOT": settings.robot,
         "PYTHONUNBUFFERED": "1",
+        # Buffers of 256 kB and more (images, and whatever huge message the bus lets in) are mapped and given
+        # back when freed, instead of raising the heap for good (glibc's adaptive threshold would).
+        "MALLOC_MMAP_THRESHOLD_": "262144",
         "PYTHONPATH": str(PROJECT_ROOT),
         # The home's memory lives with the stack unless the environment says where.
         "IQA_MAPPING_MEMORY__STORE": os.environ.get("IQA_MAPPING_MEMORY__STORE", str(run_dir / "memory.sqlite")),

@@ -190,6 +190,7 @@ def test_a_mapping_stopped_past_the_lease_fails_the_question_then_recovers(stack
 
 
 MUTANTS = 200  # per subscribed key
+WARM_UP = 40  # mutants per key before the memory is measured: the first huge messages raise buffers once
 RSS_GROWTH = 50 * 2**20  # bytes a process may grow by under the flood
 
 
@@ -234,20 +235,11 @@ def test_hostile_messages_on_every_subscribed_key_leave_the_stack_answering(stac
     topics = subscribed_topics()
     bases = real_samples(stack, topics)
     pids = {name: stack.pid(name) for name in SERVICE_PROCESSES}
-    before = {name: rss(pid) for name, pid in pids.items()}
+    start = {name: rss(pid) for name, pid in pids.items()}
     rng = np.random.default_rng(SEED)
-    for topic in topics:
-        spec = registry.topic(topic)
-        pub = stack.bus.publisher(topic)
-        valid = encode(bases[topic], spec.type)
-        for i in range(MUTANTS):
-            # the clock is the simulation's own time, trusted from the robot role (docs/faults.md): it only
-            # gets payloads that do not decode
-            hostile = topic != TopicName.CLOCK and rng.random() < 0.7
-            pub.publish_raw(mutator.well_formed(rng, bases[topic], spec.type) if hostile
-                            else mutator.damaged(rng, valid)[: len(valid) - 1 if topic == TopicName.CLOCK else None])
-            if i % 25 == 0:
-                time.sleep(0.05)  # let the subscribers keep up rather than the transport drop the rest
+    flood(stack, bases, topics, rng, WARM_UP)
+    before = {name: rss(pid) for name, pid in pids.items()}
+    flood(stack, bases, topics, rng, MUTANTS)
     future = copy.deepcopy(bases[TopicName.SCAN_FRONT])
     future.header.stamp = time_msg(1e9)
     for topic in (TopicName.SCAN_FRONT, TopicName.SCAN_REAR):
@@ -261,4 +253,21 @@ def test_hostile_messages_on_every_subscribed_key_leave_the_stack_answering(stac
     assert_maps_sane(stack)
     answer_right(stack)
     assert_maps_sane(stack)
-    print("RSS growth under the flood (MB):", {n: round(g / 2**20, 1) for n, g in growth.items()})
+    print("RSS growth (MB) under the warm-up:", {n: round((before[n] - start[n]) / 2**20, 1) for n in pids},
+          f"and under the {MUTANTS} mutants per key after it:", {n: round(g / 2**20, 1) for n, g in growth.items()})
+
+
+def flood(s: Stack, bases: dict[str, object], topics: list[str], rng: np.random.Generator, n: int) -> None:
+    """`n` mutants of each topic's real sample on its key: 70% well-formed and hostile, the rest damaged."""
+    for topic in topics:
+        spec = registry.topic(topic)
+        pub = s.bus.publisher(topic)
+        valid = encode(bases[topic], spec.type)
+        for i in range(n):
+            # the clock is the simulation's own time, trusted from the robot role (docs/faults.md): it only
+            # gets payloads that do not decode
+            hostile = topic != TopicName.CLOCK and rng.random() < 0.7
+            pub.publish_raw(mutator.well_formed(rng, bases[topic], spec.type) if hostile
+                            else mutator.damaged(rng, valid)[: len(valid) - 1 if topic == TopicName.CLOCK else None])
+            if i % 25 == 0:
+                time.sleep(0.05)  # let the subscribers keep up rather than the transport drop the rest
