@@ -13,7 +13,8 @@ import numpy as np
 
 from services.mapping.localise import Fix, LayoutLocaliser
 from services.mapping.occupancy import OccupancyGrid2D
-from services.mapping.odometry import LaserOdometry, OdometryEstimate
+from services.mapping.odometry import LaserOdometry, OdometryEstimate, se2_matrix, se2_of
+from services.mapping.relocalise import Relocalisation, Relocaliser
 from services.mapping.semantic import CameraView, SemanticMap
 from services.mapping.settings import MappingCoreSettings
 from world.camera import backproject, reference_stride
@@ -54,6 +55,10 @@ class MappingCore:
         self.T_base_lasers = dict(T_base_lasers)
         self.odometry = LaserOdometry(settings.odometry, self.T_base_lasers, T_map_dock)
         self.localiser = self._localiser(layout)
+        relocate = settings.relocalisation
+        self.relocaliser = (Relocaliser(self.localiser, relocate) if self.localiser is not None and relocate.enabled
+                            else None)
+        self.anchors: list[tuple[float, tuple[float, float, float], Relocalisation]] = []  # (t, hint, found)
         self.occupancy = OccupancyGrid2D(occupancy_spec, settings.occupancy)
         self.semantic = SemanticMap(semantic_spec, len(CLASS_NAMES), settings.semantic.core())
         self.begin_task(T_map_dock, None)
@@ -73,6 +78,7 @@ class MappingCore:
         self.next_fix = -np.inf
         self.fixes: list[tuple[float, Fix]] = []
         self.fix_settled = False  # the last fix moved the pose by less than `localisation.settled_shift`
+        self.anchored = False  # the first scans of the task have been checked against the start pose given
 
     def _localiser(self, layout: Sequence[Solid]) -> LayoutLocaliser | None:
         """The layout's outline in the lasers' plane, if localisation is on and a layout is given."""
@@ -94,13 +100,32 @@ class MappingCore:
         self.fixes.append((t, fix))
         return self.odometry.last or est
 
+    def _anchor(self, t: float, est: OdometryEstimate) -> OdometryEstimate:
+        """Check the task's start pose against the layout with its first scans; if they do not fit there,
+        re-anchor odometry where they fit (a restarted mapping, a robot not back at its dock)."""
+        cloud = self.odometry.last_cloud[:, :2]
+        if self.relocaliser is None or len(cloud) < self.localiser.settings.min_points:
+            self.anchored = self.relocaliser is None
+            return est
+        self.anchored = True
+        hint = se2_of(est.T_map_base)
+        if not self.relocaliser.doubts(cloud, hint) or (found := self.relocaliser.search(cloud)) is None:
+            return est
+        correction = se2_matrix(*found.pose) @ np.linalg.inv(se2_matrix(*hint))
+        self.odometry.correct(*se2_of(correction))
+        self.anchors.append((t, hint, found))
+        return self.odometry.last or est
+
     def add_scans(self, t: float, scans: Mapping[str, Scan]) -> OdometryEstimate:
         """Odometry from the scans of one instant (fixed against the layout), then the occupancy grid from the
         estimated laser poses."""
         unknown = set(scans) - set(self.T_base_lasers)
         if unknown:
             raise ValueError(f"scans from unknown laser frames {sorted(unknown)}; known: {sorted(self.T_base_lasers)}")
-        est = self._localise(t, self.odometry.add_scans(t, {f: (s.ranges, s.angles) for f, s in scans.items()}))
+        est = self.odometry.add_scans(t, {f: (s.ranges, s.angles) for f, s in scans.items()})
+        if not self.anchored:
+            est = self._anchor(t, est)
+        est = self._localise(t, est)
         for frame, s in scans.items():
             self.occupancy.integrate(est.T_map_base @ self.T_base_lasers[frame], s.ranges, s.angles, s.range_max)
         self.poses.append((t, est.T_map_base))

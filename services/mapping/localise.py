@@ -130,16 +130,31 @@ class LayoutLocaliser:
 
     def register(self, points: np.ndarray) -> Fix | None:
         """The correction that moves the (N, 2) cloud onto the outline, or None if it is not trusted."""
+        fix = self.solve(points, self.settings.max_distance)
+        if fix is None:
+            return None
+        s, T = self.settings, fix.T
+        center = self._thinned(points).mean(axis=0)
+        moved = np.linalg.norm(T[:2, :2] @ center + T[:2, 2] - center)
+        if moved > s.max_correction or abs(fix.shift[2]) > s.max_rotation:
+            return None
+        return fix
+
+    def solve(self, points: np.ndarray, max_distance: float, iterations: int | None = None,
+              robust_scale: float | None = None) -> Fix | None:
+        """Gauss-Newton from where the (N, 2) cloud lies, pairing points within `max_distance` of the outline
+        (Cauchy weights of `robust_scale`); None if too few pair up or a direction is not pinned down. No limit
+        on how far the fix moves it."""
         s = self.settings
-        p0 = np.asarray(points, dtype=float)[:, :2]
-        p0 = p0[:: max(1, math.ceil(len(p0) / s.max_points))]
+        scale = robust_scale or s.robust_scale
+        p0 = self._thinned(points)
         if len(p0) < s.min_points:
             return None
         center = p0.mean(axis=0)
         x = np.zeros(3)  # dx, dy, dyaw about the cloud's center
-        for _ in range(s.iterations):
+        for _ in range(iterations or s.iterations):
             p = self._moved(p0, center, x)
-            dist, idx = self.tree.query(p, distance_upper_bound=s.max_distance)
+            dist, idx = self.tree.query(p, distance_upper_bound=max_distance)
             near = np.isfinite(dist)
             if near.sum() < max(s.min_points, s.min_inliers * len(p0)):
                 return None
@@ -147,7 +162,7 @@ class LayoutLocaliser:
             lever = p[near] - center - x[:2]
             J = np.column_stack([n, n[:, 0] * -lever[:, 1] + n[:, 1] * lever[:, 0]])
             r = np.einsum("ij,ij->i", n, p[near] - q)
-            w = 1.0 / (1.0 + (r / s.robust_scale) ** 2)
+            w = 1.0 / (1.0 + (r / scale) ** 2)
             H = J.T @ (J * w[:, None])
             if np.linalg.eigvalsh(H / w.sum())[0] < s.min_constraint:
                 return None
@@ -156,12 +171,12 @@ class LayoutLocaliser:
             if np.linalg.norm(step[:2]) < 1e-5 and abs(step[2]) < 1e-5:
                 break
         T = se2(*(center + x[:2]), x[2]) @ se2(-center[0], -center[1], 0.0)
-        fix = Fix(T, float(near.mean()), float(np.sqrt(np.mean(r**2))))
-        dyaw = fix.shift[2]
-        moved = np.linalg.norm(T[:2, :2] @ center + T[:2, 2] - center)
-        if moved > s.max_correction or abs(dyaw) > s.max_rotation:
-            return None
-        return fix
+        return Fix(T, float(near.mean()), float(np.sqrt(np.mean(r**2))))
+
+    def _thinned(self, points: np.ndarray) -> np.ndarray:
+        """The cloud's (x, y), thinned evenly to at most `max_points`."""
+        p0 = np.asarray(points, dtype=float)[:, :2]
+        return p0[:: max(1, math.ceil(len(p0) / self.settings.max_points))]
 
     @staticmethod
     def _moved(p: np.ndarray, center: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -137,7 +137,13 @@ class MappingNode:
                 self._integrate_scans(stamp, parts)
 
     def _integrate_scans(self, t: float, parts: dict[str, Scan]) -> None:
+        anchors = len(self.core.anchors)
         est = self.core.add_scans(t, parts)
+        if len(self.core.anchors) > anchors:
+            _, hint, found = self.core.anchors[-1]
+            log.info("re-anchored at (%.2f, %.2f, %.2f): the scans do not fit the start pose (%.2f, %.2f, %.2f) "
+                     "and fit there (%.0f%% of points; the next best pose %.0f%%)", *found.pose, *hint,
+                     100 * found.inliers, 100 * found.runner_up)
         stamp_tf = [("map", "odom", est.T_map_odom), ("odom", BASE, est.T_odom_base)]
         self.pubs[TopicName.TF].publish(tf_message(t, stamp_tf))
         self.pubs[TopicName.ODOM].publish(messages.odometry_msg(t, est.T_odom_base, *est.velocity))

@@ -12,6 +12,7 @@ from bus.settings import ServiceSettings
 from services.mapping.localise import LocalisationSettings
 from services.mapping.occupancy import OccupancySettings
 from services.mapping.odometry import OdometrySettings
+from services.mapping.relocalise import RelocalisationSettings
 from services.mapping.semantic import SemanticMapSettings
 from world.scene import DEFAULT_SCENE
 
@@ -74,6 +75,7 @@ class MappingCoreSettings(BaseModel):
     grid: GridSettings = Field(default_factory=GridSettings)
     odometry: OdometrySettings = Field(default_factory=OdometrySettings)
     localisation: LocalisationSettings = Field(default_factory=LocalisationSettings)
+    relocalisation: RelocalisationSettings = Field(default_factory=RelocalisationSettings)
     occupancy: OccupancySettings = Field(default_factory=OccupancySettings)
     semantic: SemanticSettings = Field(default_factory=SemanticSettings)
     laser_period: float = Field(0.1, gt=0, description="scan period of the lasers (s), for the sim-time barrier")

@@ -27,6 +27,7 @@ import pytest
 
 from bus.client import StackClient
 from bus.liveliness import TokenWatch
+from bus.posetrack import PoseTracker
 from bus.rosmsg import time_msg
 from bus.session import Bus
 from bus.settings import BusSettings
@@ -50,7 +51,8 @@ KILLS = 2  # per process: twelve in all
 ERROR_BOUND = 20.0  # s from the kill to the asker's error (docs/faults.md)
 LONG_QUESTION = "How many spoons are there in the room?"
 SHORT_QUESTION = "Is there an apple in the room?"
-ARRANGEMENT = arrangement_to_dict(fixed_arrangement(load_scene(DEFAULT_SCENE)))
+SCENE = load_scene(DEFAULT_SCENE)
+ARRANGEMENT = arrangement_to_dict(fixed_arrangement(SCENE))
 
 
 @dataclass
@@ -271,3 +273,59 @@ def flood(s: Stack, bases: dict[str, object], topics: list[str], rng: np.random.
                             else mutator.damaged(rng, valid)[: len(valid) - 1 if topic == TopicName.CLOCK else None])
             if i % 25 == 0:
                 time.sleep(0.05)  # let the subscribers keep up rather than the transport drop the rest
+
+
+def test_a_mapping_restarted_away_from_the_dock_finds_the_robot_again(stack) -> None:
+    """Killed once the robot is a metre from its dock, mapping comes back, is told nothing, and places the
+    robot where it is (within 5 cm) from its first scans: it re-anchors on the layout instead of at the dock."""
+    dock = np.array([SCENE.dock.x, SCENE.dock.y])
+    away = threading.Event()
+    truth: list[np.ndarray] = []
+
+    def on_truth(sample) -> None:
+        p = sample.msg.robot_pose.position
+        truth.append(np.array([p.x, p.y]))
+        if np.linalg.norm(truth[-1] - dock) > 1.0:
+            away.set()
+
+    sub = stack.bus.subscribe(TopicName.SIM_TRUTH, on_truth)
+    pid = stack.pid("mapping")
+    stack.reset()
+    asker = stack.asker(LONG_QUESTION)
+    try:
+        assert away.wait(120), "the robot never left its dock"
+        os.kill(pid, signal.SIGKILL)
+        _, err = asker.communicate(timeout=60)
+        assert asker.returncode != 0 and "mapping" in err, err
+    finally:
+        sub.close()
+        asker.kill()
+    stack.wait_all_up()
+    poses = PoseTracker()
+    subs = [stack.bus.subscribe(TopicName.ODOM, lambda s: poses.on_odom(s.msg)),
+            stack.bus.subscribe(TopicName.TF, lambda s: poses.on_tf(s.msg))]
+    try:
+        where = truth_after_step(stack)
+        seen = poses.latest()
+    finally:
+        for s in subs:
+            s.close()
+    assert seen is not None and np.linalg.norm(seen[:2, 3] - where) < 0.05, (seen[:2, 3], where)
+    assert "re-anchored at" in (stack.run_dir / "mapping.log").read_text()
+    answer_right(stack)
+
+
+def truth_after_step(s: Stack) -> np.ndarray:
+    """The robot's true (x, y) after a short step (which also gives mapping scans to place it by)."""
+    got: queue.Queue = queue.Queue()
+    sub = s.bus.subscribe(TopicName.SIM_TRUTH, got.put)
+    try:
+        s.bus.call(ServiceName.SIM_STEP, new(f"{registry.STEP_SIM}_Request", duration=0.5), 30)
+        time.sleep(1.0)  # mapping's odometry of that step reaches the tracker
+        last = None
+        while not got.empty():
+            last = got.get()
+        p = last.msg.robot_pose.position
+        return np.array([p.x, p.y])
+    finally:
+        sub.close()

@@ -12,31 +12,11 @@ from services.mapping.localise import LayoutLocaliser, LocalisationSettings, lay
 from services.mapping.odometry import se2_matrix, se2_of
 from services.mapping.settings import MappingSettings
 from services.sim_bridge.core import LASERS, SimCore
-from services.sim_bridge.raycast import BatchRaycaster
-from services.sim_bridge.sensors import simulate_scan
 from services.sim_bridge.settings import SimBridgeSettings
-from world.geometry import Solid, pose_xyz_yaw
+from support.layout_scans import LASER_HEIGHT, box, scan_points
 from world.robot import BASE_LINK
 from world.scene import DEFAULT_SCENE, load_scene, scene_solids
-from world.sensors import LaserSpec, laser_angles
-
-LASER_HEIGHT = 0.2
-SPEC = LaserSpec()
-
-
-def box(x: float, y: float, sx: float, sy: float, z: float = 0.5, sz: float = 1.0, yaw: float = 0.0) -> Solid:
-    """An upright box solid."""
-    return Solid("box", "box", (sx, sy, sz), pose_xyz_yaw(x, y, z, yaw))
-
-
-def scan_points(solids: list[Solid], x: float, y: float, yaw: float, seed: int = 0) -> np.ndarray:
-    """(N, 2) map points of one noisy 270° scan from a laser at (x, y, yaw)."""
-    T = pose_xyz_yaw(x, y, LASER_HEIGHT, yaw)
-    r = simulate_scan(BatchRaycaster(solids), T, SPEC, np.random.default_rng(seed))
-    a = laser_angles(SPEC)
-    ok = np.isfinite(r) & (r > 0.3)
-    local = np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1)
-    return local @ T[:2, :2].T + T[:2, 3]
+from world.sensors import laser_angles
 
 
 def moved(points: np.ndarray, dx: float, dy: float, dyaw: float) -> np.ndarray:
