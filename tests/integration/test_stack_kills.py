@@ -163,6 +163,7 @@ def test_every_process_killed_under_a_question_fails_it_cleanly_and_comes_back(s
         pid = stack.pid(name)
         error, latency = fail_under(stack, name, lambda pid=pid: os.kill(pid, signal.SIGKILL), delay)
         latencies.append(latency)
+        print(f"kill {name:12s} {delay:4.1f} s into the question: error after {latency:4.1f} s: {error[:110]}")
         assert latency <= ERROR_BOUND, f"{name}: the asker waited {latency:.1f} s for: {error}"
         # the planner names the process that went down; a dead planner or router ends the asker's own call
         assert (name in error) if name not in ("router", "planner") else error.startswith("error: qa/ask: "), error
@@ -185,6 +186,7 @@ def test_a_mapping_stopped_past_the_lease_fails_the_question_then_recovers(stack
 
     error, latency = fail_under(stack, "mapping", stop_then_continue, 1.0)
     assert "mapping" in error and latency <= ERROR_BOUND, (error, latency)
+    print(f"stop mapping for {lease + 3.0:.0f} s: error after {latency:.1f} s: {error[:110]}")
     resume.join()  # the router dropped it at the lease; continued, it joins again
     stack.wait_all_up()
     assert stack.pid("mapping") == pid  # the same process, continued and joined again
