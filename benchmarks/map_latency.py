@@ -6,7 +6,8 @@ and (b) the first semantic map that includes it arriving, in a separate client p
 Reports p50/p95, message sizes, odometry error against sim truth, and the real-time factor (sim seconds
 of the route per wall second until all of it is mapped; in lockstep mode the simulation runs as fast as
 it can). `--secure` runs the stack with mutual TLS, passwords and access control; `--compare` runs plain
-and secure stacks alternately, `--rounds` times each, for a side-by-side table.
+and secure stacks alternately, `--rounds` times each, for a side-by-side table; `--fanout 1,8,32 [--stall]`
+adds that many outside subscriber sessions on every topic a viewer reads, one of them stopped with --stall.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -122,7 +124,30 @@ class Timings:
             return det, to_map
 
 
-def measure(secure: bool, lockstep: bool, map_rate: float | None) -> dict:
+def start_listeners(endpoint: str, sessions: int, stall: bool) -> list[subprocess.Popen]:
+    """Outside subscriber sessions on every viewer topic (`listeners.py`); with `stall`, one of them in a
+    process of its own that is then stopped (SIGSTOP) and never reads again."""
+    counts = [sessions - 1, 1] if stall and sessions > 1 else [sessions]
+    procs = [subprocess.Popen([sys.executable, str(ROOT / "benchmarks" / "listeners.py"), endpoint, str(n)],
+                              cwd=ROOT, stdout=subprocess.PIPE, text=True) for n in counts if n > 0]
+    for p in procs:
+        assert p.stdout.readline().strip() == "ready"
+    if stall and sessions > 1:
+        os.kill(procs[-1].pid, signal.SIGSTOP)
+    return procs
+
+
+def router_rss_mb(endpoint: str, run_dir: Path) -> float | None:
+    out = subprocess.run([sys.executable, "-m", "iqa.cli", "status", "--endpoint", endpoint, "--run-dir",
+                          str(run_dir), "--json"], capture_output=True, text=True, cwd=ROOT, check=False)
+    pid = next((r["pid"] for r in json.loads(out.stdout or "[]") if r["name"] == "router"), None)
+    if not pid:
+        return None
+    line = next(x for x in Path(f"/proc/{pid}/status").read_text().splitlines() if x.startswith("VmRSS:"))
+    return round(int(line.split()[1]) / 1024, 1)
+
+
+def measure(secure: bool, lockstep: bool, map_rate: float | None, listeners: int = 0, stall: bool = False) -> dict:
     """One stack up, the route driven and measured, the stack down."""
     endpoint = free_endpoint()
     run_dir = Path(tempfile.mkdtemp(prefix="iqa-bench-"))
@@ -138,7 +163,9 @@ def measure(secure: bool, lockstep: bool, map_rate: float | None) -> dict:
         endpoint = endpoint.replace("tcp/", "tls/")
         up = ["up", "--secure", str(creds), "--endpoint", endpoint, "--run-dir", str(run_dir)]
     iqa(*up, env=env)
+    crowd: list[subprocess.Popen] = []
     try:
+        crowd = start_listeners(endpoint, listeners, stall) if listeners and not secure else []
         with Bus(BusSettings(endpoint=endpoint, secure_dir=creds), "bench") as bus:
             timings = Timings(bus)
             client = StackClient(bus)
@@ -156,6 +183,8 @@ def measure(secure: bool, lockstep: bool, map_rate: float | None) -> dict:
                     for t, T in timings.odom.items() if t in timings.truth and t > 0.05]
             return {
                 "secure": secure, "mode": env["IQA_SIM_BRIDGE_MODE"], "map_rate_hz": map_rate,
+                "listeners": listeners if crowd else 0, "stalled_listener": bool(crowd) and stall and listeners > 1,
+                "router_rss_mb": router_rss_mb(endpoint, run_dir),
                 "route": {"sim_s": round(motion.end_time, 2), "distance_m": round(motion.distance, 2),
                           "wall_s_until_mapped": round(wall, 2), "real_time_factor": round(motion.end_time / wall, 2)},
                 "frame_to_detections": percentiles(det), "frame_to_semantic_map": percentiles(to_map),
@@ -164,6 +193,8 @@ def measure(secure: bool, lockstep: bool, map_rate: float | None) -> dict:
                                      "rms": round(float(np.sqrt(np.mean(np.square(errs)))), 4), "n": len(errs)},
             }
     finally:
+        for p in crowd:
+            p.kill()
         iqa("down", "--endpoint", endpoint, "--run-dir", str(run_dir), env={})
 
 
@@ -175,10 +206,16 @@ def main() -> None:
     parser.add_argument("--lockstep", action="store_true", help="the simulation as fast as it can (lockstep)")
     parser.add_argument("--compare", action="store_true", help="plain and secure alternately, side by side")
     parser.add_argument("--rounds", type=int, default=1, help="rounds of --compare")
+    parser.add_argument("--fanout", default="", help="plain stack: outside subscriber sessions on every viewer "
+                        "topic, a comma-separated list of counts measured in turn (e.g. 1,8,32)")
+    parser.add_argument("--stall", action="store_true", help="with --fanout: one of the sessions is stopped")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    modes = [False, True] * args.rounds if args.compare else [args.secure]
-    runs = [measure(secure, args.lockstep, args.map_rate) for secure in modes]
+    if args.fanout:
+        runs = [measure(False, args.lockstep, args.map_rate, int(n), args.stall) for n in args.fanout.split(",")]
+    else:
+        modes = [False, True] * args.rounds if args.compare else [args.secure]
+        runs = [measure(secure, args.lockstep, args.map_rate) for secure in modes]
     report = {"command": command_line(), "machine": machine(), "runs": runs}
     print(json.dumps(report, indent=2 if args.json else None))
     os._exit(0)

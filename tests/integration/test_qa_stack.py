@@ -8,23 +8,18 @@ detector, the default, to show it answering end to end over the bus.
 from __future__ import annotations
 
 import json
-import os
 import queue
-import signal
-import subprocess
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from bus.client import StackClient
-from bus.liveliness import TokenWatch
 from bus.session import Bus
 from bus.settings import BusSettings
 from support.endpoints import free_endpoint
 from support.episodes import fixed_arrangement, local_episode
-from support.stack import IQA, ROOT, iqa, running_stack, status
+from support.stack import iqa, running_stack
 from world.arrangement import arrangement_to_dict
 from world.scene import DEFAULT_SCENE, load_scene
 
@@ -96,23 +91,6 @@ def test_containment_opens_the_microwave_with_the_arm(stack) -> None:
         truth = got.get(timeout=10).msg
     angles = dict(zip(truth.door_names, truth.door_angles, strict=True))
     assert angles["microwave"] > 0.5  # the hinge moved in DART
-
-
-def test_a_killed_planner_gives_a_clear_error_and_comes_back(stack) -> None:
-    endpoint, run_dir = stack
-    reset(endpoint)
-    pid = status(endpoint, run_dir)["planner"]["pid"]
-    proc = subprocess.Popen([*IQA, "ask", "How many plates are there in the room?", "--endpoint", endpoint],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)  # mid-episode
-    os.kill(pid, signal.SIGKILL)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode != 0 and "qa/ask" in err
-    with Bus(BusSettings(endpoint=endpoint), "test-watch") as bus:
-        watch = TokenWatch(bus, ["planner"])
-        assert not watch.wait_all(60)
-        watch.close()
-    assert ask(endpoint, "Is there an apple in the room?")["answer"] == "yes"
 
 
 @pytest.mark.parametrize(("question", "answer"), [

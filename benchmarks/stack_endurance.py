@@ -1,0 +1,202 @@
+"""The whole stack over many questions: a soak (memory, descriptors, threads, tokens, WAL per minute) or a
+restart storm (a seeded SIGKILL of a random process every so often while questions run).
+
+Starts the real stack with `iqa up` (lockstep, oracle eyes unless --learned) on a private loopback port, asks
+questions about seeded arrangements of the default home through `qa/ask`, and checks each answer against the
+arrangement's truth. Prints one JSON report; --out also writes it.
+
+  python benchmarks/stack_endurance.py soak --questions 200
+  python benchmarks/stack_endurance.py storm --minutes 60 --kill-every 60
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from common import command_line, machine
+
+from bus.client import StackClient
+from bus.liveliness import TokenWatch
+from bus.session import Bus, BusError
+from bus.settings import BusSettings
+from iqa.evaluation.truth import true_answer
+from schemas import registry
+from schemas.registry import SERVICE_PROCESSES, ServiceName
+from schemas.types import new
+from services.planner.question import parse_question
+from world.arrangement import arrangement_to_dict, sample_arrangement
+from world.scene import DEFAULT_SCENE, load_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+IQA = [sys.executable, "-m", "iqa.cli"]
+QUESTIONS = ("Is there an apple in the room?", "How many spoons are there in the room?",
+             "Is there a mug in the microwave?", "Is there a bowl in the sink?", "How many eggs are there in the room?",
+             "Is there a tomato in the fridge?")
+ASK_TIMEOUT = 600.0
+
+
+def free_endpoint() -> str:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+def pids(endpoint: str, run_dir: Path) -> dict[str, int]:
+    out = subprocess.run([*IQA, "status", "--endpoint", endpoint, "--run-dir", str(run_dir), "--json"],
+                         capture_output=True, text=True, cwd=ROOT, check=False, timeout=60)
+    return {r["name"]: int(r["pid"]) for r in json.loads(out.stdout)} if out.returncode == 0 else {}
+
+
+def proc_stats(pid: int) -> dict[str, int]:
+    """RSS (kB), open descriptors and threads of a process, from /proc."""
+    status = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines() if ":" in line)
+    return {"rss_kb": int(status["VmRSS"].split()[0]), "threads": int(status["Threads"]),
+            "fds": len(os.listdir(f"/proc/{pid}/fd"))}
+
+
+class Asker:
+    """Asks seeded questions about seeded arrangements and keeps every outcome."""
+
+    def __init__(self, bus: Bus, seed: int) -> None:
+        self.bus, self.scene, self.rng = bus, load_scene(DEFAULT_SCENE), random.Random(seed)
+        self.outcomes: list[dict] = []
+        self.watch = TokenWatch(bus, list(SERVICE_PROCESSES))
+
+    def ask_one(self, index: int) -> dict:
+        text = QUESTIONS[index % len(QUESTIONS)]
+        arrangement = sample_arrangement(self.scene, 1000 + index)
+        truth = true_answer(parse_question(text), arrangement)
+        t0 = time.monotonic()
+        outcome = {"index": index, "question": text, "truth": truth}
+        try:
+            StackClient(self.bus, timeout=120).reset(arrangement=arrangement_to_dict(arrangement))
+            r = self.bus.call(ServiceName.ASK, new(f"{registry.ASK_QUESTION}_Request", question=text, task_id=""),
+                              ASK_TIMEOUT)
+            outcome.update(answer=r.answer, right=r.success and r.answer == truth, steps=int(r.steps))
+        except BusError as exc:
+            outcome.update(error=str(exc)[:300])
+            self.watch.wait_all(120)  # as a user would: ask again once the stack is whole
+        outcome["seconds"] = round(time.monotonic() - t0, 2)
+        self.outcomes.append(outcome)
+        return outcome
+
+
+def store_seqs(store: Path) -> list[int]:
+    with sqlite3.connect(f"file:{store}?mode=ro", uri=True, timeout=30) as db:
+        return [row[0] for row in db.execute("SELECT seq FROM tasks ORDER BY seq")]
+
+
+def sample(endpoint: str, run_dir: Path, bus: Bus, store: Path, t0: float) -> dict:
+    row: dict = {"t": round(time.monotonic() - t0, 1), "tokens": len(bus.alive_processes())}
+    wal = store.with_name(store.name + "-wal")
+    row["wal_bytes"] = wal.stat().st_size if wal.exists() else 0
+    for name, pid in pids(endpoint, run_dir).items():
+        try:
+            row[name] = proc_stats(pid)
+        except (OSError, KeyError):
+            row[name] = None
+    return row
+
+
+def soak(args: argparse.Namespace, endpoint: str, run_dir: Path, bus: Bus, store: Path) -> dict:
+    asker, samples, t0 = Asker(bus, args.seed), [], time.monotonic()
+    next_sample = 0.0
+    for i in range(args.questions):
+        if time.monotonic() - t0 >= next_sample:
+            samples.append(sample(endpoint, run_dir, bus, store, t0))
+            next_sample += args.sample_every
+        asker.ask_one(i)
+        if i == min(9, args.questions - 1):
+            samples.append({**sample(endpoint, run_dir, bus, store, t0), "after_tasks": i + 1})
+    samples.append(sample(endpoint, run_dir, bus, store, t0))
+    after10 = next(s for s in samples if "after_tasks" in s)
+    growth = {name: round((samples[-1][name]["rss_kb"] - after10[name]["rss_kb"]) / 1024, 1)
+              for name in ("router", *SERVICE_PROCESSES) if samples[-1].get(name) and after10.get(name)}
+    return {"samples": samples, "rss_growth_mb_after_10_tasks": growth,
+            "tokens": sorted({s["tokens"] for s in samples}), **summary(asker.outcomes, store)}
+
+
+def storm(args: argparse.Namespace, endpoint: str, run_dir: Path, bus: Bus, store: Path) -> dict:
+    asker, kills, stop = Asker(bus, args.seed), [], threading.Event()
+    rng = random.Random(args.seed)
+
+    def killer() -> None:
+        while not stop.wait(args.kill_every):
+            name = rng.choice(["router", *SERVICE_PROCESSES])
+            pid = pids(endpoint, run_dir).get(name)
+            if pid:
+                os.kill(pid, signal.SIGKILL)
+                kills.append({"t": round(time.monotonic() - t0, 1), "process": name})
+
+    t0 = time.monotonic()
+    thread = threading.Thread(target=killer, daemon=True)
+    thread.start()
+    i = 0
+    while time.monotonic() - t0 < args.minutes * 60:
+        asker.ask_one(i)
+        i += 1
+    stop.set()
+    thread.join()
+    return {"kills": kills, **summary(asker.outcomes, store)}
+
+
+def summary(outcomes: list[dict], store: Path) -> dict:
+    seqs = store_seqs(store)
+    answered = [o for o in outcomes if "answer" in o]
+    return {"questions": len(outcomes), "right": sum(o.get("right", False) for o in outcomes),
+            "wrong": [o for o in answered if not o["right"]], "errors": [o for o in outcomes if "error" in o],
+            "longest_seconds": max((o["seconds"] for o in outcomes), default=0.0),
+            "store_tasks": len(seqs), "store_contiguous": seqs == list(range(1, len(seqs) + 1))}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("mode", choices=("soak", "storm"))
+    parser.add_argument("--questions", type=int, default=200, help="soak: questions in a row")
+    parser.add_argument("--sample-every", type=float, default=60.0, help="soak: seconds between samples")
+    parser.add_argument("--minutes", type=float, default=60.0, help="storm: how long questions run")
+    parser.add_argument("--kill-every", type=float, default=60.0, help="storm: seconds between kills")
+    parser.add_argument("--seed", type=int, default=36)
+    parser.add_argument("--learned", action="store_true", help="the learned detector instead of the oracle")
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args()
+    endpoint = free_endpoint()
+    tmp = Path(tempfile.mkdtemp(prefix="iqa-endurance-"))
+    run_dir, store = tmp / "stack", tmp / "memory.sqlite"
+    env = {**os.environ, "IQA_SIM_BRIDGE_MODE": "lockstep", "IQA_MAPPING_MEMORY__STORE": str(store),
+           **({} if args.learned else {"IQA_PERCEPTION_DETECTOR": "oracle"})}
+    up = subprocess.run([*IQA, "up", "--endpoint", endpoint, "--run-dir", str(run_dir)], env=env, cwd=ROOT,
+                        capture_output=True, text=True, check=False)
+    if up.returncode != 0:
+        sys.exit(up.stderr)
+    started = time.monotonic()
+    try:
+        with Bus(BusSettings(endpoint=endpoint), "endurance") as bus:
+            run = soak if args.mode == "soak" else storm
+            result = run(args, endpoint, run_dir, bus, store)
+    finally:
+        subprocess.run([*IQA, "down", "--endpoint", endpoint, "--run-dir", str(run_dir)], cwd=ROOT,
+                       capture_output=True, check=False)
+    report = {"benchmark": f"stack_endurance {args.mode}", "command": command_line(), "machine": machine(),
+              "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+              "wall_minutes": round((time.monotonic() - started) / 60, 1), **result}
+    text = json.dumps(report, indent=1)
+    if args.out:
+        args.out.write_text(text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
