@@ -66,7 +66,6 @@ class PlannerNode:
                             path_length=result.path_length, sim_time=result.sim_time, early_stop=result.early_stop,
                             visited=result.visited)
 
-
     def _failure(self, exc: BusError, task_id: str, stored: bool | None) -> str:
         """Why a question failed: the call that failed, the processes that went down, what became of the task."""
         why = str(exc)
@@ -74,7 +73,7 @@ class PlannerNode:
             down = self.executor.watch.lost_since(self.executor.mark, wait=LOSS_GRACE)
             why += f" ({', '.join(down)} went down during the question)" if down else ""
         fate = (f"task {task_id} was not stored" if stored is False else
-                f"task {task_id} may have been stored: finishing it again is harmless")
+                f"task {task_id} may have been stored (the call that stores it failed)")
         return f"{why}; {fate}"
 
 
