@@ -193,7 +193,8 @@ def test_a_mapping_stopped_past_the_lease_fails_the_question_then_recovers(stack
     answer_right(stack)
 
 
-MUTANTS = 200  # per subscribed key
+# per subscribed key; the benchmark run sets more: IQA_FLOOD_MUTANTS=1000 pytest -s -k hostile tests/integration/...
+MUTANTS = int(os.environ.get("IQA_FLOOD_MUTANTS", "200"))
 WARM_UP = 40  # mutants per key before the memory is measured: the first huge messages raise buffers once
 RSS_GROWTH = 50 * 2**20  # bytes a process may grow by under the flood
 
