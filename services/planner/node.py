@@ -71,7 +71,10 @@ class PlannerNode:
         why = str(exc)
         if not isinstance(exc, DependencyLost):
             down = self.executor.watch.lost_since(self.executor.mark, wait=LOSS_GRACE)
-            why += f" ({', '.join(down)} went down during the question)" if down else ""
+            if set(down) == self.executor.watch.expected:
+                why += " (every other process went away at once: the router went down)"
+            elif down:
+                why += f" ({', '.join(down)} went down during the question)"
         fate = (f"task {task_id} was not stored" if stored is False else
                 f"task {task_id} may have been stored (the call that stores it failed)")
         return f"{why}; {fate}"
