@@ -30,9 +30,10 @@ OCCUPIED = 65
 class DependencyLost(ServiceFailed):
     """A process of the stack was down, or went down, during a question."""
 
-    def __init__(self, down: list[str]) -> None:
+    def __init__(self, down: list[str], everyone: bool = False) -> None:
         self.down = down
-        super().__init__(f"{', '.join(down)} {'is' if len(down) == 1 else 'are'} down or went down during the "
+        super().__init__("every other process went away at once: the router went down" if everyone else
+                         f"{', '.join(down)} {'is' if len(down) == 1 else 'are'} down or went down during the "
                          f"question")
 
 
@@ -85,7 +86,7 @@ class BusExecutor:
     def check_dependencies(self) -> None:
         """Raise DependencyLost if a process of the stack is down or went down since this task began."""
         if down := self.watch.lost_since(self.mark):
-            raise DependencyLost(down)
+            raise DependencyLost(down, everyone=set(down) == self.watch.expected)
 
     def begin(self, task_id: str) -> float:
         """Start mapping's task at the dock and let a little sim time pass (lockstep: a step)."""
