@@ -111,8 +111,9 @@ def sample(endpoint: str, run_dir: Path, bus: Bus, store: Path, t0: float) -> di
 
 
 def soak(args: argparse.Namespace, endpoint: str, run_dir: Path, bus: Bus, store: Path) -> dict:
-    asker, samples, t0 = Asker(bus, args.seed), [], time.monotonic()
-    next_sample = 0.0
+    asker, samples = Asker(bus, args.seed), []
+    asker.watch.wait_all(60)  # the first sample counts the tokens once this session has heard them
+    t0, next_sample = time.monotonic(), 0.0
     for i in range(args.questions):
         if time.monotonic() - t0 >= next_sample:
             samples.append(sample(endpoint, run_dir, bus, store, t0))
