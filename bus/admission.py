@@ -39,6 +39,12 @@ class StampGate:
         return self.clock is not None and self.clock < t
 
 
+def drop_stamped_after(pending: dict[float, object], t: float) -> None:
+    """Forget what waits under a stamp later than t (after a reset the old run's samples are stale)."""
+    for stale in [s for s in pending if s > t]:
+        del pending[stale]
+
+
 class Refusals(Counter):
     """Refused samples by reason, logged to `log` the first time of each reason and every hundredth after."""
 

@@ -59,11 +59,6 @@ class TokenWatch:
                 self.changed.wait(left)
             return self.expected - self.alive
 
-    def wait_gone(self, name: str, timeout: float) -> bool:
-        """Wait until a process's token is down; whether it went."""
-        with self.changed:
-            return self.changed.wait_for(lambda: name not in self.alive, timeout=timeout)
-
     def close(self) -> None:
         """Undeclare the liveliness subscriber."""
         self._sub.undeclare()

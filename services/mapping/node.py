@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from bus.admission import Refusals, StampGate
+from bus.admission import Refusals, StampGate, drop_stamped_after
 from bus.node import publish_state
 from bus.rosmsg import camera_matrix, image_array, pose_matrix, tf_message, time_msg, to_seconds
 from bus.session import Bus, ReceivedSample
@@ -111,8 +111,7 @@ class MappingNode:
         t = to_seconds(sample.msg.clock)
         if self.gate.on_clock(t):  # a reset: half frames stamped after the new time are the old run's
             with self.lock:
-                for stale in [s for s in self.frames if s > t]:
-                    del self.frames[stale]
+                drop_stamped_after(self.frames, t)
 
     def _on_info(self, sample: ReceivedSample) -> None:
         k = camera_matrix(sample.msg)

@@ -99,8 +99,7 @@ class Relocaliser:
             fix = self.localiser.solve(_placed(cloud, start), step, iterations=20)
             if fix is None:
                 continue
-            T = fix.T @ se2(*start)
-            moved = (float(T[0, 2]), float(T[1, 2]), math.atan2(T[1, 0], T[0, 0]))
+            moved = _corrected(fix.T, start)
             if (f := self.fits(cloud, moved, self.settings.score_distance)) > fit:
                 fit, pose = f, moved
         return fit, pose
@@ -158,9 +157,14 @@ class Relocaliser:
             fix = self.localiser.solve(_placed(cloud, pose), distance, iterations=20, robust_scale=scale)
             if fix is None:
                 return None
-            T = fix.T @ se2(*pose)
-            pose = (float(T[0, 2]), float(T[1, 2]), math.atan2(T[1, 0], T[0, 0]))
+            pose = _corrected(fix.T, pose)
         return pose
+
+
+def _corrected(T_fix: np.ndarray, pose: tuple[float, float, float]) -> tuple[float, float, float]:
+    """The base pose after a registration's correction (in the map) of the cloud placed at `pose`."""
+    T = T_fix @ se2(*pose)
+    return float(T[0, 2]), float(T[1, 2]), math.atan2(T[1, 0], T[0, 0])
 
 
 def _placed(cloud: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from bus.admission import Refusals, StampGate
+from bus.admission import Refusals, StampGate, drop_stamped_after
 from bus.node import publish_state
 from bus.posetrack import PoseTracker
 from bus.rosmsg import camera_matrix, image_array, to_seconds
@@ -64,8 +64,7 @@ class PerceptionNode:
         t = to_seconds(sample.msg.clock)
         if self.gate.on_clock(t):  # a reset: frames stamped after the new time are the old run's
             with self.lock:
-                for stale in [s for s in self.frames if s > t]:
-                    del self.frames[stale]
+                drop_stamped_after(self.frames, t)
 
     def _on_odom(self, sample: ReceivedSample) -> None:
         self.poses.on_odom(sample.msg)

@@ -76,13 +76,7 @@ class Stack:
 
     def home_objects(self) -> set[tuple[str, str]]:
         """(class, receptacle) of every object the simulator holds now (from one sim/truth after a short step)."""
-        got: queue.Queue = queue.Queue()
-        sub = self.bus.subscribe(TopicName.SIM_TRUTH, got.put)
-        try:
-            self.bus.call(ServiceName.SIM_STEP, new(f"{registry.STEP_SIM}_Request", duration=0.2), 30)
-            return {(o.cls, o.receptacle) for o in got.get(timeout=10).msg.objects}
-        finally:
-            sub.close()
+        return {(o.cls, o.receptacle) for o in truth_after_step(self).objects}
 
     def reset(self) -> None:
         StackClient(self.bus, timeout=60).reset(arrangement=ARRANGEMENT)
@@ -308,7 +302,8 @@ def test_a_mapping_restarted_away_from_the_dock_finds_the_robot_again(stack) -> 
     subs = [stack.bus.subscribe(TopicName.ODOM, lambda s: poses.on_odom(s.msg)),
             stack.bus.subscribe(TopicName.TF, lambda s: poses.on_tf(s.msg))]
     try:
-        where = truth_after_step(stack)
+        p = truth_after_step(stack, 0.5).robot_pose.position
+        where = np.array([p.x, p.y])
         seen = poses.latest()
     finally:
         for s in subs:
@@ -318,17 +313,16 @@ def test_a_mapping_restarted_away_from_the_dock_finds_the_robot_again(stack) -> 
     answer_right(stack)
 
 
-def truth_after_step(s: Stack) -> np.ndarray:
-    """The robot's true (x, y) after a short step (which also gives mapping scans to place it by)."""
+def truth_after_step(s: Stack, duration: float = 0.2) -> object:
+    """The simulator's last sim/truth after a short step (the step also gives mapping scans)."""
     got: queue.Queue = queue.Queue()
     sub = s.bus.subscribe(TopicName.SIM_TRUTH, got.put)
     try:
-        s.bus.call(ServiceName.SIM_STEP, new(f"{registry.STEP_SIM}_Request", duration=0.5), 30)
-        time.sleep(1.0)  # mapping's odometry of that step reaches the tracker
-        last = None
+        s.bus.call(ServiceName.SIM_STEP, new(f"{registry.STEP_SIM}_Request", duration=duration), 30)
+        time.sleep(1.0)  # what the step published, mapping's odometry included, reaches this process
+        last = got.get(timeout=10)
         while not got.empty():
             last = got.get()
-        p = last.msg.robot_pose.position
-        return np.array([p.x, p.y])
+        return last.msg
     finally:
         sub.close()
