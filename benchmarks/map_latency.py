@@ -7,7 +7,9 @@ Reports p50/p95, message sizes, odometry error against sim truth, and the real-t
 of the route per wall second until all of it is mapped; in lockstep mode the simulation runs as fast as
 it can). `--secure` runs the stack with mutual TLS, passwords and access control; `--compare` runs plain
 and secure stacks alternately, `--rounds` times each, for a side-by-side table; `--fanout 1,8,32 [--stall]`
-adds that many outside subscriber sessions on every topic a viewer reads, one of them stopped with --stall.
+adds that many outside subscriber sessions on every topic a viewer reads, one of them stopped with --stall;
+with `--remote` they join from a second network namespace (a veth link, needs root) as the viewer role of a
+secure stack listening on every interface, as remote users would.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from bus.client import StackClient
 from bus.rosmsg import pose_matrix, to_seconds
 from bus.session import Bus
 from bus.settings import BusSettings
+from iqa import netns
 from schemas import registry
 from schemas.registry import TopicName
 from schemas.types import encode
@@ -124,12 +127,17 @@ class Timings:
             return det, to_map
 
 
-def start_listeners(endpoint: str, sessions: int, stall: bool) -> list[subprocess.Popen]:
-    """Outside subscriber sessions on every viewer topic (`listeners.py`); with `stall`, one of them in a
-    process of its own that is then stopped (SIGSTOP) and never reads again."""
+def start_listeners(endpoint: str, sessions: int, stall: bool, remote: netns.Hosts | None = None,
+                    creds: Path | None = None) -> list[subprocess.Popen]:
+    """Outside subscriber sessions on every viewer topic (`listeners.py`), in the `remote` namespace as the viewer
+    if given; with `stall`, one of them in a process of its own that is then stopped (SIGSTOP) and never reads
+    again."""
     counts = [sessions - 1, 1] if stall and sessions > 1 else [sessions]
-    procs = [subprocess.Popen([sys.executable, str(ROOT / "benchmarks" / "listeners.py"), endpoint, str(n)],
-                              cwd=ROOT, stdout=subprocess.PIPE, text=True) for n in counts if n > 0]
+    secure = ["--secure", str(creds)] if creds else []
+    argvs = [[sys.executable, str(ROOT / "benchmarks" / "listeners.py"), endpoint, str(n), *secure]
+             for n in counts if n > 0]
+    procs = [subprocess.Popen(remote.cmd(remote.b, argv) if remote else argv, cwd=ROOT, stdout=subprocess.PIPE,
+                              text=True) for argv in argvs]
     for p in procs:
         assert p.stdout.readline().strip() == "ready"
     if stall and sessions > 1:
@@ -147,25 +155,33 @@ def router_rss_mb(endpoint: str, run_dir: Path) -> float | None:
     return round(int(line.split()[1]) / 1024, 1)
 
 
-def measure(secure: bool, lockstep: bool, map_rate: float | None, listeners: int = 0, stall: bool = False) -> dict:
-    """One stack up, the route driven and measured, the stack down."""
+def measure(secure: bool, lockstep: bool, map_rate: float | None, listeners: int = 0, stall: bool = False,
+            remote: netns.Hosts | None = None) -> dict:
+    """One stack up, the route driven and measured, the stack down; `remote`: secure, listening on every
+    interface, the listeners in that namespace."""
     endpoint = free_endpoint()
+    secure = secure or remote is not None
     run_dir = Path(tempfile.mkdtemp(prefix="iqa-bench-"))
     env = {"IQA_MAPPING_MAP_RATE_HZ": str(map_rate)} if map_rate else {}
     env["IQA_SIM_BRIDGE_MODE"] = "lockstep" if lockstep else "realtime"
     creds = None
+    listen = endpoint
     up = ["up", "--endpoint", endpoint, "--run-dir", str(run_dir)]
     if secure:
         from iqa.secure import init
 
         creds = run_dir / "creds"
-        init(creds, [])
+        init(creds, [remote.addr_a] if remote else [])
         endpoint = endpoint.replace("tcp/", "tls/")
-        up = ["up", "--secure", str(creds), "--endpoint", endpoint, "--run-dir", str(run_dir)]
+        listen = endpoint.replace("127.0.0.1", "0.0.0.0") if remote else endpoint
+        up = ["up", "--secure", str(creds), "--endpoint", listen, "--run-dir", str(run_dir)]
     iqa(*up, env=env)
     crowd: list[subprocess.Popen] = []
     try:
-        crowd = start_listeners(endpoint, listeners, stall) if listeners and not secure else []
+        if listeners and remote:
+            crowd = start_listeners(endpoint.replace("127.0.0.1", remote.addr_a), listeners, stall, remote, creds)
+        elif listeners and not secure:
+            crowd = start_listeners(endpoint, listeners, stall)
         with Bus(BusSettings(endpoint=endpoint, secure_dir=creds), "bench") as bus:
             timings = Timings(bus)
             client = StackClient(bus)
@@ -184,6 +200,7 @@ def measure(secure: bool, lockstep: bool, map_rate: float | None, listeners: int
             return {
                 "secure": secure, "mode": env["IQA_SIM_BRIDGE_MODE"], "map_rate_hz": map_rate,
                 "listeners": listeners if crowd else 0, "stalled_listener": bool(crowd) and stall and listeners > 1,
+                "listeners_from": "a second network namespace" if remote else "loopback",
                 "router_rss_mb": router_rss_mb(endpoint, run_dir),
                 "route": {"sim_s": round(motion.end_time, 2), "distance_m": round(motion.distance, 2),
                           "wall_s_until_mapped": round(wall, 2), "real_time_factor": round(motion.end_time / wall, 2)},
@@ -195,7 +212,7 @@ def measure(secure: bool, lockstep: bool, map_rate: float | None, listeners: int
     finally:
         for p in crowd:
             p.kill()
-        iqa("down", "--endpoint", endpoint, "--run-dir", str(run_dir), env={})
+        iqa("down", "--endpoint", listen, "--run-dir", str(run_dir), env={})
 
 
 def main() -> None:
@@ -209,9 +226,15 @@ def main() -> None:
     parser.add_argument("--fanout", default="", help="plain stack: outside subscriber sessions on every viewer "
                         "topic, a comma-separated list of counts measured in turn (e.g. 1,8,32)")
     parser.add_argument("--stall", action="store_true", help="with --fanout: one of the sessions is stopped")
+    parser.add_argument("--remote", action="store_true", help="with --fanout: the sessions join a secure stack as "
+                        "the viewer from a second network namespace")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    if args.fanout:
+    if args.fanout and args.remote:
+        with netns.remote_host(f"iqaf{os.getpid() % 10000}") as hosts:
+            runs = [measure(True, args.lockstep, args.map_rate, int(n), args.stall, hosts)
+                    for n in args.fanout.split(",")]
+    elif args.fanout:
         runs = [measure(False, args.lockstep, args.map_rate, int(n), args.stall) for n in args.fanout.split(",")]
     else:
         modes = [False, True] * args.rounds if args.compare else [args.secure]

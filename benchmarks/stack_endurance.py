@@ -3,7 +3,9 @@ restart storm (a seeded SIGKILL of a random process every so often while questio
 
 Starts the real stack with `iqa up` (lockstep, oracle eyes unless --learned) on a private loopback port, asks
 questions about seeded arrangements of the default home through `qa/ask`, and checks each answer against the
-arrangement's truth. Prints one JSON report; --out also writes it.
+arrangement's truth; the soak also runs its first `--compare-fast` tasks on the fast path (the same cores in one
+process, the same memory growing task by task) and counts the episodes that match answer and steps. Prints one
+JSON report; --out also writes it, and rewrites it at every sample, so a run stopped early keeps its numbers.
 
   python benchmarks/stack_endurance.py soak --questions 200
   python benchmarks/stack_endurance.py storm --minutes 60 --kill-every 60
@@ -59,6 +61,41 @@ def pids(endpoint: str, run_dir: Path) -> dict[str, int]:
     return {r["name"]: int(r["pid"]) for r in json.loads(out.stdout)} if out.returncode == 0 else {}
 
 
+def soak_task(scene, index: int) -> tuple[str, object]:
+    """The soak's question and arrangement number `index`."""
+    return QUESTIONS[index % len(QUESTIONS)], sample_arrangement(scene, 1000 + index)
+
+
+def fast_path(n: int) -> list[dict]:
+    """The soak's first n tasks on the fast path with the stack's default settings and a growing memory."""
+    from iqa.evaluation.localstack import LocalStack
+    from services.mapping.memory import MemorialMap
+    from services.perception.detector import OracleDetector
+    from services.planner.episode import EpisodeRunner
+    from services.planner.settings import PlannerCoreSettings
+
+    scene, settings = load_scene(DEFAULT_SCENE), PlannerCoreSettings()
+    stack = LocalStack(scene, detector=OracleDetector())
+    stack.use_memory(MemorialMap.empty(stack.mapping.semantic.probs.shape, settings.policy.decay_lambda))
+    episodes = []
+    for i in range(n):
+        text, arrangement = soak_task(scene, i)
+        stack.load(arrangement)
+        r = EpisodeRunner(stack.layout, stack, settings).run(parse_question(text), text, f"soak-{i}")
+        stack.finish()
+        episodes.append({"index": i, "answer": r.answer, "steps": int(r.steps)})
+    return episodes
+
+
+def compare_fast(outcomes: list[dict], n: int) -> dict:
+    """Which of the first n bus answers (and step counts) equal the fast path's."""
+    fast = fast_path(min(n, len(outcomes)))
+    differ = [{"index": f["index"], "fast": [f["answer"], f["steps"]], "bus": [o.get("answer"), o.get("steps")]}
+              for f, o in zip(fast, outcomes, strict=False)
+              if (f["answer"], f["steps"]) != (o.get("answer"), o.get("steps"))]
+    return {"compared": len(fast), "equal": len(fast) - len(differ), "differ": differ}
+
+
 def proc_stats(pid: int) -> dict[str, int]:
     """RSS (kB), open descriptors and threads of a process, from /proc."""
     status = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines() if ":" in line)
@@ -75,8 +112,7 @@ class Asker:
         self.watch = TokenWatch(bus, list(SERVICE_PROCESSES))
 
     def ask_one(self, index: int) -> dict:
-        text = QUESTIONS[index % len(QUESTIONS)]
-        arrangement = sample_arrangement(self.scene, 1000 + index)
+        text, arrangement = soak_task(self.scene, index)
         truth = true_answer(parse_question(text), arrangement)
         t0 = time.monotonic()
         outcome = {"index": index, "question": text, "truth": truth}
@@ -118,6 +154,7 @@ def soak(args: argparse.Namespace, endpoint: str, run_dir: Path, bus: Bus, store
         if time.monotonic() - t0 >= next_sample:
             samples.append(sample(endpoint, run_dir, bus, store, t0))
             next_sample += args.sample_every
+            write(args, {"partial": True, "samples": samples, **summary(asker.outcomes, store)})
         asker.ask_one(i)
         if i == min(9, args.questions - 1):
             samples.append({**sample(endpoint, run_dir, bus, store, t0), "after_tasks": i + 1})
@@ -126,7 +163,8 @@ def soak(args: argparse.Namespace, endpoint: str, run_dir: Path, bus: Bus, store
     growth = {name: round((samples[-1][name]["rss_kb"] - after10[name]["rss_kb"]) / 1024, 1)
               for name in ("router", *SERVICE_PROCESSES) if samples[-1].get(name) and after10.get(name)}
     return {"samples": samples, "rss_growth_mb_after_10_tasks": growth,
-            "tokens": sorted({s["tokens"] for s in samples}), **summary(asker.outcomes, store)}
+            "tokens": sorted({s["tokens"] for s in samples}), "outcomes": asker.outcomes,
+            **summary(asker.outcomes, store)}
 
 
 def storm(args: argparse.Namespace, endpoint: str, run_dir: Path, bus: Bus, store: Path) -> dict:
@@ -148,6 +186,7 @@ def storm(args: argparse.Namespace, endpoint: str, run_dir: Path, bus: Bus, stor
     while time.monotonic() - t0 < args.minutes * 60:
         asker.ask_one(i)
         i += 1
+        write(args, {"partial": True, "kills": kills, **summary(asker.outcomes, store)})
     stop.set()
     thread.join()
     return {"kills": kills, **summary(asker.outcomes, store)}
@@ -162,6 +201,14 @@ def summary(outcomes: list[dict], store: Path) -> dict:
             "store_tasks": len(seqs), "store_contiguous": seqs == list(range(1, len(seqs) + 1))}
 
 
+def write(args: argparse.Namespace, report: dict) -> None:
+    """The report so far into --out (if given), with the command, machine and date."""
+    if args.out:
+        head = {"benchmark": f"stack_endurance {args.mode}", "command": command_line(), "machine": machine(),
+                "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+        args.out.write_text(json.dumps({**head, **report}, indent=1) + "\n")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("mode", choices=("soak", "storm"))
@@ -171,6 +218,7 @@ def main() -> None:
     parser.add_argument("--kill-every", type=float, default=60.0, help="storm: seconds between kills")
     parser.add_argument("--seed", type=int, default=36)
     parser.add_argument("--learned", action="store_true", help="the learned detector instead of the oracle")
+    parser.add_argument("--compare-fast", type=int, default=20, help="soak: tasks also run on the fast path")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
     endpoint = free_endpoint()
@@ -190,13 +238,11 @@ def main() -> None:
     finally:
         subprocess.run([*IQA, "down", "--endpoint", endpoint, "--run-dir", str(run_dir)], cwd=ROOT,
                        capture_output=True, check=False)
-    report = {"benchmark": f"stack_endurance {args.mode}", "command": command_line(), "machine": machine(),
-              "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-              "wall_minutes": round((time.monotonic() - started) / 60, 1), **result}
-    text = json.dumps(report, indent=1)
-    if args.out:
-        args.out.write_text(text + "\n")
-    print(text)
+    result["wall_minutes"] = round((time.monotonic() - started) / 60, 1)
+    if args.mode == "soak" and args.compare_fast > 0 and not args.learned:
+        result["fast_path"] = compare_fast(result["outcomes"], args.compare_fast)
+    write(args, result)
+    print(json.dumps(result, indent=1))
 
 
 if __name__ == "__main__":

@@ -60,28 +60,39 @@ class PoseTracker:
     def on_tf(self, msg: Any, static: bool = False) -> None:
         """Store the transforms of a tf2_msgs/TFMessage."""
         self.tf.add_message(msg, static)
+        with self._arrived:
+            self._arrived.notify_all()
+
+    def _reached(self, t: float) -> bool:
+        """Whether odometry and map->odom have both reached stamp t (call with the lock held)."""
+        if not self._poses or self._poses[-1][0] < t - EPS:
+            return False
+        newest = self.tf.newest_stamp("odom")
+        return newest is not None and newest >= t - EPS
 
     def wait_until(self, t: float, timeout: float) -> bool:
-        """Block until odometry stamped at t or later has arrived (False on timeout)."""
+        """Block until odometry and map->odom stamped at t or later have arrived (False on timeout)."""
         with self._arrived:
-            return self._arrived.wait_for(lambda: bool(self._poses) and self._poses[-1][0] >= t - EPS, timeout)
+            return self._arrived.wait_for(lambda: self._reached(t), timeout)
 
     def pose_at(self, t: float) -> np.ndarray | None:
-        """T_map_base at stamp t once odometry has reached it (the last pose not after t)."""
+        """T_map_base at stamp t once odometry and map->odom have both reached it (each the last one not after
+        t): never a newer or older map->odom than the stamp's, whichever topic the bus delivered first."""
         with self._lock:
-            if not self._poses or self._poses[-1][0] < t - EPS:
+            if not self._reached(t):
                 return None
             T_odom_base = next((T for s, T in reversed(self._poses) if s <= t + EPS), self._poses[0][1])
         T_map_odom = self.tf.lookup("map", "odom", at=t)  # moved by the layout fixes
-        if T_map_odom is None:
-            T_map_odom = self.tf.lookup("map", "odom")
         return None if T_map_odom is None else T_map_odom @ T_odom_base
 
     def latest(self) -> np.ndarray | None:
-        """The newest T_map_base."""
+        """The newest T_map_base: at the newest stamp that odometry and map->odom have both reached."""
         with self._lock:
-            t = self._poses[-1][0] if self._poses else None
-        return None if t is None else self.pose_at(t)
+            newest = self.tf.newest_stamp("odom")
+            if not self._poses or newest is None:
+                return None
+            t = min(self._poses[-1][0], newest)
+        return self.pose_at(t)
 
     def latest_planar(self) -> tuple[float, float, float] | None:
         """The newest (x, y, yaw) in the map."""

@@ -10,7 +10,7 @@ import zenoh
 
 from bus import security
 from bus.credentials import CredentialsError
-from bus.session import session_config
+from bus.session import remote_interfaces, session_config
 from bus.settings import BusSettings
 
 log = logging.getLogger(__name__)
@@ -47,6 +47,8 @@ def run_router(settings: BusSettings, stop: threading.Event | None = None) -> No
     how = ("mutual TLS, a password per role and access control" if settings.secure_dir is not None
            else "no authentication")
     log.info("zenoh router %s listening on %s with %s", session.info.zid(), settings.endpoint, how)
+    log.info("lossless on %s; samples to subscribers on %s drop under congestion",
+             ", ".join(settings.lossless_interfaces), ", ".join(remote_interfaces(settings)) or "no other interface")
     try:
         stop.wait()
     finally:

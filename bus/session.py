@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import json
 import logging
+import socket
 import threading
 import time
 from collections.abc import Callable
@@ -49,6 +51,20 @@ class _Unannounced:
         """Nothing to undeclare."""
 
 
+def remote_interfaces(settings: BusSettings) -> list[str]:
+    """The interfaces of this host (network namespace) other than the stack's lossless ones."""
+    return sorted({name for _, name in socket.if_nameindex()} - set(settings.lossless_interfaces))
+
+
+def remote_drop_rules(settings: BusSettings) -> list[dict[str, Any]]:
+    """Router QoS overwrite: samples leaving on a remote interface drop under congestion instead of blocking."""
+    remote = remote_interfaces(settings)
+    if not remote:
+        return []
+    return [{"id": "remote_subscribers_drop", "interfaces": remote, "messages": ["put", "delete"],
+             "flows": ["egress"], "overwrite": {"congestion_control": "drop"}}]
+
+
 def session_config(settings: BusSettings, *, router: bool = False) -> zenoh.Config:
     """Zenoh config: client of the router (or the router itself), multicast scouting off; with `secure_dir`,
     mutual TLS and passwords (and for the router, access control). Raises SecurityError or CredentialsError."""
@@ -67,6 +83,8 @@ def session_config(settings: BusSettings, *, router: bool = False) -> zenoh.Conf
     # The largest real message is a camera image (~0.3 MB); a hostile request of 10 MB still gets its error
     # reply, and Zenoh's default would take 1 GiB from anyone.
     cfg.insert_json5("transport/link/rx/max_message_size", str(MAX_MESSAGE_BYTES))
+    if router and (rules := remote_drop_rules(settings)):
+        cfg.insert_json5("qos/network", json.dumps(rules))
     if not router:
         # Wait for the router at start instead of failing when it is a moment late.
         cfg.insert_json5("connect/timeout_ms", str(int(settings.connect_timeout_s * 1000)))

@@ -39,6 +39,10 @@ class BusSettings(BaseSettings):
                        "processes are robot)")
     insecure: bool = Field(False, description="let the router listen beyond loopback in plain TCP, with no "
                            "authentication (warned at every start)")
+    lossless_interfaces: tuple[str, ...] = Field(("lo",), description="the router's network interfaces that the "
+                                                 "stack's own processes use: lossless samples block there; on every "
+                                                 "other interface (remote subscribers) they are dropped under "
+                                                 "congestion, so a stalled remote viewer cannot hold the stack")
 
 
 class ServiceSettings(BaseSettings):

@@ -78,6 +78,12 @@ class TfBuffer:
                 edge = self._edges.setdefault(ts.child_frame_id, _Edge(ts.header.frame_id, static))
                 edge.add(T, stamp)
 
+    def newest_stamp(self, child: str) -> float | None:
+        """The stamp of the newest transform of `child`'s link (inf if static; None if unknown)."""
+        with self._lock:
+            edge = self._edges.get(child)
+            return None if edge is None else edge.stamps[-1]
+
     def edges(self) -> dict[str, tuple[str, np.ndarray]]:
         """A copy of child -> (parent, newest T_parent_child)."""
         with self._lock:

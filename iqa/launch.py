@@ -85,6 +85,7 @@ def process_environments(settings: BusSettings, run_dir: Path) -> tuple[dict[str
         "IQA_MAPPING_MEMORY__STORE": os.environ.get("IQA_MAPPING_MEMORY__STORE", str(run_dir / "memory.sqlite")),
         # ... and so does the simulated home, which a restarted simulator comes back to.
         "IQA_SIM_BRIDGE_WORLD_FILE": os.environ.get("IQA_SIM_BRIDGE_WORLD_FILE", str(run_dir / "sim_world.json")),
+        "IQA_MANIPULATION_DOOR_FILE": os.environ.get("IQA_MANIPULATION_DOOR_FILE", str(run_dir / "doors.json")),
     }
     if settings.secure_dir is not None:
         base["IQA_BUS_SECURE_DIR"] = str(Path(settings.secure_dir).resolve())

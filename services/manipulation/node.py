@@ -18,9 +18,9 @@ from bus.session import Bus, BusError
 from schemas import registry
 from schemas.registry import ServiceName, TopicName
 from schemas.types import new
+from services.manipulation.door_memory import DoorMemory
 from services.manipulation.sequence import (
     TRAJECTORY_TOLERANCE,
-    DoorState,
     PrimitiveResult,
     Step,
     door_primitive,
@@ -50,15 +50,17 @@ def trajectory_msg(traj: Trajectory) -> Any:
 class BusDriver:
     """The ArmDriver on the bridge's services."""
 
-    def __init__(self, bus: Bus, timeout: float, joints: Callable[[], np.ndarray | None]) -> None:
-        self.bus, self.timeout, self.joints = bus, timeout, joints
+    def __init__(self, bus: Bus, timeout: float, joints_at: Callable[[float | None], np.ndarray | None]) -> None:
+        self.bus, self.timeout, self.joints_at = bus, timeout, joints_at
+        self.last_end: float | None = None  # sim time the last command ended (None: none yet in this primitive)
 
     def _call(self, service: str, req: Any) -> Step:
         try:
             r = self.bus.call(service, req, self.timeout)
         except BusError as exc:
             return Step(False, str(exc), 0.0)
-        return Step(bool(r.success), r.message, to_seconds(r.end_time), getattr(r, "door_angle", None))
+        self.last_end = to_seconds(r.end_time)
+        return Step(bool(r.success), r.message, self.last_end, getattr(r, "door_angle", None))
 
     def trajectory(self, traj: Trajectory) -> Step:
         req = new(f"{registry.FOLLOW_JOINT_TRAJECTORY}_Request", trajectory=trajectory_msg(traj),
@@ -76,7 +78,7 @@ class BusDriver:
         return self._call(ServiceName.DOOR_GRASP, new(f"{registry.DOOR_GRASP}_Request", container="", grasp=False))
 
     def arm_positions(self) -> np.ndarray | None:
-        return self.joints()
+        return self.joints_at(self.last_end)
 
 
 class ManipulationNode:
@@ -89,17 +91,24 @@ class ManipulationNode:
         self.refused = Refusals(log)
         self.poses = PoseTracker(on_restart=self._new_task, gate=self.gate)
         self.arm_q: np.ndarray | None = None
-        self.doors: dict[str, DoorState] = {}
-        self.driver = BusDriver(bus, settings.command_timeout, lambda: self.arm_q)
+        self.arm_t = -math.inf
+        self.arm_arrived = threading.Condition()
+        self.memory = DoorMemory(settings.door_file)
+        self.driver = BusDriver(bus, settings.command_timeout, self._arm_at)
         bus.subscribe(TopicName.ODOM, lambda s: self.poses.on_odom(s.msg))
         bus.subscribe(TopicName.TF, lambda s: self.poses.on_tf(s.msg))
-        bus.subscribe(TopicName.CLOCK, lambda s: self.gate.on_clock(to_seconds(s.msg.clock)))
+        bus.subscribe(TopicName.CLOCK, self._on_clock)
         bus.subscribe(TopicName.JOINT_STATES, self._on_joints)
         bus.serve(ServiceName.ARM_PRIMITIVE, self._on_primitive)
 
+    def _on_clock(self, sample: Any) -> None:
+        t = to_seconds(sample.msg.clock)
+        self.gate.on_clock(t)
+        self.memory.on_clock(t)
+
     def _new_task(self) -> None:
         """A task starts at the dock with every door closed: forget the doors of the last one."""
-        self.doors.clear()
+        self.memory.forget(self.gate.clock or 0.0)
 
     def _on_joints(self, sample: Any) -> None:
         names = list(sample.msg.name)
@@ -108,12 +117,27 @@ class ManipulationNode:
             self.refused.add("joint_states: names and positions do not match the arm")
             return
         q = np.array([pos[names.index(n)] for n in ARM_JOINTS])
-        if not np.isfinite(q).all():
-            self.refused.add("joint_states: positions not finite")
+        t = to_seconds(sample.msg.header.stamp)
+        if not np.isfinite(q).all() or self.gate.refusal(t) is not None:
+            self.refused.add("joint_states: positions not finite, or a bad stamp")
             return
-        self.arm_q = q
+        with self.arm_arrived:
+            self.arm_q, self.arm_t = q, t
+            self.arm_arrived.notify_all()
+
+    def _arm_at(self, t: float | None) -> np.ndarray | None:
+        """The arm's joint angles as of sim time t (default: the latest /clock), waiting for the joint states of
+        that moment so that a plan starts from the same angles however fast they came (the latest known after
+        `pose_timeout`)."""
+        t = self.gate.clock if t is None else t
+        with self.arm_arrived:
+            if t is not None:
+                self.arm_arrived.wait_for(lambda: self.arm_t >= t - self.settings.joint_period + 1e-6,
+                                          self.settings.pose_timeout)
+            return self.arm_q
 
     def _on_primitive(self, req: Any) -> Any:
+        self.driver.last_end = None
         if req.primitive in SCANS:
             res = run_scan(self.driver, req.primitive.removeprefix("scan_"))
         elif req.primitive in ("open", "close"):
@@ -128,15 +152,25 @@ class ManipulationNode:
         return new(f"{registry.ARM_PRIMITIVE}_Response", success=res.success, message=res.message,
                    end_time=time_msg(res.end_time), door_angle=float(res.door_angle or 0.0))
 
+    def _base_now(self) -> tuple[float, float, float] | None:
+        """The base pose at the last scan before the latest /clock (the same pose however fast odometry came)."""
+        clock = self.gate.clock
+        if clock is not None and not self.poses.wait_until(clock - self.settings.laser_period + 1e-6,
+                                                           self.settings.pose_timeout):
+            return None
+        return self.poses.latest_planar()
+
     def _door(self, primitive: str, container: str, max_angle: float) -> PrimitiveResult:
-        base = self.poses.latest_planar()
-        if base is None or self.arm_q is None:
-            return PrimitiveResult(False, "no odometry or joint states yet", 0.0)
+        base, q_arm = self._base_now(), self._arm_at(None)
+        if base is None or q_arm is None:
+            return PrimitiveResult(False, "no odometry up to the latest /clock, or no joint states yet", 0.0)
         if container not in {c.name for c in self.scene.containers}:
             names = ", ".join(c.name for c in self.scene.containers)
             raise ValueError(f"no container {container!r} with a door; known: {names}")
-        return door_primitive(self.driver, self.scene, container, primitive == "close", base, self.arm_q,
-                              self.doors, 0.0, max_angle)
+        result = door_primitive(self.driver, self.scene, container, primitive == "close", base, q_arm,
+                                self.memory.doors, 0.0, max_angle)
+        self.memory.keep(max(result.end_time, self.gate.clock or 0.0))
+        return result
 
 
 def setup(settings: ManipulationSettings):

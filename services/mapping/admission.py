@@ -59,7 +59,8 @@ def depth_refusal(msg: Any, expected: tuple[int, int] | None) -> str | None:
 
 class ScanPairs:
     """Scans of the lasers, paired by stamp; a pair that never completes is used alone, and at most `pending`
-    stamps wait."""
+    stamps wait. Each set comes in the lasers' order, whatever order its scans arrived in (the merged cloud's
+    point order steers kiss-icp's voxel sampling, so arrival order would make odometry depend on timing)."""
 
     def __init__(self, lasers: Iterable[str], pending: int) -> None:
         self.lasers = tuple(lasers)
@@ -84,7 +85,11 @@ class ScanPairs:
         while len(self._waiting) > self.pending:  # the oldest lost its partner: use what came alone
             oldest = min(self._waiting)
             ready.append((oldest, self._waiting.pop(oldest)))
-        return sorted(ready, key=lambda item: item[0])
+        return [(stamp, self._in_order(parts)) for stamp, parts in sorted(ready, key=lambda item: item[0])]
+
+    def _in_order(self, parts: dict[str, Any]) -> dict[str, Any]:
+        """The scans of one stamp in the lasers' order."""
+        return {laser: parts[laser] for laser in self.lasers if laser in parts}
 
 
 def finite_depth(depth: np.ndarray) -> np.ndarray:

@@ -165,13 +165,13 @@ class LaserOdometry:
         self.key_velocity = (np.inf, np.inf)  # the velocity the last registered scans gave
 
     def cloud(self, scans: Mapping[str, ScanInput]) -> np.ndarray:
-        """(N,3) merged points of the scans in base_link (z = 0)."""
+        """(N,3) merged points of the scans in base_link (z = 0), lasers in name order."""
         unknown = set(scans) - set(self.T_base_lasers)
         if unknown:
             raise KeyError(f"scans from unknown lasers {sorted(unknown)}; known: {sorted(self.T_base_lasers)}")
         s = self.settings
-        parts = [scan_points_in_base(r, a, self.T_base_lasers[k], s.min_range, s.max_range)
-                 for k, (r, a) in scans.items()]
+        parts = [scan_points_in_base(*scans[k], self.T_base_lasers[k], s.min_range, s.max_range)
+                 for k in sorted(scans)]  # a fixed point order: kiss-icp's voxel sampling keeps the first
         return np.vstack(parts) if parts else np.zeros((0, 3))
 
     def add_scans(self, t: float, scans: Mapping[str, ScanInput]) -> OdometryEstimate:

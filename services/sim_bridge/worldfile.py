@@ -3,14 +3,13 @@ back to the same home (its robot at the dock and its time at 0, as after a reset
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from world.arrangement import Arrangement, arrangement_from_dict, arrangement_to_dict
+from world.files import read_json_bounded, write_json_atomic
 from world.scene import Scene, scene_from_dict, scene_yaml
 
 FORMAT = "memorial-iqa/sim-world"
@@ -24,25 +23,15 @@ class WorldFileError(ValueError):
 
 def save_world(path: Path, scene: Scene, arrangement: Arrangement | None) -> None:
     """Write the home atomically (a temporary file renamed over the old one), readable by its owner only."""
-    doc = {"format": FORMAT, "version": VERSION, "scene_yaml": scene_yaml(scene),
-           "arrangement": arrangement_to_dict(arrangement) if arrangement is not None else None}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    with os.fdopen(fd, "w") as f:
-        json.dump(doc, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    write_json_atomic(path, {"format": FORMAT, "version": VERSION, "scene_yaml": scene_yaml(scene),
+                             "arrangement": arrangement_to_dict(arrangement) if arrangement is not None else None})
 
 
 def load_world(path: Path) -> tuple[Scene, Arrangement | None]:
     """The scene and arrangement of a world file; WorldFileError naming the file and what is wrong."""
     try:
-        if path.stat().st_size > MAX_BYTES:
-            raise WorldFileError(f"world file {path}: larger than {MAX_BYTES} bytes")
-        doc: Any = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        doc: Any = read_json_bounded(path, MAX_BYTES)
+    except (OSError, ValueError) as exc:
         raise WorldFileError(f"world file {path}: {exc}") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT or doc.get("version") != VERSION:
         raise WorldFileError(f"world file {path}: not a {FORMAT} version {VERSION} document")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from support import netns
+from iqa import netns
 from support.episodes import local_episode
 from support.stack import IQA, ROOT
 

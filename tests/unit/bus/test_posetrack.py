@@ -47,3 +47,17 @@ def test_with_a_clock_a_future_or_stale_pose_is_refused_and_a_reset_still_restar
     gate.on_clock(0.2)  # the simulation was reset
     poses.on_odom(odometry_msg(0.1, at(0.0), 0.0, 0.0))
     assert restarts == [1] and poses.latest_planar() == (0.0, 0.0, 0.0)
+
+
+def test_a_pose_waits_for_the_map_correction_of_its_own_stamp_whichever_topic_came_first() -> None:
+    # the bus may deliver odometry at t before the map->odom of t: the older correction must not be used
+    poses = PoseTracker()
+    poses.on_tf(tf_message(1.0, [("map", "odom", at(0.0))]))
+    poses.on_odom(odometry_msg(1.0, at(0.5), 0.0, 0.0))
+    poses.on_odom(odometry_msg(2.0, at(0.6), 0.0, 0.0))
+    assert poses.pose_at(2.0) is None and not poses.wait_until(2.0, 0.01)
+    assert poses.latest_planar() == (0.5, 0.0, 0.0)  # the newest stamp both have reached
+    poses.on_tf(tf_message(2.0, [("map", "odom", at(0.1))]))
+    assert poses.wait_until(2.0, 0.01)
+    np.testing.assert_allclose(poses.pose_at(2.0), at(0.7))
+    np.testing.assert_allclose(poses.pose_at(1.0), at(0.5))

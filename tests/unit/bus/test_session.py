@@ -166,3 +166,18 @@ def test_a_message_larger_than_the_bound_is_not_delivered(bus_settings) -> None:
         pub.publish(string_msg("y" * 1000))
         assert wait_for(got) == 1000
         assert got.empty()
+
+
+def test_the_router_drops_under_congestion_only_towards_interfaces_beyond_the_stacks_own() -> None:
+    import socket
+
+    from bus.session import remote_drop_rules
+    from bus.settings import BusSettings
+
+    names = {name for _, name in socket.if_nameindex()}
+    rules = remote_drop_rules(BusSettings())
+    if names - {"lo"}:
+        (rule,) = rules
+        assert set(rule["interfaces"]) == names - {"lo"} and rule["flows"] == ["egress"]
+        assert rule["overwrite"] == {"congestion_control": "drop"} and "put" in rule["messages"]
+    assert remote_drop_rules(BusSettings(lossless_interfaces=tuple(names))) == []  # nothing beyond: no rule

@@ -83,6 +83,15 @@ def test_unpaired_scans_wait_in_a_bounded_buffer_and_come_out_alone_in_stamp_ord
     assert ready[-1][1] == {LASER_FRONT_LINK: "front", LASER_REAR_LINK: "rear"} and len(pairs) == 0
 
 
+def test_a_pair_comes_out_in_the_lasers_order_whichever_scan_arrived_first() -> None:
+    # the merged cloud's point order steers kiss-icp, so the bus's arrival order must not reach it
+    for first, second in (LASERS, LASERS[::-1]):
+        pairs = ScanPairs(LASERS, pending=5)
+        assert pairs.add(1.0, first, first) == []
+        ((_, parts),) = pairs.add(1.0, second, second)
+        assert list(parts) == list(LASERS)
+
+
 def test_depth_keeps_only_finite_positive_pixels() -> None:
     depth = np.array([[1.0, np.nan], [np.inf, -2.0]], dtype=np.float32)
     assert finite_depth(depth).tolist() == [[1.0, 0.0], [0.0, 0.0]]

@@ -97,6 +97,14 @@ def test_frames_and_reset() -> None:
         odo.add_scans(0.0, {"other": (box_scan(spec, 2.0, 1.5), spec)})
 
 
+def test_the_merged_cloud_does_not_depend_on_the_order_the_scans_came_in() -> None:
+    spec = LaserSpec(num_rays=360, angle_min=-math.pi, angle_max=math.pi)
+    mounts = {"front": se2_matrix(0.2, 0.1, 0.5), "rear": se2_matrix(-0.2, -0.1, -2.6)}
+    odo = LaserOdometry(OdometrySettings(), mounts, np.eye(4))
+    front, rear = (box_scan(spec, 2.0, 1.5), spec), (box_scan(spec, 1.8, 1.4), spec)
+    np.testing.assert_array_equal(odo.cloud({"front": front, "rear": rear}), odo.cloud({"rear": rear, "front": front}))
+
+
 def test_no_valid_points_keeps_the_pose() -> None:
     """A scan with nothing in range neither crashes nor moves the estimate."""
     spec = LaserSpec(num_rays=16)
