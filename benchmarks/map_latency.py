@@ -145,9 +145,10 @@ def start_listeners(endpoint: str, sessions: int, stall: bool, remote: netns.Hos
     return procs
 
 
-def router_rss_mb(endpoint: str, run_dir: Path) -> float | None:
+def router_rss_mb(endpoint: str, run_dir: Path, creds: Path | None = None) -> float | None:
+    secure = ["--secure", str(creds)] if creds else []
     out = subprocess.run([sys.executable, "-m", "iqa.cli", "status", "--endpoint", endpoint, "--run-dir",
-                          str(run_dir), "--json"], capture_output=True, text=True, cwd=ROOT, check=False)
+                          str(run_dir), "--json", *secure], capture_output=True, text=True, cwd=ROOT, check=False)
     pid = next((r["pid"] for r in json.loads(out.stdout or "[]") if r["name"] == "router"), None)
     if not pid:
         return None
@@ -201,7 +202,7 @@ def measure(secure: bool, lockstep: bool, map_rate: float | None, listeners: int
                 "secure": secure, "mode": env["IQA_SIM_BRIDGE_MODE"], "map_rate_hz": map_rate,
                 "listeners": listeners if crowd else 0, "stalled_listener": bool(crowd) and stall and listeners > 1,
                 "listeners_from": "a second network namespace" if remote else "loopback",
-                "router_rss_mb": router_rss_mb(endpoint, run_dir),
+                "router_rss_mb": router_rss_mb(endpoint, run_dir, creds),
                 "route": {"sim_s": round(motion.end_time, 2), "distance_m": round(motion.distance, 2),
                           "wall_s_until_mapped": round(wall, 2), "real_time_factor": round(motion.end_time / wall, 2)},
                 "frame_to_detections": percentiles(det), "frame_to_semantic_map": percentiles(to_map),
