@@ -133,7 +133,7 @@ def eval_detector(
     as_json: Annotated[bool, typer.Option("--json", help="print the report as JSON")] = False,
 ) -> None:
     """mAP@0.5 and per-class AP, precision and recall on held-out homes; pixel-class IoU."""
-    from iqa.training.evaluate import SIZE_BINS, evaluate, size_bin
+    from iqa.training.evaluate import evaluate, size_bins
     from iqa.training.store import FramesError, load_frames
     from services.perception.learned.detector import LearnedDetector
     from services.perception.learned.weights import DEFAULT_WEIGHTS, WeightsError
@@ -164,10 +164,13 @@ def eval_detector(
     for name, ap in report.ap.items():
         typer.echo(f"| {name} | {report.instances[name]} | {ap:.3f} | {report.precision[name]:.3f} | "
                    f"{report.recall[name]:.3f} |")
-    bins = [size_bin(b) for b in SIZE_BINS]
-    typer.echo(f"recall by visible pixels (score >= {report.score_threshold:g}):")
+    bins = size_bins()
+    typer.echo(f"AP@0.5 / recall (score >= {report.score_threshold:g}) by visible pixels (as on a 160x120 frame):")
     typer.echo("| class | " + " | ".join(bins) + " |")
     typer.echo("|---|" + "---|" * len(bins))
-    for name, per in report.recall_by_size.items():
-        typer.echo(f"| {name} | " + " | ".join(f"{per[b]:.2f}" if b in per else "–" for b in bins) + " |")
+    for name in report.ap:
+        ap, rec = report.ap_by_size[name], report.recall_by_size[name]
+        typer.echo(f"| {name} | " + " | ".join(f"{ap[b]:.2f} / {rec[b]:.2f}" if b in ap and b in rec else "–"
+                                              for b in bins) + " |")
+    typer.echo("| **mAP** | " + " | ".join(f"{report.map50_by_size[b]:.3f}" for b in bins) + " |")
     typer.echo("pixel-class IoU: " + ", ".join(f"{k} {v:.2f}" for k, v in report.pixel_iou.items()))

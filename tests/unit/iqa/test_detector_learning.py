@@ -71,7 +71,10 @@ def test_average_precision_and_matching() -> None:
     # the duplicate is a false alarm, the match of a difficult instance is dropped, the wrong class misses
     assert rows == [(0, 0.9, True), (0, 0.8, False), (1, 0.6, False)]
     assert taken_score.tolist() == [0.9, 0.0]
-    assert [size_bin(n) for n in (12, 24, 25, 99, 100, 5000)] == ["12-24", "12-24", "25-49", "50-99", "100+", "100+"]
+    assert [size_bin(n) for n in (12, 23, 24, 47, 48, 5000)] == ["12-23", "12-23", "24-47", "24-47", "48+", "48+"]
+    # in a size bin: a match of an instance of another size is dropped, so is an unmatched box of another size
+    rows, _ = match_frame(preds, classes, boxes, difficult, 0.5, counts_unmatched=lambda p: p.score > 0.7)
+    assert rows == [(0, 0.9, True), (0, 0.8, False)]
 
 
 @pytest.mark.parametrize("stride", [2, 4])
