@@ -19,6 +19,7 @@ from services.manipulation.sequence import (
     DoorState,
     Step,
     door_primitive,
+    look_primitive,
     run_scan,
 )
 from services.manipulation.trajectory import Trajectory
@@ -146,6 +147,9 @@ class LocalStack:
         if primitive in ("open", "close"):
             res = door_primitive(driver, self.scene, container, primitive == "close", self.base_pose(),
                                  self.sim.sim.robot.arm_positions(), self.doors, self.sim.time, max_angle)
+        elif primitive == "look":
+            res = look_primitive(driver, self.scene, container, self.base_pose(), self.sim.sim.robot.arm_positions(),
+                                 self.doors, self.sim.time)
         else:
             res = run_scan(driver, primitive.removeprefix("scan_"))
         return Motion(res.success, res.message, res.end_time, door_angle=float(res.door_angle or 0.0))

@@ -24,6 +24,7 @@ from services.manipulation.sequence import (
     PrimitiveResult,
     Step,
     door_primitive,
+    look_primitive,
     run_scan,
 )
 from services.manipulation.settings import ManipulationSettings
@@ -140,12 +141,14 @@ class ManipulationNode:
         self.driver.last_end = None
         if req.primitive in SCANS:
             res = run_scan(self.driver, req.primitive.removeprefix("scan_"))
+        elif req.primitive == "look":
+            res = self._look(req.container)
         elif req.primitive in ("open", "close"):
             if not math.isfinite(req.max_angle):
                 raise ValueError(f"max_angle must be finite, got {req.max_angle}")
             res = self._door(req.primitive, req.container, float(req.max_angle))
         else:
-            known = ", ".join((*SCANS, "open", "close"))
+            known = ", ".join((*SCANS, "look", "open", "close"))
             raise ValueError(f"unknown primitive {req.primitive[:40]!r}; known: {known}")
         if not res.success:
             log.warning("%s %s: %s", req.primitive, req.container, res.message)
@@ -159,6 +162,16 @@ class ManipulationNode:
                                                            self.settings.pose_timeout):
             return None
         return self.poses.latest_planar()
+
+    def _look(self, receptacle: str) -> PrimitiveResult:
+        if receptacle not in {r.name for r in self.scene.receptacles}:
+            names = ", ".join(r.name for r in self.scene.receptacles)
+            raise ValueError(f"no receptacle {receptacle[:40]!r} to look at; known: {names}")
+        base, q_arm = self._base_now(), self._arm_at(None)
+        if base is None or q_arm is None:
+            return PrimitiveResult(False, "no odometry up to the latest /clock, or no joint states yet", 0.0)
+        return look_primitive(self.driver, self.scene, receptacle, base, q_arm, self.memory.doors,
+                              self.gate.clock or 0.0)
 
     def _door(self, primitive: str, container: str, max_angle: float) -> PrimitiveResult:
         base, q_arm = self._base_now(), self._arm_at(None)
@@ -178,6 +191,6 @@ def setup(settings: ManipulationSettings):
 
     def run(bus: Bus, stop: threading.Event) -> None:
         ManipulationNode(bus, settings)
-        publish_state(bus, "ready", "arm primitives: " + ", ".join((*SCANS, "open", "close")))
+        publish_state(bus, "ready", "arm primitives: " + ", ".join((*SCANS, "look", "open", "close")))
 
     return run
