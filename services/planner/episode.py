@@ -114,6 +114,8 @@ class EpisodeRunner:
             visited.append(nxt.receptacle)
             if self._visit(nxt):
                 looked.add(nxt.receptacle)
+            if self._wants_look(question, nxt):
+                self._look(nxt.receptacle)
             obs = self.x.observe()
         answer = self._answer(question, obs)
         self._count("answer", 1)
@@ -381,6 +383,23 @@ class EpisodeRunner:
         elif opened:
             self.left_open = (vp.container, at_door)
         return scanned and (opened or not vp.openable)
+
+    def _wants_look(self, q: Question, vp: Viewpoint) -> bool:
+        """Whether to look closer at a receptacle just scanned: its small instances of the question's class."""
+        s = self.settings
+        return s.look_closer and q.object in s.look_classes and self.layout.look_pose(vp.receptacle) is not None
+
+    def _look(self, receptacle: str) -> bool:
+        """Drive up to a surface, bring the camera close to it, and tuck the arm again."""
+        pose = self.layout.look_pose(receptacle)
+        if pose is None:
+            return False
+        self._close_if_in_the_way(pose)
+        if not self._navigate(pose):
+            return False
+        looked = self._arm("look", receptacle)
+        self._arm("tuck")
+        return looked
 
     def _close_if_in_the_way(self, goal: tuple[float, float, float]) -> None:
         """Close the door last looked behind, before driving to `goal`, if its open leaf lengthens the way

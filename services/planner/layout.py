@@ -17,6 +17,7 @@ from scipy import ndimage
 
 from services.manipulation.clearance import turn_clear
 from services.manipulation.door_approach import door_approach
+from services.manipulation.look import look_plan
 from services.manipulation.sequence import DOOR_ANGLES, OPEN_ANGLES
 from services.manipulation.unreachable import Unreachable
 from services.planner import approach_store
@@ -41,6 +42,8 @@ FREE_RESOLUTION = 0.05
 VIEW_DISTANCES = (0.95, 1.05, 1.15, 0.85, 1.3, 0.75, 1.5)  # base center to the region's front edge (m)
 LEAVE_DISTANCES = tuple(round(0.05 * k, 2) for k in range(1, 13))  # backing off from an approach pose (m)
 VIEW_SIDES = (0.0, 0.15, -0.15, 0.3, -0.3, 0.45, -0.45, 0.6, -0.6)
+LOOK_DISTANCES = (0.55, 0.65, 0.75, 0.45)  # base center to the region's front edge for a closer look (m)
+LOOK_SIDES = (0.0, 0.2, -0.2, 0.4, -0.4)
 # Approach searches by (scene, clearance, container), shared by the layouts of one process (and, through
 # `approach_store`, of every process): a search takes seconds to a minute per home.
 _APPROACH_MEMO: dict[tuple[str, float, str], approach_store.Entry] = {}
@@ -99,6 +102,7 @@ class HomeLayout:
         self.unseeable: dict[str, str] = {}
         self.unreachable: dict[str, str] = {}
         self._routes: dict[tuple[float, float], np.ndarray] = {}  # route lengths to a point, by the point
+        self._looks: dict[str, tuple[float, float, float] | None] = {}  # closer-look base pose, by receptacle
 
     @cached_property
     def obstacles(self) -> np.ndarray:
@@ -211,6 +215,32 @@ class HomeLayout:
         cx, cy = TUCKED_CAMERA[:2]
         camera = np.array([x + c * cx - s * cy, y + s * cx + c * cy])
         return visible_share(camera, interior_samples(rec), walls)
+
+    def look_pose(self, name: str) -> tuple[float, float, float] | None:
+        """A free base pose near a receptacle's front, facing it, where the base turns clear and the arm reaches
+        a closer look from the tucked arm (None: none; searched once per receptacle). Surfaces only: a
+        container's interior is looked into from its viewpoint, past its door."""
+        if name not in self._looks:
+            self._looks[name] = self._search_look_pose(self.scene.receptacle(name))
+        return self._looks[name]
+
+    def _search_look_pose(self, rec: Receptacle) -> tuple[float, float, float] | None:
+        if rec.kind in OPENABLE_RECEPTACLES:
+            return None
+        fx, fy = rec.front_xy()
+        nx, ny = math.cos(rec.yaw), math.sin(rec.yaw)
+        for d in LOOK_DISTANCES:
+            for side in LOOK_SIDES:
+                x, y = fx + d * nx - side * ny, fy + d * ny + side * nx
+                if not (self.is_free(x, y) and turn_clear(x, y, self.scene)):
+                    continue
+                pose = (x, y, math.atan2(rec.center[1] - y, rec.center[0] - x))
+                try:
+                    look_plan(self.scene, rec.name, pose, np.array(ARM_TUCK))
+                except Unreachable:
+                    continue
+                return pose
+        return None
 
     @cached_property
     def viewpoints(self) -> dict[str, Viewpoint]:

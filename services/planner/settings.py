@@ -5,12 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 from pydantic_settings import SettingsConfigDict
 
 from bus.settings import ServiceSettings
 from services.planner.steps import MAX_STEPS
 from world.scene import DEFAULT_SCENE
+from world.vocabulary import OBJECT_CLASSES
 
 
 class PlannerCoreSettings(BaseModel):
@@ -67,6 +68,19 @@ class PlannerCoreSettings(BaseModel):
                                        "if its open leaf lengthens the way to the next receptacle by more than "
                                        "episode.BLOCKING_DETOUR (a leaf across the gap between a counter and a "
                                        "table sends the robot round the table)")
+    look_closer: bool = Field(False, description="after scanning a surface from its viewpoint, drive up to it and "
+                              "bring the wrist camera close (`look`) when the question's object is of a class in "
+                              "look_classes (its small instances show too few pixels from the viewpoint)")
+    look_classes: tuple[str, ...] = Field(("spoon", "fork", "knife", "plate"), description="classes worth a "
+                                          "closer look: those the detector finds worst at under 24 pixels")
+
+    @field_validator("look_classes")
+    @classmethod
+    def _known_classes(cls, v: tuple[str, ...]) -> tuple[str, ...]:
+        unknown = sorted(set(v) - set(OBJECT_CLASSES))
+        if unknown:
+            raise ValueError(f"unknown object classes {unknown}; known: {', '.join(OBJECT_CLASSES)}")
+        return v
 
 
 class PlannerSettings(ServiceSettings):
