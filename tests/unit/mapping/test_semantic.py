@@ -350,3 +350,34 @@ def test_a_misread_object_does_not_count_beside_the_better_supported_class() -> 
     assert confirmed_tracks([apple, ghost], class_id("tomato"), s) == []
     assert confirmed_tracks([apple, ghost], class_id("apple"), s) == [apple]
     assert confirmed_tracks([apple, apart], class_id("tomato"), s) == [apart]  # a real tomato beside it counts
+
+
+@pytest.mark.parametrize("gap", [0.06, 0.1])
+def test_close_and_far_side_views_neither_double_an_object_nor_merge_two_neighbours(gap: float) -> None:
+    from services.manipulation.look import look_plan
+    from services.manipulation.scan_poses import scan_configuration
+    from services.planner.layout import HomeLayout
+    from world.robot import ARM_TUCK
+
+    settings = SimBridgeSettings()
+    scene = load_scene(settings.scene_file)
+    table = scene.receptacle("table_top")
+    cx, cy, z = table.center[0], table.center[1], table.bottom
+    objects = (obj("spoon", 0, "table_top", "table top", cx - gap / 2, cy + 0.15, z),  # neighbours `gap` apart
+               obj("spoon", 1, "table_top", "table top", cx + gap / 2, cy + 0.15, z),
+               obj("plate", 0, "table_top", "table top", cx + 0.3, cy - 0.15, z))
+    core = SimCore(settings, scene, Arrangement(scene_name=scene.name, seed=0, objects=objects))
+    m, layout = SemanticMap(ROOM_GRID, C), HomeLayout(scene)
+    spoons, plates = class_id("spoon"), class_id("plate")
+    vp = layout.viewpoints["table_top"]
+    core.sim.robot.set_arm_positions(scan_configuration(vp.scan))
+    observe(core, m, vp.pose)  # the viewpoint's scan, from afar
+    assert (m.count(spoons), m.count(plates)) == (2, 1)
+    near = layout.look_pose("table_top")
+    core.sim.robot.set_arm_positions(look_plan(scene, "table_top", near, np.array(ARM_TUCK)).q)
+    observe(core, m, near)  # the closer look: larger, shifted boxes of the same objects
+    assert (m.count(spoons), m.count(plates)) == (2, 1)
+    core.sim.robot.set_arm_positions(scan_configuration("over"))
+    observe(core, m, (cx, cy - 1.25, math.pi / 2))  # from the table's other side
+    assert (m.count(spoons), m.count(plates)) == (2, 1)
+    assert len(m.tracks(spoons, confirmed=False)) == 2 and len(m.tracks(plates, confirmed=False)) == 1
