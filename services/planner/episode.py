@@ -95,6 +95,7 @@ class EpisodeRunner:
         theta = self._stop_share(question)
         region_receptacles = self._region_receptacles(holders, region)
         self.left_open = None
+        self.door_angles: dict[str, float] = {}  # the angle each door this task opened was left at
         visited: list[str] = []
         looked: set[str] = set()  # receptacles the camera saw into (doors opened)
         early = False
@@ -114,8 +115,8 @@ class EpisodeRunner:
             visited.append(nxt.receptacle)
             if self._visit(nxt):
                 looked.add(nxt.receptacle)
-            if self._wants_look(question, nxt):
-                self._look(nxt.receptacle)
+            if self._wants_look(question, nxt, looked):
+                self._look(nxt)
             obs = self.x.observe()
         answer = self._answer(question, obs)
         self._count("answer", 1)
@@ -352,6 +353,8 @@ class EpisodeRunner:
         opening that stopped short of its goal, e.g. the held arm lagging near its reach, may still have left
         it wide)."""
         m = self._arm_motion("open", container, max_angle)
+        if m.door_angle > 0.0:
+            self.door_angles[container] = m.door_angle
         return m.success or m.door_angle >= OPEN_ENOUGH
 
     def _visit(self, vp: Viewpoint) -> bool:
@@ -384,20 +387,31 @@ class EpisodeRunner:
             self.left_open = (vp.container, at_door)
         return scanned and (opened or not vp.openable)
 
-    def _wants_look(self, q: Question, vp: Viewpoint) -> bool:
-        """Whether to look closer at a receptacle just scanned: its small instances of the question's class."""
+    def _wants_look(self, q: Question, vp: Viewpoint, looked: set[str]) -> bool:
+        """Whether to look closer at a receptacle just scanned: its small instances of the question's class (a
+        container's only while its door stands open after the look inside)."""
         s = self.settings
-        return s.look_closer and q.object in s.look_classes and self.layout.look_pose(vp.receptacle) is not None
+        if not (s.look_closer and q.object in s.look_classes):
+            return False
+        if vp.openable and not (vp.receptacle in looked and self.left_open is not None
+                                and self.left_open[0] == vp.container and vp.container in self.door_angles):
+            return False
+        return self._look_pose(vp) is not None
 
-    def _look(self, receptacle: str) -> bool:
-        """Drive up to a surface, bring the camera close to it, and tuck the arm again."""
-        pose = self.layout.look_pose(receptacle)
+    def _look_pose(self, vp: Viewpoint) -> tuple[float, float, float] | None:
+        leaves = ((vp.container, self.door_angles[vp.container]),) if vp.openable and vp.container else ()
+        return self.layout.look_pose(vp.receptacle, leaves)
+
+    def _look(self, vp: Viewpoint) -> bool:
+        """Drive up to a surface or an open container, bring the camera close to it, and tuck the arm again."""
+        pose = self._look_pose(vp)
         if pose is None:
             return False
-        self._close_if_in_the_way(pose)
+        if not vp.openable:
+            self._close_if_in_the_way(pose)
         if not self._navigate(pose):
             return False
-        looked = self._arm("look", receptacle)
+        looked = self._arm("look", vp.receptacle)
         self._arm("tuck")
         return looked
 

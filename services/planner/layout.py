@@ -102,7 +102,7 @@ class HomeLayout:
         self.unseeable: dict[str, str] = {}
         self.unreachable: dict[str, str] = {}
         self._routes: dict[tuple[float, float], np.ndarray] = {}  # route lengths to a point, by the point
-        self._looks: dict[str, tuple[float, float, float] | None] = {}  # closer-look base pose, by receptacle
+        self._looks: dict[tuple, tuple[float, float, float] | None] = {}  # closer-look pose, by receptacle, leaves
 
     @cached_property
     def obstacles(self) -> np.ndarray:
@@ -216,27 +216,31 @@ class HomeLayout:
         camera = np.array([x + c * cx - s * cy, y + s * cx + c * cy])
         return visible_share(camera, interior_samples(rec), walls)
 
-    def look_pose(self, name: str) -> tuple[float, float, float] | None:
+    def look_pose(self, name: str, leaves: Sequence[tuple[str, float]] = ()) -> tuple[float, float, float] | None:
         """A free base pose near a receptacle's front, facing it, where the base turns clear and the arm reaches
-        a closer look from the tucked arm (None: none; searched once per receptacle). Surfaces only: a
-        container's interior is looked into from its viewpoint, past its door."""
-        if name not in self._looks:
-            self._looks[name] = self._search_look_pose(self.scene.receptacle(name))
-        return self._looks[name]
+        a closer look from the tucked arm, the doors in `leaves` open at their angles (a container's interior:
+        its own door as it was left); None: none. Searched once per receptacle and leaves."""
+        key = (name, tuple((c, round(a, 2)) for c, a in leaves))
+        if key not in self._looks:
+            self._looks[key] = self._search_look_pose(self.scene.receptacle(name), list(leaves))
+        return self._looks[key]
 
-    def _search_look_pose(self, rec: Receptacle) -> tuple[float, float, float] | None:
-        if rec.kind in OPENABLE_RECEPTACLES:
-            return None
+    def _search_look_pose(self, rec: Receptacle, leaves: list[tuple[str, float]]
+                          ) -> tuple[float, float, float] | None:
+        if rec.kind in OPENABLE_RECEPTACLES and not any(c == rec.container for c, _ in leaves):
+            return None  # a closed container: nothing to look into
+        corners = [leaf_corners(self.scene.container(c), a) for c, a in leaves]
         fx, fy = rec.front_xy()
         nx, ny = math.cos(rec.yaw), math.sin(rec.yaw)
         for d in LOOK_DISTANCES:
             for side in LOOK_SIDES:
                 x, y = fx + d * nx - side * ny, fy + d * ny + side * nx
-                if not (self.is_free(x, y) and turn_clear(x, y, self.scene)):
+                if not (self.is_free(x, y) and turn_clear(x, y, self.scene, leaves)
+                        and all(clear_of(c, (x, y), ROBOT_RADIUS) for c in corners)):
                     continue
                 pose = (x, y, math.atan2(rec.center[1] - y, rec.center[0] - x))
                 try:
-                    look_plan(self.scene, rec.name, pose, np.array(ARM_TUCK))
+                    look_plan(self.scene, rec.name, pose, np.array(ARM_TUCK), leaves)
                 except Unreachable:
                     continue
                 return pose
