@@ -76,7 +76,7 @@ def fast_path(n: int) -> list[dict]:
 
     scene, settings = load_scene(DEFAULT_SCENE), PlannerCoreSettings()
     stack = LocalStack(scene, detector=OracleDetector())
-    stack.use_memory(MemorialMap.empty(stack.mapping.semantic.probs.shape, settings.policy.decay_lambda))
+    stack.use_memory(MemorialMap.empty(stack.mapping.semantic.probs.shape, settings.decay_lambda))
     episodes = []
     for i in range(n):
         text, arrangement = soak_task(scene, i)
@@ -87,13 +87,30 @@ def fast_path(n: int) -> list[dict]:
     return episodes
 
 
+def earlier_outcomes(path: Path) -> list[dict]:
+    """The outcomes of an earlier soak report; a report without them (a partial one) gives the truth for the
+    questions answered right and its wrong answers (no step counts)."""
+    report = json.loads(path.read_text())
+    if "outcomes" in report:
+        return report["outcomes"]
+    scene, wrong = load_scene(DEFAULT_SCENE), {w["index"]: w for w in report["wrong"]}
+    out = []
+    for i in range(report["questions"]):
+        text, arrangement = soak_task(scene, i)
+        out.append(wrong.get(i) or {"index": i, "answer": true_answer(parse_question(text), arrangement)})
+    return out
+
+
 def compare_fast(outcomes: list[dict], n: int) -> dict:
     """Which of the first n bus answers (and step counts) equal the fast path's."""
     fast = fast_path(min(n, len(outcomes)))
+    def same(f: dict, o: dict) -> bool:
+        return f["answer"] == o.get("answer") and ("steps" not in o or f["steps"] == o["steps"])
+
     differ = [{"index": f["index"], "fast": [f["answer"], f["steps"]], "bus": [o.get("answer"), o.get("steps")]}
-              for f, o in zip(fast, outcomes, strict=False)
-              if (f["answer"], f["steps"]) != (o.get("answer"), o.get("steps"))]
-    return {"compared": len(fast), "equal": len(fast) - len(differ), "differ": differ}
+              for f, o in zip(fast, outcomes, strict=False) if not same(f, o)]
+    return {"compared": len(fast), "equal": len(fast) - len(differ), "steps_compared": all(
+        "steps" in o for o in outcomes[:len(fast)]), "differ": differ, "fast_path": fast}
 
 
 def proc_stats(pid: int) -> dict[str, int]:
@@ -154,7 +171,8 @@ def soak(args: argparse.Namespace, endpoint: str, run_dir: Path, bus: Bus, store
         if time.monotonic() - t0 >= next_sample:
             samples.append(sample(endpoint, run_dir, bus, store, t0))
             next_sample += args.sample_every
-            write(args, {"partial": True, "samples": samples, **summary(asker.outcomes, store)})
+            write(args, {"partial": True, "samples": samples, "outcomes": asker.outcomes,
+                         **summary(asker.outcomes, store)})
         asker.ask_one(i)
         if i == min(9, args.questions - 1):
             samples.append({**sample(endpoint, run_dir, bus, store, t0), "after_tasks": i + 1})
@@ -219,8 +237,13 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=36)
     parser.add_argument("--learned", action="store_true", help="the learned detector instead of the oracle")
     parser.add_argument("--compare-fast", type=int, default=20, help="soak: tasks also run on the fast path")
+    parser.add_argument("--fast-only", type=Path, help="soak: only the fast-path comparison, against the outcomes "
+                        "of this earlier report (or the right answers and wrong ones of a partial one)")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
+    if args.fast_only:
+        print(json.dumps(compare_fast(earlier_outcomes(args.fast_only), args.compare_fast), indent=1))
+        return
     endpoint = free_endpoint()
     tmp = Path(tempfile.mkdtemp(prefix="iqa-endurance-"))
     run_dir, store = tmp / "stack", tmp / "memory.sqlite"
@@ -239,9 +262,10 @@ def main() -> None:
         subprocess.run([*IQA, "down", "--endpoint", endpoint, "--run-dir", str(run_dir)], cwd=ROOT,
                        capture_output=True, check=False)
     result["wall_minutes"] = round((time.monotonic() - started) / 60, 1)
+    write(args, result)  # before the fast path runs: its numbers are the stack's
     if args.mode == "soak" and args.compare_fast > 0 and not args.learned:
         result["fast_path"] = compare_fast(result["outcomes"], args.compare_fast)
-    write(args, result)
+        write(args, result)
     print(json.dumps(result, indent=1))
 
 
