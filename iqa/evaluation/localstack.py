@@ -14,12 +14,12 @@ import numpy as np
 
 from bus.motion import Motion
 from iqa.evaluation.stack_settings import LocalMappingSettings
+from services.manipulation.look import look_primitive
 from services.manipulation.sequence import (
     TRAJECTORY_TOLERANCE,
     DoorState,
     Step,
     door_primitive,
-    look_primitive,
     run_scan,
 )
 from services.manipulation.trajectory import Trajectory

@@ -18,6 +18,7 @@ import numpy as np
 
 from services.manipulation.clearance import FREE_CLEARANCE, arm_samples, box_distance, leaf_boxes, scene_boxes
 from services.manipulation.ik import BasePose, arm_ik
+from services.manipulation.sequence import ArmDriver, DoorState, PrimitiveResult
 from services.manipulation.trajectory import Trajectory, check_jumps, joint_path, timed
 from services.manipulation.unreachable import Unreachable
 from world.robot import ARM_HOME, ARM_TUCK
@@ -115,3 +116,16 @@ def look_plan(scene: Scene, receptacle: str, base_pose: BasePose, q_arm: np.ndar
     raise Unreachable(f"look at {receptacle}: no clear camera place within reach from ({base_pose[0]:.2f}, "
                       f"{base_pose[1]:.2f}) ({solved} of {tried} solved by IK, none clear of the furniture "
                       f"and {SURFACE_MARGIN:.2f} m over the surface)")
+
+
+def look_primitive(driver: ArmDriver, scene: Scene, receptacle: str, base_pose: BasePose, q_arm: np.ndarray,
+                   doors: dict[str, DoorState], now: float) -> PrimitiveResult:
+    """Plan and run a closer look at a receptacle from the base pose the robot believes it has (the doors it
+    left open are obstacles at their angles); the camera holds still there until the next primitive."""
+    try:
+        plan = look_plan(scene, receptacle, base_pose, q_arm, [(n, s.angle) for n, s in doors.items()])
+    except (Unreachable, KeyError, ValueError) as exc:
+        return PrimitiveResult(False, str(exc), now)
+    s = driver.trajectory(plan.trajectory)
+    return PrimitiveResult(s.success, s.message if not s.success else f"looked at {receptacle} from "
+                           f"{float(np.linalg.norm(plan.target - plan.camera)):.2f} m", s.end_time)

@@ -19,12 +19,12 @@ from schemas import registry
 from schemas.registry import ServiceName, TopicName
 from schemas.types import new
 from services.manipulation.door_memory import DoorMemory
+from services.manipulation.look import look_primitive
 from services.manipulation.sequence import (
     TRAJECTORY_TOLERANCE,
     PrimitiveResult,
     Step,
     door_primitive,
-    look_primitive,
     run_scan,
 )
 from services.manipulation.settings import ManipulationSettings

@@ -9,7 +9,6 @@ from typing import Protocol
 import numpy as np
 
 from services.manipulation.door_plans import DoorPlan, door_open_plan
-from services.manipulation.look import look_plan
 from services.manipulation.retreat import retreat_from
 from services.manipulation.scan_poses import scan_configuration
 from services.manipulation.trajectory import Trajectory, joint_path, timed
@@ -160,19 +159,6 @@ def _retreat(driver: ArmDriver, plan: DoorPlan, replan: RetreatPlanner | None, a
         return replan(q, angle)
     except Unreachable:
         return plan.retreat
-
-
-def look_primitive(driver: ArmDriver, scene: Scene, receptacle: str, base_pose: tuple[float, float, float],
-                   q_arm: np.ndarray, doors: dict[str, DoorState], now: float) -> PrimitiveResult:
-    """Plan and run a closer look at a receptacle from the base pose the robot believes it has (the doors it
-    left open are obstacles at their angles); the camera holds still there until the next primitive."""
-    try:
-        plan = look_plan(scene, receptacle, base_pose, q_arm, [(n, s.angle) for n, s in doors.items()])
-    except (Unreachable, KeyError, ValueError) as exc:
-        return PrimitiveResult(False, str(exc), now)
-    s = driver.trajectory(plan.trajectory)
-    return PrimitiveResult(s.success, s.message if not s.success else f"looked at {receptacle} from "
-                           f"{float(np.linalg.norm(plan.target - plan.camera)):.2f} m", s.end_time)
 
 
 def door_primitive(driver: ArmDriver, scene: Scene, container: str, close: bool, base_pose: tuple[float, float, float],
