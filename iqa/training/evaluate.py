@@ -129,14 +129,15 @@ def fill_ratios(frames: FrameArrays) -> np.ndarray:
     return np.array([np.median(r) if r else 1.0 for r in ratios])
 
 
+def class_rows(ranked: list[tuple[int, float, bool]], c: int) -> tuple[np.ndarray, np.ndarray]:
+    """Scores and hit flags of the ranked (class, score, hit) rows of class c."""
+    rows = [(s, h) for cls, s, h in ranked if cls == c]
+    return np.array([s for s, _ in rows]), np.array([h for _, h in rows], dtype=bool)
+
+
 def ap_table(ranked: list[tuple[int, float, bool]], n_gt: np.ndarray) -> dict[str, float]:
     """AP@0.5 per object class of ranked (class, score, hit) rows against n_gt instances per class."""
-    out = {}
-    for c, name in enumerate(OBJECT_CLASSES):
-        scores = np.array([s for cls, s, _ in ranked if cls == c])
-        hits = np.array([h for cls, _, h in ranked if cls == c], dtype=bool)
-        out[name] = average_precision(scores, hits, int(n_gt[c]))
-    return out
+    return {name: average_precision(*class_rows(ranked, c), int(n_gt[c])) for c, name in enumerate(OBJECT_CLASSES)}
 
 
 def evaluate(predict: Callable[[np.ndarray, np.ndarray, float], Prediction], frames: FrameArrays,
@@ -185,8 +186,7 @@ def evaluate(predict: Callable[[np.ndarray, np.ndarray, float], Prediction], fra
             progress(i + 1, len(frames))
     ap, precision, recall = ap_table(ranked, n_gt), {}, {}
     for c, name in enumerate(OBJECT_CLASSES):
-        scores = np.array([s for cls, s, _ in ranked if cls == c])
-        hits = np.array([h for cls, _, h in ranked if cls == c], dtype=bool)
+        scores, hits = class_rows(ranked, c)
         kept = scores >= score_threshold
         tp = int(np.sum(hits & kept))
         precision[name] = tp / max(int(kept.sum()), 1)

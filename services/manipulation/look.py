@@ -21,7 +21,7 @@ from services.manipulation.ik import BasePose, arm_ik
 from services.manipulation.sequence import ArmDriver, DoorState, PrimitiveResult
 from services.manipulation.trajectory import Trajectory, check_jumps, joint_path, timed
 from services.manipulation.unreachable import Unreachable
-from world.robot import ARM_HOME, ARM_TUCK
+from world.robot import ARM_HOME, ARM_TUCK, rot_z, trans
 from world.scene import Receptacle, Scene
 
 LOOK_DISTANCES = (0.45, 0.35, 0.55)  # m from the camera to the point looked at, tried in turn
@@ -68,11 +68,10 @@ def camera_places(target: np.ndarray, base_xy: Sequence[float]) -> list[tuple[np
 
 
 def _over_surface(points: np.ndarray, rec: Receptacle) -> np.ndarray:
-    """Which points stand over the receptacle's footprint (widened by FOOTPRINT_MARGIN)."""
-    c, s = math.cos(rec.yaw), math.sin(rec.yaw)
-    d = points[:, :2] - np.asarray(rec.center[:2])
-    local = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
-    return np.all(np.abs(local) <= np.asarray(rec.size[:2]) / 2.0 + FOOTPRINT_MARGIN, axis=1)
+    """Which points stand over the receptacle's footprint (widened by FOOTPRINT_MARGIN): inside its box
+    stretched to any height."""
+    column = (rec.size[0] + 2 * FOOTPRINT_MARGIN, rec.size[1] + 2 * FOOTPRINT_MARGIN, np.inf)
+    return box_distance(points, trans(rec.center[0], rec.center[1], 0.0) @ rot_z(rec.yaw), column) == 0.0
 
 
 def arm_clear_of(q: np.ndarray, base_pose: BasePose, obstacles: Sequence[tuple[np.ndarray, Sequence[float]]],

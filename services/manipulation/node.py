@@ -34,6 +34,8 @@ from world.scene import load_scene
 
 log = logging.getLogger(__name__)
 SCANS = ("scan_forward", "scan_up", "scan_down", "scan_left", "scan_right", "scan_over", "home", "tuck")
+PRIMITIVES = (*SCANS, "look", "open", "close")
+NOT_READY = PrimitiveResult(False, "no odometry up to the latest /clock, or no joint states yet", 0.0)
 
 
 def trajectory_msg(traj: Trajectory) -> Any:
@@ -148,7 +150,7 @@ class ManipulationNode:
                 raise ValueError(f"max_angle must be finite, got {req.max_angle}")
             res = self._door(req.primitive, req.container, float(req.max_angle))
         else:
-            known = ", ".join((*SCANS, "look", "open", "close"))
+            known = ", ".join(PRIMITIVES)
             raise ValueError(f"unknown primitive {req.primitive[:40]!r}; known: {known}")
         if not res.success:
             log.warning("%s %s: %s", req.primitive, req.container, res.message)
@@ -169,14 +171,14 @@ class ManipulationNode:
             raise ValueError(f"no receptacle {receptacle[:40]!r} to look at; known: {names}")
         base, q_arm = self._base_now(), self._arm_at(None)
         if base is None or q_arm is None:
-            return PrimitiveResult(False, "no odometry up to the latest /clock, or no joint states yet", 0.0)
+            return NOT_READY
         return look_primitive(self.driver, self.scene, receptacle, base, q_arm, self.memory.doors,
                               self.gate.clock or 0.0)
 
     def _door(self, primitive: str, container: str, max_angle: float) -> PrimitiveResult:
         base, q_arm = self._base_now(), self._arm_at(None)
         if base is None or q_arm is None:
-            return PrimitiveResult(False, "no odometry up to the latest /clock, or no joint states yet", 0.0)
+            return NOT_READY
         if container not in {c.name for c in self.scene.containers}:
             names = ", ".join(c.name for c in self.scene.containers)
             raise ValueError(f"no container {container!r} with a door; known: {names}")
@@ -191,6 +193,6 @@ def setup(settings: ManipulationSettings):
 
     def run(bus: Bus, stop: threading.Event) -> None:
         ManipulationNode(bus, settings)
-        publish_state(bus, "ready", "arm primitives: " + ", ".join((*SCANS, "look", "open", "close")))
+        publish_state(bus, "ready", "arm primitives: " + ", ".join(PRIMITIVES))
 
     return run

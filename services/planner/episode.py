@@ -115,8 +115,8 @@ class EpisodeRunner:
             visited.append(nxt.receptacle)
             if self._visit(nxt):
                 looked.add(nxt.receptacle)
-            if self._wants_look(question, nxt, looked):
-                self._look(nxt)
+            if (near := self._look_pose(question, nxt, looked)) is not None:
+                self._look(nxt, near)
             obs = self.x.observe()
         answer = self._answer(question, obs)
         self._count("answer", 1)
@@ -387,26 +387,21 @@ class EpisodeRunner:
             self.left_open = (vp.container, at_door)
         return scanned and (opened or not vp.openable)
 
-    def _wants_look(self, q: Question, vp: Viewpoint, looked: set[str]) -> bool:
-        """Whether to look closer at a receptacle just scanned: its small instances of the question's class (a
-        container's only while its door stands open after the look inside)."""
+    def _look_pose(self, q: Question, vp: Viewpoint, looked: set[str]) -> tuple[float, float, float] | None:
+        """Where to look closer at a receptacle just scanned, if worth it: for small instances of the question's
+        class (a container's only while its door stands open after the look inside, at the angle it was left)."""
         s = self.settings
         if not (s.look_closer and q.object in s.look_classes):
-            return False
-        if vp.openable and not (vp.receptacle in looked and self.left_open is not None
-                                and self.left_open[0] == vp.container and vp.container in self.door_angles):
-            return False
-        return self._look_pose(vp) is not None
+            return None
+        if not vp.openable:
+            return self.layout.look_pose(vp.receptacle)
+        if vp.receptacle in looked and self.left_open is not None and self.left_open[0] == vp.container \
+                and vp.container in self.door_angles:
+            return self.layout.look_pose(vp.receptacle, ((vp.container, self.door_angles[vp.container]),))
+        return None
 
-    def _look_pose(self, vp: Viewpoint) -> tuple[float, float, float] | None:
-        leaves = ((vp.container, self.door_angles[vp.container]),) if vp.openable and vp.container else ()
-        return self.layout.look_pose(vp.receptacle, leaves)
-
-    def _look(self, vp: Viewpoint) -> bool:
+    def _look(self, vp: Viewpoint, pose: tuple[float, float, float]) -> bool:
         """Drive up to a surface or an open container, bring the camera close to it, and tuck the arm again."""
-        pose = self._look_pose(vp)
-        if pose is None:
-            return False
         if not vp.openable:
             self._close_if_in_the_way(pose)
         if not self._navigate(pose):

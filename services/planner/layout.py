@@ -77,6 +77,14 @@ class Viewpoint:
     fallback: tuple[float, float, float] | None = None
 
 
+def front_places(rec: Receptacle, distances: Sequence[float], sides: Sequence[float]) -> list[tuple[float, float]]:
+    """Base positions in front of a receptacle's region: each distance off its front edge, at each sideways shift,
+    distance by distance."""
+    fx, fy = rec.front_xy()
+    nx, ny = math.cos(rec.yaw), math.sin(rec.yaw)
+    return [(fx + d * nx - side * ny, fy + d * ny + side * nx) for d in distances for side in sides]
+
+
 def _left_at(container: str, planned: float | None) -> list[tuple[str, float]]:
     """(container, angle) for a door's planned first opening and each wider one the open primitive tries."""
     if planned is None:
@@ -160,10 +168,7 @@ class HomeLayout:
     def _view_places(self, rec: Receptacle) -> list[tuple[float, float]]:
         """Free base positions in front of a receptacle, nearest to the preferred distance first: those where
         the base turns without the tucked arm touching anything (the door open as planned) if there are any."""
-        fx, fy = rec.front_xy()
-        nx, ny = math.cos(rec.yaw), math.sin(rec.yaw)
-        places = [(fx + d * nx - side * ny, fy + d * ny + side * nx) for d in VIEW_DISTANCES for side in VIEW_SIDES]
-        free = [(x, y) for x, y in places if self.is_free(x, y)]
+        free = [(x, y) for x, y in front_places(rec, VIEW_DISTANCES, VIEW_SIDES) if self.is_free(x, y)]
         leaves = self.open_leaves(rec.container) if rec.container else []
         turnable = [(x, y) for x, y in free if turn_clear(x, y, self.scene, leaves)]
         return turnable or free  # where no place lets the tucked arm turn, the free ones still may see
@@ -230,20 +235,16 @@ class HomeLayout:
         if rec.kind in OPENABLE_RECEPTACLES and not any(c == rec.container for c, _ in leaves):
             return None  # a closed container: nothing to look into
         corners = [leaf_corners(self.scene.container(c), a) for c, a in leaves]
-        fx, fy = rec.front_xy()
-        nx, ny = math.cos(rec.yaw), math.sin(rec.yaw)
-        for d in LOOK_DISTANCES:
-            for side in LOOK_SIDES:
-                x, y = fx + d * nx - side * ny, fy + d * ny + side * nx
-                if not (self.is_free(x, y) and turn_clear(x, y, self.scene, leaves)
-                        and all(clear_of(c, (x, y), ROBOT_RADIUS) for c in corners)):
-                    continue
-                pose = (x, y, math.atan2(rec.center[1] - y, rec.center[0] - x))
-                try:
-                    look_plan(self.scene, rec.name, pose, np.array(ARM_TUCK), leaves)
-                except Unreachable:
-                    continue
-                return pose
+        for x, y in front_places(rec, LOOK_DISTANCES, LOOK_SIDES):
+            if not (self.is_free(x, y) and turn_clear(x, y, self.scene, leaves)
+                    and all(clear_of(c, (x, y), ROBOT_RADIUS) for c in corners)):
+                continue
+            pose = (x, y, math.atan2(rec.center[1] - y, rec.center[0] - x))
+            try:
+                look_plan(self.scene, rec.name, pose, np.array(ARM_TUCK), leaves)
+            except Unreachable:
+                continue
+            return pose
         return None
 
     @cached_property
