@@ -20,16 +20,18 @@ FramesOpt = Annotated[Path, typer.Option(help="frame set folder (made if missing
 
 
 def _ensure_frames(frames: Path, seed: int, train_homes: int, val_homes: int, per_home: int, workers: int,
-                   varied: bool = True, splits: tuple[str, ...] = ("train", "val"), sim_share: float = 0.0) -> None:
-    """Render the frame set unless its manifest exists."""
+                   varied: bool = True, splits: tuple[str, ...] = ("train", "val"), sim_share: float = 0.0,
+                   close_views: float | None = None) -> None:
+    """Render the frame set unless its manifest exists (`close_views`: None for the frame settings' share)."""
     from iqa.training.frames import FrameSettings
     from iqa.training.store import MANIFEST, generate_frames
 
     if (frames / MANIFEST).exists():
         return
     typer.echo(f"rendering {' and '.join(splits)} frames ({per_home} per training home) into {frames} ...")
-    m = generate_frames(frames, seed, train_homes, val_homes, FrameSettings(frames=per_home, varied=varied,
-                                                                                  sim_share=sim_share),
+    settings = FrameSettings(frames=per_home, varied=varied, sim_share=sim_share,
+                             close_view_share=FrameSettings.close_view_share if close_views is None else close_views)
+    m = generate_frames(frames, seed, train_homes, val_homes, settings,
                         val_frames=max(per_home // 2, 1), workers=workers, splits=splits)
     typer.echo(f"frame set {m.fingerprint()}: {sum(s.frames for s in m.shards)} frames")
 
@@ -47,6 +49,9 @@ def train_detector(
     frames_per_home: Annotated[int, typer.Option(min=1)] = 400,
     sim_share: Annotated[float, typer.Option(min=0.0, max=1.0, help="share of the training frames rendered as the "
                                              "simulator renders them (if frames are made)")] = 0.5,
+    close_views: Annotated[float | None, typer.Option(min=0.0, max=1.0, help="share of the frames close to an "
+                                                      "object, as a closer look sees it (if frames are made); "
+                                                      "default: the frame settings' (0.25)")] = None,
     max_train_frames: Annotated[int | None, typer.Option(help="use only the first N training frames")] = None,
     threads: Annotated[int, typer.Option(min=1)] = 2,
     stride: Annotated[int, typer.Option(help="grid of the box heads in trunk pixels: 2 (for thin and tiny "
@@ -80,7 +85,8 @@ def train_detector(
     from iqa.training.train import TrainSettings, train
     from services.perception.learned.weights import DEFAULT_WEIGHTS
 
-    _ensure_frames(frames, seed, train_homes, val_homes, frames_per_home, workers, sim_share=sim_share)
+    _ensure_frames(frames, seed, train_homes, val_homes, frames_per_home, workers, sim_share=sim_share,
+                   close_views=close_views)
     if input_scale is None:
         try:
             input_scale = 2 if load_manifest(frames).width >= 320 else 1
@@ -126,6 +132,8 @@ def eval_detector(
     sim_appearance: Annotated[bool, typer.Option(help="held-out frames as the simulator renders them (its "
                                                       "light, no jitter, texture or noise)")] = False,
     seed: Annotated[int, typer.Option(help="seed of the frames, if they are made")] = 0,
+    close_views: Annotated[float, typer.Option(min=0.0, max=1.0, help="share of the frames close to an object, "
+                                               "if they are made (the default sets have none)")] = 0.0,
     threads: Annotated[int, typer.Option(min=1, help="torch threads for inference")] = 1,
     bf16: Annotated[bool, typer.Option(help="the network in bfloat16 (perception.bf16)")] = False,
     subsample: Annotated[int, typer.Option(min=1, help="every N-th row and column of the frames: a coarser "
@@ -142,9 +150,9 @@ def eval_detector(
         det = LearnedDetector.load(weights or DEFAULT_WEIGHTS, threads=threads, bf16=bf16)
         frames = frames or (SIM_FRAMES if sim_appearance else DEFAULT_FRAMES)
         if sim_appearance:
-            _ensure_frames(frames, seed, 25, 5, 400, 2, varied=False, splits=("val",))
+            _ensure_frames(frames, seed, 25, 5, 400, 2, varied=False, splits=("val",), close_views=close_views)
         else:
-            _ensure_frames(frames, seed, 25, 5, 400, 2)
+            _ensure_frames(frames, seed, 25, 5, 400, 2, close_views=close_views)
         data = load_frames(frames, split).subsampled(subsample)
     except (WeightsError, FramesError) as exc:
         fail(str(exc))

@@ -2,8 +2,9 @@
 
 For each home, arrangements are drawn (from the home's habits or uniformly), doors are set to random
 angles, and the wrist camera is placed where the robot would look from: near the planner's viewpoints
-of receptacles (with base and arm jitter) and at random free poses. Each frame gets its own lighting
-direction, per-solid color jitter, a low-frequency texture field, sensor noise, gain and gamma, so
+of receptacles (with base and arm jitter), at random free poses, and close to an object as a closer look
+with the arm brings it (0.3–0.6 m, pitched down onto it, from the side a free base pose faces). Each frame
+gets its own lighting direction, per-solid color jitter, a low-frequency texture field, sensor noise, gain and gamma, so
 that color alone does not give the class away; a share of the training frames (`sim_share`) may keep
 the simulator's own appearance, the one the robot's camera has. Labels are the camera's instance labels.
 """
@@ -31,6 +32,9 @@ from world.scene import Scene, scene_solids
 from world.sensors import CameraFrame, CameraSpec
 
 MIN_VALID_SHARE = 0.5  # frames with less valid depth than this (camera against a wall) are drawn again
+CLOSE_PITCHES = (math.radians(30.0), math.radians(75.0))  # a close view's axis below the horizontal
+CLOSE_AIM_JITTER = 0.04  # m, the point a close view aims at around its object (objects are not always centered)
+CLOSE_ROLL_JITTER = 0.2  # rad about the optical axis
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,9 @@ class FrameSettings:
     open_door_share: float = 0.5  # chance that a door is open in an arrangement
     object_view_share: float = 0.75  # frames aimed at an object of the arrangement
     free_view_share: float = 0.1  # frames from random free poses (the rest: near receptacle viewpoints)
+    close_view_share: float = 0.25  # frames close to an object in view (an open container's or on a surface)
+    close_min_distance: float = 0.3  # m from the camera to the object of a close view
+    close_max_distance: float = 0.6  # m
     base_jitter: float = 0.25  # m, around a viewpoint
     yaw_jitter: float = 0.35  # rad
     joint_jitter: float = 0.04  # rad per arm joint
@@ -164,11 +171,48 @@ class CameraSampler:
         yaw = view.pose[2] + rng.uniform(-s.yaw_jitter, s.yaw_jitter)
         return (x, y, float(yaw)), view.scan
 
+    def close_pose(self, rng: np.random.Generator, target: np.ndarray) -> tuple[np.ndarray, float]:
+        """T_world_optical of a close view of a target point and the distance to it: the camera on the side
+        of a free point 0.4–1.1 m away, pitched down onto the point, with a little roll."""
+        s = self.settings
+        for _ in range(30):
+            x, y = self.free_xy[rng.integers(len(self.free_xy))]
+            if 0.4 <= math.hypot(target[0] - x, target[1] - y) <= 1.1:
+                break
+        heading = math.atan2(target[1] - y, target[0] - x) + rng.normal(0.0, 0.15)
+        pitch = rng.uniform(*CLOSE_PITCHES)
+        axis = np.array([math.cos(pitch) * math.cos(heading), math.cos(pitch) * math.sin(heading), -math.sin(pitch)])
+        distance = float(rng.uniform(s.close_min_distance, s.close_max_distance))
+        aim = target + rng.uniform(-CLOSE_AIM_JITTER, CLOSE_AIM_JITTER, 3)
+        return look_at(aim - distance * axis, axis, float(rng.normal(0.0, CLOSE_ROLL_JITTER))), distance
+
     def camera_pose(self, rng: np.random.Generator, targets: list[tuple[str, np.ndarray]]) -> np.ndarray:
         """T_world_optical of a sampled base pose and a jittered scan configuration."""
         base, scan = self._base_pose(rng, targets)
         q = scan_configuration(scan) + rng.uniform(-1, 1, 6) * self.settings.joint_jitter
         return self.ik.forward(q, base, CAMERA_OPTICAL_FRAME)
+
+
+def look_at(position: np.ndarray, axis: np.ndarray, roll: float = 0.0) -> np.ndarray:
+    """T_world_optical of a camera at `position` whose optical axis (z) is `axis`, x to the right and y down
+    (the horizon level), turned by `roll` about the axis; the axis must not be vertical."""
+    z = axis / np.linalg.norm(axis)
+    x = np.cross(z, (0.0, 0.0, 1.0))
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    c, s = math.cos(roll), math.sin(roll)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = c * x + s * y, -s * x + c * y, z, position
+    return T
+
+
+def _in_view(depth: np.ndarray, distance: float) -> bool:
+    """Whether a close view sees its object: the depth at the middle of the frame is neither missing nor much
+    nearer than the object (the camera inside furniture, or something between)."""
+    h, w = depth.shape
+    middle = depth[h // 2 - h // 8:h // 2 + h // 8, w // 2 - w // 8:w // 2 + w // 8]
+    finite = middle[np.isfinite(middle)]
+    return finite.size > middle.size // 2 and float(np.median(finite)) >= 0.6 * distance
 
 
 def render_home(scene: Scene, seed: int, settings: FrameSettings = FrameSettings(),
@@ -184,20 +228,28 @@ def render_home(scene: Scene, seed: int, settings: FrameSettings = FrameSettings
         arrangement = sample_arrangement(scene, int(rng.integers(2**31)), habits=habits)
         containers = {r.name: r.container for r in scene.receptacles}
         holding = {containers[o.receptacle] for o in arrangement.objects if containers.get(o.receptacle)}
-        solids = scene_solids(scene, _door_angles(rng, scene, settings.open_door_share, holding))
+        doors = _door_angles(rng, scene, settings.open_door_share, holding)
+        solids = scene_solids(scene, doors)
         solids += arrangement_solids(arrangement)
         caster = BatchRaycaster(solids)
         targets = [(o.receptacle, np.array([o.x, o.y, o.z + 0.03])) for o in arrangement.objects]
+        shut = {c.name for c in scene.containers if c.door is not None and c.name not in doors}
+        in_sight = [t for r, t in targets if containers.get(r) not in shut]
         for _ in range(min(settings.frames_per_arrangement, settings.frames - made)):
             varied = settings.varied and not (settings.sim_share > 0.0 and rng.random() < settings.sim_share)
+            close = settings.close_view_share > 0.0 and bool(in_sight) and rng.random() < settings.close_view_share
             for _attempt in range(10):
-                T = sampler.camera_pose(rng, targets)
+                if close:
+                    T, distance = sampler.close_pose(rng, in_sight[rng.integers(len(in_sight))])
+                else:
+                    T = sampler.camera_pose(rng, targets)
                 if varied:
                     frame = render_rgbd(caster, jitter_colors(rng, solids, settings.color_jitter), T, spec,
                                         light_direction(rng))
                 else:
                     frame = render_rgbd(caster, None, T, spec)
-                if np.isfinite(frame.depth).mean() >= MIN_VALID_SHARE:
+                if np.isfinite(frame.depth).mean() >= MIN_VALID_SHARE and (not close or _in_view(frame.depth,
+                                                                                              distance)):
                     break
             yield degrade(rng, frame, settings) if varied else RenderedFrame(frame.color, frame.depth,
                                                                                       frame.labels.astype(np.uint16))

@@ -14,7 +14,7 @@ import torch
 from torch.nn import functional as F
 
 from iqa.training.evaluate import average_precision, match_frame, size_bin
-from iqa.training.frames import FrameSettings
+from iqa.training.frames import FrameSettings, look_at, render_home
 from iqa.training.loss import detection_loss
 from iqa.training.store import FrameArrays, FramesError, generate_frames, load_frames, load_manifest
 from iqa.training.targets import cell_targets, ground_truth
@@ -25,7 +25,8 @@ from services.perception.learned.inference import inference_copy
 from services.perception.learned.model import STRIDE, DetectorNet, ModelConfig, padded_size
 from services.perception.learned.weights import WeightsError, load_weights, save_weights
 from services.sim_bridge.settings import SimBridgeSettings
-from world.vocabulary import class_id, encode_label
+from world.kitchen import generate_kitchen
+from world.vocabulary import LABEL_STRIDE, RECEPTACLE_IDS, class_id, encode_label
 
 TINY = FrameSettings(frames=12, frames_per_arrangement=6)
 
@@ -426,3 +427,29 @@ def test_the_training_command_defaults_to_the_one_hour_recipe(tiny_frames: Path,
     assert scored.returncode == 0, scored.stderr
     report = json.loads(scored.stdout)
     assert report["extra"]["bf16"] is True and 0.0 <= report["map50"] <= 1.0 and report["frames"] == 12
+
+
+def test_look_at_points_the_optical_axis_with_the_horizon_level() -> None:
+    axis = np.array([1.0, 1.0, -1.0]) / np.sqrt(3.0)
+    T = look_at(np.array([0.5, 0.2, 1.2]), axis)
+    R = T[:3, :3]
+    assert np.allclose(R.T @ R, np.eye(3)) and np.isclose(np.linalg.det(R), 1.0)
+    assert np.allclose(R[:, 2], axis) and np.isclose(R[2, 0], 0.0)  # x (right) level
+    assert R[2, 1] < 0.0  # y (down) points down
+    assert np.allclose(look_at(np.zeros(3), axis, 0.3)[:3, 2], axis)  # roll turns about the axis
+
+
+def _largest_object(labels: np.ndarray) -> int:
+    """Pixels of the largest object instance in a label image."""
+    ids, counts = np.unique(labels, return_counts=True)
+    objects = [(i // LABEL_STRIDE) not in RECEPTACLE_IDS and i // LABEL_STRIDE > 0 for i in ids]
+    return int(counts[objects].max()) if any(objects) else 0
+
+
+def test_close_views_show_their_objects_larger() -> None:
+    scene = generate_kitchen(5, "close")
+    settings = FrameSettings(frames=6, frames_per_arrangement=6, varied=False)
+    far = [_largest_object(f.labels) for f in render_home(scene, 1, replace(settings, close_view_share=0.0))]
+    near = [_largest_object(f.labels) for f in render_home(scene, 1, replace(settings, close_view_share=1.0))]
+    assert min(near) > 0  # every close view sees an object
+    assert np.median(near) > 3 * np.median(far)
