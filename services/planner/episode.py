@@ -15,7 +15,7 @@ import numpy as np
 
 from bus.motion import Motion
 from services.mapping.memory import critical_region, observed_share, region_agreement
-from services.planner.evidence import Observation, Recollection
+from services.planner.evidence import Observation, Recollection, stands_in
 from services.planner.layout import HomeLayout, Viewpoint
 from services.planner.navigator import NoPath, plan_path, traversable
 from services.planner.question import Question
@@ -389,16 +389,31 @@ class EpisodeRunner:
 
     def _look_pose(self, q: Question, vp: Viewpoint, looked: set[str]) -> tuple[float, float, float] | None:
         """Where to look closer at a receptacle just scanned, if worth it: for small instances of the question's
-        class (a container's only while its door stands open after the look inside, at the angle it was left)."""
+        class (a container's only while its door stands open after the look inside, at the angle it was left),
+        and with look_when=unsure only where the map is unsure."""
         s = self.settings
         if not (s.look_closer and q.object in s.look_classes):
             return None
         if not vp.openable:
-            return self.layout.look_pose(vp.receptacle)
-        if vp.receptacle in looked and self.left_open is not None and self.left_open[0] == vp.container \
+            pose = self.layout.look_pose(vp.receptacle)
+        elif vp.receptacle in looked and self.left_open is not None and self.left_open[0] == vp.container \
                 and vp.container in self.door_angles:
-            return self.layout.look_pose(vp.receptacle, ((vp.container, self.door_angles[vp.container]),))
-        return None
+            pose = self.layout.look_pose(vp.receptacle, ((vp.container, self.door_angles[vp.container]),))
+        else:
+            return None
+        if pose is None or (s.look_when == "unsure" and not self._unsure_at(q, vp, self.x.observe())):
+            return None
+        return pose
+
+    def _unsure_at(self, q: Question, vp: Viewpoint, obs: Observation) -> bool:
+        """Whether the map is unsure of a receptacle's small things after its scan: the question's class was
+        detected over it (a track seen in too few frames, or one that may hide a neighbour), or other objects
+        stand on or in it that may hide the class. A bare surface or an empty shelf is not looked at again."""
+        cells = self.layout.receptacle_cells(vp.receptacle, obs.spec)
+        if float(obs.probs[..., class_id(q.object)][cells].max(initial=0.0)) >= self.settings.look_min_prob:
+            return True
+        rec = self.layout.scene.receptacle(vp.receptacle)
+        return any(not t.is_receptacle and stands_in(t, rec, obs.containment_margin) for t in obs.tracks)
 
     def _look(self, vp: Viewpoint, pose: tuple[float, float, float]) -> bool:
         """Drive up to a surface or an open container, bring the camera close to it, and tuck the arm again."""

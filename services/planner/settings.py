@@ -73,6 +73,12 @@ class PlannerCoreSettings(BaseModel):
                               "look_classes (its small instances show too few pixels from the viewpoint)")
     look_classes: tuple[str, ...] = Field(("spoon", "fork", "knife", "plate"), description="classes worth a "
                                           "closer look: those the detector finds worst at under 24 pixels")
+    look_when: Literal["always", "unsure"] = Field("always", description="which scanned receptacles get a closer "
+                                                   "look: every one, or only those where the map is unsure (the "
+                                                   "class detected there, confirmed or not, or other objects that "
+                                                   "may hide it)")
+    look_min_prob: float = Field(0.2, gt=0, le=1, description="with look_when=unsure: the live map's probability "
+                                 "of the class somewhere over a receptacle that counts as a sign of it")
 
     @field_validator("look_classes")
     @classmethod
