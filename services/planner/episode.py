@@ -241,13 +241,17 @@ class EpisodeRunner:
 
     def _settled(self, q: Question, obs: Observation, visited: list[str], targets: list[Viewpoint]) -> bool:
         """Whether this task's evidence answers the question already."""
+        return self._found(q, obs) or len(visited) >= len(targets)
+
+    def _found(self, q: Question, obs: Observation) -> bool:
+        """Whether the evidence gives the answer that no further look could change: a "yes", or the largest
+        count."""
         obj = class_id(q.object)
-        all_seen = len(visited) >= len(targets)
         if q.type == "existence":
-            return obs.count(obj) >= 1 or all_seen
+            return obs.count(obj) >= 1
         if q.type == "counting":
-            return obs.count(obj) >= self.settings.max_count or all_seen
-        return obs.contained_in(obj, self._regions(q)) or all_seen
+            return obs.count(obj) >= self.settings.max_count
+        return obs.contained_in(obj, self._regions(q))
 
     def _answer(self, q: Question, obs: Observation) -> str:
         obj = class_id(q.object)
@@ -389,10 +393,11 @@ class EpisodeRunner:
 
     def _look_pose(self, q: Question, vp: Viewpoint, looked: set[str]) -> tuple[float, float, float] | None:
         """Where to look closer at a receptacle just scanned, if worth it: for small instances of the question's
-        class (a container's only while its door stands open after the look inside, at the angle it was left),
-        and with look_when=unsure only where the map is unsure."""
+        class, or any class in the container a containment question names, before its "no" (a container's
+        only while its door stands open after the look inside, at the angle it was left); with look_when=unsure
+        only where the map is unsure."""
         s = self.settings
-        if not (s.look_closer and q.object in s.look_classes):
+        if not (s.look_closer and (q.object in s.look_classes or q.type == "contains")):
             return None
         if not vp.openable:
             pose = self.layout.look_pose(vp.receptacle)
@@ -401,7 +406,10 @@ class EpisodeRunner:
             pose = self.layout.look_pose(vp.receptacle, ((vp.container, self.door_angles[vp.container]),))
         else:
             return None
-        if pose is None or (s.look_when == "unsure" and not self._unsure_at(q, vp, self.x.observe())):
+        if pose is None:
+            return None
+        obs = self.x.observe()
+        if self._found(q, obs) or (s.look_when == "unsure" and not self._unsure_at(q, vp, obs)):
             return None
         return pose
 

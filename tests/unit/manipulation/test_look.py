@@ -70,6 +70,24 @@ def test_a_look_aims_the_camera_at_the_surface_from_close_and_keeps_the_arm_abov
         assert np.all(pts[inside, 2] - radii[inside] >= rec.bottom + SURFACE_MARGIN - 1e-9)
 
 
+def test_a_second_steeper_view_looks_at_the_far_half_and_each_view_holds_still(scene: Scene) -> None:
+    pose = facing(scene, "stove_burner", 0.6)
+    plan = look_plan(scene, "stove_burner", pose, np.array(ARM_TUCK))
+    assert len(plan.views) == 2
+    near, far = plan.views
+    base = np.array(pose[:2])
+    assert np.linalg.norm(far.target[:2] - base) > np.linalg.norm(near.target[:2] - base)  # the far half
+
+    def pitch(v) -> float:
+        d = v.target - v.camera
+        return math.atan2(-d[2], float(np.linalg.norm(d[:2])))
+
+    assert pitch(far) > pitch(near)  # steeper: over what stands in front
+    t, q = plan.trajectory.times, plan.trajectory.positions
+    holds = [i for i in range(1, len(t)) if np.allclose(q[i], q[i - 1]) and t[i] - t[i - 1] == pytest.approx(DWELL)]
+    assert len(holds) == 2 and np.allclose(q[holds[0]], near.q) and np.allclose(q[holds[1]], far.q)
+
+
 def test_a_receptacle_out_of_reach_is_refused_with_the_reason(scene: Scene) -> None:
     dock = (scene.dock.x, scene.dock.y, scene.dock.yaw)
     with pytest.raises(Unreachable, match="look at table_top: no clear camera place within reach"):
