@@ -49,6 +49,13 @@ def test_shipped_weights_are_small_and_tied_to_their_data() -> None:
         pytest.skip("the network or its data code changed since these weights were trained: retrain them")
 
 
+def test_the_close_view_candidate_is_the_shipped_network_fine_tuned_by_todays_frame_code() -> None:
+    candidate = DEFAULT_WEIGHTS.with_name("detector-close.pt")
+    prov = LearnedDetector.load(candidate).provenance
+    assert prov["code"] == code_version() and prov["train"]["init"] and prov["val_map50"] > 0.5
+    assert LearnedDetector.load(candidate).net.config == LearnedDetector.load().net.config
+
+
 @pytest.mark.parametrize("bf16", [False, True], ids=["float32", "bfloat16"])
 def test_learned_detector_finds_the_table_objects(table_frame, bf16: bool) -> None:
     core, T, frame = table_frame
