@@ -151,6 +151,8 @@ def schedule() -> list[tuple[str, float]]:
     return [(name, rng.uniform(0.2, 2.5)) for name in names]
 
 
+@pytest.mark.timeout(600)  # twelve kills, each with its recovery and a question: ~4.5 min on a busy machine;
+# a hang is caught by each step's own bound (ERROR_BOUND, the asker's 300 s), not by this
 def test_every_process_killed_under_a_question_fails_it_cleanly_and_comes_back(stack) -> None:
     latencies = []
     for name, delay in schedule():

@@ -364,7 +364,8 @@ def test_a_share_of_the_training_frames_keeps_the_simulators_appearance(tmp_path
     from world.scene import load_scene
 
     scene = load_scene(SimBridgeSettings().scene_file)
-    few = replace(TINY, frames=8, frames_per_arrangement=8)
+    few = replace(TINY, frames=8, frames_per_arrangement=8, close_view_share=0.0)  # a close view of a bare
+    # surface has few colors even when varied
     assert not any(_plain(f.color) for f in render_home(scene, 5, few))
     assert all(_plain(f.color) for f in render_home(scene, 5, replace(few, sim_share=1.0)))
     mixed = [_plain(f.color) for f in render_home(scene, 5, replace(few, sim_share=0.5))]
