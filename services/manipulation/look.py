@@ -150,8 +150,8 @@ def look_plan(scene: Scene, receptacle: str, base_pose: BasePose, q_arm: np.ndar
         raise Unreachable(f"look at {receptacle}: no clear camera place within reach from ({base_pose[0]:.2f}, "
                           f"{base_pose[1]:.2f}) ({counts[1]} of {counts[0]} solved by IK, none clear of the "
                           f"furniture and {SURFACE_MARGIN:.2f} m over the surface)")
-    views, q_end, points, holds = [first[0]], first[0].q, list(first[1]), [len(first[1]) - 1]
-    second = _first_view(rec, far, FAR_PITCHES, base_pose, q_end, obstacles, [0, 0])
+    views, points, holds = [first[0]], list(first[1]), [len(first[1]) - 1]
+    second = _first_view(rec, far, FAR_PITCHES, base_pose, first[0].q, obstacles, [0, 0])
     if second is not None:
         views.append(second[0])
         points += second[1]
