@@ -115,9 +115,10 @@ class EpisodeRunner:
             visited.append(nxt.receptacle)
             if self._visit(nxt):
                 looked.add(nxt.receptacle)
-            if (near := self._look_pose(question, nxt, looked)) is not None:
-                self._look(nxt, near)
             obs = self.x.observe()
+            if (near := self._look_pose(question, nxt, looked, obs)) is not None:
+                self._look(nxt, near)
+                obs = self.x.observe()
         answer = self._answer(question, obs)
         self._count("answer", 1)
         result = EpisodeResult(text, question.type, question.object, question.container, answer,
@@ -391,11 +392,12 @@ class EpisodeRunner:
             self.left_open = (vp.container, at_door)
         return scanned and (opened or not vp.openable)
 
-    def _look_pose(self, q: Question, vp: Viewpoint, looked: set[str]) -> tuple[float, float, float] | None:
+    def _look_pose(self, q: Question, vp: Viewpoint, looked: set[str], obs: Observation
+                   ) -> tuple[float, float, float] | None:
         """Where to look closer at a receptacle just scanned, if worth it: for small instances of the question's
         class, or any class in the container a containment question names, before its "no" (a container's
         only while its door stands open after the look inside, at the angle it was left); with look_when=unsure
-        only where the map is unsure."""
+        only where the map (`obs`, after the scan) is unsure."""
         s = self.settings
         if not (s.look_closer and (q.object in s.look_classes or q.type == "contains")):
             return None
@@ -408,7 +410,6 @@ class EpisodeRunner:
             return None
         if pose is None:
             return None
-        obs = self.x.observe()
         if self._found(q, obs) or (s.look_when == "unsure" and not self._unsure_at(q, vp, obs)):
             return None
         return pose
