@@ -63,6 +63,24 @@ def local_endpoint(listen: str) -> str:
     return str(Endpoint(ep.proto, WILDCARDS.get(ep.host, ep.host), ep.port))
 
 
+def loopback_endpoint(listen: str) -> str:
+    """Where the stack's own processes dial their router: loopback, whatever address it also listens on, so
+    their samples stay on the lossless interface (`BusSettings.lossless_interfaces`)."""
+    ep = parse_endpoint(listen)
+    if ep.loopback:
+        return str(ep)
+    return str(Endpoint(ep.proto, "[::1]" if ep.host.startswith("[") else "127.0.0.1", ep.port))
+
+
+def router_listeners(listen: str) -> list[str]:
+    """The router's listen endpoints: `listen`, and beside a specific address its loopback twin (a wildcard
+    address covers loopback already)."""
+    ep = parse_endpoint(listen)
+    if ep.loopback or ep.host in WILDCARDS:
+        return [str(ep)]
+    return [str(ep), loopback_endpoint(listen)]
+
+
 def exposure_error(endpoint: str, secure: bool, insecure: bool) -> str | None:
     """Why listening on `endpoint` is refused, or None when it is allowed."""
     ep = parse_endpoint(endpoint)

@@ -75,8 +75,8 @@ def session_config(settings: BusSettings, *, router: bool = False) -> zenoh.Conf
         raise security.SecurityError(f"{settings.endpoint}: a secure folder needs a tls/ endpoint")
     cfg = zenoh.Config()
     cfg.insert_json5("mode", '"router"' if router else '"client"')
-    key = "listen/endpoints" if router else "connect/endpoints"
-    cfg.insert_json5(key, f'["{settings.endpoint}"]')
+    endpoints = security.router_listeners(settings.endpoint) if router else [settings.endpoint]
+    cfg.insert_json5("listen/endpoints" if router else "connect/endpoints", json.dumps(endpoints))
     cfg.insert_json5("scouting/multicast/enabled", "false")
     cfg.insert_json5("timestamping/enabled", "true")
     cfg.insert_json5("transport/link/tx/lease", str(settings.lease_ms))

@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from bus.node import CANNOT_START
 from bus.router_main import REFUSED
-from bus.security import local_endpoint
+from bus.security import loopback_endpoint
 from bus.settings import BusSettings
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
@@ -71,8 +71,9 @@ def _env_line(env: dict[str, str]) -> str:
 
 
 def process_environments(settings: BusSettings, run_dir: Path) -> tuple[dict[str, str], dict[str, str]]:
-    """The router's environment and the services' one: the router listens where asked, the services dial it
-    on loopback (a wildcard address becomes 127.0.0.1). A secure stack passes the folder's path, never a secret."""
+    """The router's environment and the services' one: the router listens where asked (and on loopback), the
+    services dial it on loopback, where their samples never drop. A secure stack passes the folder's path, never
+    a secret."""
     base = {
         "IQA_BUS_DOMAIN": str(settings.domain),
         "IQA_BUS_ROBOT": settings.robot,
@@ -90,7 +91,7 @@ def process_environments(settings: BusSettings, run_dir: Path) -> tuple[dict[str
     if settings.secure_dir is not None:
         base["IQA_BUS_SECURE_DIR"] = str(Path(settings.secure_dir).resolve())
     router = {**base, "IQA_BUS_ENDPOINT": settings.endpoint, "IQA_BUS_INSECURE": str(settings.insecure).lower()}
-    services = {**base, "IQA_BUS_ENDPOINT": local_endpoint(settings.endpoint)}
+    services = {**base, "IQA_BUS_ENDPOINT": loopback_endpoint(settings.endpoint)}
     return router, services
 
 

@@ -76,9 +76,14 @@ def passwords(creds: Path) -> list[str]:
     return [(creds / role / "password").read_text().strip() for role in ("robot", "operator", "viewer")]
 
 
-def test_the_secure_stack_listens_once_on_its_tls_address(robot) -> None:
+def test_the_secure_stack_listens_on_its_tls_address_and_its_own_processes_dial_it_on_loopback(robot) -> None:
     listeners = robot.run(robot.hosts.a, ["ss", "-ltnuH"]).stdout.split("\n")
-    assert [line.split()[4] for line in listeners if line.strip()] == [f"{robot.hosts.addr_a}:{PORT}"]
+    assert sorted(line.split()[4] for line in listeners if line.strip()) == [f"{robot.hosts.addr_a}:{PORT}",
+                                                                            f"127.0.0.1:{PORT}"]
+    # On loopback the stack's samples block instead of dropping: a lockstep barrier waits for every one.
+    dialled = robot.run(robot.hosts.a, ["ss", "-tnH", "state", "established", f"( dport = :{PORT} )"]).stdout
+    peers = [line.split()[-1] for line in dialled.splitlines() if line.strip()]
+    assert len(peers) == 5 and set(peers) == {f"127.0.0.1:{PORT}"}, dialled
 
 
 def test_clients_without_the_right_credentials_are_refused_at_the_door(robot) -> None:

@@ -5,7 +5,14 @@ from __future__ import annotations
 import pytest
 
 from bus.acl import ALL_MESSAGES, access_control, cache_key, service_key, topic_key
-from bus.security import SecurityError, exposure_error, local_endpoint, parse_endpoint
+from bus.security import (
+    SecurityError,
+    exposure_error,
+    local_endpoint,
+    loopback_endpoint,
+    parse_endpoint,
+    router_listeners,
+)
 from schemas import registry
 from schemas.registry import Role
 
@@ -95,7 +102,16 @@ def test_the_refusal_names_both_ways_out() -> None:
 def test_endpoints_parse_strictly_and_a_wildcard_is_dialled_on_loopback() -> None:
     assert local_endpoint("tls/0.0.0.0:7447") == "tls/127.0.0.1:7447"
     assert local_endpoint("tcp/[::]:7447") == "tcp/[::1]:7447"
-    assert local_endpoint("tls/10.0.0.5:7447") == "tls/10.0.0.5:7447"
+    assert local_endpoint("tls/10.0.0.5:7447") == "tls/10.0.0.5:7447"  # a client elsewhere dials the address
+
+
+def test_the_stacks_own_processes_dial_their_router_on_loopback_whatever_it_listens_on() -> None:
+    assert loopback_endpoint("tls/10.0.0.5:7447") == "tls/127.0.0.1:7447"
+    assert loopback_endpoint("tcp/[fd00::5]:7447") == "tcp/[::1]:7447"
+    assert loopback_endpoint("tcp/localhost:7447") == "tcp/localhost:7447"
+    assert router_listeners("tls/10.0.0.5:7447") == ["tls/10.0.0.5:7447", "tls/127.0.0.1:7447"]
+    assert router_listeners("tls/0.0.0.0:7447") == ["tls/0.0.0.0:7447"]
+    assert router_listeners("tcp/127.0.0.1:7447") == ["tcp/127.0.0.1:7447"]
     for bad in ("udp/1.2.3.4:1", "tcp/1.2.3.4", "tcp/1.2.3.4:99999", "tcp//x:1", "tcp/a b:1"):
         with pytest.raises(SecurityError):
             parse_endpoint(bad)
