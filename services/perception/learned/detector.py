@@ -4,10 +4,10 @@ Each predicted object box takes the largest connected part of the pixels inside 
 head gives its class and whose depth lies within half the class's largest dimension of their median
 (or, if too few, of the nearest depth layer of the box, as thick as that dimension). A box whose depth spans
 more than an object of its class can is dropped (`too_large`: a box on a counter's front face or across two
-objects), and of two boxes of a class whose 3D centers stand nearer than two such objects can, the better
-scored is kept (`one_per_object`). Receptacles come from the pixel classes alone, one detection per
-connected part of a receptacle class (the map joins the parts of one receptacle, as it joins the oracle's
-views).
+objects), and of two boxes of a class that show one object (3D centers nearer than two such objects can stand,
+or most of one's pixels the other's), the better scored is kept (`one_per_object`). Receptacles come from the
+pixel classes alone, one detection per connected part of a receptacle class (the map joins the parts of one
+receptacle, as it joins the oracle's views).
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ EXTENT_SLACK = 0.02  # metres of depth noise and bleed allowed on top of the ove
 # (a round one's radius, half a box's width); nearer detections of one frame are one object seen twice
 SAME_OBJECT = {CLASS_IDS[n]: s.size[0] if s.kind != "box" else min(s.size[0], s.size[1]) / 2.0
                for n, s in OBJECT_SHAPES.items()}
+SHARED_PIXELS = 0.5  # two boxes of a class resting this much on the same pixels (of the smaller) are one object
 NEAR_PERCENTILE = 10.0
 RECEPTACLE_MIN_PIXELS = 40  # a receptacle part smaller than this (160x120 pixels) is taken as misread
 
@@ -96,15 +97,33 @@ def too_large(det: Detection, oversize: float) -> bool:
             or det.extent[2] > oversize * height + EXTENT_SLACK)
 
 
-def one_per_object(detections: list[Detection]) -> list[Detection]:
-    """The detections less those whose 3D center lies within SAME_OBJECT of a better-scored one of its class
-    (two boxes on one object, as when one covers only part of it: no two objects can stand that close)."""
-    kept: list[Detection] = []
-    for d in sorted(detections, key=lambda d: -d.score):
-        if not any(k.cls_id == d.cls_id and np.linalg.norm(np.subtract(k.position, d.position)) < SAME_OBJECT[d.cls_id]
-                   for k in kept):
-            kept.append(d)
-    return kept
+@dataclass(frozen=True)
+class Found:
+    """An object detection with the image pixels it rests on (flat indices, ascending)."""
+
+    det: Detection
+    pixels: np.ndarray
+
+
+def same_object(a: Found, b: Found) -> bool:
+    """Whether two detections of a class show one object: their 3D centers stand nearer than two such objects
+    can, or most of the smaller one's pixels are the other's (a box on part of an object, as on a spoon's bowl,
+    whose center lies a few cm from the whole's)."""
+    if a.det.cls_id != b.det.cls_id:
+        return False
+    if np.linalg.norm(np.subtract(a.det.position, b.det.position)) < SAME_OBJECT[a.det.cls_id]:
+        return True
+    shared = np.intersect1d(a.pixels, b.pixels, assume_unique=True).size
+    return shared >= SHARED_PIXELS * min(a.pixels.size, b.pixels.size)
+
+
+def one_per_object(found: list[Found]) -> list[Detection]:
+    """The detections less those that show the same object as a better-scored one (`same_object`)."""
+    kept: list[Found] = []
+    for f in sorted(found, key=lambda f: -f.det.score):
+        if not any(same_object(k, f) for k in kept):
+            kept.append(f)
+    return [k.det for k in kept]
 
 
 def pixel_classes(probs: torch.Tensor, stride: int, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -177,8 +196,8 @@ class LearnedDetector:
         pred = self.predict(frame.color, frame.depth)
         points = pixel_points(frame.depth, K, T_map_optical)
         cam_xy = np.asarray(T_map_optical, dtype=np.float64)[:2, 3]
-        out = one_per_object([d for b in pred.boxes if (d := self._object(b, pred, frame.depth, points, cam_xy))
-                              is not None and not too_large(d, self.max_oversize)])
+        out = one_per_object([f for b in pred.boxes if (f := self._object(b, pred, frame.depth, points, cam_xy))
+                              is not None and not too_large(f.det, self.max_oversize)])
         need = scaled_pixels(self.min_pixels, frame.depth.shape)
         part = scaled_pixels(RECEPTACLE_MIN_PIXELS, frame.depth.shape)
         for cls_id in sorted(RECEPTACLE_IDS):
@@ -191,7 +210,7 @@ class LearnedDetector:
         return out
 
     def _object(self, b: BoxPrediction, pred: Prediction, depth: np.ndarray, points: np.ndarray,
-                cam_xy: np.ndarray) -> Detection | None:
+                cam_xy: np.ndarray) -> Found | None:
         """An object detection from a box: its pixels of the box's class, else its nearest depth layer."""
         cls_id = b.cls + 1
         u0, v0 = int(np.floor(b.box[0])), int(np.floor(b.box[1]))
@@ -208,5 +227,9 @@ class LearnedDetector:
                 return None
             near = np.percentile(d[finite], NEAR_PERCENTILE)
             mask = finite & (d <= near + OBJECT_DEPTH[cls_id])
-        return mask_detection(cls_id, b.score, (u0, v0, u1, v1), largest_component(mask), points[window], cam_xy,
-                              need)
+        part = largest_component(mask)
+        det = mask_detection(cls_id, b.score, (u0, v0, u1, v1), part, points[window], cam_xy, need)
+        if det is None:
+            return None
+        rows, cols = np.nonzero(part)
+        return Found(det, (rows + v0) * depth.shape[1] + cols + u0)

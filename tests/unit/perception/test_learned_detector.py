@@ -8,7 +8,7 @@ import pytest
 from iqa.training.sources import code_version
 from iqa.training.targets import ground_truth
 from services.perception.detector import make_detector
-from services.perception.learned.detector import LearnedDetector, one_per_object, too_large
+from services.perception.learned.detector import Found, LearnedDetector, one_per_object, too_large
 from services.perception.learned.weights import DEFAULT_WEIGHTS
 from services.perception.oracle import oracle_detections
 from services.perception.settings import PerceptionSettings
@@ -109,11 +109,26 @@ def test_a_detection_larger_than_its_class_can_be_is_dropped() -> None:
 def test_two_boxes_nearer_than_two_objects_can_stand_are_one() -> None:
     lettuce, apple = class_id("lettuce"), class_id("apple")
 
-    def det(cls: int, score: float, x: float) -> Detection:
-        return Detection(cls, score, (0, 0, 4, 4), (x, 1.0, 0.9), (0.1, 0.1, 0.1), 40)
+    def det(cls: int, score: float, x: float) -> Found:
+        at = int(x * 1000)  # pixels of their own
+        return Found(Detection(cls, score, (0, 0, 4, 4), (x, 1.0, 0.9), (0.1, 0.1, 0.1), 40), np.arange(at, at + 40))
 
     kept = one_per_object([det(lettuce, 0.6, 1.06), det(lettuce, 0.8, 1.0), det(apple, 0.5, 1.02),
                            det(lettuce, 0.7, 1.17)])
     # a head 6 cm from a better one is that one (heads are 16 cm across); one 17 cm away is another head;
     # an apple between them is of another class
     assert sorted((d.cls_id, d.score) for d in kept) == [(lettuce, 0.7), (lettuce, 0.8), (apple, 0.5)]
+
+
+def test_a_box_on_part_of_a_spoon_is_that_spoon_and_a_spoon_beside_it_is_another() -> None:
+    spoon = class_id("spoon")
+
+    def found(score: float, x: float, pixels: np.ndarray) -> Found:
+        return Found(Detection(spoon, score, (0, 0, 4, 4), (x, 1.0, 0.9), (0.17, 0.04, 0.02), pixels.size), pixels)
+
+    whole = found(0.8, 1.0, np.arange(100, 300))
+    bowl = found(0.6, 1.027, np.arange(220, 300))  # 2.7 cm off the whole's center: farther than spoons' SAME_OBJECT
+    beside = found(0.7, 1.06, np.arange(400, 600))  # another spoon 6 cm away, on pixels of its own
+    touching = found(0.5, 1.12, np.arange(590, 800))  # and a third sharing a few edge pixels with it
+    kept = one_per_object([bowl, whole, beside, touching])
+    assert [d.score for d in kept] == [0.8, 0.7, 0.5]
