@@ -14,6 +14,16 @@ from support.endpoints import free_endpoint
 from world.scene import Scene, load_scene
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Modules with real processes first, then those with slow tests, then the rest (order kept otherwise):
+    the two workers take modules in this order, so the long ones start early and the quick ones fill the end."""
+    rank: dict[str, int] = {}
+    for item in items:
+        mine = 0 if item.get_closest_marker("integration") else 1 if item.get_closest_marker("slow") else 2
+        rank[item.module.__name__] = min(mine, rank.get(item.module.__name__, 2))
+    items.sort(key=lambda item: rank[item.module.__name__])
+
+
 @pytest.fixture
 def bus_settings() -> Iterator[BusSettings]:
     """Bus settings pointing at a fresh in-process router on loopback."""
