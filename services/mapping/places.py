@@ -1,0 +1,111 @@
+"""How sure the home's memory is of each place: per (receptacle, class) decayed evidence, a Beta posterior over
+"this receptacle holds the class in a task", and the chance that the places a search has not seen hold it.
+
+Conventions
+-----------
+For the receptacles r = 1..R of a home and the classes c, a finished task says for each r whether it looked at
+r (``l_r`` in {0, 1}) and, if so, whether it found c there (``f_rc`` in {0, 1}, only where ``l_r = 1``). With the
+share forgotten per task λ (as in the memorial map, eq. 3.2) and ``κ = 1 − λ``, the evidence after n tasks is::
+
+    L_r  = Σ_i κ^(n−i) l_r,i          (how much looking at r, recent looks counting most)
+    F_rc = Σ_i κ^(n−i) f_rc,i         (how much finding c there)
+
+by the recursion ``L = κ L + l``, ``F = κ F + f``: O(R·C) per task whatever n is. With a prior presence
+``π_rc`` (what homes in general hold in a receptacle of r's kind; `PRIOR_TASKS` pseudo-tasks of weight), the
+posterior mean of "r holds c" is::
+
+    p_rc = (F_rc + a π_rc) / (L_r + a)
+
+A place the search has not looked at for many tasks keeps the prior's uncertainty (its evidence ages away)
+instead of decaying towards "never", as the memorial map's cells do under tasks that did not see them. The
+chance that some place not yet seen in this task holds an instance of c is::
+
+    P_miss(c | seen) = 1 − Π_{r not seen} (1 − p_rc)
+
+and a count, or an existence "no", may stop early once ``P_miss ≤ ε`` (the risk accepted).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.mapping.memory import check_lam
+
+PRIOR_TASKS = 1.0  # weight of the prior, in tasks of evidence
+
+
+@dataclass
+class PlaceEvidence:
+    """Decayed looking and finding per receptacle and class in one home, for one λ."""
+
+    receptacles: tuple[str, ...]
+    num_classes: int
+    lam: float
+    looked: np.ndarray | None = None  # (R,) L_r (None: no task yet)
+    found: np.ndarray | None = None  # (R, C) F_rc
+    n: int = 0
+
+    def __post_init__(self) -> None:
+        """Validate λ and the shapes; empty evidence when none is given."""
+        self.lam = check_lam(self.lam)
+        if len(set(self.receptacles)) != len(self.receptacles):
+            raise ValueError(f"receptacle names repeat: {self.receptacles}")
+        shape = (len(self.receptacles), self.num_classes)
+        self.looked = np.zeros(shape[0]) if self.looked is None else np.asarray(self.looked, dtype=np.float64)
+        self.found = np.zeros(shape) if self.found is None else np.asarray(self.found, dtype=np.float64)
+        if self.looked.shape != shape[:1] or self.found.shape != shape:
+            raise ValueError(f"evidence shapes {self.looked.shape} and {self.found.shape}, expected {shape[:1]} "
+                             f"and {shape}")
+        if (self.found > self.looked[:, None] + 1e-9).any() or (self.found < 0).any():
+            raise ValueError("a class cannot be found more often than its place was looked at")
+
+    def index(self, names: Iterable[str]) -> np.ndarray:
+        """Row indices of receptacles by name; ValueError naming an unknown one."""
+        rows = {name: i for i, name in enumerate(self.receptacles)}
+        try:
+            return np.array([rows[n] for n in names], dtype=np.int64)
+        except KeyError as exc:
+            raise ValueError(f"unknown receptacle {exc.args[0]!r}; known: {', '.join(self.receptacles)}") from None
+
+    def add(self, looked: Iterable[str], found: dict[str, Iterable[int]]) -> None:
+        """Fold one finished task in: the receptacles it looked at, and per receptacle the classes found there
+        (a receptacle not looked at may hold nothing found)."""
+        rows = self.index(looked)
+        l_task = np.zeros(len(self.receptacles))
+        l_task[rows] = 1.0
+        f_task = np.zeros_like(self.found)
+        for name, classes in found.items():
+            r = int(self.index([name])[0])
+            if not l_task[r]:
+                raise ValueError(f"{name}: classes found where the task did not look")
+            for c in classes:
+                if not 0 < int(c) < self.num_classes:
+                    raise ValueError(f"class id {c} outside 1..{self.num_classes - 1}")
+                f_task[r, int(c)] = 1.0
+        keep = 1.0 - self.lam
+        self.looked = keep * self.looked + l_task
+        self.found = keep * self.found + f_task
+        self.n += 1
+
+    def presence(self, prior: np.ndarray) -> np.ndarray:
+        """(R, C) posterior mean p_rc that a receptacle holds a class in a task, from the prior π (R, C)."""
+        prior = np.asarray(prior, dtype=np.float64)
+        if prior.shape != self.found.shape or (prior < 0).any() or (prior > 1).any():
+            raise ValueError(f"prior must be (R, C) = {self.found.shape} in [0, 1], got {prior.shape}")
+        return (self.found + PRIOR_TASKS * prior) / (self.looked[:, None] + PRIOR_TASKS)
+
+
+def miss_probability(presence: np.ndarray, cls_id: int, unseen: Sequence[int]) -> float:
+    """P_miss: the chance that at least one of the receptacles not yet seen (rows) holds the class."""
+    p = np.asarray(presence, dtype=np.float64)[np.asarray(unseen, dtype=np.int64), cls_id]
+    return float(1.0 - np.prod(1.0 - p))
+
+
+def may_stop(presence: np.ndarray, cls_id: int, unseen: Sequence[int], risk: float) -> bool:
+    """Whether a count or an existence "no" may end its search now: P_miss within the risk accepted."""
+    if not 0.0 <= risk < 1.0:
+        raise ValueError(f"risk must be in [0, 1), got {risk}")
+    return miss_probability(presence, cls_id, unseen) <= risk

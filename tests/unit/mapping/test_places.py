@@ -1,0 +1,77 @@
+"""Place evidence: the decayed recursion, a place left unseen keeping the prior's doubt, the miss probability."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from services.mapping.places import PRIOR_TASKS, PlaceEvidence, may_stop, miss_probability
+
+RECEPTACLES = ("fridge", "sink", "cabinet_0")
+SPOON = 2
+
+
+def evidence(lam: float = 0.25) -> PlaceEvidence:
+    return PlaceEvidence(RECEPTACLES, num_classes=4, lam=lam)
+
+
+def test_the_recursion_is_the_decayed_sum_of_the_tasks() -> None:
+    ev, lam = evidence(), 0.25
+    tasks = [(["sink", "cabinet_0"], {"cabinet_0": [SPOON]}), (["cabinet_0"], {}),
+             (["fridge", "cabinet_0"], {"cabinet_0": [SPOON, 3]})]
+    for looked, found in tasks:
+        ev.add(looked, found)
+    w = (1 - lam) ** np.array([2.0, 1.0, 0.0])
+    assert ev.looked == pytest.approx([w[2], w[0], w.sum()])
+    assert ev.found[2, SPOON] == pytest.approx(w[0] + w[2]) and ev.found[2, 3] == pytest.approx(w[2])
+    assert ev.n == 3
+
+
+def test_a_place_never_looked_at_keeps_the_prior_and_one_often_seen_empty_loses_it() -> None:
+    ev = evidence()
+    for _ in range(20):  # every search ends at the cabinet, where the spoons are
+        ev.add(["cabinet_0", "sink"], {"cabinet_0": [SPOON]})
+    prior = np.full((3, 4), 0.2)
+    p = ev.presence(prior)
+    assert p[0, SPOON] == pytest.approx(0.2)  # the fridge: no evidence either way, the prior's doubt
+    assert p[1, SPOON] < 0.05  # the sink: looked at often, never a spoon
+    assert p[2, SPOON] == pytest.approx((1 / 0.25 + 0.2) / (1 / 0.25 + PRIOR_TASKS), rel=1e-3)
+    # the evidence saturates at 1/λ tasks; the memorial map's uniform decay would have faded the fridge
+    # towards 0, here only looking there can
+
+
+def test_old_evidence_ages_back_towards_the_prior() -> None:
+    ev = evidence(lam=0.5)
+    ev.add(["sink"], {})
+    empty_sink = ev.presence(np.full((3, 4), 0.3))[1, SPOON]
+    for _ in range(6):
+        ev.add(["cabinet_0"], {})
+    assert empty_sink < ev.presence(np.full((3, 4), 0.3))[1, SPOON] < 0.3 + 1e-9
+    assert ev.looked[1] == pytest.approx(0.5 ** 6)
+
+
+def test_the_search_may_stop_once_the_places_left_unseen_are_unlikely() -> None:
+    presence = np.zeros((3, 4))
+    presence[:, SPOON] = [0.02, 0.1, 0.9]
+    assert miss_probability(presence, SPOON, []) == 0.0
+    assert miss_probability(presence, SPOON, [0, 1]) == pytest.approx(1 - 0.98 * 0.9)
+    assert may_stop(presence, SPOON, [0], risk=0.05) and not may_stop(presence, SPOON, [0, 1], risk=0.05)
+
+
+def test_malformed_evidence_and_updates_are_refused_with_the_reason() -> None:
+    with pytest.raises(ValueError, match="repeat"):
+        PlaceEvidence(("sink", "sink"), 4, 0.5)
+    with pytest.raises(ValueError, match="0 < λ ≤ 1"):
+        PlaceEvidence(RECEPTACLES, 4, 0.0)
+    with pytest.raises(ValueError, match="found more often"):
+        PlaceEvidence(RECEPTACLES, 4, 0.5, looked=np.zeros(3), found=np.ones((3, 4)))
+    ev = evidence()
+    with pytest.raises(ValueError, match="unknown receptacle 'oven'"):
+        ev.add(["oven"], {})
+    with pytest.raises(ValueError, match="did not look"):
+        ev.add(["sink"], {"fridge": [SPOON]})
+    with pytest.raises(ValueError, match="class id 9"):
+        ev.add(["sink"], {"sink": [9]})
+    with pytest.raises(ValueError, match="risk"):
+        may_stop(np.zeros((3, 4)), SPOON, [0], risk=1.0)
+    assert ev.n == 0 and not ev.looked.any()  # nothing half-folded in
