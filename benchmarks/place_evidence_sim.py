@@ -25,7 +25,7 @@ import numpy as np
 from common import command_line, machine
 
 from iqa.evaluation.dataset import Dataset, Task, generate_dataset, home_scene, task_arrangement
-from services.mapping.places import PlaceEvidence, may_stop
+from services.mapping.places import PlaceEvidence, may_stop, mixed_prior
 from world.arrangement import Arrangement
 from world.scene import Scene
 from world.vocabulary import CLASS_NAMES, class_id
@@ -55,6 +55,18 @@ def kind_prior(ds: Dataset) -> dict[tuple[str, str], float]:
         for cls, rec in {(o.cls, o.receptacle) for o in arr.objects}:
             held[(cls, scene.receptacle(rec).kind)] += 1
     return {(cls, kind): held[(cls, kind)] / n for kind, n in seen.items() for cls in CLASS_NAMES}
+
+
+def anywhere_rates(ds: Dataset) -> dict[str, float]:
+    """class -> share of all the training tasks' receptacles holding it (a home that keeps it anywhere)."""
+    held: dict[str, int] = defaultdict(int)
+    seen = 0
+    for task in ds.splits["train"]:
+        scene = scene_of(ds, task.home)
+        seen += len(scene.receptacles)
+        for cls, _ in {(o.cls, o.receptacle) for o in task_arrangement(ds, "train", task, scene).objects}:
+            held[cls] += 1
+    return {cls: held[cls] / seen for cls in CLASS_NAMES}
 
 
 def answer_of(task: Task, arr: Arrangement, visited: list[str]) -> str:
@@ -87,12 +99,13 @@ def stop_rule(presence: np.ndarray, cls: int, names: tuple[str, ...], asked: lis
 
 
 def home_run(ds: Dataset, split: str, tasks: list[Task], lam: float, risk: float | None,
-             prior_of: dict[tuple[str, str], float]) -> tuple[int, int, int]:
+             prior_of: dict[tuple[str, str], float], mix: dict[str, float] | None = None) -> tuple[int, int, int]:
     """(receptacles visited, baseline's, answers lost) over one home's sequence; risk None: the baseline."""
     scene = scene_of(ds, tasks[0].home)
     names = tuple(r.name for r in scene.receptacles)
     kinds = {r.name: r.kind for r in scene.receptacles}
     prior = np.array([[prior_of.get((c, kinds[n]), 0.0) for c in CLASS_NAMES] for n in names])
+    anywhere = None if mix is None else np.tile([mix.get(c, 0.0) for c in CLASS_NAMES], (len(names), 1))
     ev = PlaceEvidence(names, len(CLASS_NAMES), lam)
     visits = base_visits = lost = 0
     for task in tasks:
@@ -103,7 +116,7 @@ def home_run(ds: Dataset, split: str, tasks: list[Task], lam: float, risk: float
         if risk is None:
             visited = base
         else:
-            p = ev.presence(prior)
+            p = ev.presence(mixed_prior(ev, prior, anywhere)[0] if anywhere is not None else prior)
             order = sorted(asked, key=lambda n: -p[names.index(n), cls])
             visited = search(task, arr, order, stop_rule(p, cls, names, asked, risk))
         found: dict[str, list[int]] = defaultdict(list)
@@ -124,14 +137,18 @@ def main() -> None:
     ap.add_argument("--lambdas", default="0.25,0.1")
     ap.add_argument("--risks", default="0.1,0.05,0.02,0.01")
     ap.add_argument("--flat-prior", type=float, default=None, help="one prior presence for every place")
+    ap.add_argument("--splits", default="reordered,static")
+    ap.add_argument("--mixed", action="store_true", help="the prior of habits mixed with one of things anywhere, "
+                    "by how well each explains the home's evidence")
     ap.add_argument("--json", help="also write the results to this file")
     args = ap.parse_args()
     ds = generate_dataset(args.seed)
     prior_of = kind_prior(ds)
     if args.flat_prior is not None:
         prior_of = {key: args.flat_prior for key in prior_of}
+    mix = anywhere_rates(ds) if args.mixed else None
     rows = []
-    for split in ("reordered", "static"):
+    for split in args.splits.split(","):
         by_home: dict[str, list[Task]] = defaultdict(list)
         for t in ds.splits[split]:
             by_home[t.home].append(t)
@@ -139,7 +156,7 @@ def main() -> None:
             for risk in (float(v) for v in args.risks.split(",")):
                 totals = np.zeros(3, dtype=int)
                 for tasks in by_home.values():
-                    totals += home_run(ds, split, sorted(tasks, key=lambda t: t.index), lam, risk, prior_of)
+                    totals += home_run(ds, split, sorted(tasks, key=lambda t: t.index), lam, risk, prior_of, mix)
                 n = sum(len(t) for t in by_home.values())
                 row = {"split": split, "lambda": lam, "risk": risk, "tasks": n, "visits": int(totals[0]),
                        "baseline_visits": int(totals[1]), "visit_ratio": round(totals[0] / totals[1], 3),

@@ -35,6 +35,7 @@ import numpy as np
 from services.mapping.memory import check_lam
 
 PRIOR_TASKS = 1.0  # weight of the prior, in tasks of evidence
+CLIP = 0.01  # a prior rate is taken within [CLIP, 1 - CLIP] when judging how well it explains the evidence
 
 
 @dataclass
@@ -96,6 +97,24 @@ class PlaceEvidence:
         if prior.shape != self.found.shape or (prior < 0).any() or (prior > 1).any():
             raise ValueError(f"prior must be (R, C) = {self.found.shape} in [0, 1], got {prior.shape}")
         return (self.found + PRIOR_TASKS * prior) / (self.looked[:, None] + PRIOR_TASKS)
+
+
+def log_likelihood(evidence: PlaceEvidence, prior: np.ndarray) -> float:
+    """Log-likelihood of the evidence (decayed counts as binomial trials) if each place held its class at the
+    prior's rate: how well the prior explains what this home has shown."""
+    p = np.clip(np.asarray(prior, dtype=np.float64), CLIP, 1.0 - CLIP)
+    empty = evidence.looked[:, None] - evidence.found
+    return float((evidence.found * np.log(p) + empty * np.log(1.0 - p)).sum())
+
+
+def mixed_prior(evidence: PlaceEvidence, habits: np.ndarray, anywhere: np.ndarray) -> tuple[np.ndarray, float]:
+    """The prior of a home that may follow the habits of homes in general (`habits`, per place and class) or
+    keep things anywhere (`anywhere`), averaged by how well each explains its evidence (even odds before any
+    task): the prior and the weight of `habits`. A home that shows its things anywhere is not judged by what
+    other homes do."""
+    gap = log_likelihood(evidence, anywhere) - log_likelihood(evidence, habits)
+    weight = float(1.0 / (1.0 + np.exp(np.clip(gap, -50.0, 50.0))))
+    return weight * np.asarray(habits) + (1.0 - weight) * np.asarray(anywhere), weight
 
 
 def miss_probability(presence: np.ndarray, cls_id: int, unseen: Sequence[int]) -> float:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.mapping.places import PRIOR_TASKS, PlaceEvidence, may_stop, miss_probability
+from services.mapping.places import PRIOR_TASKS, PlaceEvidence, may_stop, miss_probability, mixed_prior
 
 RECEPTACLES = ("fridge", "sink", "cabinet_0")
 SPOON = 2
@@ -75,3 +75,18 @@ def test_malformed_evidence_and_updates_are_refused_with_the_reason() -> None:
     with pytest.raises(ValueError, match="risk"):
         may_stop(np.zeros((3, 4)), SPOON, [0], risk=1.0)
     assert ev.n == 0 and not ev.looked.any()  # nothing half-folded in
+
+
+def test_a_home_is_judged_by_other_homes_habits_only_while_its_evidence_fits_them() -> None:
+    habits = np.full((3, 4), 0.02)
+    habits[2, SPOON] = 0.9  # homes in general keep spoons in the cabinet
+    anywhere = np.full((3, 4), 0.3)
+    assert mixed_prior(evidence(), habits, anywhere)[1] == pytest.approx(0.5)  # no evidence: even odds
+    tidy, messy = evidence(), evidence()
+    for _ in range(6):
+        tidy.add(list(RECEPTACLES), {"cabinet_0": [SPOON]})
+        messy.add(list(RECEPTACLES), {"fridge": [SPOON, 3], "sink": [1]})
+    prior, weight = mixed_prior(tidy, habits, anywhere)
+    assert weight > 0.99 and prior[0, SPOON] == pytest.approx(0.02, abs=0.01)
+    prior, weight = mixed_prior(messy, habits, anywhere)
+    assert weight < 0.01 and prior[0, SPOON] == pytest.approx(0.3, abs=0.01)
