@@ -25,6 +25,7 @@ import numpy as np
 from common import command_line, machine
 
 from iqa.evaluation.dataset import Dataset, Task, generate_dataset, home_scene, task_arrangement
+from services.mapping.memory import MemorialMap, critical_region
 from services.mapping.places import PlaceEvidence, may_stop, mixed_prior
 from world.arrangement import Arrangement
 from world.scene import Scene
@@ -98,6 +99,38 @@ def stop_rule(presence: np.ndarray, cls: int, names: tuple[str, ...], asked: lis
     return unlikely_rest
 
 
+def thesis_run(ds: Dataset, split: str, tasks: list[Task], lam: float, k: float = 3.0,
+               min_tasks: int = 4) -> tuple[int, int, int]:
+    """The same over the thesis's rule: a memorial map (eq. 3.2, one cell per receptacle; a task's map holds
+    what its visited receptacles held, zeros elsewhere), the search ending once the critical region's
+    receptacles (eq. 3.4) are seen, from the `min_tasks`-th task on (the planner's early_stop_min_tasks)."""
+    scene = scene_of(ds, tasks[0].home)
+    names = tuple(r.name for r in scene.receptacles)
+    kinds = {r.name: r.kind for r in scene.receptacles}
+    memory = MemorialMap.empty((1, len(names), len(CLASS_NAMES)), lam)
+    visits = base_visits = lost = 0
+    for task in tasks:
+        arr = task_arrangement(ds, split, task, scene)
+        asked = [n for n in names if task.type != "contains" or kinds[n] == task.container]
+        base = search(task, arr, asked, lambda v: False)
+        cls = class_id(task.object)
+        value = memory.value()[0, :, cls]
+        region = critical_region(memory.value(), cls, lam, k)[0]
+        held = {n for n, inside in zip(names, region, strict=True) if inside and n in asked}
+        order = sorted(asked, key=lambda n: -value[names.index(n)])
+        fires = memory.n >= min_tasks and bool(held)
+        visited = search(task, arr, order, (lambda v, held=held: held <= set(v)) if fires else (lambda v: False))
+        seen = np.zeros((1, len(names), len(CLASS_NAMES)), dtype=np.float32)
+        for o in arr.objects:
+            if o.receptacle in visited:
+                seen[0, names.index(o.receptacle), class_id(o.cls)] = 1.0
+        memory.add(seen)
+        visits += len(visited)
+        base_visits += len(base)
+        lost += answer_of(task, arr, visited) != task.answer
+    return visits, base_visits, lost
+
+
 def home_run(ds: Dataset, split: str, tasks: list[Task], lam: float, risk: float | None,
              prior_of: dict[tuple[str, str], float], mix: dict[str, float] | None = None) -> tuple[int, int, int]:
     """(receptacles visited, baseline's, answers lost) over one home's sequence; risk None: the baseline."""
@@ -138,6 +171,8 @@ def main() -> None:
     ap.add_argument("--risks", default="0.1,0.05,0.02,0.01")
     ap.add_argument("--flat-prior", type=float, default=None, help="one prior presence for every place")
     ap.add_argument("--splits", default="reordered,static")
+    ap.add_argument("--thesis", action="store_true", help="the thesis's rule instead (eq. 3.2 and 3.4, k = 3); "
+                    "--risks is not read")
     ap.add_argument("--mixed", action="store_true", help="the prior of habits mixed with one of things anywhere, "
                     "by how well each explains the home's evidence")
     ap.add_argument("--json", help="also write the results to this file")
@@ -153,16 +188,19 @@ def main() -> None:
         for t in ds.splits[split]:
             by_home[t.home].append(t)
         for lam in (float(v) for v in args.lambdas.split(",")):
-            for risk in (float(v) for v in args.risks.split(",")):
+            for risk in ([None] if args.thesis else [float(v) for v in args.risks.split(",")]):
                 totals = np.zeros(3, dtype=int)
                 for tasks in by_home.values():
-                    totals += home_run(ds, split, sorted(tasks, key=lambda t: t.index), lam, risk, prior_of, mix)
+                    ordered = sorted(tasks, key=lambda t: t.index)
+                    totals += (thesis_run(ds, split, ordered, lam) if risk is None
+                               else home_run(ds, split, ordered, lam, risk, prior_of, mix))
                 n = sum(len(t) for t in by_home.values())
                 row = {"split": split, "lambda": lam, "risk": risk, "tasks": n, "visits": int(totals[0]),
                        "baseline_visits": int(totals[1]), "visit_ratio": round(totals[0] / totals[1], 3),
                        "answers_lost": int(totals[2])}
                 rows.append(row)
-                print(f"{split:9s} λ={lam:<5g} ε={risk:<5g}: {row['visit_ratio']:.3f}× the baseline's receptacle "
+                rule = "thesis" if risk is None else f"ε={risk:<5g}"
+                print(f"{split:9s} λ={lam:<5g} {rule}: {row['visit_ratio']:.3f}× the baseline's receptacle "
                       f"visits, {row['answers_lost']} of {n} answers lost", flush=True)
     if args.json:
         with open(args.json, "w") as f:
