@@ -1,4 +1,5 @@
-"""`iqa train detector` and `iqa eval detector`: the learned detector's training and evaluation commands."""
+"""`iqa train detector`, `iqa train place-prior` and `iqa eval detector`: the models' training and evaluation
+commands."""
 
 from __future__ import annotations
 
@@ -121,6 +122,24 @@ def train_detector(
         DEFAULT_WEIGHTS.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(best, DEFAULT_WEIGHTS)
         typer.echo(f"installed as {DEFAULT_WEIGHTS}")
+
+
+@train_app.command("place-prior")
+def train_place_prior(
+    out: Annotated[Path, typer.Option(help="where to write the prior")] = Path("services/planner/place_prior.json"),
+    seed: Annotated[int, typer.Option(help="dataset seed (its training homes only)")] = 0,
+) -> None:
+    """Fit the planner's place prior on the training homes' tasks: what homes in general hold where."""
+    from iqa.evaluation.dataset import generate_dataset
+    from iqa.training.place_prior import fit_place_prior
+
+    try:
+        prior = fit_place_prior(generate_dataset(seed))
+    except ValueError as exc:
+        fail(str(exc))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(prior.model_dump_json(indent=1) + "\n")
+    typer.echo(f"place prior of {prior.source['homes']} training homes ({prior.source['tasks']} tasks) in {out}")
 
 
 @eval_app.command("detector")

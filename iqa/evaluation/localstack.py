@@ -8,7 +8,7 @@ planner drives them through the same `Executor` interface as over the bus. No al
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -25,10 +25,11 @@ from services.manipulation.sequence import (
 from services.manipulation.trajectory import Trajectory
 from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.memory import MemorialMap
+from services.mapping.places import PlaceEvidence
 from services.perception.detector import make_detector
 from services.perception.settings import DetectorSettings
 from services.planner.episode import SETTLE_SECONDS
-from services.planner.evidence import Observation, Recollection
+from services.planner.evidence import Observation, Recollection, objects_in
 from services.planner.layout import HomeLayout
 from services.sim_bridge.core import LASERS, JobResult, Readings, SimCore
 from services.sim_bridge.settings import SimCoreSettings
@@ -61,6 +62,7 @@ class LocalStack:
         self.K = intrinsics(self.sim.camera_spec)
         self.angles = laser_angles(self.sim.laser_spec)
         self.memory: MemorialMap | None = None
+        self.evidence: PlaceEvidence | None = None  # what the home's tasks looked at and found where
         self.doors: dict[str, DoorState] = {}
 
     # ------------------------------------------------------------------ tasks
@@ -70,9 +72,12 @@ class LocalStack:
         self.sim.reset(self.scene, arrangement)
         self.doors.clear()
 
-    def use_memory(self, memory: MemorialMap | None) -> None:
-        """The home's memory the next tasks start from (None: no memory)."""
+    def use_memory(self, memory: MemorialMap | None, evidence: PlaceEvidence | None = None) -> None:
+        """The home's memory the next tasks start from (None: no memory), with its place evidence (default:
+        none yet, for the memory's λ)."""
         self.memory = memory
+        self.evidence = evidence if memory is None or evidence is not None else PlaceEvidence(
+            tuple(r.name for r in self.scene.receptacles), len(CLASS_NAMES), memory.lam)
 
     def begin(self, task_id: str) -> float:
         """Fresh odometry and live maps at the dock, then a short settle so the first sensor data exists."""
@@ -84,11 +89,15 @@ class LocalStack:
         self._run_until(lambda: self.sim.time >= t0 + SETTLE_SECONDS)
         return t0
 
-    def finish(self) -> tuple[np.ndarray, np.ndarray]:
-        """The task's semantic map and coverage, folded into the memory if there is one."""
+    def finish(self, looked: Iterable[str] = ()) -> tuple[np.ndarray, np.ndarray]:
+        """The task's semantic map and coverage, folded into the memory if there is one; and into the place
+        evidence, the receptacles the task looked at with the classes of the confirmed objects in them."""
         probs, coverage = self.mapping.semantic.snapshot()
         if self.memory is not None:
             self.memory.add(probs, coverage)
+        if self.evidence is not None:
+            looked = list(looked)
+            self.evidence.add(looked, objects_in(self.observe(), [self.scene.receptacle(n) for n in looked]))
         return probs, coverage
 
     # ------------------------------------------------------------------ stepping
@@ -165,6 +174,10 @@ class LocalStack:
         if m is None or m.n == 0 or m.lam >= 1.0:
             return None
         return Recollection(m.value(), m.n)
+
+    def places(self) -> PlaceEvidence | None:
+        """The home's place evidence (None without memory)."""
+        return self.evidence
 
     def approach_pose(self, container: str) -> tuple[float, float, float] | None:
         """Where the base stands to open a container's door (None: no pose opens it)."""

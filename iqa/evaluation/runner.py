@@ -83,7 +83,7 @@ def run_task(ds: Dataset, split: str, task: Task, cfg: Config, stack: LocalStack
     if cfg.agent == "oracle":
         runner.arrangement = arrangement
     r = runner.run(question, task.question, f"{task.home}-{task.index}")
-    probs, coverage = stack.finish()
+    probs, coverage = stack.finish(r.looked)
     episode = Episode(cfg.name, split, task.home, task.index, task.type, r.answer, task.answer, r.steps,
                       r.path_length, r.sim_time, r.early_stop)
     return episode, TaskMap(cfg.name, split, task.home, task.index, task.question, question.object, probs, coverage,

@@ -117,10 +117,14 @@ def mixed_prior(evidence: PlaceEvidence, habits: np.ndarray, anywhere: np.ndarra
     return weight * np.asarray(habits) + (1.0 - weight) * np.asarray(anywhere), weight
 
 
+def miss_chance(rates: Iterable[float]) -> float:
+    """The chance that at least one of some places holds the class, each with its own rate."""
+    return float(1.0 - np.prod([1.0 - float(r) for r in rates]))
+
+
 def miss_probability(presence: np.ndarray, cls_id: int, unseen: Sequence[int]) -> float:
     """P_miss: the chance that at least one of the receptacles not yet seen (rows) holds the class."""
-    p = np.asarray(presence, dtype=np.float64)[np.asarray(unseen, dtype=np.int64), cls_id]
-    return float(1.0 - np.prod(1.0 - p))
+    return miss_chance(np.asarray(presence, dtype=np.float64)[np.asarray(unseen, dtype=np.int64), cls_id])
 
 
 def may_stop(presence: np.ndarray, cls_id: int, unseen: Sequence[int], risk: float) -> bool:
@@ -128,3 +132,13 @@ def may_stop(presence: np.ndarray, cls_id: int, unseen: Sequence[int], risk: flo
     if not 0.0 <= risk < 1.0:
         raise ValueError(f"risk must be in [0, 1), got {risk}")
     return miss_probability(presence, cls_id, unseen) <= risk
+
+
+def must_see(presence: dict[str, float], risk: float) -> set[str]:
+    """The fewest places, most likely first, that must be seen before the rest are unlikely enough to leave
+    (their P_miss within the risk): where the search heads first so that early stop can end it."""
+    left = sorted(presence, key=lambda name: -presence[name])
+    chosen: set[str] = set()
+    while left and miss_chance(presence[n] for n in left) > risk:
+        chosen.add(left.pop(0))
+    return chosen

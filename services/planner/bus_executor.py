@@ -18,6 +18,7 @@ from schemas import registry
 from schemas.registry import ServiceName, TopicName
 from schemas.types import new
 from services.mapping.messages import SemanticLayers, grid_spec, semantic_layers, tracks_from_msgs
+from services.mapping.places import PlaceEvidence
 from services.planner.episode import SETTLE_SECONDS
 from services.planner.evidence import Observation, Recollection
 from services.planner.layout import HomeLayout
@@ -139,6 +140,10 @@ class BusExecutor:
             return None
         layers = semantic_layers(self.client.get_map("memorial", lam).semantic)
         return Recollection(layers.probs, layers.tasks) if layers.tasks > 0 else None
+
+    def places(self) -> PlaceEvidence | None:
+        """The home's place evidence: mapping does not serve it over the bus yet (None)."""
+        return None
 
     def approach_pose(self, container: str) -> tuple[float, float, float] | None:
         """Where the base stands to open a door."""

@@ -9,15 +9,19 @@ from __future__ import annotations
 
 import logging
 from dataclasses import asdict, dataclass, field
+from functools import cache
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
 from bus.motion import Motion
 from services.mapping.memory import critical_region, observed_share, region_agreement
+from services.mapping.places import PlaceEvidence, miss_chance, mixed_prior, must_see
 from services.planner.evidence import Observation, Recollection, stands_in
 from services.planner.layout import HomeLayout, Viewpoint
 from services.planner.navigator import NoPath, plan_path, traversable
+from services.planner.place_prior import PlacePrior, load_place_prior
 from services.planner.question import Question
 from services.planner.search_order import Place, Search, next_place, optimal_next_place, straight
 from services.planner.settings import PlannerCoreSettings
@@ -32,6 +36,12 @@ BLOCKING_DETOUR = 1.0  # m: a door left open that lengthens the way on by more t
 SETTLE_SECONDS = 0.3  # sim time an executor's begin() runs so that the first scans and frames exist
 
 
+@cache
+def place_prior(path: Path) -> PlacePrior:
+    """The place prior of a file, read once."""
+    return load_place_prior(path)
+
+
 class Executor(Protocol):
     """Runs primitives on the robot (through the bus or in process) and reports the maps."""
 
@@ -42,6 +52,7 @@ class Executor(Protocol):
     def arm(self, primitive: str, container: str = "", max_angle: float = 0.0) -> Motion: ...
     def observe(self) -> Observation: ...
     def memorial(self) -> Recollection | None: ...
+    def places(self) -> PlaceEvidence | None: ...
     def approach_pose(self, container: str) -> tuple[float, float, float] | None: ...
 
 
@@ -61,6 +72,7 @@ class EpisodeResult:
     visited: list[str] = field(default_factory=list)
     primitives: list[str] = field(default_factory=list)
     capped: bool = False
+    looked: list[str] = field(default_factory=list)  # receptacles seen (scanned; into, if it has a door)
 
     def to_json(self) -> dict:
         """A JSON-able record."""
@@ -94,6 +106,11 @@ class EpisodeRunner:
         holders = self._region_holders(targets, region, obs.spec)
         theta = self._stop_share(question)
         region_receptacles = self._region_receptacles(holders, region)
+        presence = self._place_presence(question, targets)
+        if presence is not None:  # place evidence ends the search and steers it instead of the critical region
+            region, steer = None, None
+            region_receptacles = must_see(presence, self.settings.stop_risk) if self._may_stop_early(question) \
+                else set()
         self.left_open = None
         self.door_angles: dict[str, float] = {}  # the angle each door this task opened was left at
         visited: list[str] = []
@@ -102,6 +119,9 @@ class EpisodeRunner:
         while True:
             if self._settled(question, obs, visited, targets) or self.steps >= self.settings.max_steps:
                 break
+            if presence is not None and self._may_stop_early(question) and self._rest_unlikely(presence, looked):
+                early = True
+                break
             trust = self._memory_trust(memory, obs)
             if region is not None and region.any() and trust == "trusted" \
                     and observed_share(region, self._region_view(obs, looked)) >= theta:
@@ -109,7 +129,7 @@ class EpisodeRunner:
                 break
             # the search heads for the region's receptacles unless the memory is already seen to be wrong
             ends = region_receptacles if trust != "distrusted" else set()
-            nxt = self._choose(question, targets, visited, steer, ends)
+            nxt = self._choose(question, targets, visited, steer, ends, presence)
             if nxt is None:
                 break
             visited.append(nxt.receptacle)
@@ -123,7 +143,8 @@ class EpisodeRunner:
         self._count("answer", 1)
         result = EpisodeResult(text, question.type, question.object, question.container, answer,
                                min(self.steps, MAX_STEPS), round(self.path, 3), round(self.t_end - start, 3), early,
-                               visited, self.primitives, self.steps >= self.settings.max_steps)
+                               visited, self.primitives, self.steps >= self.settings.max_steps,
+                               [vp.receptacle for vp in targets if vp.receptacle in looked])
         log.info("episode %s: %s -> %s in %d steps (early stop %s)", task_id, text, answer, result.steps, early)
         log.info("episode %s evidence: %s", task_id, self._evidence_summary(question, obs))
         return result
@@ -139,6 +160,35 @@ class EpisodeRunner:
                     parts.append(f"{name} at ({t.position[0]:.2f}, {t.position[1]:.2f}, {t.position[2]:.2f}) "
                                  f"obs {t.observations} score {t.score:.2f} inner {t.inner_points}")
         return "; ".join(parts) or "no track of " + " or ".join(classes)
+
+    def _may_stop_early(self, q: Question) -> bool:
+        """Whether place evidence may end this search early: a count, or an existence question (its "no"),
+        with early stop on; a containment question sees every receptacle of its kind."""
+        return self.settings.early_stop and q.type in ("counting", "existence")
+
+    def _rest_unlikely(self, presence: dict[str, float], looked: set[str]) -> bool:
+        """Whether the target receptacles not yet seen hold the class with a chance within stop_risk."""
+        return miss_chance(p for name, p in presence.items() if name not in looked) <= self.settings.stop_risk
+
+    def _place_presence(self, q: Question, targets: list[Viewpoint]) -> dict[str, float] | None:
+        """With early_stop_rule=evidence and memory: per target receptacle, the chance it holds the question's
+        class in this task (place evidence under the prior of homes in general mixed with "anywhere", by how
+        well each explains this home's evidence; docs/maps.md); else None."""
+        if self.settings.early_stop_rule != "evidence" or not self.settings.use_memory:
+            return None
+        evidence = self.x.places()
+        if evidence is None:
+            log.warning("early_stop_rule evidence: this executor keeps no place evidence; the search runs to the "
+                        "end")
+            return None
+        kinds = [self.layout.scene.receptacle(name).kind for name in evidence.receptacles]
+        habits, anywhere = place_prior(self.settings.place_prior).tables(kinds)
+        prior, weight = mixed_prior(evidence, habits, anywhere)
+        p = evidence.presence(prior)[:, class_id(q.object)]
+        rows = {name: i for i, name in enumerate(evidence.receptacles)}
+        log.info("place evidence of %d tasks (habits of other homes weigh %.2f): %s", evidence.n, weight,
+                 ", ".join(f"{vp.receptacle} {p[rows[vp.receptacle]]:.3f}" for vp in targets))
+        return {vp.receptacle: float(p[rows[vp.receptacle]]) for vp in targets}
 
     def _targets(self, q: Question) -> list[Viewpoint]:
         """Receptacles that could settle the question: the container's (contains) or all of them."""
@@ -294,14 +344,17 @@ class EpisodeRunner:
         return set(holders) if held.sum() >= self.settings.theta * region.sum() else set()
 
     def _choose(self, q: Question, targets: list[Viewpoint], visited: list[str], memory: np.ndarray | None,
-                region_receptacles: set[str]) -> Viewpoint | None:
+                region_receptacles: set[str], presence: dict[str, float] | None = None) -> Viewpoint | None:
         """The unvisited receptacle that makes the expected steps until the search ends least
         (`search_order`): the target may be found there (existence, containment: with the probability
         that it is in the room at all, shared by the prior) or early stop may fire."""
         spec = self.x.observe().spec
         finds = q.type in ("existence", "contains")
         present = self.settings.presence_prior if finds else 0.0
-        priors = {vp.receptacle: self._prior(vp, memory, class_id(q.object), spec) for vp in targets} if finds else {}
+        base = self.settings.exploration / max(len(self.layout.viewpoints), 1)
+        priors = ({vp.receptacle: (presence[vp.receptacle] + base if presence is not None
+                                   else self._prior(vp, memory, class_id(q.object), spec)) for vp in targets}
+                  if finds else {})
         total = sum(priors.values())
         places, by_name = [], {}
         for vp in targets:

@@ -56,3 +56,9 @@ def stands_in(track: ObjectTrack, region: Receptacle, margin: float) -> bool:
     bottom, top = region.z_range()
     footprint = point_box_distance((track.position[0], track.position[1]), region.center, region.size, region.yaw)
     return footprint <= margin and bottom - BELOW_SUPPORT <= float(track.bounds()[0][2]) <= top
+
+
+def objects_in(obs: Observation, receptacles: Sequence[Receptacle]) -> dict[str, list[int]]:
+    """Per receptacle, the classes of the confirmed objects standing in it (what a task found there)."""
+    return {r.name: sorted({t.cls_id for t in obs.tracks if not t.is_receptacle
+                            and stands_in(t, r, obs.containment_margin)}) for r in receptacles}

@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from pydantic_settings import SettingsConfigDict
 
 from bus.settings import ServiceSettings
+from services.planner.place_prior import DEFAULT_PLACE_PRIOR
 from services.planner.steps import MAX_STEPS
 from world.scene import DEFAULT_SCENE
 from world.vocabulary import OBJECT_CLASSES
@@ -79,6 +80,15 @@ class PlannerCoreSettings(BaseModel):
                                                    "may hide it)")
     look_min_prob: float = Field(0.2, gt=0, le=1, description="with look_when=unsure: the live map's probability "
                                  "of the class somewhere over a receptacle that counts as a sign of it")
+    early_stop_rule: Literal["thesis", "evidence"] = Field("thesis", description="what ends a search early: "
+                                                           "the thesis's critical region (eq. 3.4, with the guards "
+                                                           "above), or place evidence (docs/maps.md): a count or an "
+                                                           "existence \"no\" ends once the receptacles not yet seen "
+                                                           "hold the class with a chance within stop_risk")
+    stop_risk: float = Field(0.01, ge=0, lt=1, description="with early_stop_rule=evidence: the chance accepted that "
+                             "an unseen receptacle holds the class when the search ends")
+    place_prior: Path = Field(DEFAULT_PLACE_PRIOR, description="with early_stop_rule=evidence: what homes in general "
+                              "hold where (`iqa train place-prior`, training homes only)")
 
     @field_validator("look_classes")
     @classmethod

@@ -73,3 +73,18 @@ def test_closer_looks_bring_the_camera_to_each_surface_for_a_small_class_and_cos
     assert closer.answer == plain.answer == "2" and closer.steps > plain.steps  # the price, counted
     apple = ask(stack, "Is there an apple in the room?", PlannerCoreSettings(use_memory=False, look_closer=True))
     assert not any(p.startswith("look(") for p in apple.primitives)  # not a class worth it
+
+
+def test_place_evidence_ends_a_count_once_the_places_left_are_unlikely(stack) -> None:
+    stack.use_memory(MemorialMap.empty(stack.mapping.semantic.probs.shape, 0.25))
+    settings = PlannerCoreSettings(use_memory=True, decay_lambda=0.25, early_stop_rule="evidence", stop_risk=0.05)
+    first = ask(stack, "How many spoons are there in the room?", settings)
+    for _ in range(5):  # the home shown with its spoons at the same places five times
+        stack.finish(first.looked)
+    evidence = stack.places()
+    second = ask(stack, "How many spoons are there in the room?", settings)
+    stack.use_memory(None)
+    assert evidence is not None and evidence.n == 5 and evidence.found.any()
+    assert first.answer == second.answer == "2"
+    assert not first.early_stop and second.early_stop  # no evidence yet: the whole room; then the likely places
+    assert second.steps < first.steps and set(second.looked) < set(first.looked)
