@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.mapping.places import PRIOR_TASKS, PlaceEvidence, may_stop, miss_probability, mixed_prior
+from services.mapping.places import PRIOR_TASKS, PlaceEvidence, may_stop, miss_probability, mixed_prior, must_see
 
 RECEPTACLES = ("fridge", "sink", "cabinet_0")
 SPOON = 2
@@ -90,3 +90,10 @@ def test_a_home_is_judged_by_other_homes_habits_only_while_its_evidence_fits_the
     assert weight > 0.99 and prior[0, SPOON] == pytest.approx(0.02, abs=0.01)
     prior, weight = mixed_prior(messy, habits, anywhere)
     assert weight < 0.01 and prior[0, SPOON] == pytest.approx(0.3, abs=0.01)
+
+
+def test_the_search_must_see_the_likely_places_before_the_rest_may_be_left() -> None:
+    presence = {"cabinet_0": 0.9, "sink": 0.3, "fridge": 0.004, "microwave": 0.003}
+    assert must_see(presence, 0.01) == {"cabinet_0", "sink"}  # the fridge and microwave: 0.7% together
+    assert must_see(presence, 0.0) == set(presence)
+    assert must_see({"fridge": 0.001}, 0.01) == set()
