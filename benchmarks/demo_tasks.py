@@ -65,7 +65,7 @@ def run(cfg: Config, arrangements: int) -> list[TaskRow]:
             parsed = parse_question(question)
             r = EpisodeRunner(stack.layout, stack, cfg.planner_settings()).run(parsed, question, f"demo-{len(rows)}")
             print(tracks_against_truth(stack, parsed.object, arrangement), flush=True)
-            stack.finish(r.looked)
+            stack.finish(stack.found_in(r.looked))
             rows.append(TaskRow(len(rows) + 1, seed, question, r.answer, true_answer(parsed, arrangement), r.steps,
                                 r.early_stop, round(time.perf_counter() - t0, 1)))
             row = rows[-1]

@@ -89,15 +89,18 @@ class LocalStack:
         self._run_until(lambda: self.sim.time >= t0 + SETTLE_SECONDS)
         return t0
 
-    def finish(self, looked: Iterable[str] = ()) -> tuple[np.ndarray, np.ndarray]:
+    def found_in(self, looked: Iterable[str]) -> dict[str, list[int]]:
+        """Per receptacle the task looked at, the classes of the confirmed objects standing in it."""
+        return objects_in(self.observe(), [self.scene.receptacle(n) for n in looked])
+
+    def finish(self, found: dict[str, list[int]] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The task's semantic map and coverage, folded into the memory if there is one; and into the place
-        evidence, the receptacles the task looked at with the classes of the confirmed objects in them."""
+        evidence, the receptacles the task looked at with the classes found there (`found_in`)."""
         probs, coverage = self.mapping.semantic.snapshot()
         if self.memory is not None:
             self.memory.add(probs, coverage)
         if self.evidence is not None:
-            looked = list(looked)
-            self.evidence.add(looked, objects_in(self.observe(), [self.scene.receptacle(n) for n in looked]))
+            self.evidence.add(list(found or {}), found or {})
         return probs, coverage
 
     # ------------------------------------------------------------------ stepping

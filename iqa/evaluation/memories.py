@@ -36,6 +36,7 @@ class TaskMap:
     spec: GridSpec
     settings: dict = field(default_factory=dict)  # the configuration's fields (`Config`), to replay its tasks
     visited: list[str] = field(default_factory=list)  # the receptacles the episode went to, in order
+    found: dict[str, list[int]] = field(default_factory=dict)  # receptacles it looked at -> classes found there
 
 
 def slug(text: str) -> str:
@@ -69,7 +70,8 @@ def record(out: Path, maps: list[TaskMap]) -> None:
                 store.add_home(m.home, m.spec, m.probs.shape[2])
                 store.add_task(m.home, m.probs, m.coverage, {"index": m.index, "question": m.question,
                                                               "object": m.object, "config": m.config,
-                                                              "settings": m.settings, "visited": m.visited})
+                                                              "settings": m.settings, "visited": m.visited,
+                                                              "found": m.found})
 
 
 def most_asked(store: MemoryStore, home: str, lam: float, decay: str) -> str:

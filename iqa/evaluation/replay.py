@@ -44,9 +44,10 @@ def find_store(run: Path, split: str, config: str | None) -> Path:
     return wanted[0]
 
 
-def memory_before(store_path: Path, home: str, index: int) -> tuple[Config, MemorialMap]:
-    """The configuration of a store and the memory the home's task `index` started from (the earlier tasks
-    folded in); ValueError if the store has no such task."""
+def memory_before(store_path: Path, home: str, index: int) -> tuple[Config, MemorialMap, list[dict]]:
+    """The configuration of a store, the memory the home's task `index` started from (the earlier tasks
+    folded in) and what each earlier task found where (its place evidence); ValueError if the store has no such
+    task."""
     with MemoryStore(store_path) as store:
         if home not in store.homes():
             raise ValueError(f"{store_path.name} has no home {home!r}; it has {', '.join(store.homes())}")
@@ -57,20 +58,26 @@ def memory_before(store_path: Path, home: str, index: int) -> tuple[Config, Memo
                              f"(tasks {[r.meta.get('index') for r in records]})")
         cfg = config_from(target.meta["settings"])
         memory = MemorialMap.empty(store.home(home).map_shape, cfg.decay_lambda, cfg.decay_mode)
+        found = [r.meta.get("found", {}) for r in records if r.seq < target.seq]
         for r in records:
             if r.seq < target.seq:
                 memory.add(r.probs, r.coverage)
-    return cfg, memory
+    return cfg, memory, found
 
 
 def replay(ds: Dataset, run: Path, split: str, home: str, index: int, config: str | None = None) -> Episode:
     """Run a bench task again from the memory it started with."""
+    from services.mapping.places import PlaceEvidence
     from services.planner.layout import HomeLayout
+    from world.vocabulary import CLASS_NAMES
 
-    cfg, memory = memory_before(find_store(run, split, config), home, index)
+    cfg, memory, found = memory_before(find_store(run, split, config), home, index)
     task = next((t for t in ds.splits[split] if t.home == home and t.index == index), None)
     if task is None:
         raise ValueError(f"the dataset has no {split} task {index} of {home}")
     scene = home_scene(ds.home(home))
-    stack = config_stack(scene, HomeLayout(scene), cfg, memory)
+    evidence = PlaceEvidence(tuple(r.name for r in scene.receptacles), len(CLASS_NAMES), memory.lam)
+    for task_found in found:
+        evidence.add(list(task_found), task_found)
+    stack = config_stack(scene, HomeLayout(scene), cfg, memory, evidence)
     return run_task(ds, split, task, cfg, stack)[0]

@@ -25,6 +25,7 @@ from services.planner.approach_store import Entry
 if TYPE_CHECKING:
     from iqa.evaluation.localstack import LocalStack
     from services.mapping.memory import MemorialMap
+    from services.mapping.places import PlaceEvidence
     from services.planner.layout import HomeLayout
     from world.detection import Detector
     from world.scene import Scene
@@ -56,9 +57,10 @@ def detector_for(perception: str, changes: tuple[tuple[str, str], ...] = ()) -> 
     return make_detector(detector_settings(perception, changes))
 
 
-def config_stack(scene: Scene, layout: HomeLayout, cfg: Config, memory: MemorialMap | None = None) -> LocalStack:
-    """The fast path's stack of one configuration in one home, starting from `memory` (default: an empty one if
-    the configuration has memory)."""
+def config_stack(scene: Scene, layout: HomeLayout, cfg: Config, memory: MemorialMap | None = None,
+                 evidence: PlaceEvidence | None = None) -> LocalStack:
+    """The fast path's stack of one configuration in one home, starting from `memory` and its place `evidence`
+    (default: empty ones if the configuration has memory)."""
     from iqa.evaluation.localstack import LocalStack
     from services.mapping.memory import MemorialMap
 
@@ -66,7 +68,7 @@ def config_stack(scene: Scene, layout: HomeLayout, cfg: Config, memory: Memorial
                        detector=detector_for(cfg.perception, cfg.detector))
     if memory is None and cfg.planner_settings().use_memory:
         memory = MemorialMap.empty(stack.mapping.semantic.probs.shape, cfg.decay_lambda, cfg.decay_mode)
-    stack.use_memory(memory)
+    stack.use_memory(memory, evidence)
     return stack
 
 
@@ -83,11 +85,12 @@ def run_task(ds: Dataset, split: str, task: Task, cfg: Config, stack: LocalStack
     if cfg.agent == "oracle":
         runner.arrangement = arrangement
     r = runner.run(question, task.question, f"{task.home}-{task.index}")
-    probs, coverage = stack.finish(r.looked)
+    found = stack.found_in(r.looked)
+    probs, coverage = stack.finish(found)
     episode = Episode(cfg.name, split, task.home, task.index, task.type, r.answer, task.answer, r.steps,
                       r.path_length, r.sim_time, r.early_stop)
     return episode, TaskMap(cfg.name, split, task.home, task.index, task.question, question.object, probs, coverage,
-                            stack.mapping.semantic.spec, asdict(cfg), list(r.visited))
+                            stack.mapping.semantic.spec, asdict(cfg), list(r.visited), found)
 
 
 def home_job(ds: Dataset, split: str, home: str, configs: list[Config],

@@ -63,12 +63,14 @@ def test_a_replay_starts_from_the_memory_and_configuration_of_its_task(tmp_path)
     from iqa.evaluation.replay import find_store, memory_before
 
     cfg = replace(Config(0.25, True, camera="160x120"), policy=(("theta", "0.9"),))
-    maps = [replace(task_map("home_a", i, "apple", (1, i)), settings=asdict(cfg)) for i in range(3)]
+    maps = [replace(task_map("home_a", i, "apple", (1, i)), settings=asdict(cfg),
+                    found={"table_top": [class_id("apple")]} if i == 1 else {}) for i in range(3)]
     record(tmp_path, maps)
     path = find_store(tmp_path, "reordered", CONFIG)
     assert path == find_store(tmp_path, "reordered", None) == find_store(tmp_path, "reordered", slug(CONFIG))
-    again, memory = memory_before(path, "home_a", 2)
+    again, memory, found = memory_before(path, "home_a", 2)
     assert again == cfg and memory.n == 2  # tasks 0 and 1 folded in, not task 2
+    assert found == [{}, {"table_top": [class_id("apple")]}]  # what each looked at and found, for the evidence
     assert memory.value()[1, 1, class_id("apple")] > 0 and memory.value()[1, 2, class_id("apple")] == 0
     with pytest.raises(ValueError, match="no task 7 of home_a"):
         memory_before(path, "home_a", 7)

@@ -79,8 +79,9 @@ def test_place_evidence_ends_a_count_once_the_places_left_are_unlikely(stack) ->
     stack.use_memory(MemorialMap.empty(stack.mapping.semantic.probs.shape, 0.25))
     settings = PlannerCoreSettings(use_memory=True, decay_lambda=0.25, early_stop_rule="evidence", stop_risk=0.05)
     first = ask(stack, "How many spoons are there in the room?", settings)
+    found = stack.found_in(first.looked)
     for _ in range(5):  # the home shown with its spoons at the same places five times
-        stack.finish(first.looked)
+        stack.finish(found)
     evidence = stack.places()
     second = ask(stack, "How many spoons are there in the room?", settings)
     stack.use_memory(None)
