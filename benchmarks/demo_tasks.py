@@ -15,10 +15,10 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
-from iqa.demo import QUESTIONS
+from iqa.demo import QUESTIONS, DemoRow
 from iqa.evaluation.records import Config, parse_detector, parse_policy
 from iqa.evaluation.runner import config_stack
 from iqa.evaluation.truth import true_answer
@@ -30,20 +30,6 @@ from world.scene import DEFAULT_SCENE, load_scene
 from world.vocabulary import CLASS_IDS
 
 
-@dataclass(frozen=True)
-class TaskRow:
-    """One demo task on the fast path."""
-
-    task: int
-    arrangement: int
-    question: str
-    answer: str
-    truth: str
-    steps: int
-    early_stop: bool
-    seconds: float
-
-
 def tracks_against_truth(stack, cls: str, arrangement: Arrangement) -> str:
     """The live map's counted tracks of a class beside the class's true instances (x, y in metres)."""
     tracks = stack.mapping.semantic.tracks(CLASS_IDS[cls])
@@ -52,11 +38,11 @@ def tracks_against_truth(stack, cls: str, arrangement: Arrangement) -> str:
     return f"  {cls} tracks: {seen or 'none'}\n  {cls} true: {true or 'none'}"
 
 
-def run(cfg: Config, arrangements: int) -> list[TaskRow]:
-    """The demo's tasks in order on one stack whose memory grows."""
+def run(cfg: Config, arrangements: int) -> list[tuple[DemoRow, float]]:
+    """The demo's tasks in order on one stack whose memory grows, each with its wall seconds."""
     scene = load_scene(DEFAULT_SCENE)
     stack = config_stack(scene, HomeLayout(scene), cfg)
-    rows: list[TaskRow] = []
+    rows: list[tuple[DemoRow, float]] = []
     for seed in range(arrangements):
         arrangement = sample_arrangement(scene, seed)
         for question in QUESTIONS:
@@ -66,11 +52,11 @@ def run(cfg: Config, arrangements: int) -> list[TaskRow]:
             r = EpisodeRunner(stack.layout, stack, cfg.planner_settings()).run(parsed, question, f"demo-{len(rows)}")
             print(tracks_against_truth(stack, parsed.object, arrangement), flush=True)
             stack.finish(stack.found_in(r.looked))
-            rows.append(TaskRow(len(rows) + 1, seed, question, r.answer, true_answer(parsed, arrangement), r.steps,
-                                r.early_stop, round(time.perf_counter() - t0, 1)))
-            row = rows[-1]
+            row = DemoRow(len(rows) + 1, seed, question, r.answer, true_answer(parsed, arrangement), r.steps,
+                          r.early_stop, r.sim_time)
+            rows.append((row, round(time.perf_counter() - t0, 1)))
             print(f"task {row.task}: {question} -> {row.answer} (truth {row.truth}, {row.steps} steps"
-                  f"{', early stop' if row.early_stop else ''}, {row.seconds:.0f} s)", flush=True)
+                  f"{', early stop' if row.early_stop else ''}, {rows[-1][1]:.0f} s)", flush=True)
     return rows
 
 
@@ -89,13 +75,13 @@ def main() -> None:
                  detector=parse_detector(a.detector) if a.detector else ())
     t0 = time.perf_counter()
     rows = run(cfg, a.arrangements)
-    right = sum(r.answer == r.truth for r in rows)
-    mean_steps = sum(r.steps for r in rows) / len(rows)
+    right = sum(r.answer == r.truth for r, _ in rows)
+    mean_steps = sum(r.steps for r, _ in rows) / len(rows)
     print(f"{cfg.name}: {right} of {len(rows)} right at {mean_steps:.1f} mean steps "
           f"({time.perf_counter() - t0:.0f} s)")
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps({"config": cfg.name, "right": right, "tasks": len(rows), "mean_steps": mean_steps,
-                                 "rows": [asdict(r) for r in rows]}, indent=2))
+                                 "rows": [{**asdict(r), "seconds": seconds} for r, seconds in rows]}, indent=2))
 
 
 if __name__ == "__main__":

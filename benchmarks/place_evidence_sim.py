@@ -10,7 +10,7 @@ unless an instance ends an existence or containment question (in the same order 
 scene's). Reported per split, λ and ε: receptacles visited against the baseline's, and answers lost.
 
 The prior π is the presence of each class in each receptacle kind over the training homes' tasks (never the
-test homes'), or with `--flat-prior` one rate for all.
+test homes'; `iqa/training/place_prior.py`), or with `--flat-prior` one rate for all.
 
     python benchmarks/place_evidence_sim.py --lambdas 0.25,0.1 --risks 0.1,0.05,0.02,0.01 --json out.json
 """
@@ -20,13 +20,16 @@ from __future__ import annotations
 import argparse
 import json
 from collections import defaultdict
+from collections.abc import Callable
 
 import numpy as np
 from common import command_line, machine
 
 from iqa.evaluation.dataset import Dataset, Task, generate_dataset, home_scene, task_arrangement
+from iqa.training.place_prior import fit_place_prior
 from services.mapping.memory import MemorialMap, critical_region
 from services.mapping.places import PlaceEvidence, may_stop, mixed_prior
+from services.planner.place_prior import PlacePrior
 from world.arrangement import Arrangement
 from world.scene import Scene
 from world.vocabulary import CLASS_NAMES, class_id
@@ -44,32 +47,6 @@ def scene_of(ds: Dataset, home: str) -> Scene:
     return SCENES[home]
 
 
-def kind_prior(ds: Dataset) -> dict[tuple[str, str], float]:
-    """(class, receptacle kind) -> share of the training tasks' receptacles of that kind holding the class."""
-    held: dict[tuple[str, str], int] = defaultdict(int)
-    seen: dict[str, int] = defaultdict(int)
-    for task in ds.splits["train"]:
-        scene = scene_of(ds, task.home)
-        arr = task_arrangement(ds, "train", task, scene)
-        for r in scene.receptacles:
-            seen[r.kind] += 1
-        for cls, rec in {(o.cls, o.receptacle) for o in arr.objects}:
-            held[(cls, scene.receptacle(rec).kind)] += 1
-    return {(cls, kind): held[(cls, kind)] / n for kind, n in seen.items() for cls in CLASS_NAMES}
-
-
-def anywhere_rates(ds: Dataset) -> dict[str, float]:
-    """class -> share of all the training tasks' receptacles holding it (a home that keeps it anywhere)."""
-    held: dict[str, int] = defaultdict(int)
-    seen = 0
-    for task in ds.splits["train"]:
-        scene = scene_of(ds, task.home)
-        seen += len(scene.receptacles)
-        for cls, _ in {(o.cls, o.receptacle) for o in task_arrangement(ds, "train", task, scene).objects}:
-            held[cls] += 1
-    return {cls: held[cls] / seen for cls in CLASS_NAMES}
-
-
 def answer_of(task: Task, arr: Arrangement, visited: list[str]) -> str:
     """The answer from what the visited receptacles hold."""
     found = [o for o in arr.objects if o.cls == task.object and o.receptacle in visited]
@@ -78,7 +55,17 @@ def answer_of(task: Task, arr: Arrangement, visited: list[str]) -> str:
     return "yes" if found else "no"
 
 
-def search(task: Task, arr: Arrangement, order: list[str], stop) -> list[str]:
+def held_at(arr: Arrangement, visited: list[str]) -> dict[str, list[int]]:
+    """Per visited receptacle, the classes it holds (what ideal eyes found there)."""
+    found: dict[str, list[int]] = {r: [] for r in visited}
+    for o in arr.objects:
+        if o.receptacle in found:
+            found[o.receptacle].append(class_id(o.cls))
+    return found
+
+
+def search(task: Task, arr: Arrangement, order: list[str], stop: Callable[[list[str]], bool] = lambda v: False
+           ) -> list[str]:
     """Receptacles visited, in order, until an instance ends an existence or containment question or `stop`
     (given the visited ones) says the rest may be left."""
     visited: list[str] = []
@@ -91,76 +78,83 @@ def search(task: Task, arr: Arrangement, order: list[str], stop) -> list[str]:
     return visited
 
 
-def stop_rule(presence: np.ndarray, cls: int, names: tuple[str, ...], asked: list[str], risk: float):
-    """Whether a search that visited some receptacles may leave the rest of the asked ones (P_miss <= risk)."""
-    def unlikely_rest(visited: list[str]) -> bool:
-        return may_stop(presence, cls, [names.index(n) for n in asked if n not in visited], risk)
+class EvidenceRule:
+    """Place evidence under a prior (mixed with "anywhere" when given): the likely places first, the search
+    ending once the rest hold the class with a chance within the risk."""
 
-    return unlikely_rest
+    def __init__(self, names: tuple[str, ...], lam: float, risk: float, habits: np.ndarray,
+                 anywhere: np.ndarray | None) -> None:
+        self.names, self.risk, self.habits, self.anywhere = names, risk, habits, anywhere
+        self.evidence = PlaceEvidence(names, len(CLASS_NAMES), lam)
+
+    def visit(self, task: Task, arr: Arrangement, asked: list[str], cls: int) -> list[str]:
+        ev = self.evidence
+        p = ev.presence(mixed_prior(ev, self.habits, self.anywhere)[0] if self.anywhere is not None else self.habits)
+        rows = {n: i for i, n in enumerate(self.names)}
+        order = sorted(asked, key=lambda n: -p[rows[n], cls])
+        return search(task, arr, order, lambda v: may_stop(p, cls, [rows[n] for n in asked if n not in v],
+                                                            self.risk))
+
+    def learn(self, found: dict[str, list[int]]) -> None:
+        self.evidence.add(list(found), found)
 
 
-def thesis_run(ds: Dataset, split: str, tasks: list[Task], lam: float, k: float = 3.0,
-               min_tasks: int = 4) -> tuple[int, int, int]:
-    """The same over the thesis's rule: a memorial map (eq. 3.2, one cell per receptacle; a task's map holds
-    what its visited receptacles held, zeros elsewhere), the search ending once the critical region's
-    receptacles (eq. 3.4) are seen, from the `min_tasks`-th task on (the planner's early_stop_min_tasks)."""
+class ThesisRule:
+    """A memorial map (eq. 3.2, one cell per receptacle; a task's map holds what its visited receptacles held,
+    zeros elsewhere), the search ending once the critical region's receptacles (eq. 3.4) are seen, from the
+    `min_tasks`-th task on (the planner's early_stop_min_tasks)."""
+
+    def __init__(self, names: tuple[str, ...], lam: float, k: float = 3.0, min_tasks: int = 4) -> None:
+        self.names, self.lam, self.k, self.min_tasks = names, lam, k, min_tasks
+        self.memory = MemorialMap.empty((1, len(names), len(CLASS_NAMES)), lam)
+
+    def visit(self, task: Task, arr: Arrangement, asked: list[str], cls: int) -> list[str]:
+        value = self.memory.value()
+        region = critical_region(value, cls, self.lam, self.k)[0]
+        held = {n for n, inside in zip(self.names, region, strict=True) if inside and n in asked}
+        order = sorted(asked, key=lambda n: -value[0, self.names.index(n), cls])
+        if self.memory.n < self.min_tasks or not held:
+            return search(task, arr, order)
+        return search(task, arr, order, lambda v: held <= set(v))
+
+    def learn(self, found: dict[str, list[int]]) -> None:
+        seen = np.zeros((1, len(self.names), len(CLASS_NAMES)), dtype=np.float32)
+        for r, classes in found.items():
+            seen[0, self.names.index(r), classes] = 1.0
+        self.memory.add(seen)
+
+
+def home_run(ds: Dataset, split: str, tasks: list[Task], make_rule: Callable[[Scene], EvidenceRule | ThesisRule]
+             ) -> tuple[int, int, int]:
+    """(receptacles visited, baseline's, answers lost) over one home's sequence under a rule."""
     scene = scene_of(ds, tasks[0].home)
-    names = tuple(r.name for r in scene.receptacles)
     kinds = {r.name: r.kind for r in scene.receptacles}
-    memory = MemorialMap.empty((1, len(names), len(CLASS_NAMES)), lam)
+    rule = make_rule(scene)
     visits = base_visits = lost = 0
     for task in tasks:
         arr = task_arrangement(ds, split, task, scene)
-        asked = [n for n in names if task.type != "contains" or kinds[n] == task.container]
-        base = search(task, arr, asked, lambda v: False)
-        cls = class_id(task.object)
-        value = memory.value()[0, :, cls]
-        region = critical_region(memory.value(), cls, lam, k)[0]
-        held = {n for n, inside in zip(names, region, strict=True) if inside and n in asked}
-        order = sorted(asked, key=lambda n: -value[names.index(n)])
-        fires = memory.n >= min_tasks and bool(held)
-        visited = search(task, arr, order, (lambda v, held=held: held <= set(v)) if fires else (lambda v: False))
-        seen = np.zeros((1, len(names), len(CLASS_NAMES)), dtype=np.float32)
-        for o in arr.objects:
-            if o.receptacle in visited:
-                seen[0, names.index(o.receptacle), class_id(o.cls)] = 1.0
-        memory.add(seen)
+        asked = [r.name for r in scene.receptacles if task.type != "contains" or kinds[r.name] == task.container]
+        visited = rule.visit(task, arr, asked, class_id(task.object))
+        rule.learn(held_at(arr, visited))
         visits += len(visited)
-        base_visits += len(base)
+        base_visits += len(search(task, arr, asked))
         lost += answer_of(task, arr, visited) != task.answer
     return visits, base_visits, lost
 
 
-def home_run(ds: Dataset, split: str, tasks: list[Task], lam: float, risk: float | None,
-             prior_of: dict[tuple[str, str], float], mix: dict[str, float] | None = None) -> tuple[int, int, int]:
-    """(receptacles visited, baseline's, answers lost) over one home's sequence; risk None: the baseline."""
-    scene = scene_of(ds, tasks[0].home)
-    names = tuple(r.name for r in scene.receptacles)
-    kinds = {r.name: r.kind for r in scene.receptacles}
-    prior = np.array([[prior_of.get((c, kinds[n]), 0.0) for c in CLASS_NAMES] for n in names])
-    anywhere = None if mix is None else np.tile([mix.get(c, 0.0) for c in CLASS_NAMES], (len(names), 1))
-    ev = PlaceEvidence(names, len(CLASS_NAMES), lam)
-    visits = base_visits = lost = 0
-    for task in tasks:
-        arr = task_arrangement(ds, split, task, scene)
-        asked = [n for n in names if task.type != "contains" or kinds[n] == task.container]
-        base = search(task, arr, asked, lambda v: False)
-        cls = class_id(task.object)
+def rule_maker(lam: float, risk: float | None, prior: PlacePrior, flat: float | None, mixed: bool
+               ) -> Callable[[Scene], EvidenceRule | ThesisRule]:
+    """The rule of one home, from its scene: the thesis's (risk None) or place evidence under the prior."""
+    def make(scene: Scene) -> EvidenceRule | ThesisRule:
+        names = tuple(r.name for r in scene.receptacles)
         if risk is None:
-            visited = base
-        else:
-            p = ev.presence(mixed_prior(ev, prior, anywhere)[0] if anywhere is not None else prior)
-            order = sorted(asked, key=lambda n: -p[names.index(n), cls])
-            visited = search(task, arr, order, stop_rule(p, cls, names, asked, risk))
-        found: dict[str, list[int]] = defaultdict(list)
-        for o in arr.objects:
-            if o.receptacle in visited:
-                found[o.receptacle].append(class_id(o.cls))
-        ev.add(visited, found)
-        visits += len(visited)
-        base_visits += len(base)
-        lost += answer_of(task, arr, visited) != task.answer
-    return visits, base_visits, lost
+            return ThesisRule(names, lam)
+        habits, anywhere = prior.tables([r.kind for r in scene.receptacles])
+        if flat is not None:
+            habits = np.full_like(habits, flat)
+        return EvidenceRule(names, lam, risk, habits, anywhere if mixed else None)
+
+    return make
 
 
 def main() -> None:
@@ -178,10 +172,7 @@ def main() -> None:
     ap.add_argument("--json", help="also write the results to this file")
     args = ap.parse_args()
     ds = generate_dataset(args.seed)
-    prior_of = kind_prior(ds)
-    if args.flat_prior is not None:
-        prior_of = {key: args.flat_prior for key in prior_of}
-    mix = anywhere_rates(ds) if args.mixed else None
+    prior = fit_place_prior(ds)
     rows = []
     for split in args.splits.split(","):
         by_home: dict[str, list[Task]] = defaultdict(list)
@@ -192,8 +183,8 @@ def main() -> None:
                 totals = np.zeros(3, dtype=int)
                 for tasks in by_home.values():
                     ordered = sorted(tasks, key=lambda t: t.index)
-                    totals += (thesis_run(ds, split, ordered, lam) if risk is None
-                               else home_run(ds, split, ordered, lam, risk, prior_of, mix))
+                    totals += home_run(ds, split, ordered, rule_maker(lam, risk, prior, args.flat_prior,
+                                                                       args.mixed))
                 n = sum(len(t) for t in by_home.values())
                 row = {"split": split, "lambda": lam, "risk": risk, "tasks": n, "visits": int(totals[0]),
                        "baseline_visits": int(totals[1]), "visit_ratio": round(totals[0] / totals[1], 3),
