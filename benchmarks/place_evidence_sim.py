@@ -10,7 +10,8 @@ unless an instance ends an existence or containment question (in the same order 
 scene's). Reported per split, λ and ε: receptacles visited against the baseline's, and answers lost.
 
 The prior π is the presence of each class in each receptacle kind over the training homes' tasks (never the
-test homes'; `iqa/training/place_prior.py`), or with `--flat-prior` one rate for all.
+test homes'; `iqa/training/place_prior.py`), or with `--flat-prior` one rate for all. `--known-habits` is the
+ceiling of any memory: each place's presence taken from the habits the split's arrangements are drawn from.
 
     python benchmarks/place_evidence_sim.py --lambdas 0.25,0.1 --risks 0.1,0.05,0.02,0.01 --json out.json
 """
@@ -25,7 +26,7 @@ from collections.abc import Callable
 import numpy as np
 from common import command_line, machine
 
-from iqa.evaluation.dataset import Dataset, Task, generate_dataset, home_scene, task_arrangement
+from iqa.evaluation.dataset import Dataset, Task, generate_dataset, home_scene, split_habits, task_arrangement
 from iqa.training.place_prior import fit_place_prior
 from services.mapping.memory import MemorialMap, critical_region
 from services.mapping.places import PlaceEvidence, may_stop, mixed_prior
@@ -99,6 +100,37 @@ class EvidenceRule:
         self.evidence.add(list(found), found)
 
 
+class KnownHabits:
+    """The ceiling of any memory: each place's presence taken from the habits the split's arrangements are
+    drawn from (0..3 instances, each placed by habit), the likely places first, the search ending once the rest
+    hold the class with a chance within the risk. Nothing is learned."""
+
+    def __init__(self, scene: Scene, presence: np.ndarray, risk: float) -> None:
+        self.names, self.presence, self.risk = tuple(r.name for r in scene.receptacles), presence, risk
+
+    def visit(self, task: Task, arr: Arrangement, asked: list[str], cls: int) -> list[str]:
+        p, rows = self.presence, {n: i for i, n in enumerate(self.names)}
+        order = sorted(asked, key=lambda n: -p[rows[n], cls])
+        return search(task, arr, order, lambda v: may_stop(p, cls, [rows[n] for n in asked if n not in v],
+                                                            self.risk))
+
+    def learn(self, found: dict[str, list[int]]) -> None:
+        """Nothing: the habits are known."""
+
+
+def habit_presence(scene: Scene, habits: dict[str, dict[str, float]]) -> np.ndarray:
+    """(R, C) chance that a receptacle holds at least one instance of a class in a task drawn from `habits`
+    (0..3 instances, uniform, each placed by habit)."""
+    names = [r.name for r in scene.receptacles]
+    out = np.zeros((len(names), len(CLASS_NAMES)))
+    for cls, dist in habits.items():
+        total = sum(dist.values())
+        for name, w in dist.items():
+            share = w / total if total > 0 else 0.0
+            out[names.index(name), class_id(cls)] = np.mean([1.0 - (1.0 - share) ** n for n in range(MAX_COUNT + 1)])
+    return out
+
+
 class ThesisRule:
     """A memorial map (eq. 3.2, one cell per receptacle; a task's map holds what its visited receptacles held,
     zeros elsewhere), the search ending once the critical region's receptacles (eq. 3.4) are seen, from the
@@ -124,8 +156,10 @@ class ThesisRule:
         self.memory.add(seen)
 
 
-def home_run(ds: Dataset, split: str, tasks: list[Task], make_rule: Callable[[Scene], EvidenceRule | ThesisRule]
-             ) -> tuple[int, int, int]:
+Rule = EvidenceRule | ThesisRule | KnownHabits
+
+
+def home_run(ds: Dataset, split: str, tasks: list[Task], make_rule: Callable[[Scene], Rule]) -> tuple[int, int, int]:
     """(receptacles visited, baseline's, answers lost) over one home's sequence under a rule."""
     scene = scene_of(ds, tasks[0].home)
     kinds = {r.name: r.kind for r in scene.receptacles}
@@ -157,6 +191,13 @@ def rule_maker(lam: float, risk: float | None, prior: PlacePrior, flat: float | 
     return make
 
 
+def known_maker(ds: Dataset, split: str, risk: float | None) -> Callable[[Scene], Rule]:
+    """The known-habits rule of one home of a split."""
+    if risk is None:
+        raise SystemExit("--known-habits needs a risk (not --thesis)")
+    return lambda scene: KnownHabits(scene, habit_presence(scene, split_habits(scene, split, ds.firmness)), risk)
+
+
 def main() -> None:
     """Print (and optionally save) the table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -169,6 +210,8 @@ def main() -> None:
                     "--risks is not read")
     ap.add_argument("--mixed", action="store_true", help="the prior of habits mixed with one of things anywhere, "
                     "by how well each explains the home's evidence")
+    ap.add_argument("--known-habits", action="store_true", help="the ceiling of any memory: each place's presence "
+                    "from the habits the split's arrangements are drawn from; --lambdas is not read")
     ap.add_argument("--json", help="also write the results to this file")
     args = ap.parse_args()
     ds = generate_dataset(args.seed)
@@ -181,10 +224,11 @@ def main() -> None:
         for lam in (float(v) for v in args.lambdas.split(",")):
             for risk in ([None] if args.thesis else [float(v) for v in args.risks.split(",")]):
                 totals = np.zeros(3, dtype=int)
+                make = rule_maker(lam, risk, prior, args.flat_prior, args.mixed)
+                if args.known_habits:
+                    make = known_maker(ds, split, risk)
                 for tasks in by_home.values():
-                    ordered = sorted(tasks, key=lambda t: t.index)
-                    totals += home_run(ds, split, ordered, rule_maker(lam, risk, prior, args.flat_prior,
-                                                                       args.mixed))
+                    totals += home_run(ds, split, sorted(tasks, key=lambda t: t.index), make)
                 n = sum(len(t) for t in by_home.values())
                 row = {"split": split, "lambda": lam, "risk": risk, "tasks": n, "visits": int(totals[0]),
                        "baseline_visits": int(totals[1]), "visit_ratio": round(totals[0] / totals[1], 3),

@@ -25,7 +25,7 @@ from services.manipulation.sequence import (
 from services.manipulation.trajectory import Trajectory
 from services.mapping.core import MappingCore, Scan, home_grids
 from services.mapping.memory import MemorialMap
-from services.mapping.places import PlaceEvidence
+from services.mapping.places import PLACE_DECAY, PlaceEvidence
 from services.perception.detector import make_detector
 from services.perception.settings import DetectorSettings
 from services.planner.episode import SETTLE_SECONDS
@@ -74,10 +74,10 @@ class LocalStack:
 
     def use_memory(self, memory: MemorialMap | None, evidence: PlaceEvidence | None = None) -> None:
         """The home's memory the next tasks start from (None: no memory), with its place evidence (default:
-        none yet, for the memory's λ)."""
+        none yet, forgetting at PLACE_DECAY)."""
         self.memory = memory
         self.evidence = evidence if memory is None or evidence is not None else PlaceEvidence(
-            tuple(r.name for r in self.scene.receptacles), len(CLASS_NAMES), memory.lam)
+            tuple(r.name for r in self.scene.receptacles), len(CLASS_NAMES), PLACE_DECAY)
 
     def begin(self, task_id: str) -> float:
         """Fresh odometry and live maps at the dock, then a short settle so the first sensor data exists."""

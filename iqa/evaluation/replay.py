@@ -10,7 +10,7 @@ from pathlib import Path
 from iqa.evaluation.dataset import Dataset, home_scene
 from iqa.evaluation.memories import MEMORY_DIR, slug
 from iqa.evaluation.records import Config, Episode
-from iqa.evaluation.runner import config_stack, run_task
+from iqa.evaluation.runner import config_stack, empty_evidence, run_task
 from services.mapping.memory import MemorialMap
 from services.mapping.store import MemoryStore
 
@@ -67,16 +67,14 @@ def memory_before(store_path: Path, home: str, index: int) -> tuple[Config, Memo
 
 def replay(ds: Dataset, run: Path, split: str, home: str, index: int, config: str | None = None) -> Episode:
     """Run a bench task again from the memory it started with."""
-    from services.mapping.places import PlaceEvidence
     from services.planner.layout import HomeLayout
-    from world.vocabulary import CLASS_NAMES
 
     cfg, memory, found = memory_before(find_store(run, split, config), home, index)
     task = next((t for t in ds.splits[split] if t.home == home and t.index == index), None)
     if task is None:
         raise ValueError(f"the dataset has no {split} task {index} of {home}")
     scene = home_scene(ds.home(home))
-    evidence = PlaceEvidence(tuple(r.name for r in scene.receptacles), len(CLASS_NAMES), memory.lam)
+    evidence = empty_evidence(scene, cfg)
     for task_found in found:
         evidence.add(list(task_found), task_found)
     stack = config_stack(scene, HomeLayout(scene), cfg, memory, evidence)

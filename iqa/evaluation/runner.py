@@ -57,6 +57,15 @@ def detector_for(perception: str, changes: tuple[tuple[str, str], ...] = ()) -> 
     return make_detector(detector_settings(perception, changes))
 
 
+def empty_evidence(scene: Scene, cfg: Config) -> PlaceEvidence:
+    """No place evidence yet in a home, forgetting at the configuration's `place_decay`."""
+    from services.mapping.places import PlaceEvidence
+    from world.vocabulary import CLASS_NAMES
+
+    return PlaceEvidence(tuple(r.name for r in scene.receptacles), len(CLASS_NAMES),
+                         cfg.planner_settings().place_decay)
+
+
 def config_stack(scene: Scene, layout: HomeLayout, cfg: Config, memory: MemorialMap | None = None,
                  evidence: PlaceEvidence | None = None) -> LocalStack:
     """The fast path's stack of one configuration in one home, starting from `memory` and its place `evidence`
@@ -68,6 +77,8 @@ def config_stack(scene: Scene, layout: HomeLayout, cfg: Config, memory: Memorial
                        detector=detector_for(cfg.perception, cfg.detector))
     if memory is None and cfg.planner_settings().use_memory:
         memory = MemorialMap.empty(stack.mapping.semantic.probs.shape, cfg.decay_lambda, cfg.decay_mode)
+    if memory is not None and evidence is None:
+        evidence = empty_evidence(scene, cfg)
     stack.use_memory(memory, evidence)
     return stack
 

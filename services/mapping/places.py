@@ -35,6 +35,7 @@ import numpy as np
 from services.mapping.memory import check_lam
 
 PRIOR_TASKS = 1.0  # weight of the prior, in tasks of evidence
+PLACE_DECAY = 0.05  # share of the evidence forgotten per task by default: habits change slower than arrangements
 CLIP = 0.01  # a prior rate is taken within [CLIP, 1 - CLIP] when judging how well it explains the evidence
 
 

@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from pydantic_settings import SettingsConfigDict
 
 from bus.settings import ServiceSettings
+from services.mapping.places import PLACE_DECAY
 from services.planner.place_prior import DEFAULT_PLACE_PRIOR
 from services.planner.steps import MAX_STEPS
 from world.scene import DEFAULT_SCENE
@@ -87,6 +88,9 @@ class PlannerCoreSettings(BaseModel):
                                                            "hold the class with a chance within stop_risk")
     stop_risk: float = Field(0.01, ge=0, lt=1, description="with early_stop_rule=evidence: the chance accepted that "
                              "an unseen receptacle holds the class when the search ends")
+    place_decay: float = Field(PLACE_DECAY, gt=0, le=1, description="with early_stop_rule=evidence: the share of place "
+                               "evidence forgotten per task (docs/maps.md), apart from the memorial map's λ: a "
+                               "home's habits change more slowly than its arrangements")
     place_prior: Path = Field(DEFAULT_PLACE_PRIOR, description="with early_stop_rule=evidence: what homes in general "
                               "hold where (`iqa train place-prior`, training homes only)")
 
