@@ -4,7 +4,8 @@ For each grid (the default kitchen at 0.25 m and at 0.05 m, C = len(CLASS_NAMES)
 median time of one MemorialMap.add (uniform and observed decay; should not grow with n), of one
 MemoryStore.add_task (no tracked λ, and two tracked λ updated in the same transaction), of getting M*
 for a tracked λ and of recomputing it for another λ from the n stored tasks, and the size of a stored
-task record. Task maps are synthetic: object patches of every class plus sparse false positives.
+task record. Task maps are synthetic: object patches of every class plus sparse false positives. And the place
+evidence's (`services/mapping/places.py`): one task folded in, and the presence of every place, at each n.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 from common import command_line, machine, median_ms
 
 from services.mapping.memory import MemorialMap
+from services.mapping.places import PLACE_DECAY, PlaceEvidence
 from services.mapping.store import MemoryStore, encode_coverage, encode_probs
 from world.grid import GridSpec
 from world.vocabulary import CLASS_NAMES
@@ -95,6 +97,27 @@ def time_store(tasks: list, spec: GridSpec, ns: tuple[int, ...], runs: int, root
     return result
 
 
+def time_places(ns: tuple[int, ...], runs: int, receptacles: int = 16) -> dict[str, dict]:
+    """Median ms of folding one task into place evidence, and of every place's presence, after n tasks."""
+    rng = np.random.default_rng(0)
+    names = tuple(f"receptacle_{i}" for i in range(receptacles))
+    evidence = PlaceEvidence(names, len(CLASS_NAMES), PLACE_DECAY)
+    prior = rng.uniform(0.0, 0.5, (receptacles, len(CLASS_NAMES)))
+
+    def task() -> tuple[list[str], dict[str, list[int]]]:
+        looked = [n for n in names if rng.random() < 0.6]
+        return looked, {n: sorted({int(c) for c in rng.integers(1, len(CLASS_NAMES), 3)}) for n in looked}
+
+    out: dict[str, dict] = {"add_ms": {}, "presence_ms": {}}
+    for n in ns:
+        while evidence.n < n:
+            evidence.add(*task())
+        looked, found = task()
+        out["add_ms"][str(n)] = round(median_ms(lambda lk=looked, fd=found: evidence.add(lk, fd), runs), 4)
+        out["presence_ms"][str(n)] = round(median_ms(lambda: evidence.presence(prior), runs), 4)
+    return out
+
+
 def measure(resolutions: tuple[float, ...], ns: tuple[int, ...], runs: int, root: Path) -> list[dict]:
     """Every measurement for each grid resolution."""
     rng = np.random.default_rng(0)
@@ -126,7 +149,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(dir=args.dir) as tmp:
         grids = measure(tuple(args.res), tuple(sorted(args.n)), args.runs, Path(tmp))
     report = {"command": command_line(), "machine": machine(("numpy",)), "store_dir": str(args.dir or "tmp"),
-              "grids": grids}
+              "grids": grids, "place_evidence": time_places(tuple(sorted(args.n)), args.runs)}
     if args.json:
         print(json.dumps(report, indent=2))
         return
@@ -136,6 +159,9 @@ def main() -> None:
         for key, value in g.items():
             if key not in ("resolution_m", "map_shape"):
                 print(f"  {key:<24} {value}")
+    print("\nplace evidence (16 receptacles)")
+    for key, value in report["place_evidence"].items():
+        print(f"  {key:<24} {value}")
 
 
 if __name__ == "__main__":

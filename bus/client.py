@@ -74,6 +74,11 @@ class StackClient:
                              timeout=timeout), timeout + 5.0)
         return None if resp.success else str(resp.message)
 
+    def get_places(self, decay_lambda: float = 0.0) -> Any:
+        """The home's place evidence response, forgetting `decay_lambda` per task (0: mapping's default)."""
+        req = _req(registry.GET_PLACES, decay_lambda=decay_lambda)
+        return self.bus.call(ServiceName.GET_PLACES, req, self.timeout)
+
     def get_map(self, kind: str, decay_lambda: float = 0.0) -> Any:
         """The latest map response of a kind (occupancy, semantic, memorial)."""
         req = _req(registry.GET_MAP, kind=kind, decay_lambda=decay_lambda)

@@ -133,6 +133,7 @@ class ServiceName(StrEnum):
     MAP_GET = "map/get"
     BEGIN_TASK = "mapping/begin_task"
     FINISH_TASK = "mapping/finish_task"
+    GET_PLACES = "mapping/get_places"
     WAIT_INTEGRATED = "mapping/wait_integrated"
     ASK = "qa/ask"
     ARM_PRIMITIVE = "manipulation/primitive"
@@ -174,6 +175,7 @@ DOOR_GRASP = "iqa_msgs/srv/DoorGrasp"
 GET_MAP = "iqa_msgs/srv/GetMap"
 BEGIN_TASK = "iqa_msgs/srv/BeginTask"
 FINISH_TASK = "iqa_msgs/srv/FinishTask"
+GET_PLACES = "iqa_msgs/srv/GetPlaces"
 WAIT_INTEGRATED = "iqa_msgs/srv/WaitIntegrated"
 ARM_PRIMITIVE = "iqa_msgs/srv/ArmPrimitive"
 ASK_QUESTION = "iqa_msgs/srv/AskQuestion"
@@ -215,6 +217,7 @@ SERVICES: dict[str, Service] = {
         Service(ServiceName.MAP_GET, GET_MAP, "the latest occupancy, semantic or memorial map", STACK_ONLY),
         Service(ServiceName.BEGIN_TASK, BEGIN_TASK, "start a task at the dock: new odometry, maps", STACK_ONLY),
         Service(ServiceName.FINISH_TASK, FINISH_TASK, "store the task's semantic map in the home's memory", STACK_ONLY),
+        Service(ServiceName.GET_PLACES, GET_PLACES, "where the home's tasks looked, and what they found", STACK_ONLY),
         Service(ServiceName.ASK, ASK_QUESTION, "answer a question about the room (one episode)", OPERATORS),
         Service(ServiceName.ARM_PRIMITIVE, ARM_PRIMITIVE, "scan poses, home, open/close a container door", STACK_ONLY),
         Service(ServiceName.WAIT_INTEGRATED, WAIT_INTEGRATED, "sim-time barrier: all up to a stamp mapped", STACK_ONLY),

@@ -10,7 +10,7 @@ from pathlib import Path
 from iqa.evaluation.dataset import Dataset, home_scene
 from iqa.evaluation.memories import MEMORY_DIR, slug
 from iqa.evaluation.records import Config, Episode
-from iqa.evaluation.runner import config_stack, empty_evidence, run_task
+from iqa.evaluation.runner import config_stack, home_evidence, run_task
 from services.mapping.memory import MemorialMap
 from services.mapping.store import MemoryStore
 
@@ -74,8 +74,5 @@ def replay(ds: Dataset, run: Path, split: str, home: str, index: int, config: st
     if task is None:
         raise ValueError(f"the dataset has no {split} task {index} of {home}")
     scene = home_scene(ds.home(home))
-    evidence = empty_evidence(scene, cfg)
-    for task_found in found:
-        evidence.add(list(task_found), task_found)
-    stack = config_stack(scene, HomeLayout(scene), cfg, memory, evidence)
+    stack = config_stack(scene, HomeLayout(scene), cfg, memory, home_evidence(scene, cfg, found))
     return run_task(ds, split, task, cfg, stack)[0]

@@ -57,13 +57,14 @@ def detector_for(perception: str, changes: tuple[tuple[str, str], ...] = ()) -> 
     return make_detector(detector_settings(perception, changes))
 
 
-def empty_evidence(scene: Scene, cfg: Config) -> PlaceEvidence:
-    """No place evidence yet in a home, forgetting at the configuration's `place_decay`."""
-    from services.mapping.places import PlaceEvidence
+def home_evidence(scene: Scene, cfg: Config, found: Iterable[dict[str, list[int]] | None] = ()) -> PlaceEvidence:
+    """A home's place evidence after its finished tasks' records of where they looked and what they found (none:
+    empty), forgetting at the configuration's `place_decay`."""
+    from services.mapping.places import evidence_of
     from world.vocabulary import CLASS_NAMES
 
-    return PlaceEvidence(tuple(r.name for r in scene.receptacles), len(CLASS_NAMES),
-                         cfg.planner_settings().place_decay)
+    return evidence_of(tuple(r.name for r in scene.receptacles), len(CLASS_NAMES),
+                       cfg.planner_settings().place_decay, found)
 
 
 def config_stack(scene: Scene, layout: HomeLayout, cfg: Config, memory: MemorialMap | None = None,
@@ -78,7 +79,7 @@ def config_stack(scene: Scene, layout: HomeLayout, cfg: Config, memory: Memorial
     if memory is None and cfg.planner_settings().use_memory:
         memory = MemorialMap.empty(stack.mapping.semantic.probs.shape, cfg.decay_lambda, cfg.decay_mode)
     if memory is not None and evidence is None:
-        evidence = empty_evidence(scene, cfg)
+        evidence = home_evidence(scene, cfg)
     stack.use_memory(memory, evidence)
     return stack
 

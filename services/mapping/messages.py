@@ -11,6 +11,7 @@ import numpy as np
 from bus.rosmsg import header, point_msg, pose_msg, time_msg, to_seconds, vector_msg
 from schemas import registry
 from schemas.types import new
+from services.mapping.places import PlaceEvidence
 from services.mapping.semantic import ObjectTrack
 from world.grid import GridSpec
 from world.vocabulary import CLASS_NAMES
@@ -116,3 +117,23 @@ def tracks_from_msgs(msgs: Iterable[Any]) -> list[ObjectTrack]:
                         np.array([m.extent.x, m.extent.y, m.extent.z]), observations=int(m.observations),
                         score=float(m.score), inner_points=int(m.inner_points), in_view=int(m.in_view))
             for m in msgs]
+
+
+def places_response(evidence: PlaceEvidence, message: str = "place evidence") -> Any:
+    """The iqa_msgs/GetPlaces response of a home's place evidence (found flattened row by row)."""
+    return new(f"{registry.GET_PLACES}_Response", success=True, message=message, tasks=evidence.n,
+               num_classes=evidence.num_classes, receptacles=list(evidence.receptacles),
+               looked=np.asarray(evidence.looked, dtype=np.float64),
+               found=np.asarray(evidence.found, dtype=np.float64).reshape(-1))
+
+
+def places_from_response(resp: Any, lam: float) -> PlaceEvidence:
+    """Place evidence of an iqa_msgs/GetPlaces response; ValueError if its sizes or values do not agree."""
+    names, c = tuple(resp.receptacles), int(resp.num_classes)
+    looked, found = np.asarray(resp.looked, dtype=np.float64), np.asarray(resp.found, dtype=np.float64)
+    if looked.size != len(names) or found.size != len(names) * c:
+        raise ValueError(f"place evidence of {looked.size} looks and {found.size} finds does not match "
+                         f"{len(names)} receptacles and {c} classes")
+    if not (np.isfinite(looked).all() and np.isfinite(found).all()):
+        raise ValueError("place evidence must be finite")
+    return PlaceEvidence(names, c, lam, looked, found.reshape(len(names), c), int(resp.tasks))

@@ -29,6 +29,7 @@ from services.mapping.admission import (
     scan_refusal,
 )
 from services.mapping.core import MappingCore, Scan, home_grids
+from services.mapping.places import PLACE_DECAY, PlaceEvidence, evidence_of, found_record
 from services.mapping.settings import MappingSettings
 from services.mapping.store import MemoryStore
 from services.perception.messages import detections_from_msg
@@ -44,6 +45,7 @@ PENDING = 20  # camera stamps kept while waiting for their other half
 MAX_META = 65_536  # characters of a finished task's meta (JSON)
 MAX_TEXT = 256  # characters of a task id
 MAX_WAIT = 300.0  # s: the longest sim-time barrier wait
+PLACE_DECAYS = 8  # place evidence kept up to date for this many decays (the least recently asked is dropped)
 
 
 class MappingNode:
@@ -54,6 +56,8 @@ class MappingNode:
         home = load_scene(settings.home_file)
         self.layout = scene_solids(home)  # doors closed: what the lasers see of the home that never moves
         self.dock = pose_xyz_yaw(home.dock.x, home.dock.y, 0.0, home.dock.yaw)
+        self.receptacles = tuple(r.name for r in home.receptacles)
+        self.places: OrderedDict[float, PlaceEvidence] = OrderedDict()  # per decay, updated as tasks finish
         self.core_settings = settings.core()  # the core's plain model, copied once
         self.semantic_spec, self.occupancy_spec = home_grids(self.core_settings, home.room.size_x, home.room.size_y)
         settings.memory.store.parent.mkdir(parents=True, exist_ok=True)
@@ -87,6 +91,7 @@ class MappingNode:
         bus.serve(ServiceName.BEGIN_TASK, self._on_begin)
         bus.serve(ServiceName.FINISH_TASK, self._on_finish)
         bus.serve(ServiceName.WAIT_INTEGRATED, self._on_wait)
+        bus.serve(ServiceName.GET_PLACES, self._on_get_places)
         self._publish_memorial(0.0)
 
     # ------------------------------------------------------------------ inputs
@@ -265,12 +270,19 @@ class MappingNode:
         meta = json.loads(req.meta_json) if req.meta_json else {}
         if not isinstance(meta, dict):
             raise ValueError("meta_json must be a JSON object")
+        if "found" in meta:
+            meta["found"] = found_record(meta["found"], self.receptacles, len(CLASS_NAMES))
         with self.lock:
             if self.core is None:
                 raise RuntimeError("no task is running")
             probs, coverage = self.core.semantic.snapshot()
             meta.setdefault("task_id", self.task_id)
             seq = self.store.add_task(self.settings.home, probs, coverage, meta)
+            for lam, evidence in list(self.places.items()):
+                if evidence.n == seq - 1:  # a new task (a retried one is stored, and counted, once)
+                    evidence.add(list(meta.get("found", {})), meta.get("found", {}))
+                elif evidence.n != seq:
+                    del self.places[lam]  # rebuilt from the store when next asked
             t = max(self.core.last_scan_t, 0.0)
             self._publish_memorial(t)
         return new(f"{registry.FINISH_TASK}_Response", success=True, message=f"stored as task {seq}", task_seq=seq)
@@ -295,6 +307,37 @@ class MappingNode:
             sem = self._semantic_msg(self._semantic_stamp()) if req.kind == "semantic" else empty_sem
         return new(f"{registry.GET_MAP}_Response", success=True, message=f"{req.kind} map at {t:.2f} s",
                    occupancy=occ, semantic=sem)
+
+    def _on_get_places(self, req: Any) -> Any:
+        lam = req.decay_lambda or PLACE_DECAY
+        if not (math.isfinite(lam) and 0.0 < lam <= 1.0):
+            raise ValueError(f"decay_lambda must be in (0, 1], got {req.decay_lambda}")
+        with self.lock:
+            evidence = self._place_evidence(lam)
+        return messages.places_response(evidence, f"place evidence of {evidence.n} tasks (λ {lam:g})")
+
+    def _place_evidence(self, lam: float) -> PlaceEvidence:
+        """The home's place evidence for a decay: kept up to date once asked, folded from the store at first."""
+        if lam in self.places:
+            self.places.move_to_end(lam)
+            return self.places[lam]
+        evidence = evidence_of(self.receptacles, len(CLASS_NAMES), lam,
+                               (self._stored_found(m) for m in self.store.metas(self.settings.home)))
+        self.places[lam] = evidence
+        while len(self.places) > PLACE_DECAYS:
+            self.places.popitem(last=False)
+        return evidence
+
+    def _stored_found(self, meta: dict) -> dict[str, list[int]] | None:
+        """Where a stored task looked and what it found (None: it kept no record, or one this home refuses)."""
+        if "found" not in meta:
+            return None
+        try:
+            return found_record(meta["found"], self.receptacles, len(CLASS_NAMES))
+        except ValueError as exc:
+            log.warning("task %s: its place record is not this home's (%s); taken as looking nowhere",
+                        meta.get("task_id", "?"), exc)
+            return None
 
     def _on_wait(self, req: Any) -> Any:
         t = to_seconds(req.stamp)

@@ -27,7 +27,7 @@ and a count, or an existence "no", may stop early once ``P_miss ≤ ε`` (the ri
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,6 +98,34 @@ class PlaceEvidence:
         if prior.shape != self.found.shape or (prior < 0).any() or (prior > 1).any():
             raise ValueError(f"prior must be (R, C) = {self.found.shape} in [0, 1], got {prior.shape}")
         return (self.found + PRIOR_TASKS * prior) / (self.looked[:, None] + PRIOR_TASKS)
+
+
+def found_record(found: object, receptacles: Sequence[str], num_classes: int) -> dict[str, list[int]]:
+    """A task's record of where it looked and what it found there (receptacle name -> class ids, every looked
+    receptacle a key), checked: ValueError naming what is wrong."""
+    if not isinstance(found, Mapping):
+        raise ValueError(f"found must map receptacle names to class ids, got {type(found).__name__}")
+    known = set(receptacles)
+    unknown = sorted(str(name) for name in found if name not in known)
+    if unknown:
+        raise ValueError(f"found names unknown receptacles {unknown[:5]}; known: {', '.join(receptacles)}")
+    out: dict[str, list[int]] = {}
+    for name, classes in found.items():
+        if not isinstance(classes, list) or len(classes) > num_classes \
+                or not all(isinstance(c, int) and not isinstance(c, bool) and 0 < c < num_classes for c in classes):
+            raise ValueError(f"found.{name}: a list of at most {num_classes} class ids in 1..{num_classes - 1}")
+        out[str(name)] = sorted(set(classes))
+    return out
+
+
+def evidence_of(receptacles: Sequence[str], num_classes: int, lam: float,
+                tasks: Iterable[Mapping[str, Iterable[int]] | None]) -> PlaceEvidence:
+    """The evidence after a home's finished tasks in order, each given by where it looked and what it found there
+    (`found_record`; None: a task that looked nowhere, e.g. one stored before tasks kept the record)."""
+    evidence = PlaceEvidence(tuple(receptacles), num_classes, lam)
+    for found in tasks:
+        evidence.add(list(found or {}), dict(found or {}))
+    return evidence
 
 
 def log_likelihood(evidence: PlaceEvidence, prior: np.ndarray) -> float:

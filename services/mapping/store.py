@@ -348,6 +348,13 @@ class MemoryStore:
         for row in cur:
             yield self._decode_row(h, row)
 
+    def metas(self, home: str) -> list[dict[str, Any]]:
+        """The meta of each of the home's tasks in order, without decoding their maps."""
+        self.home(home)
+        with self._read():
+            rows = self._db.execute("SELECT meta FROM tasks WHERE home = ? ORDER BY seq", (home,)).fetchall()
+        return [json.loads(meta) for (meta,) in rows]
+
     def tasks(self, home: str) -> list[TaskRecord]:
         """All the home's tasks in order (seq 1..n)."""
         with self._read():

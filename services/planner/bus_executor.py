@@ -17,7 +17,13 @@ from bus.session import Bus, ServiceFailed
 from schemas import registry
 from schemas.registry import ServiceName, TopicName
 from schemas.types import new
-from services.mapping.messages import SemanticLayers, grid_spec, semantic_layers, tracks_from_msgs
+from services.mapping.messages import (
+    SemanticLayers,
+    grid_spec,
+    places_from_response,
+    semantic_layers,
+    tracks_from_msgs,
+)
 from services.mapping.places import PlaceEvidence
 from services.planner.episode import SETTLE_SECONDS
 from services.planner.evidence import Observation, Recollection
@@ -142,8 +148,13 @@ class BusExecutor:
         return Recollection(layers.probs, layers.tasks) if layers.tasks > 0 else None
 
     def places(self) -> PlaceEvidence | None:
-        """The home's place evidence: mapping does not serve it over the bus yet (None)."""
-        return None
+        """The home's place evidence from mapping, forgetting at the policy's `place_decay`."""
+        lam = self.settings.policy.place_decay
+        evidence = places_from_response(self.client.get_places(lam), lam)
+        missing = sorted(set(self.layout.viewpoints) - set(evidence.receptacles))
+        if missing:
+            raise ServiceFailed(f"mapping/get_places: its home has no receptacles {missing}: not the planner's home")
+        return evidence
 
     def approach_pose(self, container: str) -> tuple[float, float, float] | None:
         """Where the base stands to open a door."""

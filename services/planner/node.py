@@ -14,6 +14,7 @@ from schemas.registry import ServiceName
 from schemas.types import new
 from services.planner.bus_executor import BusExecutor, DependencyLost
 from services.planner.episode import EpisodeRunner
+from services.planner.evidence import objects_in
 from services.planner.layout import HomeLayout
 from services.planner.question import QuestionError, parse_question
 from services.planner.settings import PlannerSettings
@@ -56,7 +57,8 @@ class PlannerNode:
         try:
             result = self.runner.run(question, req.question, task_id)
             stored = None  # unknown until mapping answers: it may die after its commit
-            self.executor.finish({"task_id": task_id, "question": req.question, "answer": result.answer})
+            self.executor.finish({"task_id": task_id, "question": req.question, "answer": result.answer,
+                                  "found": self._found(result.looked)})
         except BusError as exc:
             raise QuestionFailed(self._failure(exc, task_id, stored)) from None
         finally:
@@ -65,6 +67,11 @@ class PlannerNode:
                             container=result.container or "", answer=result.answer, steps=result.steps,
                             path_length=result.path_length, sim_time=result.sim_time, early_stop=result.early_stop,
                             visited=result.visited)
+
+    def _found(self, looked: list[str]) -> dict[str, list[int]]:
+        """Per receptacle the task looked at, the classes of the confirmed objects standing in it (the place
+        evidence a finished task adds)."""
+        return objects_in(self.executor.observe(), [self.layout.scene.receptacle(n) for n in looked])
 
     def _failure(self, exc: BusError, task_id: str, stored: bool | None) -> str:
         """Why a question failed: the call that failed, the processes that went down, what became of the task."""

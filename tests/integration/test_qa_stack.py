@@ -93,6 +93,19 @@ def test_containment_opens_the_microwave_with_the_arm(stack) -> None:
     assert angles["microwave"] > 0.5  # the hinge moved in DART
 
 
+def test_mapping_serves_where_each_task_looked_and_what_it_found(stack) -> None:
+    from services.mapping.messages import places_from_response
+    from world.vocabulary import class_id
+
+    ask(stack[0], "Is there a mug in the microwave?")
+    with Bus(BusSettings(endpoint=stack[0]), "test-places") as bus:
+        evidence = places_from_response(StackClient(bus).get_places(0.5), 0.5)
+    microwave = int(evidence.index(["microwave"])[0])
+    assert evidence.receptacles == tuple(r.name for r in SCENE.receptacles) and evidence.n >= 1
+    assert evidence.looked[microwave] >= 1.0 and evidence.found[microwave, class_id("mug")] >= 1.0  # this task's
+    assert (evidence.found <= evidence.looked[:, None] + 1e-9).all()
+
+
 @pytest.mark.parametrize(("question", "answer"), [
     ("Is there an apple in the room?", "yes"),
     ("Is there a tomato in the room?", "no"),

@@ -134,6 +134,7 @@ def hostile_requests() -> dict[str, object]:
         "map/get": new(f"{registry.GET_MAP}_Request", kind="memorial", decay_lambda=nan),
         "mapping/begin_task": new(f"{registry.BEGIN_TASK}_Request", home="", task_id="hostile", dock_pose=dock),
         "mapping/finish_task": new(f"{registry.FINISH_TASK}_Request", meta_json="{" + " " * 10_000_000 + "}"),
+        "mapping/get_places": new(f"{registry.GET_PLACES}_Request", decay_lambda=float("inf")),
         "mapping/wait_integrated": new(f"{registry.WAIT_INTEGRATED}_Request", stamp=time_msg(1e9), timeout=nan),
         "qa/ask": new(f"{registry.ASK_QUESTION}_Request", question="Is there " + "a" * 1_000_000, task_id=""),
         "manipulation/primitive": new(f"{registry.ARM_PRIMITIVE}_Request", primitive="open", container="fridge",

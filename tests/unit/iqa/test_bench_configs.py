@@ -261,10 +261,10 @@ def test_bench_refuses_a_bad_results_name_before_running() -> None:
 
 def test_place_evidence_forgets_at_its_own_decay_not_the_memorys(scene) -> None:
     cfg = Config(0.25, True, policy=parse_policy("early_stop_rule=evidence,place_decay=0.1"))
-    evidence = runner.empty_evidence(scene, cfg)
+    evidence = runner.home_evidence(scene, cfg)
     assert evidence.lam == pytest.approx(0.1) and evidence.n == 0
     assert evidence.receptacles == tuple(r.name for r in scene.receptacles)
-    assert runner.empty_evidence(scene, Config(0.25, True)).lam == pytest.approx(0.05)
+    assert runner.home_evidence(scene, Config(0.25, True)).lam == pytest.approx(0.05)
     evidence.add([evidence.receptacles[0]], {evidence.receptacles[0]: [1]})
     evidence.add([evidence.receptacles[0]], {})
     assert evidence.looked[0] == pytest.approx(0.9 + 1.0) and evidence.found[0, 1] == pytest.approx(0.9)

@@ -5,7 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.mapping.places import PRIOR_TASKS, PlaceEvidence, may_stop, miss_probability, mixed_prior, must_see
+from services.mapping.messages import places_from_response, places_response
+from services.mapping.places import (
+    PRIOR_TASKS,
+    PlaceEvidence,
+    evidence_of,
+    found_record,
+    may_stop,
+    miss_probability,
+    mixed_prior,
+    must_see,
+)
 
 RECEPTACLES = ("fridge", "sink", "cabinet_0")
 SPOON = 2
@@ -97,3 +107,31 @@ def test_the_search_must_see_the_likely_places_before_the_rest_may_be_left() -> 
     assert must_see(presence, 0.01) == {"cabinet_0", "sink"}  # the fridge and microwave: 0.7% together
     assert must_see(presence, 0.0) == set(presence)
     assert must_see({"fridge": 0.001}, 0.01) == set()
+
+
+def test_a_task_record_is_checked_and_the_tasks_fold_in_order() -> None:
+    record = found_record({"cabinet_0": [SPOON, SPOON], "sink": []}, RECEPTACLES, 4)
+    assert record == {"cabinet_0": [SPOON], "sink": []}
+    for bad, why in [([1], "must map"), ({"oven": []}, "unknown receptacles"), ({"sink": [0]}, "class ids"),
+                     ({"sink": [4]}, "class ids"), ({"sink": [True]}, "class ids"), ({"sink": "2"}, "class ids"),
+                     ({"sink": [1.5]}, "class ids"), ({"sink": list(range(1, 4)) * 2}, "at most")]:
+        with pytest.raises(ValueError, match=why):
+            found_record(bad, RECEPTACLES, 4)
+    ev = evidence_of(RECEPTACLES, 4, 0.5, [record, None, {"fridge": [3]}])
+    assert ev.n == 3  # a task without a record looked nowhere: it only ages the evidence
+    assert ev.looked == pytest.approx([1.0, 0.25, 0.25]) and ev.found[2, SPOON] == pytest.approx(0.25)
+
+
+def test_evidence_crosses_the_bus_whole_and_a_response_that_does_not_add_up_is_refused() -> None:
+    ev = evidence_of(RECEPTACLES, 4, 0.25, [{"cabinet_0": [SPOON], "sink": [3]}, {"fridge": []}])
+    back = places_from_response(places_response(ev), 0.25)
+    assert back.receptacles == RECEPTACLES and back.n == 2
+    assert back.looked == pytest.approx(ev.looked) and back.found == pytest.approx(ev.found)
+    resp = places_response(ev)
+    resp.found = resp.found[:-1]
+    with pytest.raises(ValueError, match="does not match"):
+        places_from_response(resp, 0.25)
+    resp = places_response(ev)
+    resp.looked[0] = float("nan")
+    with pytest.raises(ValueError, match="finite"):
+        places_from_response(resp, 0.25)

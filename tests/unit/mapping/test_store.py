@@ -67,6 +67,7 @@ def test_round_trip_bit_exact_in_order(store: MemoryStore) -> None:
         np.testing.assert_array_equal(rec.coverage, cov)
         assert rec.meta == {"arrangement_seed": rec.seq}
     np.testing.assert_array_equal(store.task("kitchen", 3).probs, arrays[2][0])
+    assert store.metas("kitchen") == [{"arrangement_seed": seq} for seq in range(1, 7)]  # without the maps
 
 
 def test_homes(store: MemoryStore) -> None:
