@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Callable
 
 import numpy as np
@@ -99,6 +99,18 @@ class EvidenceRule:
     def learn(self, found: dict[str, list[int]]) -> None:
         self.evidence.add(list(found), found)
 
+    def refresh(self, visited: list[str], asked: Counter[int], threshold: float) -> list[str]:
+        """The receptacle not visited this task that most likely holds the classes asked so far (weighted by how
+        often each was asked), if that chance exceeds `threshold`: one extra look to keep the memory fresh."""
+        ev, total = self.evidence, sum(asked.values())
+        if not total:
+            return []
+        p = ev.presence(mixed_prior(ev, self.habits, self.anywhere)[0] if self.anywhere is not None else self.habits)
+        score = {name: sum(k / total * p[i, c] for c, k in asked.items())
+                 for i, name in enumerate(self.names) if name not in visited}
+        best = max(score, key=score.__getitem__, default=None)
+        return [best] if best is not None and score[best] > threshold else []
+
 
 class KnownHabits:
     """The ceiling of any memory: each place's presence taken from the habits the split's arrangements are
@@ -159,18 +171,25 @@ class ThesisRule:
 Rule = EvidenceRule | ThesisRule | KnownHabits
 
 
-def home_run(ds: Dataset, split: str, tasks: list[Task], make_rule: Callable[[Scene], Rule]) -> tuple[int, int, int]:
-    """(receptacles visited, baseline's, answers lost) over one home's sequence under a rule."""
+def home_run(ds: Dataset, split: str, tasks: list[Task], make_rule: Callable[[Scene], Rule],
+             refresh: float | None = None) -> tuple[int, int, int]:
+    """(receptacles visited, baseline's, answers lost) over one home's sequence under a rule; with `refresh` (an
+    evidence rule only) each task ends with one more look where `EvidenceRule.refresh` finds it worth it,
+    counted as a visit."""
     scene = scene_of(ds, tasks[0].home)
     kinds = {r.name: r.kind for r in scene.receptacles}
     rule = make_rule(scene)
     visits = base_visits = lost = 0
+    classes: Counter[int] = Counter()  # classes of the counts and existence questions asked so far
     for task in tasks:
         arr = task_arrangement(ds, split, task, scene)
         asked = [r.name for r in scene.receptacles if task.type != "contains" or kinds[r.name] == task.container]
+        classes.update([class_id(task.object)] if task.type != "contains" else [])
         visited = rule.visit(task, arr, asked, class_id(task.object))
-        rule.learn(held_at(arr, visited))
-        visits += len(visited)
+        extra = rule.refresh(visited, classes, refresh) if refresh is not None and isinstance(rule, EvidenceRule) \
+            else []
+        rule.learn(held_at(arr, visited + extra))
+        visits += len(visited) + len(extra)
         base_visits += len(search(task, arr, asked))
         lost += answer_of(task, arr, visited) != task.answer
     return visits, base_visits, lost
@@ -212,6 +231,8 @@ def main() -> None:
                     "by how well each explains the home's evidence")
     ap.add_argument("--known-habits", action="store_true", help="the ceiling of any memory: each place's presence "
                     "from the habits the split's arrangements are drawn from; --lambdas is not read")
+    ap.add_argument("--refresh", type=float, default=None, help="after each search, one more look at the "
+                    "receptacle most likely to hold the classes asked so far if that chance exceeds this")
     ap.add_argument("--json", help="also write the results to this file")
     args = ap.parse_args()
     ds = generate_dataset(args.seed)
@@ -228,11 +249,11 @@ def main() -> None:
                 if args.known_habits:
                     make = known_maker(ds, split, risk)
                 for tasks in by_home.values():
-                    totals += home_run(ds, split, sorted(tasks, key=lambda t: t.index), make)
+                    totals += home_run(ds, split, sorted(tasks, key=lambda t: t.index), make, args.refresh)
                 n = sum(len(t) for t in by_home.values())
-                row = {"split": split, "lambda": lam, "risk": risk, "tasks": n, "visits": int(totals[0]),
-                       "baseline_visits": int(totals[1]), "visit_ratio": round(totals[0] / totals[1], 3),
-                       "answers_lost": int(totals[2])}
+                row = {"split": split, "lambda": lam, "risk": risk, "refresh": args.refresh, "tasks": n,
+                       "visits": int(totals[0]), "baseline_visits": int(totals[1]),
+                       "visit_ratio": round(totals[0] / totals[1], 3), "answers_lost": int(totals[2])}
                 rows.append(row)
                 rule = "thesis" if risk is None else f"ε={risk:<5g}"
                 print(f"{split:9s} λ={lam:<5g} {rule}: {row['visit_ratio']:.3f}× the baseline's receptacle "
