@@ -195,9 +195,10 @@ def home_run(ds: Dataset, split: str, tasks: list[Task], make_rule: Callable[[Sc
     return visits, base_visits, lost
 
 
-def rule_maker(lam: float, risk: float | None, prior: PlacePrior, flat: float | None, mixed: bool
-               ) -> Callable[[Scene], EvidenceRule | ThesisRule]:
-    """The rule of one home, from its scene: the thesis's (risk None) or place evidence under the prior."""
+def rule_maker(lam: float, risk: float | None, prior: PlacePrior, flat: float | None, mixed: bool,
+               anywhere_only: bool = False) -> Callable[[Scene], EvidenceRule | ThesisRule]:
+    """The rule of one home, from its scene: the thesis's (risk None) or place evidence under the prior (the
+    per-kind habits of other homes, mixed with "anywhere" if `mixed`, or "anywhere" alone)."""
     def make(scene: Scene) -> EvidenceRule | ThesisRule:
         names = tuple(r.name for r in scene.receptacles)
         if risk is None:
@@ -205,6 +206,8 @@ def rule_maker(lam: float, risk: float | None, prior: PlacePrior, flat: float | 
         habits, anywhere = prior.tables([r.kind for r in scene.receptacles])
         if flat is not None:
             habits = np.full_like(habits, flat)
+        if anywhere_only:
+            return EvidenceRule(names, lam, risk, anywhere, None)
         return EvidenceRule(names, lam, risk, habits, anywhere if mixed else None)
 
     return make
@@ -227,6 +230,8 @@ def main() -> None:
     ap.add_argument("--splits", default="reordered,static")
     ap.add_argument("--thesis", action="store_true", help="the thesis's rule instead (eq. 3.2 and 3.4, k = 3); "
                     "--risks is not read")
+    ap.add_argument("--anywhere-prior", action="store_true", help="no habits of other homes: one prior rate per "
+                    "class in any receptacle (what the home's own evidence learns alone)")
     ap.add_argument("--mixed", action="store_true", help="the prior of habits mixed with one of things anywhere, "
                     "by how well each explains the home's evidence")
     ap.add_argument("--known-habits", action="store_true", help="the ceiling of any memory: each place's presence "
@@ -245,7 +250,7 @@ def main() -> None:
         for lam in (float(v) for v in args.lambdas.split(",")):
             for risk in ([None] if args.thesis else [float(v) for v in args.risks.split(",")]):
                 totals = np.zeros(3, dtype=int)
-                make = rule_maker(lam, risk, prior, args.flat_prior, args.mixed)
+                make = rule_maker(lam, risk, prior, args.flat_prior, args.mixed, args.anywhere_prior)
                 if args.known_habits:
                     make = known_maker(ds, split, risk)
                 for tasks in by_home.values():

@@ -183,7 +183,7 @@ class EpisodeRunner:
             return None
         kinds = [self.layout.scene.receptacle(name).kind for name in evidence.receptacles]
         habits, anywhere = place_prior(self.settings.place_prior).tables(kinds)
-        prior, weight = mixed_prior(evidence, habits, anywhere)
+        prior, weight = mixed_prior(evidence, habits, anywhere) if self.settings.place_habits else (anywhere, 0.0)
         p = evidence.presence(prior)[:, class_id(q.object)]
         rows = {name: i for i, name in enumerate(evidence.receptacles)}
         log.info("place evidence of %d tasks (habits of other homes weigh %.2f): %s", evidence.n, weight,

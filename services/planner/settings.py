@@ -91,6 +91,10 @@ class PlannerCoreSettings(BaseModel):
     place_decay: float = Field(PLACE_DECAY, gt=0, le=1, description="with early_stop_rule=evidence: the share of place "
                                "evidence forgotten per task (docs/maps.md), apart from the memorial map's λ: a "
                                "home's habits change more slowly than its arrangements")
+    place_habits: bool = Field(True, description="with early_stop_rule=evidence: whether the prior holds what other "
+                               "homes keep per receptacle kind (mixed with \"anywhere\" by how well each explains "
+                               "the home's evidence); false: one rate per class in any receptacle, the home's own "
+                               "evidence alone telling its places apart")
     place_prior: Path = Field(DEFAULT_PLACE_PRIOR, description="with early_stop_rule=evidence: what homes in general "
                               "hold where (`iqa train place-prior`, training homes only)")
 

@@ -9,7 +9,7 @@ import pytest
 from iqa.evaluation.dataset import generate_dataset
 from iqa.training.place_prior import fit_place_prior
 from services.planner.place_prior import DEFAULT_PLACE_PRIOR, PlacePriorError, load_place_prior
-from world.vocabulary import class_id
+from world.vocabulary import CLASS_NAMES, class_id
 
 
 def test_the_prior_is_fit_on_the_training_homes_and_not_the_test_homes() -> None:
@@ -42,3 +42,35 @@ def test_a_malformed_prior_file_is_refused_with_the_reason(tmp_path, text: str, 
     with pytest.raises(PlacePriorError, match="iqa train place-prior"):
         load_place_prior(tmp_path / "missing.json")
     assert json.loads(DEFAULT_PLACE_PRIOR.read_text())["format"] == "memorial-iqa/place-prior"
+
+
+class Remembers:
+    """An executor that only remembers: the place evidence of a home whose spoons were at the sink five times."""
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        from services.mapping.places import evidence_of
+
+        self.evidence = evidence_of(names, len(CLASS_NAMES), 0.05, [{"sink": [class_id("spoon")]}] * 5)
+
+    def places(self):
+        return self.evidence
+
+
+def test_without_the_habits_of_other_homes_a_place_never_looked_at_keeps_the_rate_of_anywhere(scene) -> None:
+    from services.planner.episode import EpisodeRunner
+    from services.planner.layout import HomeLayout
+    from services.planner.question import parse_question
+    from services.planner.settings import PlannerCoreSettings
+
+    layout = HomeLayout(scene)
+    executor = Remembers(tuple(r.name for r in scene.receptacles))
+    question = parse_question("How many spoons are there in the room?")
+    targets = list(layout.viewpoints.values())
+    fridge = next(vp.receptacle for vp in targets if scene.receptacle(vp.receptacle).kind == "fridge")
+    presence = {}
+    for habits in (True, False):
+        settings = PlannerCoreSettings(use_memory=True, early_stop_rule="evidence", place_habits=habits)
+        presence[habits] = EpisodeRunner(layout, executor, settings)._place_presence(question, targets)
+    assert presence[True]["sink"] > 0.8 and presence[False]["sink"] > 0.8  # the home's own evidence
+    assert presence[False][fridge] == pytest.approx(load_place_prior().anywhere["spoon"])  # never looked at
+    assert presence[True][fridge] < 0.5 * presence[False][fridge]  # other homes keep no spoons in a fridge
