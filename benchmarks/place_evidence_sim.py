@@ -27,6 +27,7 @@ import numpy as np
 from common import command_line, machine
 
 from iqa.evaluation.dataset import Dataset, Task, generate_dataset, home_scene, split_habits, task_arrangement
+from iqa.evaluation.truth import habit_presence
 from iqa.training.place_prior import fit_place_prior
 from services.mapping.memory import MemorialMap, critical_region
 from services.mapping.places import PlaceEvidence, may_stop, mixed_prior
@@ -128,19 +129,6 @@ class KnownHabits:
 
     def learn(self, found: dict[str, list[int]]) -> None:
         """Nothing: the habits are known."""
-
-
-def habit_presence(scene: Scene, habits: dict[str, dict[str, float]]) -> np.ndarray:
-    """(R, C) chance that a receptacle holds at least one instance of a class in a task drawn from `habits`
-    (0..3 instances, uniform, each placed by habit)."""
-    names = [r.name for r in scene.receptacles]
-    out = np.zeros((len(names), len(CLASS_NAMES)))
-    for cls, dist in habits.items():
-        total = sum(dist.values())
-        for name, w in dist.items():
-            share = w / total if total > 0 else 0.0
-            out[names.index(name), class_id(cls)] = np.mean([1.0 - (1.0 - share) ** n for n in range(MAX_COUNT + 1)])
-    return out
 
 
 class ThesisRule:

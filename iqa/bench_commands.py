@@ -33,7 +33,8 @@ def bench(
                                                  "with early stop)")] = "oracle",
     only: Annotated[str | None, typer.Option(help="run only these kinds of configuration, comma-separated: "
                                                   "baseline, memory, early-stop (the memory rows with early "
-                                                  "stop), oracle, learned")] = None,
+                                                  "stop), oracle, learned, habits (the ceiling: the "
+                                                  "home's habits known)")] = None,
     lambdas: Annotated[str | None, typer.Option(help="the default suite's λ values, comma-separated "
                                                      "(default: 1, 0.75, 0.5, 0.25)")] = None,
     policy: Annotated[str | None, typer.Option(help="planner policy settings changed for every configuration, "

@@ -58,6 +58,8 @@ class Config:
         if self.agent == "oracle":
             return "oracle floor"
         name = f"λ={self.decay_lambda:g} ES={'on' if self.early_stop else 'off'} {self.memory_mode}"
+        if self.agent == "habits":
+            name = "oracle habits"
         name = name if self.perception == "oracle" else f"{name} {self.perception}"
         changes = (*self.policy, *self.semantic, *self.detector)
         return " ".join([name, *(f"{k}={v}" for k, v in changes)])
@@ -184,12 +186,15 @@ def learned_configs(memory_mode: str = "thesis", decay_lambda: float = 0.5) -> l
             Config(decay_lambda, True, memory_mode, perception="learned")]
 
 
-CONFIG_KINDS = ("baseline", "memory", "early-stop", "oracle", "learned")
+CONFIG_KINDS = ("baseline", "memory", "early-stop", "oracle", "learned", "habits")
+HABITS_CEILING = Config(0.25, True, "none", agent="habits")  # the place presence known, no memory (`--only habits`)
 
 
 def config_kind(cfg: Config) -> set[str]:
     """What a configuration is: the oracle floor, the memoryless baseline or a memory row (with early stop or
     not), and its perception."""
+    if cfg.agent == "habits":
+        return {"habits"} | ({"learned"} if cfg.perception == "learned" else set())
     kinds = {"oracle"} if cfg.agent == "oracle" else ({"baseline"} if cfg.decay_lambda >= 1.0 else {"memory"})
     if cfg.early_stop and "memory" in kinds:
         kinds.add("early-stop")
@@ -199,8 +204,8 @@ def config_kind(cfg: Config) -> set[str]:
 
 
 def select_configs(configs: list[Config], kinds: Iterable[str]) -> list[Config]:
-    """The configurations of any of the kinds (baseline, memory, early-stop, oracle, learned); ValueError on
-    others."""
+    """The configurations of any of the kinds (baseline, memory, early-stop, oracle, learned, habits); ValueError
+    on others."""
     wanted = set(kinds)
     unknown = wanted - set(CONFIG_KINDS)
     if unknown:

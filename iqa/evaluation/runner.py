@@ -86,16 +86,21 @@ def config_stack(scene: Scene, layout: HomeLayout, cfg: Config, memory: Memorial
 
 def run_task(ds: Dataset, split: str, task: Task, cfg: Config, stack: LocalStack) -> tuple[Episode, TaskMap]:
     """One task on a configuration's stack: its episode, and the task map the memory folded in."""
+    from iqa.evaluation.dataset import split_habits
+    from iqa.evaluation.truth import habit_presence
     from services.planner.episode import EpisodeRunner
-    from services.planner.oracle import OracleRunner
+    from services.planner.oracle import HabitsRunner, OracleRunner
     from services.planner.question import parse_question
 
     arrangement = task_arrangement(ds, split, task, stack.scene)
     stack.load(arrangement)
     question = parse_question(task.question)
-    runner = (OracleRunner if cfg.agent == "oracle" else EpisodeRunner)(stack.layout, stack, cfg.planner_settings())
-    if cfg.agent == "oracle":
+    agent = {"oracle": OracleRunner, "habits": HabitsRunner}.get(cfg.agent, EpisodeRunner)
+    runner = agent(stack.layout, stack, cfg.planner_settings())
+    if isinstance(runner, OracleRunner):
         runner.arrangement = arrangement
+    elif isinstance(runner, HabitsRunner):
+        runner.presence = habit_presence(stack.scene, split_habits(stack.scene, split, ds.firmness))
     r = runner.run(question, task.question, f"{task.home}-{task.index}")
     found = stack.found_in(r.looked)
     probs, coverage = stack.finish(found)

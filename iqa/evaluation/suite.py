@@ -22,6 +22,7 @@ from iqa.evaluation.dataset import SPLITS, Dataset, DatasetError, generate_datas
 from iqa.evaluation.published import RESULTS_DIR, PublishError, git_commit, publish, results_path
 from iqa.evaluation.records import (
     EPISODES_FILE,
+    HABITS_CEILING,
     LAMBDAS,
     Config,
     Episode,
@@ -142,7 +143,11 @@ def suite_configs(o: SuiteOptions) -> list[Config]:
         configs += learned_configs(o.memory_mode)
     try:
         if o.only is not None:
-            configs = select_configs(configs, [k.strip() for k in o.only.split(",") if k.strip()])
+            kinds = [k.strip() for k in o.only.split(",") if k.strip()]
+            if "habits" in kinds:  # the ceiling runs only when asked for
+                configs.append(HABITS_CEILING if o.perception != "learned" else
+                               replace(HABITS_CEILING, perception="learned"))
+            configs = select_configs(configs, kinds)
             if not configs:
                 raise SuiteError(f"--only {o.only!r} leaves no configuration (with --perception {o.perception})")
         if o.policy is not None:

@@ -268,3 +268,25 @@ def test_place_evidence_forgets_at_its_own_decay_not_the_memorys(scene) -> None:
     evidence.add([evidence.receptacles[0]], {evidence.receptacles[0]: [1]})
     evidence.add([evidence.receptacles[0]], {})
     assert evidence.looked[0] == pytest.approx(0.9 + 1.0) and evidence.found[0, 1] == pytest.approx(0.9)
+
+
+def test_the_habits_ceiling_runs_only_when_asked_for_with_the_policy_and_no_memory() -> None:
+    assert not any(c.agent == "habits" for c in suite_configs(SuiteOptions()))
+    configs = suite_configs(SuiteOptions(only="baseline,habits", policy="stop_risk=0.02"))
+    ceiling = next(c for c in configs if c.agent == "habits")
+    assert [c.name for c in configs] == ["λ=1 ES=off thesis stop_risk=0.02", "oracle habits stop_risk=0.02"]
+    settings = ceiling.planner_settings()
+    assert settings.early_stop and not settings.use_memory and settings.stop_risk == 0.02
+
+
+def test_habit_presence_is_the_chance_of_at_least_one_instance(scene) -> None:
+    from iqa.evaluation.truth import habit_presence
+    from world.vocabulary import class_id
+
+    names = [r.name for r in scene.receptacles]
+    p = habit_presence(scene, {"spoon": {names[0]: 3.0, names[1]: 1.0}})
+    spoon = class_id("spoon")
+    # 0-3 instances uniformly, each at names[0] with 3/4: 1 - (1/4)^n averaged over n = 0..3
+    assert p[0, spoon] == pytest.approx((0 + 0.75 + (1 - 1 / 16) + (1 - 1 / 64)) / 4)
+    assert p[1, spoon] == pytest.approx((0 + 0.25 + (1 - 0.5625) + (1 - 0.421875)) / 4)
+    assert p[2:, spoon].sum() == 0.0 and p[:, class_id("fork")].sum() == 0.0
