@@ -7,6 +7,11 @@ planner's `HomeLayout.region_holders` takes it) hold all its true instances? For
 how many earlier arrangements of the home put the class there, and how many of those tasks' maps recorded it
 (the robot looked in while it was there). `--horizons λ:k,...` also folds the same task maps with other λ and
 k: a memory that forgets more slowly keeps old sightings longer, but cannot hold a sighting that never happened.
+
+And, from each stored task's record of where it looked (`found` in its meta, receptacle -> classes found), how
+long each (class, receptacle) goes unseen along the sequence: for every receptacle that some arrangement of the
+home gives the class, how many of those placements a task saw (it looked into the receptacle while the class
+was there) and the longest run of consecutive tasks that did not look into it.
 """
 
 from __future__ import annotations
@@ -83,6 +88,56 @@ def home_tallies(ds: Dataset, split: str, store: MemoryStore, home: str, memorie
     return out
 
 
+@dataclass
+class Unseen:
+    """One (class, receptacle) the home's arrangements use: how often it was there, seen there, and the longest
+    run of tasks that did not look into the receptacle."""
+
+    home: str
+    object: str
+    receptacle: str
+    placed: int
+    seen: int
+    longest_unseen: int
+
+
+def unseen_pairs(ds: Dataset, split: str, store: MemoryStore, home: str) -> list[Unseen] | None:
+    """Per (class, receptacle) placed at least once in the home's stored sequence, from the tasks' records of
+    where they looked (None if the store's tasks keep none)."""
+    scene = home_scene(ds.home(home))
+    sequence = {t.index: t for t in ds.splits[split] if t.home == home}
+    metas = store.metas(home)
+    if not metas or any("found" not in m for m in metas):
+        return None
+    arrangements = [task_arrangement(ds, split, sequence[m["index"]], scene) for m in metas]
+    out = []
+    for cls, name in sorted({(o.cls, o.receptacle) for arr in arrangements for o in arr.objects}):
+        there = [any(o.cls == cls and o.receptacle == name for o in arr.objects) for arr in arrangements]
+        looked = [name in m["found"] for m in metas]
+        longest = run = 0
+        for saw in looked:
+            run = 0 if saw else run + 1
+            longest = max(longest, run)
+        out.append(Unseen(home, cls, name, sum(there), sum(t and s for t, s in zip(there, looked, strict=True)),
+                          longest))
+    return out
+
+
+def print_unseen(pairs: list[Unseen], tasks: int) -> dict[str, float]:
+    """The summary of the unseen pairs over a store's homes, printed and returned."""
+    placed, seen = sum(p.placed for p in pairs), sum(p.seen for p in pairs)
+    runs = sorted(p.longest_unseen for p in pairs)
+    summary = {"pairs": len(pairs), "placements": placed, "seen": seen, "seen_share": round(seen / placed, 3),
+               "longest_unseen_mean": round(sum(runs) / len(runs), 2), "longest_unseen_median": runs[len(runs) // 2],
+               "longest_unseen_max": runs[-1], "pairs_unseen_over_half": sum(r > tasks / 2 for r in runs)}
+    print(f"  where the classes were: {len(pairs)} (class, receptacle) pairs, {placed} placements, {seen} seen "
+          f"({summary['seen_share']:.1%}); the longest run of tasks not looking into the receptacle: mean "
+          f"{summary['longest_unseen_mean']}, median {summary['longest_unseen_median']}, max "
+          f"{summary['longest_unseen_max']} of {tasks}; {summary['pairs_unseen_over_half']} pairs unseen for more "
+          f"than half the sequence")
+    return summary
+
+
 def parse_memories(text: str, default: tuple[float, float]) -> list[tuple[float, float]]:
     """`λ:k,...` as pairs, the run's own first."""
     pairs = [default]
@@ -110,11 +165,15 @@ def main() -> None:
             lam = float(store.tasks(homes[0])[0].meta["settings"]["decay_lambda"]) if homes else 0.5
             memories = parse_memories(args.horizons, (lam, args.k))
             total = {m: Tally() for m in memories}
+            unseen: list[Unseen] | None = []
             for home in homes:
                 for m, t in home_tallies(ds, args.split, store, home, memories, args.min_tasks).items():
                     total[m].judged += t.judged
                     total[m].outside += t.outside
                     total[m].found += t.found
+                pairs = unseen_pairs(ds, args.split, store, home)
+                unseen = None if pairs is None or unseen is None else unseen + pairs
+            tasks = max((store.count(h) for h in homes), default=0)
         print(f"{path.name}:")
         for (lam, k), t in total.items():
             print(f"  λ={lam:g} k={k:g}: {t.outside} of {t.judged} counting/existence tasks have an instance "
@@ -127,9 +186,13 @@ def main() -> None:
         for o in own.found:
             print(f"    {o.home} t{o.task} {o.object} at {o.receptacle}: there in tasks {o.placed_before or '-'}, "
                   f"recorded in {o.recorded or '-'}")
+        summary = print_unseen(unseen, tasks) if unseen else None
+        if summary is None:
+            print("  (its tasks keep no record of where they looked: no unseen runs)")
         results.append({"store": path.name, "tallies": [{"lambda": m[0], "k": m[1], "judged": t.judged,
                                                           "outside": t.outside} for m, t in total.items()],
-                        "outside": [o.__dict__ for o in own.found]})
+                        "outside": [o.__dict__ for o in own.found], "unseen": summary,
+                        "unseen_pairs": [p.__dict__ for p in unseen or []]})
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"command": command_line(), "machine": machine(), "results": results}, f, indent=1)
