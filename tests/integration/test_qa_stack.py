@@ -97,13 +97,19 @@ def test_mapping_serves_where_each_task_looked_and_what_it_found(stack) -> None:
     from services.mapping.messages import places_from_response
     from world.vocabulary import class_id
 
+    with Bus(BusSettings(endpoint=stack[0]), "test-places") as bus:
+        before = places_from_response(StackClient(bus).get_places(0.5), 0.5)  # folded from the store
     ask(stack[0], "Is there a mug in the microwave?")
     with Bus(BusSettings(endpoint=stack[0]), "test-places") as bus:
-        evidence = places_from_response(StackClient(bus).get_places(0.5), 0.5)
+        client = StackClient(bus)
+        evidence = places_from_response(client.get_places(0.5), 0.5)  # kept up to date by the task
+        refolded = places_from_response(client.get_places(0.5 + 1e-12), 0.5)  # a decay not asked yet: folded anew
     microwave = int(evidence.index(["microwave"])[0])
-    assert evidence.receptacles == tuple(r.name for r in SCENE.receptacles) and evidence.n >= 1
+    assert evidence.receptacles == tuple(r.name for r in SCENE.receptacles) and evidence.n == before.n + 1
     assert evidence.looked[microwave] >= 1.0 and evidence.found[microwave, class_id("mug")] >= 1.0  # this task's
     assert (evidence.found <= evidence.looked[:, None] + 1e-9).all()
+    assert refolded.n == evidence.n and refolded.looked == pytest.approx(evidence.looked)
+    assert refolded.found == pytest.approx(evidence.found)
 
 
 @pytest.mark.parametrize(("question", "answer"), [
