@@ -138,8 +138,23 @@ def results_path(name: str, folder: Path = RESULTS_DIR) -> Path:
     return folder / f"{stem}.json"
 
 
-def rows_of(results: dict[str, Any], where: str) -> PublishedResults:
-    """A run's results.json (as read) as a published results file; PublishError saying what it lacks."""
+def steps_by_position(episodes: Sequence[dict[str, Any]], config: str, split: str) -> dict[str, float]:
+    """Mean steps of one configuration's episodes on one split by the task's position in its home's sequence
+    (`breakdown.position_block`: before early stop may fire, up to task 15, then on)."""
+    from iqa.evaluation.breakdown import position_block
+    from services.planner.settings import PlannerCoreSettings
+
+    first = PlannerCoreSettings().early_stop_min_tasks
+    blocks: dict[str, list[int]] = {}
+    for e in sorted((e for e in episodes if e.get("config") == config and e.get("split") == split),
+                    key=lambda e: e["index"]):
+        blocks.setdefault(position_block(int(e["index"]), first), []).append(int(e["steps"]))
+    return {block: round(sum(steps) / len(steps), 2) for block, steps in blocks.items()}
+
+
+def rows_of(results: dict[str, Any], where: str, episodes: Sequence[dict[str, Any]] = ()) -> PublishedResults:
+    """A run's results.json (as read) as a published results file, with the mean steps by task position from
+    its episodes (if given); PublishError saying what it lacks."""
     meta = results.get("meta") if isinstance(results, dict) else None
     configurations = results.get("configurations") if isinstance(results, dict) else None
     if not isinstance(meta, dict) or not isinstance(configurations, list):
@@ -171,7 +186,9 @@ def rows_of(results: dict[str, Any], where: str) -> PublishedResults:
                          "command": meta["reproduce"], "commit": meta["commit"], "date": meta["date_utc"],
                          "config": c["config"], "median_steps": c.get("median_steps"),
                          "mean_path_length": c.get("mean_path_length"),
-                         "early_stop_accuracy": share(c.get("early_stop_accuracy"))})
+                         "early_stop_accuracy": share(c.get("early_stop_accuracy"))}
+                        | ({"steps_by_position": steps_by_position(episodes, c["config"], c["split"])}
+                           if episodes else {}))
         except (KeyError, TypeError, AttributeError) as exc:
             raise PublishError(f"{where}: configuration {c.get('config', '?')!r} lacks {exc}") from None
     run = {k: meta[k] for k in ("machine", "dataset_seed", "episodes", "seconds", "episodes_per_second")
@@ -196,7 +213,12 @@ def publish(run: Path, name: str, folder: Path = RESULTS_DIR) -> Path:
                            ) from None
     except json.JSONDecodeError as exc:
         raise PublishError(f"{source}: not JSON ({exc})") from None
-    text = dump_results(rows_of(results, str(source)))
+    episodes_file = run / "episodes.json"
+    try:
+        episodes = json.loads(episodes_file.read_text()) if episodes_file.exists() else []
+    except (OSError, json.JSONDecodeError) as exc:
+        raise PublishError(f"{episodes_file}: unreadable ({exc})") from None
+    text = dump_results(rows_of(results, str(source), episodes if isinstance(episodes, list) else []))
     folder.mkdir(parents=True, exist_ok=True)
     tmp = target.with_suffix(".tmp")
     tmp.write_text(text)

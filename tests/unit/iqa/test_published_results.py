@@ -81,6 +81,7 @@ def test_a_run_publishes_to_a_valid_file_whose_tables_the_docs_can_quote(tmp_pat
          "early_stop": True, "memory_mode": "thesis", "episodes": 2, "mean_steps": 41.5, "early_stop_rate": 0.5,
          "date": "2026-12-22", "config": MEM}
     assert row["accuracy"] == {"existence": 1.0, "counting": 0.0, "contains": None, "overall": 0.5}
+    assert row["steps_by_position"] == {"tasks 0–3": 40.5}  # from the run's episodes (40 and 41 steps)
     assert row["command"] == "iqa bench --suite smoke --homes home_001 --out /tmp/run"
     assert row["commit"].endswith("-dirty")
     assert load_results(path).rows[1].decay_lambda == 0.5
