@@ -30,7 +30,7 @@ from iqa.evaluation.dataset import Dataset, Task, generate_dataset, home_scene, 
 from iqa.evaluation.truth import habit_presence
 from iqa.training.place_prior import fit_place_prior
 from services.mapping.memory import MemorialMap, critical_region
-from services.mapping.places import PlaceEvidence, may_stop, mixed_prior
+from services.mapping.places import PlaceEvidence, may_stop, mixed_presence
 from services.planner.place_prior import PlacePrior
 from world.arrangement import Arrangement
 from world.scene import Scene
@@ -90,12 +90,18 @@ class EvidenceRule:
         self.evidence = PlaceEvidence(names, len(CLASS_NAMES), lam)
 
     def visit(self, task: Task, arr: Arrangement, asked: list[str], cls: int) -> list[str]:
-        ev = self.evidence
-        p = ev.presence(mixed_prior(ev, self.habits, self.anywhere)[0] if self.anywhere is not None else self.habits)
+        p = self.presence()
         rows = {n: i for i, n in enumerate(self.names)}
         order = sorted(asked, key=lambda n: -p[rows[n], cls])
         return search(task, arr, order, lambda v: may_stop(p, cls, [rows[n] for n in asked if n not in v],
                                                             self.risk))
+
+    def presence(self) -> np.ndarray:
+        """(R, C) presence of every place: the evidence under the habits' prior, averaged with things anywhere
+        if a prior of that is given (`mixed_presence`)."""
+        if self.anywhere is None:
+            return self.evidence.presence(self.habits)
+        return mixed_presence(self.evidence, self.habits, self.anywhere)[0]
 
     def learn(self, found: dict[str, list[int]]) -> None:
         self.evidence.add(list(found), found)
@@ -103,10 +109,10 @@ class EvidenceRule:
     def refresh(self, visited: list[str], asked: Counter[int], threshold: float) -> list[str]:
         """The receptacle not visited this task that most likely holds the classes asked so far (weighted by how
         often each was asked), if that chance exceeds `threshold`: one extra look to keep the memory fresh."""
-        ev, total = self.evidence, sum(asked.values())
+        total = sum(asked.values())
         if not total:
             return []
-        p = ev.presence(mixed_prior(ev, self.habits, self.anywhere)[0] if self.anywhere is not None else self.habits)
+        p = self.presence()
         score = {name: sum(k / total * p[i, c] for c, k in asked.items())
                  for i, name in enumerate(self.names) if name not in visited}
         best = max(score, key=score.__getitem__, default=None)

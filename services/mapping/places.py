@@ -136,14 +136,31 @@ def log_likelihood(evidence: PlaceEvidence, prior: np.ndarray) -> float:
     return float((evidence.found * np.log(p) + empty * np.log(1.0 - p)).sum())
 
 
-def mixed_prior(evidence: PlaceEvidence, habits: np.ndarray, anywhere: np.ndarray) -> tuple[np.ndarray, float]:
-    """The prior of a home that may follow the habits of homes in general (`habits`, per place and class) or
-    keep things anywhere (`anywhere`), averaged by how well each explains its evidence (even odds before any
-    task): the prior and the weight of `habits`. A home that shows its things anywhere is not judged by what
-    other homes do."""
+def habit_weight(evidence: PlaceEvidence, habits: np.ndarray, anywhere: np.ndarray) -> float:
+    """The chance that a home keeps its things where homes in general do (`habits`, per place and class) rather
+    than anywhere (`anywhere`), by how well each explains its evidence (even odds before any task)."""
     gap = log_likelihood(evidence, anywhere) - log_likelihood(evidence, habits)
-    weight = float(1.0 / (1.0 + np.exp(np.clip(gap, -50.0, 50.0))))
-    return weight * np.asarray(habits) + (1.0 - weight) * np.asarray(anywhere), weight
+    return float(1.0 / (1.0 + np.exp(np.clip(gap, -50.0, 50.0))))
+
+
+def pooled_presence(evidence: PlaceEvidence, anywhere: np.ndarray) -> np.ndarray:
+    """(R, C) presence if the home keeps things anywhere: per class one rate at every receptacle the prior lets
+    hold it, pooled over them all (their evidence under the prior's rate)."""
+    anywhere = np.asarray(anywhere, dtype=np.float64)
+    holds = anywhere > 0.0
+    looked = (evidence.looked[:, None] * holds).sum(axis=0)
+    found = (evidence.found * holds).sum(axis=0)
+    rate = (found + PRIOR_TASKS * anywhere.max(axis=0, initial=0.0)) / (looked + PRIOR_TASKS)
+    return np.where(holds, rate[None, :], 0.0)
+
+
+def mixed_presence(evidence: PlaceEvidence, habits: np.ndarray, anywhere: np.ndarray) -> tuple[np.ndarray, float]:
+    """(R, C) presence averaged over two accounts of a home, by `habit_weight`: it keeps its things where homes
+    in general do (each place its own rate: its evidence under the habits' prior) or anywhere (one pooled rate
+    per class: `pooled_presence`); and the weight of the first. A home that shows its things anywhere is not
+    judged by what other homes do, nor are its places told apart by chance finds."""
+    weight = habit_weight(evidence, habits, anywhere)
+    return weight * evidence.presence(habits) + (1.0 - weight) * pooled_presence(evidence, anywhere), weight
 
 
 def miss_chance(rates: Iterable[float]) -> float:

@@ -17,7 +17,7 @@ import numpy as np
 
 from bus.motion import Motion
 from services.mapping.memory import critical_region, observed_share, region_agreement
-from services.mapping.places import PlaceEvidence, miss_chance, mixed_prior, must_see
+from services.mapping.places import PlaceEvidence, miss_chance, mixed_presence, must_see
 from services.planner.evidence import Observation, Recollection, stands_in
 from services.planner.layout import HomeLayout, Viewpoint
 from services.planner.navigator import NoPath, plan_path, traversable
@@ -183,8 +183,9 @@ class EpisodeRunner:
             return None
         kinds = [self.layout.scene.receptacle(name).kind for name in evidence.receptacles]
         habits, anywhere = place_prior(self.settings.place_prior).tables(kinds)
-        prior, weight = mixed_prior(evidence, habits, anywhere) if self.settings.place_habits else (anywhere, 0.0)
-        p = evidence.presence(prior)[:, class_id(q.object)]
+        presence, weight = mixed_presence(evidence, habits, anywhere) if self.settings.place_habits \
+            else (evidence.presence(anywhere), 0.0)
+        p = presence[:, class_id(q.object)]
         rows = {name: i for i, name in enumerate(evidence.receptacles)}
         log.info("place evidence of %d tasks (habits of other homes weigh %.2f): %s", evidence.n, weight,
                  ", ".join(f"{vp.receptacle} {p[rows[vp.receptacle]]:.3f}" for vp in targets))

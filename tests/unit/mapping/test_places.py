@@ -13,7 +13,7 @@ from services.mapping.places import (
     found_record,
     may_stop,
     miss_probability,
-    mixed_prior,
+    mixed_presence,
     must_see,
 )
 
@@ -91,15 +91,17 @@ def test_a_home_is_judged_by_other_homes_habits_only_while_its_evidence_fits_the
     habits = np.full((3, 4), 0.02)
     habits[2, SPOON] = 0.9  # homes in general keep spoons in the cabinet
     anywhere = np.full((3, 4), 0.3)
-    assert mixed_prior(evidence(), habits, anywhere)[1] == pytest.approx(0.5)  # no evidence: even odds
+    assert mixed_presence(evidence(), habits, anywhere)[1] == pytest.approx(0.5)  # no evidence: even odds
     tidy, messy = evidence(), evidence()
     for _ in range(6):
         tidy.add(list(RECEPTACLES), {"cabinet_0": [SPOON]})
         messy.add(list(RECEPTACLES), {"fridge": [SPOON, 3], "sink": [1]})
-    prior, weight = mixed_prior(tidy, habits, anywhere)
-    assert weight > 0.99 and prior[0, SPOON] == pytest.approx(0.02, abs=0.01)
-    prior, weight = mixed_prior(messy, habits, anywhere)
-    assert weight < 0.01 and prior[0, SPOON] == pytest.approx(0.3, abs=0.01)
+    presence, weight = mixed_presence(tidy, habits, anywhere)
+    assert weight > 0.99 and presence[0, SPOON] < 0.01 and presence[2, SPOON] > 0.9  # each place its own rate
+    presence, weight = mixed_presence(messy, habits, anywhere)
+    looks = messy.looked.sum()  # the spoons found in the fridge, every task: one rate for every place
+    assert weight < 0.01 and presence[:, SPOON] == pytest.approx((messy.looked[0] + 0.3) / (looks + 1), rel=0.02)
+    assert presence[0, SPOON] == pytest.approx(presence[1, SPOON], rel=0.02)  # a chance find tells no place apart
 
 
 def test_the_search_must_see_the_likely_places_before_the_rest_may_be_left() -> None:

@@ -45,12 +45,14 @@ def test_a_malformed_prior_file_is_refused_with_the_reason(tmp_path, text: str, 
 
 
 class Remembers:
-    """An executor that only remembers: the place evidence of a home whose spoons were at the sink five times."""
+    """An executor that only remembers: the place evidence of ten tasks that found spoons at the sink and nothing
+    anywhere else they looked, which was everywhere but the fridge."""
 
     def __init__(self, names: tuple[str, ...]) -> None:
         from services.mapping.places import evidence_of
 
-        self.evidence = evidence_of(names, len(CLASS_NAMES), 0.05, [{"sink": [class_id("spoon")]}] * 5)
+        record = {n: [class_id("spoon")] if n == "sink" else [] for n in names if n != "fridge"}
+        self.evidence = evidence_of(names, len(CLASS_NAMES), 0.05, [record] * 10)
 
     def places(self):
         return self.evidence
@@ -66,11 +68,11 @@ def test_without_the_habits_of_other_homes_a_place_never_looked_at_keeps_the_rat
     executor = Remembers(tuple(r.name for r in scene.receptacles))
     question = parse_question("How many spoons are there in the room?")
     targets = list(layout.viewpoints.values())
-    fridge = next(vp.receptacle for vp in targets if scene.receptacle(vp.receptacle).kind == "fridge")
+    fridge = "fridge"
     presence = {}
     for habits in (True, False):
         settings = PlannerCoreSettings(use_memory=True, early_stop_rule="evidence", place_habits=habits)
         presence[habits] = EpisodeRunner(layout, executor, settings)._place_presence(question, targets)
-    assert presence[True]["sink"] > 0.8 and presence[False]["sink"] > 0.8  # the home's own evidence
+    assert presence[True]["sink"] > 0.9 and presence[False]["sink"] > 0.9  # the home's own evidence
     assert presence[False][fridge] == pytest.approx(load_place_prior().anywhere["spoon"])  # never looked at
-    assert presence[True][fridge] < 0.5 * presence[False][fridge]  # other homes keep no spoons in a fridge
+    assert presence[True][fridge] < 1e-3  # the home keeps to habits, and other homes keep no spoons in a fridge
