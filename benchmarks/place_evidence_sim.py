@@ -104,7 +104,7 @@ class EvidenceRule:
         return mixed_presence(self.evidence, self.habits, self.anywhere)[0]
 
     def learn(self, found: dict[str, list[int]]) -> None:
-        self.evidence.add(list(found), found)
+        self.evidence.add_record(found)
 
     def refresh(self, visited: list[str], asked: Counter[int], threshold: float) -> list[str]:
         """The receptacle not visited this task that most likely holds the classes asked so far (weighted by how

@@ -100,7 +100,7 @@ class LocalStack:
         if self.memory is not None:
             self.memory.add(probs, coverage)
         if self.evidence is not None:
-            self.evidence.add(list(found or {}), found or {})
+            self.evidence.add_record(found)
         return probs, coverage
 
     # ------------------------------------------------------------------ stepping

@@ -280,7 +280,7 @@ class MappingNode:
             seq = self.store.add_task(self.settings.home, probs, coverage, meta)
             for lam, evidence in list(self.places.items()):
                 if evidence.n == seq - 1:  # a new task (a retried one is stored, and counted, once)
-                    evidence.add(list(meta.get("found", {})), meta.get("found", {}))
+                    evidence.add_record(meta.get("found"))
                 elif evidence.n != seq:
                     del self.places[lam]  # rebuilt from the store when next asked
             t = max(self.core.last_scan_t, 0.0)

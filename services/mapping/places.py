@@ -92,6 +92,11 @@ class PlaceEvidence:
         self.found = keep * self.found + f_task
         self.n += 1
 
+    def add_record(self, found: Mapping[str, Iterable[int]] | None) -> None:
+        """Fold in one finished task given by its record: each receptacle it looked at, with the classes found
+        there (None: a task that looked nowhere)."""
+        self.add(list(found or {}), dict(found or {}))
+
     def presence(self, prior: np.ndarray) -> np.ndarray:
         """(R, C) posterior mean p_rc that a receptacle holds a class in a task, from the prior π (R, C)."""
         prior = np.asarray(prior, dtype=np.float64)
@@ -124,7 +129,7 @@ def evidence_of(receptacles: Sequence[str], num_classes: int, lam: float,
     (`found_record`; None: a task that looked nowhere, e.g. one stored before tasks kept the record)."""
     evidence = PlaceEvidence(tuple(receptacles), num_classes, lam)
     for found in tasks:
-        evidence.add(list(found or {}), dict(found or {}))
+        evidence.add_record(found)
     return evidence
 
 
