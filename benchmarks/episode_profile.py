@@ -21,6 +21,7 @@ from common import command_line, machine
 from iqa.evaluation.dataset import generate_dataset
 from iqa.evaluation.records import Config, default_configs
 from iqa.evaluation.runner import home_job, select_tasks
+from iqa.evaluation.suite import SuiteOptions
 
 # part of the system: (file suffix, function name) of the functions whose cumulative time it is
 PARTS: dict[str, tuple[tuple[str, str], ...]] = {
@@ -78,14 +79,23 @@ def main() -> None:
     parser.add_argument("--split", default="reordered")
     parser.add_argument("--home", default=None, help="test home (default: the first)")
     parser.add_argument("--tasks", type=int, default=3, help="the home's first N tasks")
-    parser.add_argument("--camera", default="160x120", help="WxH of the camera (the bench's oracle camera)")
+    parser.add_argument("--perception", choices=("oracle", "learned"), default="oracle")
+    parser.add_argument("--camera", default=None,
+                        help="WxH of the camera (default: the bench's, 160x120 oracle, the robot's 320x240 learned)")
+    parser.add_argument("--camera-hz", type=float, default=None,
+                        help="camera frames per second (default: the bench's, the sim's 5 oracle, 2.5 learned)")
     parser.add_argument("--suite-episodes", type=int, default=2240,
                         help="episodes of the suite to price (default suite: 5 homes x 32 tasks x 2 splits x 7)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     baseline = next(c for c in default_configs() if c.decay_lambda == 1.0 and c.agent != "oracle")
+    options = SuiteOptions()
+    learned = args.perception == "learned"
+    camera = args.camera or ("" if learned else options.oracle_camera)
+    hz = args.camera_hz if args.camera_hz is not None else (options.learned_camera_hz if learned else None)
+    config = replace(baseline, perception=args.perception, camera=camera, camera_hz=hz)
     report = {"command": command_line(), "machine": machine(("dartpy", "kiss-icp", "numpy")),
-              **profile(args.split, args.home, args.tasks, replace(baseline, camera=args.camera))}
+              **profile(args.split, args.home, args.tasks, config)}
     per, plain = report["cpu_seconds_per_episode"], report["cpu_seconds_per_episode_unprofiled"]
     report["suite_hours_on_two_cores_unprofiled"] = round(args.suite_episodes * plain / 2 / 3600, 2)
     report["budget_seconds_per_episode_for_30_min"] = round(2 * 1800 / args.suite_episodes, 2)

@@ -62,6 +62,15 @@ def bench(
                       ] = False,
     publish: Annotated[str | None, typer.Option(help="after a complete run, write its results as "
                                                      "docs/results/NAME.json (as `iqa results publish`)")] = None,
+    ray: Annotated[str | None, typer.Option(help="run the jobs as tasks of the Ray cluster at this address "
+                                                 "(host:port of its head; 'local': a Ray started here with "
+                                                 "--workers CPUs) instead of --workers processes; needs "
+                                                 "pip install -e '.[cluster]' (docs/cluster.md)")] = None,
+    ray_token: Annotated[Path | None, typer.Option(help="the file holding the Ray cluster's token (mode 600; "
+                                                        "default: $RAY_AUTH_TOKEN_PATH or ~/.ray/auth_token)")
+                         ] = None,
+    ray_insecure: Annotated[bool, typer.Option(help="join a Ray cluster that runs without authentication (anyone "
+                                                    "who reaches it can run code on it)")] = False,
 ) -> None:
     """Run the evaluation suite on the fast path: accuracy and episode length per configuration."""
     from iqa.evaluation.suite import SuiteError, SuiteOptions, run_suite
@@ -71,7 +80,7 @@ def bench(
                            perception=perception, only=only, lambdas=lambdas, policy=policy, semantic=semantic,
                            detector=detector, oracle_camera=oracle_camera, learned_camera=learned_camera,
                            learned_camera_hz=learned_camera_hz,
-                           resume=resume)
+                           resume=resume, ray=ray, ray_token=ray_token, ray_insecure=ray_insecure)
     bar = _Bar()
     try:
         run = run_suite(options, "iqa " + " ".join(sys.argv[1:]), bar, publish)
@@ -91,21 +100,31 @@ def bench(
 
 
 class _Bar:
-    """The bench's progress bar, shown from the first report of the run on."""
+    """The bench's progress in episodes, with this run's episodes per second and the time left, shown from the
+    first report of the run on."""
 
     def __init__(self) -> None:
         self.progress = None
         self.task = None
+        self.first = 0
+        self.started = 0.0
 
     def __call__(self, what: str, done: int, total: int) -> None:
-        from rich.progress import Progress
+        import time
+
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
         if self.progress is None:
-            self.progress = Progress()
+            self.first, self.started = done, time.perf_counter()
+            self.progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                     TextColumn("{task.fields[rate]}"), TimeRemainingColumn(),
+                                     speed_estimate_period=3600.0)
             self.progress.start()
-            self.task = self.progress.add_task(what, total=total, completed=done)
+            self.task = self.progress.add_task(what, total=total, completed=done, rate="")
         else:
-            self.progress.update(self.task, completed=done)
+            seconds = max(time.perf_counter() - self.started, 1e-9)
+            self.progress.update(self.task, completed=done,
+                                 rate=f"{(done - self.first) / seconds:.3f} episodes/s")
 
     def close(self) -> None:
         if self.progress is not None:

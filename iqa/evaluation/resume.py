@@ -1,11 +1,11 @@
-"""Resuming a stopped `iqa bench` run: its plan, and which of its (split, home) jobs finished.
+"""Resuming a stopped `iqa bench` run: its plan, and which of its (split, home, configuration) jobs finished.
 
 A run's folder keeps `plan.json` (the dataset, configurations, splits, homes and a hash of the code and
 detector weights; no environment variable changes a bench run, DESIGN §7) beside the episodes it wrote as
-jobs finished. A run resumed in the same folder must have the same plan; a job
-counts as finished when every configuration answered every task of its home and each memory
-configuration's store holds all those tasks' maps. A job stopped part-way runs again from its first
-task (memory is sequential), its maps removed from the stores first.
+jobs finished, on whatever pool (worker processes or a Ray cluster) ran them. A run resumed in the same folder
+must have the same plan; a job counts as finished when its configuration answered every task of its home and,
+for a memory configuration, its store holds all those tasks' maps. A job stopped part-way runs again from its
+first task (memory is sequential), its maps removed from the store first.
 """
 
 from __future__ import annotations
@@ -94,32 +94,37 @@ def load_episodes(out: Path) -> list[Episode]:
 
 
 def finished_jobs(out: Path, ds: Dataset, configs: list[Config], splits: Iterable[str], homes: Iterable[str],
-                  episodes: list[Episode]) -> set[tuple[str, str]]:
-    """The (split, home) jobs whose episodes and memory maps are all there."""
+                  episodes: list[Episode]) -> set[tuple[str, str, str]]:
+    """The (split, home, configuration name) jobs whose episodes and memory maps are all there."""
     answered = {(e.split, e.home, e.config, e.index) for e in episodes}
-    memories = [c for c in configs if c.agent != "oracle" and c.planner_settings().use_memory]
     done = set()
     for split in splits:
         for home in homes:
             tasks = [t.index for t in ds.splits[split] if t.home == home]
-            if not all((split, home, c.name, i) in answered for c in configs for i in tasks):
-                continue
-            if all(_stored(store_path(out, split, c.name), home) == len(tasks) for c in memories):
-                done.add((split, home))
+            for c in configs:
+                if not all((split, home, c.name, i) in answered for i in tasks):
+                    continue
+                if _has_memory(c) and _stored(store_path(out, split, c.name), home) != len(tasks):
+                    continue
+                done.add((split, home, c.name))
     return done
 
 
-def forget_unfinished(out: Path, configs: list[Config], jobs: Iterable[tuple[str, str]]) -> None:
-    """Remove the maps of jobs that run again from their configurations' stores."""
+def forget_unfinished(out: Path, jobs: Iterable[tuple[str, str, str]]) -> None:
+    """Remove the maps of (split, home, configuration name) jobs that run again from their stores."""
     from services.mapping.store import MemoryStore
 
-    for split, home in jobs:
-        for c in configs:
-            path = store_path(out, split, c.name)
-            if path.exists():
-                with MemoryStore(path) as store:
-                    if home in store.homes():
-                        store.remove_home(home)
+    for split, home, config in jobs:
+        path = store_path(out, split, config)
+        if path.exists():
+            with MemoryStore(path) as store:
+                if home in store.homes():
+                    store.remove_home(home)
+
+
+def _has_memory(c: Config) -> bool:
+    """Whether a configuration's job writes a memorial store."""
+    return c.agent != "oracle" and c.planner_settings().use_memory
 
 
 def _stored(path: Path, home: str) -> int:

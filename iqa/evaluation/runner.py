@@ -1,8 +1,8 @@
-"""Running the bench: each (split, home) job on the fast path (the service cores in one process, lockstep), over
-a pool of worker processes.
+"""Running the bench: each (split, home, configuration) job on the fast path (the service cores in one process,
+lockstep), over a pool of workers (`iqa.evaluation.pools`: processes here, or a Ray cluster).
 
-Episodes of one home run in order (memory is sequential); homes run in parallel worker processes. The door
-approach poses a job searched (a pure function of the home) go to the later jobs of the same home.
+Episodes of one job run in order (memory is sequential); jobs run in parallel. The door approach poses a job
+searched (a pure function of the home) go to the later jobs of the same home.
 """
 
 from __future__ import annotations
@@ -10,8 +10,6 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Collection, Iterable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
 from functools import cache
 from typing import TYPE_CHECKING
@@ -24,6 +22,7 @@ from services.planner.approach_store import Entry
 
 if TYPE_CHECKING:
     from iqa.evaluation.localstack import LocalStack
+    from iqa.evaluation.pools import Pool
     from services.mapping.memory import MemorialMap
     from services.mapping.places import PlaceEvidence
     from services.planner.layout import HomeLayout
@@ -31,6 +30,8 @@ if TYPE_CHECKING:
     from world.scene import Scene
 
 ApproachCache = dict[str, Entry]  # see HomeLayout.approach_cache
+JobKey = tuple[str, str, str]  # (split, home, configuration name): one job of a run
+POLL_SECONDS = 0.5  # how often the runner looks for finished episodes while jobs run
 
 
 @dataclass
@@ -41,6 +42,26 @@ class HomeJob:
     episodes: list[Episode]
     approach: ApproachCache
     maps: list[TaskMap] = field(default_factory=list)
+    node: str = ""  # where it ran ("": this machine's worker processes; a Ray node's address)
+
+
+@dataclass(frozen=True)
+class Job:
+    """One configuration's tasks in one home of one split, in order."""
+
+    split: str
+    home: str
+    config: Config
+
+    @property
+    def key(self) -> JobKey:
+        """The job's name in a run's bookkeeping."""
+        return (self.split, self.home, self.config.name)
+
+    @property
+    def label(self) -> str:
+        """The job as the run's messages name it."""
+        return f"{self.split} {self.home} {self.config.name}"
 
 
 def run_home(ds: Dataset, split: str, home: str, configs: list[Config],
@@ -111,9 +132,10 @@ def run_task(ds: Dataset, split: str, task: Task, cfg: Config, stack: LocalStack
 
 
 def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
-             approach: ApproachCache | None = None) -> HomeJob:
+             approach: ApproachCache | None = None,
+             on_episode: Callable[[Episode], None] | None = None) -> HomeJob:
     """run_home, starting from door approach poses already searched in this home, and returning them all with
-    the memory configurations' task maps."""
+    the memory configurations' task maps; `on_episode` hears of each episode as it ends."""
     from services.planner.layout import HomeLayout
 
     logging.getLogger("services").setLevel(logging.ERROR)
@@ -128,6 +150,8 @@ def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
         for task in tasks:
             episode, task_map = run_task(ds, split, task, cfg, stack)
             out.append(episode)
+            if on_episode is not None:
+                on_episode(episode)
             if stack.memory is not None and cfg.agent != "oracle":
                 maps.append(task_map)
     return HomeJob(out, layout.approach_cache(), maps)
@@ -135,67 +159,98 @@ def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
 
 @dataclass
 class BenchRun:
-    """What a bench run produced: summaries, episodes, wall seconds and the jobs that died (with why)."""
+    """What a bench run produced: summaries, episodes (in the run's order), wall seconds, the jobs that died
+    (with why) and where each finished job ran."""
 
     summaries: list[Summary]
     episodes: list[Episode]
     wall: float
     failed_jobs: list[str]
+    placement: dict[str, str] = field(default_factory=dict)
 
 
-def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: list[str], workers: int,
-              on_done: Callable[[int, int], None] | None = None,
+def run_jobs(ds: Dataset, jobs: list[Job], pool: Pool, on_job: Callable[[Job, HomeJob], None],
+             on_progress: Callable[[int], None] | None = None) -> list[str]:
+    """Run the jobs over the pool, as many at a time as it has slots, in order; `on_job` gets each finished
+    job's result, `on_progress` the episodes ended so far after each one. A job that raises, or whose worker or
+    node dies, loses only its own episodes; the failed jobs' labels with why are returned."""
+    from iqa.evaluation.pools import JobLost, PoolLost
+
+    queue = list(jobs)
+    running: dict[object, Job] = {}
+    approach: dict[str, ApproachCache] = {}
+    reported: dict[JobKey, int] = {}  # episodes the running jobs said they ended
+    counted: dict[JobKey, int] = {}  # episodes of the finished jobs
+    failed: list[str] = []
+
+    def fill() -> None:
+        while queue and len(running) < pool.slots():
+            job = queue.pop(0)
+            running[pool.submit(job, ds, dict(approach.get(job.home, {})))] = job
+
+    fill()
+    while running:
+        done = pool.wait(list(running), POLL_SECONDS)
+        news = pool.progress()
+        for key in news:
+            reported[key] = reported.get(key, 0) + 1
+        for handle in done:
+            job = running.pop(handle)
+            try:
+                result = pool.result(handle)
+            except PoolLost as exc:  # the pool takes no more jobs: this one and every other is lost
+                failed += [f"{j.label}: {exc}" for j in [job, *running.values(), *queue]]
+                running.clear()
+                queue.clear()
+                break
+            except JobLost as exc:
+                failed.append(f"{job.label}: {exc}")
+                continue
+            counted[job.key] = len(result.episodes)
+            approach.setdefault(job.home, {}).update(result.approach)
+            on_job(job, result)
+        if on_progress and (news or done):
+            on_progress(sum(counted.values()) + sum(n for k, n in reported.items() if k not in counted))
+        fill()
+    return failed
+
+
+def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: list[str], pool: Pool | int,
+              on_progress: Callable[[int], None] | None = None,
               on_episodes: Callable[[list[Episode]], None] | None = None,
               on_maps: Callable[[list[TaskMap]], None] | None = None,
-              earlier: Iterable[Episode] = (), skip: Collection[tuple[str, str]] = (),
+              earlier: Iterable[Episode] = (), skip: Collection[JobKey] = (),
               seconds_before: float = 0.0) -> BenchRun:
-    """Run every (split, home) job over the workers. A job that raises (or whose worker dies) loses only its own
-    episodes; `on_episodes` gets all episodes so far after each job (to keep them on disk as they come), `on_maps`
-    each job's task maps of its memory configurations. A resumed run skips the jobs in `skip`, whose episodes
-    are in `earlier` (they took `seconds_before`)."""
+    """Run every (split, home, configuration) job over the pool (an int: that many worker processes here). A job
+    that raises (or whose worker dies) loses only its own episodes; `on_progress` hears the episodes ended in
+    this run as they end, `on_episodes` gets all episodes so far after each job (to keep them on disk as they
+    come), `on_maps` each job's task maps of its memory configuration. A resumed run skips the jobs in `skip`,
+    whose episodes are in `earlier` (they took `seconds_before`)."""
+    from iqa.evaluation.pools import LocalPool
+
     splits = list(splits)
-    jobs = [(split, home) for split in splits for home in homes if (split, home) not in skip]
+    jobs = [Job(split, home, cfg) for split in splits for home in homes for cfg in configs
+            if (split, home, cfg.name) not in skip]
     t0 = time.perf_counter()
-    episodes: list[Episode] = [e for e in earlier if (e.split, e.home) in skip]
-    failed: list[str] = []
-    approach: dict[str, ApproachCache] = {home: {} for home in homes}
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        queue = list(jobs)
-        running: dict[Future, tuple[str, str]] = {}
+    episodes: list[Episode] = [e for e in earlier if (e.split, e.home, e.config) in skip]
+    placement: dict[str, str] = {}
 
-        def submit() -> None:
-            split, home = queue.pop(0)
-            running[pool.submit(home_job, ds, split, home, configs, dict(approach[home]))] = (split, home)
+    def finished(job: Job, result: HomeJob) -> None:
+        episodes.extend(result.episodes)
+        if result.node:
+            placement[job.label] = result.node
+        if on_maps and result.maps:
+            on_maps(result.maps)
+        if on_episodes:
+            on_episodes(in_order(episodes, splits, configs))
 
-        for _ in range(min(workers, len(queue))):
-            submit()
-        finished = 0
-        while running:
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            for fut in done:
-                split, home = running.pop(fut)
-                try:
-                    job = fut.result()
-                    eps, cache = job.episodes, job.approach
-                except BrokenProcessPool as exc:  # a worker died: the pool takes no more jobs
-                    failed += [f"{sp} {h}: {exc}" for sp, h in [(split, home), *running.values(), *queue]]
-                    running.clear()
-                    queue.clear()
-                    break
-                except Exception as exc:  # any error in one home's job must not end the others
-                    failed.append(f"{split} {home}: {type(exc).__name__}: {exc}")
-                    eps, cache, job = [], {}, None
-                episodes.extend(eps)
-                if on_maps and job is not None and job.maps:
-                    on_maps(job.maps)
-                approach[home].update(cache)
-                finished += 1
-                if on_done:
-                    on_done(finished, len(jobs))
-                if on_episodes:
-                    on_episodes(episodes)
-                if queue:
-                    submit()
+    owned = isinstance(pool, int)
+    workers = LocalPool(pool) if isinstance(pool, int) else pool
+    try:
+        failed = run_jobs(ds, jobs, workers, finished, on_progress) if jobs else []
+    finally:
+        if owned:
+            workers.close()
     wall = time.perf_counter() - t0
     summaries = []
     for split in splits:
@@ -203,7 +258,16 @@ def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: 
             eps = [e for e in episodes if e.split == split and e.config == cfg.name]
             if eps:
                 summaries.append(summarise(cfg, split, eps, wall + seconds_before))
-    return BenchRun(summaries, episodes, wall, failed)
+    return BenchRun(summaries, in_order(episodes, splits, configs), wall, failed, placement)
+
+
+def in_order(episodes: Iterable[Episode], splits: list[str], configs: list[Config]) -> list[Episode]:
+    """Episodes in the run's order (split, configuration, home, task), whatever order the jobs ended in: the same
+    run gives the same episodes file on any pool."""
+    split_rank = {s: i for i, s in enumerate(splits)}
+    config_rank = {c.name: i for i, c in enumerate(configs)}
+    return sorted(episodes, key=lambda e: (split_rank.get(e.split, len(split_rank)),
+                                           config_rank.get(e.config, len(config_rank)), e.home, e.index))
 
 
 def select_tasks(ds: Dataset, tasks_per_home: int | None) -> Dataset:

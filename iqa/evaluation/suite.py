@@ -19,6 +19,7 @@ from pathlib import Path
 from iqa.evaluation import memories
 from iqa.evaluation import resume as resumption
 from iqa.evaluation.dataset import SPLITS, Dataset, DatasetError, generate_dataset, load_dataset, save_dataset
+from iqa.evaluation.pools import LocalPool, Pool
 from iqa.evaluation.published import RESULTS_DIR, PublishError, git_commit, publish, results_path
 from iqa.evaluation.records import (
     EPISODES_FILE,
@@ -39,7 +40,7 @@ from iqa.evaluation.report import write_episodes, write_outputs
 from iqa.evaluation.runner import run_bench, select_tasks
 
 SUITES = ("smoke", "default")
-Progress = Callable[[str, int, int], None]  # (what runs, jobs done, jobs in all): at the start and after each job
+Progress = Callable[[str, int, int], None]  # (what runs, episodes done, episodes in all): at the start and as they end
 
 
 class SuiteError(ValueError):
@@ -69,14 +70,17 @@ class SuiteOptions:
     learned_camera: str = "robot"
     learned_camera_hz: float = 2.5
     resume: bool = False
+    ray: str | None = None  # a Ray cluster's address (or "local") to run the jobs on, instead of --workers processes
+    ray_token: Path | None = None  # the file of the cluster's token (default: Ray's own places)
+    ray_insecure: bool = False  # join a cluster without authentication
 
     def command_line(self) -> str:
         """The `iqa bench` command line that runs these options again (every option spelled out, whatever the
-        defaults; not --resume, which only continues a run)."""
+        defaults; not --resume, which only continues a run, nor --ray, which says where, not what)."""
         args = ["iqa", "bench"]
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "resume" or value is None:
+            if f.name in ("resume", "ray", "ray_token", "ray_insecure") or value is None:
                 continue
             text = f"{value:g}" if isinstance(value, float) else str(value)
             args += [f"--{f.name.replace('_', '-')}", text]
@@ -218,7 +222,7 @@ def prepare(o: SuiteOptions) -> Suite:
     return Suite(o, configs, full, ds, splits, wanted)
 
 
-def _resumed(s: Suite, plan: dict) -> tuple[list[dict[str, float]], list[Episode], set[tuple[str, str]]]:
+def _resumed(s: Suite, plan: dict) -> tuple[list[dict[str, float]], list[Episode], set[tuple[str, str, str]]]:
     """The stopped run's parts, its episodes and its finished jobs; the unfinished jobs' maps are forgotten."""
     out = s.options.out
     try:
@@ -227,8 +231,26 @@ def _resumed(s: Suite, plan: dict) -> tuple[list[dict[str, float]], list[Episode
     except resumption.ResumeError as exc:
         raise SuiteError(str(exc)) from None
     skip = resumption.finished_jobs(out, s.ds, s.configs, s.splits, s.homes, earlier)
-    resumption.forget_unfinished(out, s.configs, [(sp, h) for sp in s.splits for h in s.homes if (sp, h) not in skip])
+    resumption.forget_unfinished(out, [job for job in _jobs(s) if job not in skip])
     return parts, earlier, skip
+
+
+def _jobs(s: Suite) -> list[tuple[str, str, str]]:
+    """Every (split, home, configuration name) job of the run."""
+    return [(sp, h, c.name) for sp in s.splits for h in s.homes for c in s.configs]
+
+
+def open_pool(o: SuiteOptions) -> Pool:
+    """The pool the options name: --workers processes here, or the Ray cluster at --ray; SuiteError if the
+    cluster cannot be reached."""
+    if o.ray is None:
+        return LocalPool(o.workers)
+    from iqa.evaluation.cluster import ClusterError, RayPool
+
+    try:
+        return RayPool(o.ray, o.workers, o.ray_token, o.ray_insecure)
+    except ClusterError as exc:
+        raise SuiteError(f"--ray {o.ray}: {exc}") from None
 
 
 def run_suite(options: SuiteOptions, typed: str, progress: Progress | None = None, publish_as: str | None = None,
@@ -246,6 +268,17 @@ def run_suite(options: SuiteOptions, typed: str, progress: Progress | None = Non
             raise SuiteError(f"--publish: {exc}") from None
         if commit is None:
             raise SuiteError("--publish: the code is not a git checkout, so the results could name no commit")
+    pool = open_pool(options)  # a cluster that takes no jobs fails the run before it writes anything
+    try:
+        return _run_on(pool, s, typed, progress, publish_as, results_dir, commit)
+    finally:
+        pool.close()
+
+
+def _run_on(pool: Pool, s: Suite, typed: str, progress: Progress | None, publish_as: str | None,
+            results_dir: Path, commit: str | None) -> SuiteRun:
+    """run_suite's run over an open pool."""
+    options = s.options
     out = options.out
     out.mkdir(parents=True, exist_ok=True)
     save_dataset(s.full, out / "dataset.json")  # what `iqa replay` runs a task of again
@@ -253,7 +286,7 @@ def run_suite(options: SuiteOptions, typed: str, progress: Progress | None = Non
     parts, earlier, skip = _resumed(s, plan) if options.resume else ([], [], set())
     if not options.resume:
         memories.clear(out)
-    kept = sum(1 for e in earlier if (e.split, e.home) in skip)
+    kept = sum(1 for e in earlier if (e.split, e.home, e.config) in skip)
     before = sum(float(p.get("seconds", 0.0)) for p in parts)
     started = time.perf_counter()
 
@@ -265,13 +298,13 @@ def run_suite(options: SuiteOptions, typed: str, progress: Progress | None = Non
 
     resumption.save_plan(out, plan, parts)
     n_eps = sum(1 for sp in s.splits for t in s.ds.splits[sp] if t.home in s.homes) * len(s.configs)
-    jobs = len(s.homes) * len(s.splits)
+    jobs = len(_jobs(s))
     what = f"{n_eps} episodes over {len(s.homes)} homes" + (f" ({kept} kept from the stopped run)"
                                                             if options.resume else "")
     if progress:
-        progress(what, len(skip), jobs)
-    run = run_bench(s.ds, s.configs, s.splits, s.homes, options.workers,
-                    (lambda i, n: progress(what, len(skip) + i, jobs)) if progress else None, keep,
+        progress(what, kept, n_eps)
+    run = run_bench(s.ds, s.configs, s.splits, s.homes, pool,
+                    (lambda done: progress(what, kept + done, n_eps)) if progress else None, keep,
                     lambda maps: memories.record(out, maps), earlier=earlier, skip=skip, seconds_before=before)
     episodes, wall = run.episodes, run.wall
     parts.append({"episodes": len(episodes) - kept, "seconds": round(wall, 1)})
@@ -282,6 +315,8 @@ def run_suite(options: SuiteOptions, typed: str, progress: Progress | None = Non
             "episodes": len(episodes), "seconds": round(total, 1),
             "episodes_per_second": round(len(episodes) / total, 3) if total > 0 else None,
             "failed_jobs": run.failed_jobs, **({"parts": parts} if len(parts) > 1 else {}),
+            **({"ray": options.ray, "ray_auth": "disabled" if options.ray_insecure else "token",
+                "placement": run.placement} if options.ray is not None else {}),
             "suite": options.suite, "reproduce": options.command_line(), "commit": commit,
             "date_utc": time.strftime("%Y-%m-%d", time.gmtime())}
     write_outputs(out, run.summaries, episodes, meta)

@@ -1,21 +1,27 @@
 """Resuming a stopped `iqa bench` run: finished jobs kept, stopped ones run again from their first task, and
-runs of another plan refused."""
+runs of another plan refused; the same jobs on a two-node Ray cluster give the same episodes, and a node that dies
+loses only its job, which --resume finishes."""
 
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from iqa import netns
 from iqa.evaluation import memories
 from iqa.evaluation.dataset import generate_dataset
 from iqa.evaluation.memories import TaskMap
 from iqa.evaluation.records import Config, Episode
 from iqa.evaluation.resume import ResumeError, finished_jobs, forget_unfinished, load_plan, plan_of, save_plan
+from iqa.raycluster import ray_cluster
 from services.mapping.store import MemoryStore
-from support.stack import iqa
+from support.stack import IQA, ROOT, iqa
 from world.grid import GridSpec
 
 SPEC = GridSpec(0.0, 0.0, 0.1, 4, 3)
@@ -42,15 +48,16 @@ def test_a_job_is_finished_only_with_all_its_episodes_and_memory_maps(tmp_path: 
     episodes = [e for e in episodes if not (e.home == cut and e.config == memory.name and e.index == tasks[cut][-1])]
     memories.record(tmp_path, [_task_map(memory, "reordered", full, i) for i in tasks[full]]
                     + [_task_map(memory, "reordered", cut, tasks[cut][0])])
-    assert finished_jobs(tmp_path, ds, configs, ["reordered"], homes, episodes) == {("reordered", full)}
+    done = {("reordered", full, base.name), ("reordered", full, memory.name), ("reordered", cut, base.name)}
+    assert finished_jobs(tmp_path, ds, configs, ["reordered"], homes, episodes) == done
     # all episodes but a store short of a map: not finished either
     last = _episode(memory, "reordered", cut, tasks[cut][-1])
-    assert finished_jobs(tmp_path, ds, configs, ["reordered"], homes, [*episodes, last]) == {("reordered", full)}
-    forget_unfinished(tmp_path, configs, [("reordered", cut)])
+    assert finished_jobs(tmp_path, ds, configs, ["reordered"], homes, [*episodes, last]) == done
+    forget_unfinished(tmp_path, [("reordered", cut, memory.name)])
     with MemoryStore(memories.store_path(tmp_path, "reordered", memory.name)) as store:
         assert store.homes() == [full] and store.count(full) == len(tasks[full])
     # a memoryless configuration needs no store
-    both = {("reordered", full), ("reordered", cut)}
+    both = {("reordered", full, base.name), ("reordered", cut, base.name)}
     assert finished_jobs(tmp_path, ds, [base], ["reordered"], homes, episodes) == both
 
 
@@ -81,7 +88,8 @@ def test_the_code_hash_covers_the_bench_s_modules() -> None:
     from iqa.evaluation import resume
 
     hashed = {p.relative_to(resume._ROOT).as_posix() for g in resume.CODE_GLOBS for p in resume._ROOT.glob(g)}
-    modules = ("records", "runner", "report", "suite", "stack_settings", "localstack", "replay", "dataset", "truth")
+    modules = ("records", "runner", "report", "suite", "stack_settings", "localstack", "replay", "dataset", "truth",
+               "pools", "cluster")
     assert {f"iqa/evaluation/{m}.py" for m in modules} <= hashed
     assert {"iqa/bench_commands.py", "services/perception/weights/detector.pt"} <= hashed
 
@@ -98,14 +106,24 @@ def test_the_plan_knows_the_contents_of_other_weights(tmp_path: Path) -> None:
     assert weights_versions(configs) != first and weights_versions([Config(1.0, False)]) == {}
 
 
+SLICE = ("bench", "--suite", "smoke", "--only", "baseline", "--tasks-per-home", "1", "--splits", "reordered")
+
+
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory) -> Path:
+    """Two one-task jobs (one per smoke home) over two worker processes here."""
+    out = tmp_path_factory.mktemp("local") / "bench"
+    run = iqa(*SLICE, "--workers", "2", "--out", str(out), timeout=900)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    return out
+
+
 @pytest.mark.integration
 @pytest.mark.timeout(1200)
-def test_a_resumed_bench_runs_only_the_jobs_left_and_gives_the_same_episodes(tmp_path: Path) -> None:
+def test_a_resumed_bench_runs_only_the_jobs_left_and_gives_the_same_episodes(local_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "bench"
-    args = ("bench", "--suite", "smoke", "--only", "baseline", "--tasks-per-home", "1", "--splits", "reordered",
-            "--workers", "2", "--out", str(out))
-    first = iqa(*args, timeout=900)
-    assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
+    shutil.copytree(local_run, out)
+    args = (*SLICE, "--workers", "2", "--out", str(out))
     episodes = json.loads((out / "episodes.json").read_text())
     assert len(episodes) == 2
     kept, dropped = episodes
@@ -118,3 +136,58 @@ def test_a_resumed_bench_runs_only_the_jobs_left_and_gives_the_same_episodes(tmp
     assert results["meta"]["episodes"] == 2 and [p["episodes"] for p in results["meta"]["parts"]] == [2, 1]
     other = iqa(*args[:-2], "--out", str(out), "--tasks-per-home", "2", "--resume")
     assert other.returncode != 0 and "another dataset" in other.stdout + other.stderr
+
+
+def _rows(out: Path) -> list[dict]:
+    """results.json's rows without the wall time, which no two runs share."""
+    rows = json.loads((out / "results.json").read_text())["configurations"]
+    return [{k: v for k, v in row.items() if k != "seconds"} for row in rows]
+
+
+@pytest.mark.integration
+@pytest.mark.timeout(1500)
+@pytest.mark.skipif(not netns.available(), reason="needs root and iproute2 for network namespaces")
+def test_a_two_node_ray_cluster_gives_the_local_episodes_and_a_killed_node_loses_only_its_job(
+        local_run: Path, tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    with netns.two_hosts(f"rc{os.getpid() % 10000}") as hosts, ray_cluster(hosts, tmp_path / "ray") as cluster:
+        def bench(out: Path, *more: str, env: dict[str, str] = cluster.env) -> subprocess.Popen:
+            return subprocess.Popen(hosts.cmd(hosts.a, [*IQA, *SLICE, "--out", str(out), "--ray", cluster.address,
+                                                        *more]), cwd=ROOT, env=env, text=True,
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+        # the cluster takes no driver without its token
+        strangers = {k: v for k, v in cluster.env.items() if not k.startswith("RAY_AUTH")} | {"HOME": str(tmp_path)}
+        text = bench(tmp_path / "refused", env=strangers).communicate(timeout=300)[0]
+        assert "no token to join it: pass --ray-token FILE" in text, text[-3000:]
+        wrong = tmp_path / "wrong-token"
+        wrong.write_text("0" * 64)
+        wrong.chmod(0o600)
+        text = bench(tmp_path / "refused", "--ray-token", str(wrong), env=strangers).communicate(timeout=300)[0]
+        assert "cannot join the cluster" in text and "is the token the cluster's?" in text, text[-3000:]
+        assert not (tmp_path / "refused" / "episodes.json").exists()
+
+        out = tmp_path / "spread"
+        run = bench(out)
+        text = run.communicate(timeout=900)[0]
+        assert run.returncode == 0, text[-3000:]
+        assert (out / "episodes.json").read_bytes() == (local_run / "episodes.json").read_bytes()
+        assert _rows(out) == _rows(local_run)
+        placement = json.loads((out / "results.json").read_text())["meta"]["placement"]
+        assert sorted(placement.values()) == sorted([hosts.addr_a, hosts.addr_b])  # one job on each node
+        # the worker node dies under its job: that job alone is lost and listed, and --resume finishes it
+        out = tmp_path / "killed"
+        run = bench(out)
+        cluster.wait_task(cluster.workers[0], "ray_job")
+        cluster.kill(cluster.workers[0])
+        text = run.communicate(timeout=900)[0]
+        assert run.returncode != 0 and "1 of 2 jobs failed" in text, text[-3000:]
+        assert "its Ray worker or node was lost" in text, text[-3000:]
+        survived = json.loads((out / "episodes.json").read_text())
+        assert len(survived) == 1
+        again = bench(out, "--resume")
+        text = again.communicate(timeout=900)[0]
+        assert again.returncode == 0, text[-3000:]
+        assert (out / "episodes.json").read_bytes() == (local_run / "episodes.json").read_bytes()
+        meta = json.loads((out / "results.json").read_text())["meta"]
+        assert list(meta["placement"].values()) == [hosts.addr_a] and meta["failed_jobs"] == []

@@ -151,12 +151,13 @@ def test_bench_rejects_an_unknown_home() -> None:
     assert "--homes: not a test home: home_000, nowhere; there are " in run.stdout + run.stderr
 
 
-def _job_that_fails_in_one_home(ds, split, home, configs, approach):
+def _job_that_fails_in_one_home(ds, split, home, configs, approach, on_episode=None):
     """A stand-in for a home's job: home "bad" raises, the others answer one task."""
     if home == "bad":
         raise RuntimeError("the simulation of this home blew up")
-    return runner.HomeJob([Episode("λ=1 ES=off thesis", split, home, 0, "existence", "yes", "yes", 5, 1.0, 10.0,
-                                  False)], {})
+    episode = Episode("λ=1 ES=off thesis", split, home, 0, "existence", "yes", "yes", 5, 1.0, 10.0, False)
+    on_episode(episode)
+    return runner.HomeJob([episode], {})
 
 
 def test_a_job_that_fails_loses_only_its_home(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
@@ -167,10 +168,14 @@ def test_a_job_that_fails_loses_only_its_home(monkeypatch: pytest.MonkeyPatch, t
         kept.append(len(eps))
         report.write_episodes(tmp_path / "e.json", eps)
 
-    run = runner.run_bench(None, [Config(1.0, False)], ["static"], ["a", "bad", "c"], 2, on_episodes=keep)
-    assert sorted(e.home for e in run.episodes) == ["a", "c"]
-    assert len(run.failed_jobs) == 1 and run.failed_jobs[0].startswith("static bad: RuntimeError: the simulation")
-    assert kept == sorted(kept) and kept[-1] == 2 and len(kept) == 3
+    heard: list[int] = []
+    run = runner.run_bench(None, [Config(1.0, False)], ["static"], ["a", "bad", "c"], 2, on_episodes=keep,
+                           on_progress=heard.append)
+    assert [e.home for e in run.episodes] == ["a", "c"]
+    assert len(run.failed_jobs) == 1
+    assert run.failed_jobs[0].startswith("static bad λ=1 ES=off thesis: RuntimeError: the simulation")
+    assert heard == sorted(heard) and heard[-1] == 2  # the episodes as they end, never going back
+    assert kept == [1, 2]  # on disk after each finished job
     assert len(json.loads((tmp_path / "e.json").read_text())) == 2
     assert [s.episodes for s in run.summaries] == [2]
 

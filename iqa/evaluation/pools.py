@@ -1,0 +1,118 @@
+"""Where the bench's jobs run: worker processes on this machine (`LocalPool`), or a Ray cluster's tasks
+(`iqa.evaluation.cluster.RayPool`). Both take a job, tell which have ended and which episodes ended meanwhile,
+and raise `JobLost` for a job that failed, so the runner treats them alike."""
+
+from __future__ import annotations
+
+import multiprocessing
+import queue as queues
+from collections.abc import Collection
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Protocol
+
+from iqa.evaluation import runner
+from iqa.evaluation.dataset import Dataset
+from iqa.evaluation.runner import ApproachCache, HomeJob, Job, JobKey
+
+
+class JobLost(Exception):
+    """A job that ended without its episodes: it raised, or its worker or node died (the message says which)."""
+
+
+class PoolLost(JobLost):
+    """The pool can run no more jobs (its workers or its cluster are gone)."""
+
+
+class Pool(Protocol):
+    """Runs jobs somewhere and reports on them."""
+
+    def slots(self) -> int:
+        """How many jobs may run at once now."""
+        ...
+
+    def submit(self, job: Job, ds: Dataset, approach: ApproachCache) -> Any:
+        """Start a job; a handle to wait on."""
+        ...
+
+    def wait(self, handles: Collection[Any], timeout: float) -> list[Any]:
+        """The handles whose jobs have ended, waiting up to `timeout` seconds for one."""
+        ...
+
+    def result(self, handle: Any) -> HomeJob:
+        """An ended job's result; JobLost (PoolLost) naming why there is none."""
+        ...
+
+    def progress(self) -> list[JobKey]:
+        """One key per episode that ended since the last call."""
+        ...
+
+    def close(self) -> None:
+        """Let the workers go."""
+        ...
+
+
+_REPORTS: Any = None  # in a worker process: the queue its episodes are announced on
+
+
+def _listen(reports: Any) -> None:
+    """A worker process's start: keep the queue to announce episodes on."""
+    global _REPORTS
+    _REPORTS = reports
+
+
+def announced_job(ds: Dataset, job: Job, approach: ApproachCache, announce: Any) -> HomeJob:
+    """Run one job, announcing each episode's end (its job's key) with `announce`."""
+    key = job.key
+    return runner.home_job(ds, job.split, job.home, [job.config], approach, on_episode=lambda _: announce(key))
+
+
+def _local_job(ds: Dataset, job: Job, approach: ApproachCache) -> HomeJob:
+    """A worker process's job."""
+    return announced_job(ds, job, approach, _REPORTS.put)
+
+
+class LocalPool:
+    """Worker processes on this machine."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self._reports = multiprocessing.get_context().SimpleQueue()
+        self._pool = ProcessPoolExecutor(max_workers=workers, initializer=_listen, initargs=(self._reports,))
+
+    def slots(self) -> int:
+        """The worker processes."""
+        return self.workers
+
+    def submit(self, job: Job, ds: Dataset, approach: ApproachCache) -> Future:
+        """Queue a job for the next free worker."""
+        return self._pool.submit(_local_job, ds, job, approach)
+
+    def wait(self, handles: Collection[Any], timeout: float) -> list[Any]:
+        """The jobs that ended."""
+        done, _ = wait(handles, timeout=timeout, return_when=FIRST_COMPLETED)
+        return list(done)
+
+    def result(self, handle: Future) -> HomeJob:
+        """The job's result, or why it has none."""
+        try:
+            return handle.result()
+        except BrokenProcessPool as exc:  # a worker died: the pool takes no more jobs
+            raise PoolLost(str(exc)) from None
+        except Exception as exc:  # any error in one job must not end the others
+            raise JobLost(f"{type(exc).__name__}: {exc}") from None
+
+    def progress(self) -> list[JobKey]:
+        """The episodes announced since the last call."""
+        out = []
+        try:
+            while not self._reports.empty():
+                out.append(self._reports.get())
+        except (OSError, EOFError, queues.Empty):  # a worker killed while writing: its job is lost anyway
+            pass
+        return out
+
+    def close(self) -> None:
+        """Stop the workers (jobs still queued are dropped)."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        self._reports.close()
