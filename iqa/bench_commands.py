@@ -58,8 +58,8 @@ def bench(
                                                      "answers as the robot's 5: docs/results.md); 0: the sim "
                                                      "bridge's rate")] = 2.5,
     resume: Annotated[bool, typer.Option(help="continue the stopped run in --out (same options and code): its "
-                                              "finished (split, home) jobs are kept, the others run again")
-                      ] = False,
+                                              "finished (split, home, configuration) jobs are kept, the others "
+                                              "run again")] = False,
     publish: Annotated[str | None, typer.Option(help="after a complete run, write its results as "
                                                      "docs/results/NAME.json (as `iqa results publish`)")] = None,
     ray: Annotated[str | None, typer.Option(help="run the jobs as tasks of the Ray cluster at this address "

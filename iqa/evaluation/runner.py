@@ -36,8 +36,8 @@ POLL_SECONDS = 0.5  # how often the runner looks for finished episodes while job
 
 @dataclass
 class HomeJob:
-    """What one (split, home) job produced: its episodes, the door approach poses searched in the home, and
-    the task maps its memory configurations folded in."""
+    """What one job produced (a home's tasks under its configurations): its episodes, the door approach poses
+    searched in the home, and the task maps its memory configurations folded in."""
 
     episodes: list[Episode]
     approach: ApproachCache
