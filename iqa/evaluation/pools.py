@@ -64,7 +64,8 @@ def _listen(reports: Any) -> None:
 def announced_job(ds: Dataset, job: Job, approach: ApproachCache, announce: Any) -> HomeJob:
     """Run one job, announcing each episode's end (its job's key) with `announce`."""
     key = job.key
-    return runner.home_job(ds, job.split, job.home, [job.config], approach, on_episode=lambda _: announce(key))
+    return runner.home_job(ds, job.split, job.home, [job.config], approach, on_episode=lambda _: announce(key),
+                           task=job.task)
 
 
 def _local_job(ds: Dataset, job: Job, approach: ApproachCache) -> HomeJob:

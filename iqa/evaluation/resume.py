@@ -20,6 +20,7 @@ from typing import Any
 from iqa.evaluation.dataset import Dataset, dataset_id
 from iqa.evaluation.memories import store_path
 from iqa.evaluation.records import EPISODES_FILE, Config, Episode
+from iqa.evaluation.runner import JobKey, remembers
 from world.versioned import source_digest
 
 PLAN = "plan.json"
@@ -94,37 +95,34 @@ def load_episodes(out: Path) -> list[Episode]:
 
 
 def finished_jobs(out: Path, ds: Dataset, configs: list[Config], splits: Iterable[str], homes: Iterable[str],
-                  episodes: list[Episode]) -> set[tuple[str, str, str]]:
-    """The (split, home, configuration name) jobs whose episodes and memory maps are all there."""
+                  episodes: list[Episode]) -> set[JobKey]:
+    """The jobs whose episodes (and memory maps) are all there: a memory configuration's sequence of a home
+    when every task is answered and its store holds all their maps; a memoryless configuration's single tasks
+    that are answered."""
     answered = {(e.split, e.home, e.config, e.index) for e in episodes}
-    done = set()
+    done: set[JobKey] = set()
     for split in splits:
         for home in homes:
             tasks = [t.index for t in ds.splits[split] if t.home == home]
             for c in configs:
-                if not all((split, home, c.name, i) in answered for i in tasks):
-                    continue
-                if _has_memory(c) and _stored(store_path(out, split, c.name), home) != len(tasks):
-                    continue
-                done.add((split, home, c.name))
+                if not remembers(c):
+                    done |= {(split, home, c.name, i) for i in tasks if (split, home, c.name, i) in answered}
+                elif (all((split, home, c.name, i) in answered for i in tasks)
+                      and _stored(store_path(out, split, c.name), home) == len(tasks)):
+                    done.add((split, home, c.name, None))
     return done
 
 
-def forget_unfinished(out: Path, jobs: Iterable[tuple[str, str, str]]) -> None:
-    """Remove the maps of (split, home, configuration name) jobs that run again from their stores."""
+def forget_unfinished(out: Path, jobs: Iterable[JobKey]) -> None:
+    """Remove the maps of the memory sequences that run again from their stores."""
     from services.mapping.store import MemoryStore
 
-    for split, home, config in jobs:
+    for split, home, config, task in jobs:
         path = store_path(out, split, config)
-        if path.exists():
+        if task is None and path.exists():
             with MemoryStore(path) as store:
                 if home in store.homes():
                     store.remove_home(home)
-
-
-def _has_memory(c: Config) -> bool:
-    """Whether a configuration's job writes a memorial store."""
-    return c.agent != "oracle" and c.planner_settings().use_memory
 
 
 def _stored(path: Path, home: str) -> int:

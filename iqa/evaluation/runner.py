@@ -30,7 +30,7 @@ if TYPE_CHECKING:
     from world.scene import Scene
 
 ApproachCache = dict[str, Entry]  # see HomeLayout.approach_cache
-JobKey = tuple[str, str, str]  # (split, home, configuration name): one job of a run
+JobKey = tuple[str, str, str, int | None]  # (split, home, configuration name, its one task or None: all in order)
 POLL_SECONDS = 0.5  # how often the runner looks for finished episodes while jobs run
 
 
@@ -47,27 +47,40 @@ class HomeJob:
 
 @dataclass(frozen=True)
 class Job:
-    """One configuration's tasks in one home of one split, in order."""
+    """One configuration's tasks in one home of one split, in order (a memory's sequence), or one task of a
+    configuration without memory, whose tasks do not depend on one another."""
 
     split: str
     home: str
     config: Config
+    task: int | None = None
 
     @property
     def key(self) -> JobKey:
         """The job's name in a run's bookkeeping."""
-        return (self.split, self.home, self.config.name)
+        return (self.split, self.home, self.config.name, self.task)
 
     @property
     def label(self) -> str:
         """The job as the run's messages name it."""
-        return f"{self.split} {self.home} {self.config.name}"
+        return f"{self.split} {self.home}{'' if self.task is None else f' task {self.task}'} {self.config.name}"
 
 
-def run_home(ds: Dataset, split: str, home: str, configs: list[Config],
-             approach: ApproachCache | None = None) -> list[Episode]:
-    """Every configuration's episodes of one home, tasks in order (a worker's job)."""
-    return home_job(ds, split, home, configs, approach).episodes
+def remembers(cfg: Config) -> bool:
+    """Whether a configuration's tasks depend on the ones before (a memory, its place evidence), so its tasks of
+    a home run as one job in order; the others' tasks start from the same reset world and run one by one."""
+    return cfg.agent != "oracle" and cfg.planner_settings().use_memory
+
+
+def run_jobs_of(ds: Dataset, splits: Iterable[str], homes: Iterable[str], configs: Iterable[Config]) -> list[Job]:
+    """Every job of a run, longest first: the memory sequences, then the single tasks, homes taking turns (so
+    that workers starting together search different homes' door approaches)."""
+    splits, homes, configs = list(splits), list(homes), list(configs)
+    sequences = [Job(sp, h, c) for c in configs if remembers(c) for sp in splits for h in homes]
+    singles = [Job(sp, h, c, t.index) for c in configs if not remembers(c) for sp in splits
+               for t in ds.splits[sp] for h in homes if t.home == h]
+    turns = {h: i for i, h in enumerate(homes)}
+    return sorted(sequences, key=lambda j: turns[j.home]) + singles
 
 
 @cache
@@ -133,14 +146,15 @@ def run_task(ds: Dataset, split: str, task: Task, cfg: Config, stack: LocalStack
 
 def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
              approach: ApproachCache | None = None,
-             on_episode: Callable[[Episode], None] | None = None) -> HomeJob:
-    """run_home, starting from door approach poses already searched in this home, and returning them all with
-    the memory configurations' task maps; `on_episode` hears of each episode as it ends."""
+             on_episode: Callable[[Episode], None] | None = None, task: int | None = None) -> HomeJob:
+    """Every configuration's episodes of one home's tasks in order (or of its task of index `task` only),
+    starting from door approach poses already searched in this home, and returning them all with the memory
+    configurations' task maps; `on_episode` hears of each episode as it ends."""
     from services.planner.layout import HomeLayout
 
     logging.getLogger("services").setLevel(logging.ERROR)
     scene = home_scene(ds.home(home))
-    tasks = [t for t in ds.splits[split] if t.home == home]
+    tasks = [t for t in ds.splits[split] if t.home == home and (task is None or t.index == task)]
     out: list[Episode] = []
     maps: list[TaskMap] = []
     layout = HomeLayout(scene)
@@ -152,7 +166,7 @@ def home_job(ds: Dataset, split: str, home: str, configs: list[Config],
             out.append(episode)
             if on_episode is not None:
                 on_episode(episode)
-            if stack.memory is not None and cfg.agent != "oracle":
+            if remembers(cfg):
                 maps.append(task_map)
     return HomeJob(out, layout.approach_cache(), maps)
 
@@ -229,10 +243,10 @@ def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: 
     from iqa.evaluation.pools import LocalPool
 
     splits = list(splits)
-    jobs = [Job(split, home, cfg) for split in splits for home in homes for cfg in configs
-            if (split, home, cfg.name) not in skip]
+    jobs = [j for j in run_jobs_of(ds, splits, homes, configs) if j.key not in skip]
     t0 = time.perf_counter()
-    episodes: list[Episode] = [e for e in earlier if (e.split, e.home, e.config) in skip]
+    memory = {c.name: remembers(c) for c in configs}
+    episodes: list[Episode] = [e for e in earlier if episode_job(e, memory) in skip]
     placement: dict[str, str] = {}
 
     def finished(job: Job, result: HomeJob) -> None:
@@ -259,6 +273,11 @@ def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: 
             if eps:
                 summaries.append(summarise(cfg, split, eps, wall + seconds_before))
     return BenchRun(summaries, in_order(episodes, splits, configs), wall, failed, placement)
+
+
+def episode_job(e: Episode, memory: dict[str, bool]) -> JobKey:
+    """The key of the job an episode came from, given which configurations remember."""
+    return (e.split, e.home, e.config, None if memory.get(e.config, True) else e.index)
 
 
 def in_order(episodes: Iterable[Episode], splits: list[str], configs: list[Config]) -> list[Episode]:

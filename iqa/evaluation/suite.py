@@ -37,7 +37,7 @@ from iqa.evaluation.records import (
     with_detector,
 )
 from iqa.evaluation.report import write_episodes, write_outputs
-from iqa.evaluation.runner import run_bench, select_tasks
+from iqa.evaluation.runner import JobKey, episode_job, remembers, run_bench, run_jobs_of, select_tasks
 
 SUITES = ("smoke", "default")
 Progress = Callable[[str, int, int], None]  # (what runs, episodes done, episodes in all): at the start and as they end
@@ -222,7 +222,7 @@ def prepare(o: SuiteOptions) -> Suite:
     return Suite(o, configs, full, ds, splits, wanted)
 
 
-def _resumed(s: Suite, plan: dict) -> tuple[list[dict[str, float]], list[Episode], set[tuple[str, str, str]]]:
+def _resumed(s: Suite, plan: dict) -> tuple[list[dict[str, float]], list[Episode], set[JobKey]]:
     """The stopped run's parts, its episodes and its finished jobs; the unfinished jobs' maps are forgotten."""
     out = s.options.out
     try:
@@ -235,9 +235,9 @@ def _resumed(s: Suite, plan: dict) -> tuple[list[dict[str, float]], list[Episode
     return parts, earlier, skip
 
 
-def _jobs(s: Suite) -> list[tuple[str, str, str]]:
-    """Every (split, home, configuration name) job of the run."""
-    return [(sp, h, c.name) for sp in s.splits for h in s.homes for c in s.configs]
+def _jobs(s: Suite) -> list[JobKey]:
+    """Every job of the run."""
+    return [j.key for j in run_jobs_of(s.ds, s.splits, s.homes, s.configs)]
 
 
 def open_pool(o: SuiteOptions) -> Pool:
@@ -286,7 +286,8 @@ def _run_on(pool: Pool, s: Suite, typed: str, progress: Progress | None, publish
     parts, earlier, skip = _resumed(s, plan) if options.resume else ([], [], set())
     if not options.resume:
         memories.clear(out)
-    kept = sum(1 for e in earlier if (e.split, e.home, e.config) in skip)
+    memory = {c.name: remembers(c) for c in s.configs}
+    kept = sum(1 for e in earlier if episode_job(e, memory) in skip)
     before = sum(float(p.get("seconds", 0.0)) for p in parts)
     started = time.perf_counter()
 

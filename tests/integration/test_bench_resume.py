@@ -48,17 +48,17 @@ def test_a_job_is_finished_only_with_all_its_episodes_and_memory_maps(tmp_path: 
     episodes = [e for e in episodes if not (e.home == cut and e.config == memory.name and e.index == tasks[cut][-1])]
     memories.record(tmp_path, [_task_map(memory, "reordered", full, i) for i in tasks[full]]
                     + [_task_map(memory, "reordered", cut, tasks[cut][0])])
-    done = {("reordered", full, base.name), ("reordered", full, memory.name), ("reordered", cut, base.name)}
+    singles = {("reordered", h, base.name, i) for h in homes for i in tasks[h]}  # memoryless: task by task
+    done = singles | {("reordered", full, memory.name, None)}
     assert finished_jobs(tmp_path, ds, configs, ["reordered"], homes, episodes) == done
     # all episodes but a store short of a map: not finished either
     last = _episode(memory, "reordered", cut, tasks[cut][-1])
     assert finished_jobs(tmp_path, ds, configs, ["reordered"], homes, [*episodes, last]) == done
-    forget_unfinished(tmp_path, [("reordered", cut, memory.name)])
+    forget_unfinished(tmp_path, [("reordered", cut, memory.name, None)])
     with MemoryStore(memories.store_path(tmp_path, "reordered", memory.name)) as store:
         assert store.homes() == [full] and store.count(full) == len(tasks[full])
     # a memoryless configuration needs no store
-    both = {("reordered", full, base.name), ("reordered", cut, base.name)}
-    assert finished_jobs(tmp_path, ds, [base], ["reordered"], homes, episodes) == both
+    assert finished_jobs(tmp_path, ds, [base], ["reordered"], homes, episodes) == singles
 
 
 def test_a_plan_resumes_only_the_same_run(tmp_path: Path) -> None:

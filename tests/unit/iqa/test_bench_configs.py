@@ -11,6 +11,7 @@ import pytest
 from iqa.bench_commands import bench
 from iqa.cli import app
 from iqa.evaluation import report, runner
+from iqa.evaluation.dataset import generate_dataset
 from iqa.evaluation.records import (
     Config,
     Episode,
@@ -151,11 +152,11 @@ def test_bench_rejects_an_unknown_home() -> None:
     assert "--homes: not a test home: home_000, nowhere; there are " in run.stdout + run.stderr
 
 
-def _job_that_fails_in_one_home(ds, split, home, configs, approach, on_episode=None):
-    """A stand-in for a home's job: home "bad" raises, the others answer one task."""
-    if home == "bad":
+def _job_that_fails_in_one_home(ds, split, home, configs, approach, on_episode=None, task=None):
+    """A stand-in for a home's job: the second test home raises, the others answer their task."""
+    if home == "home_002":
         raise RuntimeError("the simulation of this home blew up")
-    episode = Episode("λ=1 ES=off thesis", split, home, 0, "existence", "yes", "yes", 5, 1.0, 10.0, False)
+    episode = Episode("λ=1 ES=off thesis", split, home, task, "existence", "yes", "yes", 5, 1.0, 10.0, False)
     on_episode(episode)
     return runner.HomeJob([episode], {})
 
@@ -169,11 +170,12 @@ def test_a_job_that_fails_loses_only_its_home(monkeypatch: pytest.MonkeyPatch, t
         report.write_episodes(tmp_path / "e.json", eps)
 
     heard: list[int] = []
-    run = runner.run_bench(None, [Config(1.0, False)], ["static"], ["a", "bad", "c"], 2, on_episodes=keep,
-                           on_progress=heard.append)
-    assert [e.home for e in run.episodes] == ["a", "c"]
+    ds = generate_dataset(0, train_homes=1, test_homes=3, tasks_per_home=1)
+    homes = [h.name for h in ds.homes if h.split == "test"]
+    run = runner.run_bench(ds, [Config(1.0, False)], ["static"], homes, 2, on_episodes=keep, on_progress=heard.append)
+    assert homes[1] == "home_002" and [e.home for e in run.episodes] == [homes[0], homes[2]]
     assert len(run.failed_jobs) == 1
-    assert run.failed_jobs[0].startswith("static bad λ=1 ES=off thesis: RuntimeError: the simulation")
+    assert run.failed_jobs[0].startswith("static home_002 task 0 λ=1 ES=off thesis: RuntimeError: the simulation")
     assert heard == sorted(heard) and heard[-1] == 2  # the episodes as they end, never going back
     assert kept == [1, 2]  # on disk after each finished job
     assert len(json.loads((tmp_path / "e.json").read_text())) == 2
