@@ -19,6 +19,7 @@ from dataclasses import replace
 from common import command_line, machine
 
 from iqa.evaluation.dataset import generate_dataset
+from iqa.evaluation.pools import one_thread_each
 from iqa.evaluation.records import Config, default_configs
 from iqa.evaluation.runner import home_job, select_tasks
 from iqa.evaluation.suite import SuiteOptions
@@ -88,6 +89,7 @@ def main() -> None:
                         help="episodes of the suite to price (default suite: 5 homes x 32 tasks x 2 splits x 7)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
+    one_thread_each()  # as a bench worker runs
     baseline = next(c for c in default_configs() if c.decay_lambda == 1.0 and c.agent != "oracle")
     options = SuiteOptions()
     learned = args.perception == "learned"

@@ -81,6 +81,10 @@ def process_environments(settings: BusSettings, run_dir: Path) -> tuple[dict[str
         # Buffers of 256 kB and more (images, and whatever huge message the bus lets in) are mapped and given
         # back when freed, instead of raising the heap for good (glibc's adaptive threshold would).
         "MALLOC_MMAP_THRESHOLD_": "262144",
+        # One thread per native pool (OpenBLAS, OpenMP): six processes share the robot's cores, and an idle
+        # pool's threads spin on the cores the others need (torch and kiss-icp set their own threads).
+        "OPENBLAS_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
         "PYTHONPATH": str(PROJECT_ROOT),
         # The home's memory lives with the stack unless the environment says where.
         "IQA_MAPPING_MEMORY__STORE": os.environ.get("IQA_MAPPING_MEMORY__STORE", str(run_dir / "memory.sqlite")),

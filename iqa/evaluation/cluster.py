@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from iqa.evaluation.dataset import Dataset
-from iqa.evaluation.pools import JobLost, PoolLost, announced_job
+from iqa.evaluation.pools import JobLost, PoolLost, announced_job, one_thread_each
 from iqa.evaluation.runner import ApproachCache, HomeJob, Job, JobKey
 
 CONNECT_SECONDS = 30  # how long the driver tries to reach a cluster's head before giving up
@@ -45,6 +45,7 @@ def ray_job(ds: Dataset, job: Job, approach: ApproachCache, code: str, reports: 
     if code_version() != code:
         raise CodeMismatch(f"node {node} runs code {code_version()}, the driver {code}: install the driver's "
                            "commit on every node")
+    one_thread_each()
     result = announced_job(ds, job, approach, reports.put)
     result.node = node
     return result

@@ -55,9 +55,20 @@ class Pool(Protocol):
 _REPORTS: Any = None  # in a worker process: the queue its episodes are announced on
 
 
+def one_thread_each() -> None:
+    """Keep a worker's native thread pools (OpenBLAS, OpenMP) to one thread: a worker is one CPU's job, and a
+    pool's idle threads spin on the other CPUs, which the other workers need (a 320x240 camera frame cost 59 ms
+    of CPU with two OpenBLAS threads, 17 ms with one). The results are the same: no kernel the bench uses
+    splits a sum over threads (tested: the same episodes)."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1)
+
+
 def _listen(reports: Any) -> None:
-    """A worker process's start: keep the queue to announce episodes on."""
+    """A worker process's start: one thread per pool, and the queue to announce episodes on."""
     global _REPORTS
+    one_thread_each()
     _REPORTS = reports
 
 
