@@ -58,7 +58,7 @@ def profile(split: str, home: str | None, tasks: int, config: Config) -> dict[st
     cpu0 = time.process_time()
     searched = home_job(ds, split, home, [config]).approach  # door approach searches outside the profile
     unprofiled = time.process_time() - cpu0
-    prof = cProfile.Profile()
+    prof = cProfile.Profile(time.process_time)  # CPU, not wall: the parts add up on a busy machine too
     cpu0, wall0 = time.process_time(), time.perf_counter()
     prof.enable()
     job = home_job(ds, split, home, [config], searched)
