@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -107,23 +106,17 @@ def test_the_plan_knows_the_contents_of_other_weights(tmp_path: Path) -> None:
 
 
 SLICE = ("bench", "--suite", "smoke", "--only", "baseline", "--tasks-per-home", "1", "--splits", "reordered")
-
-
-@pytest.fixture(scope="module")
-def local_run(tmp_path_factory) -> Path:
-    """Two one-task jobs (one per smoke home) over two worker processes here."""
-    out = tmp_path_factory.mktemp("local") / "bench"
-    run = iqa(*SLICE, "--workers", "2", "--out", str(out), timeout=900)
-    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
-    return out
+# the oracle floor's four tasks (two per smoke home): whole simulated episodes, each a job of its own, cheap
+FLOOR = ("bench", "--suite", "smoke", "--only", "oracle", "--tasks-per-home", "2", "--splits", "reordered")
 
 
 @pytest.mark.integration
 @pytest.mark.timeout(1200)
-def test_a_resumed_bench_runs_only_the_jobs_left_and_gives_the_same_episodes(local_run: Path, tmp_path: Path) -> None:
+def test_a_resumed_bench_runs_only_the_jobs_left_and_gives_the_same_episodes(tmp_path: Path) -> None:
     out = tmp_path / "bench"
-    shutil.copytree(local_run, out)
     args = (*SLICE, "--workers", "2", "--out", str(out))
+    first = iqa(*args, timeout=900)
+    assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
     episodes = json.loads((out / "episodes.json").read_text())
     assert len(episodes) == 2
     kept, dropped = episodes
@@ -147,12 +140,14 @@ def _rows(out: Path) -> list[dict]:
 @pytest.mark.integration
 @pytest.mark.timeout(1500)
 @pytest.mark.skipif(not netns.available(), reason="needs root and iproute2 for network namespaces")
-def test_a_two_node_ray_cluster_gives_the_local_episodes_and_a_killed_node_loses_only_its_job(
-        local_run: Path, tmp_path: Path) -> None:
+def test_a_two_node_ray_cluster_gives_the_local_episodes_and_a_killed_node_loses_only_its_job(tmp_path: Path) -> None:
     pytest.importorskip("ray")
+    local_run = tmp_path / "local"
+    here = iqa(*FLOOR, "--workers", "2", "--out", str(local_run), timeout=900)
+    assert here.returncode == 0, here.stdout[-2000:] + here.stderr[-2000:]
     with netns.two_hosts(f"rc{os.getpid() % 10000}") as hosts, ray_cluster(hosts, tmp_path / "ray") as cluster:
         def bench(out: Path, *more: str, env: dict[str, str] = cluster.env) -> subprocess.Popen:
-            return subprocess.Popen(hosts.cmd(hosts.a, [*IQA, *SLICE, "--out", str(out), "--ray", cluster.address,
+            return subprocess.Popen(hosts.cmd(hosts.a, [*IQA, *FLOOR, "--out", str(out), "--ray", cluster.address,
                                                         *more]), cwd=ROOT, env=env, text=True,
                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
 
@@ -174,20 +169,20 @@ def test_a_two_node_ray_cluster_gives_the_local_episodes_and_a_killed_node_loses
         assert (out / "episodes.json").read_bytes() == (local_run / "episodes.json").read_bytes()
         assert _rows(out) == _rows(local_run)
         placement = json.loads((out / "results.json").read_text())["meta"]["placement"]
-        assert sorted(placement.values()) == sorted([hosts.addr_a, hosts.addr_b])  # one job on each node
+        assert len(placement) == 4 and set(placement.values()) == {hosts.addr_a, hosts.addr_b}  # both nodes
         # the worker node dies under its job: that job alone is lost and listed, and --resume finishes it
         out = tmp_path / "killed"
         run = bench(out)
         cluster.wait_task(cluster.workers[0], "ray_job")
         cluster.kill(cluster.workers[0])
         text = run.communicate(timeout=900)[0]
-        assert run.returncode != 0 and "1 of 2 jobs failed" in text, text[-3000:]
+        assert run.returncode != 0 and "1 of 4 jobs failed" in text, text[-3000:]
         assert "its Ray worker or node was lost" in text, text[-3000:]
         survived = json.loads((out / "episodes.json").read_text())
-        assert len(survived) == 1
+        assert len(survived) == 3
         again = bench(out, "--resume")
         text = again.communicate(timeout=900)[0]
         assert again.returncode == 0, text[-3000:]
         assert (out / "episodes.json").read_bytes() == (local_run / "episodes.json").read_bytes()
         meta = json.loads((out / "results.json").read_text())["meta"]
-        assert list(meta["placement"].values()) == [hosts.addr_a] and meta["failed_jobs"] == []
+        assert list(meta["placement"].values()) == [hosts.addr_a] and meta["failed_jobs"] == []  # the lost job, here
