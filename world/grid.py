@@ -6,6 +6,7 @@ arrays are indexed [row, col] = [y, x], row 0 at the origin (the grid's bottom e
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +41,13 @@ class GridSpec:
         r = np.floor((xy[:, 1] - self.origin_y) / self.resolution).astype(np.int64)
         inside = (c >= 0) & (c < self.width) & (r >= 0) & (r < self.height)
         return np.clip(r, 0, self.height - 1), np.clip(c, 0, self.width - 1), inside
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int]:
+        """(row, col) of one map point, clipped to the grid: `cells_of` for a single point, without the arrays
+        (the same float64 arithmetic, so the same cell)."""
+        c = math.floor((float(x) - self.origin_x) / self.resolution)
+        r = math.floor((float(y) - self.origin_y) / self.resolution)
+        return min(max(r, 0), self.height - 1), min(max(c, 0), self.width - 1)
 
     def centers(self) -> tuple[np.ndarray, np.ndarray]:
         """Map x and y of every cell center, each of shape (rows, cols)."""

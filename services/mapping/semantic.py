@@ -405,14 +405,14 @@ class SemanticMap:
     def footprint_cells(self, bounds: tuple[np.ndarray, np.ndarray]) -> tuple[slice, slice]:
         """Row and column slices of the cells under a 3D box's footprint (empty if off the grid)."""
         lo, hi = bounds
-        r0, c0, _ = self.spec.cells_of(lo[:2])
-        r1, c1, _ = self.spec.cells_of(hi[:2])
+        r0, c0 = self.spec.cell_of(lo[0], lo[1])
+        r1, c1 = self.spec.cell_of(hi[0], hi[1])
         s = self.spec
         off = (hi[0] < s.origin_x or lo[0] >= s.origin_x + s.width * s.resolution
                or hi[1] < s.origin_y or lo[1] >= s.origin_y + s.height * s.resolution)
         if off:
             return slice(0, 0), slice(0, 0)
-        return slice(int(r0[0]), int(r1[0]) + 1), slice(int(c0[0]), int(c1[0]) + 1)
+        return slice(r0, r1 + 1), slice(c0, c1 + 1)
 
     def _update_tracks(self, detections: list[Detection]) -> None:
         """Merge a frame's detections into the tracks, class by class."""

@@ -51,8 +51,9 @@ def parse_robot(urdf_path: str | Path) -> dart.dynamics.Skeleton:
 
 
 def _servo_command(q: np.ndarray, q_des: np.ndarray, gain: float, vmax: np.ndarray) -> np.ndarray:
-    """Velocity command of a saturated proportional position loop."""
-    return np.clip(gain * (q_des - q), -vmax, vmax)
+    """Velocity command of a saturated proportional position loop (np.clip's arithmetic, without its dispatch:
+    the robot's controllers run it at every physics step)."""
+    return np.minimum(np.maximum(gain * (q_des - q), -vmax), vmax)
 
 
 @dataclass
