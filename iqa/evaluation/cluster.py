@@ -13,6 +13,7 @@ import logging
 import os
 import queue as queues
 from collections.abc import Collection
+from contextlib import suppress
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +47,13 @@ def ray_job(ds: Dataset, job: Job, approach: ApproachCache, code: str, reports: 
         raise CodeMismatch(f"node {node} runs code {code_version()}, the driver {code}: install the driver's "
                            "commit on every node")
     one_thread_each()
-    result = announced_job(ds, job, approach, reports.put)
+
+    def announce(key: JobKey) -> None:
+        """Tell the driver an episode ended; a lost queue only costs progress (the result still comes back)."""
+        with suppress(Exception):
+            reports.put(key)
+
+    result = announced_job(ds, job, approach, announce)
     result.node = node
     return result
 
@@ -85,6 +92,7 @@ class RayPool:
         try:
             import ray
             from ray.util.queue import Queue
+            from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
         except ImportError:
             raise ClusterError("Ray is not installed (pip install -e '.[cluster]')") from None
         from iqa.evaluation.resume import code_version
@@ -101,7 +109,9 @@ class RayPool:
         except (ConnectionError, RuntimeError, ValueError) as exc:
             raise ClusterError(f"cannot join the cluster ({type(exc).__name__}: {str(exc).splitlines()[0]}); is the "
                                "head's address right, and is the token the cluster's?") from None
-        self._reports = Queue(actor_options={"num_cpus": 0})
+        # the progress queue lives on the driver's own node, so that losing another node never loses it
+        here = NodeAffinitySchedulingStrategy(node_id=ray.get_runtime_context().get_node_id(), soft=False)
+        self._reports = Queue(actor_options={"num_cpus": 0, "scheduling_strategy": here})
         self._task = ray.remote(num_cpus=1, max_retries=0)(ray_job)
         self._code = code_version()
         self._ds: tuple[Dataset, Any] | None = None
