@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from iqa.evaluation.dataset import Dataset
-from iqa.evaluation.pools import JobLost, PoolLost, announced_job, one_thread_each
-from iqa.evaluation.runner import ApproachCache, HomeJob, Job, JobKey
+from iqa.evaluation.jobs import ApproachCache, HomeJob, Job, JobKey, JobLost, PoolLost
+from iqa.evaluation.pools import announced_job, one_thread_each
 
 CONNECT_SECONDS = 30  # how long the driver tries to reach a cluster's head before giving up
 DEFAULT_TOKEN = Path.home() / ".ray" / "auth_token"  # where `ray get-auth-token --generate` keeps a token

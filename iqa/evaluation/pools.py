@@ -9,48 +9,11 @@ import queue as queues
 from collections.abc import Collection
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Protocol
+from typing import Any
 
 from iqa.evaluation import runner
 from iqa.evaluation.dataset import Dataset
-from iqa.evaluation.runner import ApproachCache, HomeJob, Job, JobKey
-
-
-class JobLost(Exception):
-    """A job that ended without its episodes: it raised, or its worker or node died (the message says which)."""
-
-
-class PoolLost(JobLost):
-    """The pool can run no more jobs (its workers or its cluster are gone)."""
-
-
-class Pool(Protocol):
-    """Runs jobs somewhere and reports on them."""
-
-    def slots(self) -> int:
-        """How many jobs may run at once now."""
-        ...
-
-    def submit(self, job: Job, ds: Dataset, approach: ApproachCache) -> Any:
-        """Start a job; a handle to wait on."""
-        ...
-
-    def wait(self, handles: Collection[Any], timeout: float) -> list[Any]:
-        """The handles whose jobs have ended, waiting up to `timeout` seconds for one."""
-        ...
-
-    def result(self, handle: Any) -> HomeJob:
-        """An ended job's result; JobLost (PoolLost) naming why there is none."""
-        ...
-
-    def progress(self) -> list[JobKey]:
-        """One key per episode that ended since the last call."""
-        ...
-
-    def close(self) -> None:
-        """Let the workers go."""
-        ...
-
+from iqa.evaluation.jobs import ApproachCache, HomeJob, Job, JobKey, JobLost, PoolLost
 
 _REPORTS: Any = None  # in a worker process: the queue its episodes are announced on
 

@@ -18,9 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from iqa.evaluation.dataset import Dataset, dataset_id
+from iqa.evaluation.jobs import JobKey, remembers
 from iqa.evaluation.memories import store_path
 from iqa.evaluation.records import EPISODES_FILE, Config, Episode
-from iqa.evaluation.runner import JobKey, remembers
 from world.versioned import source_digest
 
 PLAN = "plan.json"

@@ -15,72 +15,20 @@ from functools import cache
 from typing import TYPE_CHECKING
 
 from iqa.evaluation.dataset import Dataset, Task, home_scene, task_arrangement
+from iqa.evaluation.jobs import ApproachCache, HomeJob, Job, JobKey, JobLost, Pool, PoolLost, remembers, run_jobs_of
 from iqa.evaluation.memories import TaskMap
 from iqa.evaluation.records import Config, Episode, Summary, detector_settings
 from iqa.evaluation.report import summarise
-from services.planner.approach_store import Entry
 
 if TYPE_CHECKING:
     from iqa.evaluation.localstack import LocalStack
-    from iqa.evaluation.pools import Pool
     from services.mapping.memory import MemorialMap
     from services.mapping.places import PlaceEvidence
     from services.planner.layout import HomeLayout
     from world.detection import Detector
     from world.scene import Scene
 
-ApproachCache = dict[str, Entry]  # see HomeLayout.approach_cache
-JobKey = tuple[str, str, str, int | None]  # (split, home, configuration name, its one task or None: all in order)
 POLL_SECONDS = 0.5  # how often the runner looks for finished episodes while jobs run
-
-
-@dataclass
-class HomeJob:
-    """What one job produced (a home's tasks under its configurations): its episodes, the door approach poses
-    searched in the home, and the task maps its memory configurations folded in."""
-
-    episodes: list[Episode]
-    approach: ApproachCache
-    maps: list[TaskMap] = field(default_factory=list)
-    node: str = ""  # where it ran ("": this machine's worker processes; a Ray node's address)
-
-
-@dataclass(frozen=True)
-class Job:
-    """One configuration's tasks in one home of one split, in order (a memory's sequence), or one task of a
-    configuration without memory, whose tasks do not depend on one another."""
-
-    split: str
-    home: str
-    config: Config
-    task: int | None = None
-
-    @property
-    def key(self) -> JobKey:
-        """The job's name in a run's bookkeeping."""
-        return (self.split, self.home, self.config.name, self.task)
-
-    @property
-    def label(self) -> str:
-        """The job as the run's messages name it."""
-        return f"{self.split} {self.home}{'' if self.task is None else f' task {self.task}'} {self.config.name}"
-
-
-def remembers(cfg: Config) -> bool:
-    """Whether a configuration's tasks depend on the ones before (a memory, its place evidence), so its tasks of
-    a home run as one job in order; the others' tasks start from the same reset world and run one by one."""
-    return cfg.agent != "oracle" and cfg.planner_settings().use_memory
-
-
-def run_jobs_of(ds: Dataset, splits: Iterable[str], homes: Iterable[str], configs: Iterable[Config]) -> list[Job]:
-    """Every job of a run, longest first: the memory sequences, then the single tasks, homes taking turns (so
-    that workers starting together search different homes' door approaches)."""
-    splits, homes, configs = list(splits), list(homes), list(configs)
-    sequences = [Job(sp, h, c) for c in configs if remembers(c) for sp in splits for h in homes]
-    singles = [Job(sp, h, c, t.index) for c in configs if not remembers(c) for sp in splits
-               for t in ds.splits[sp] for h in homes if t.home == h]
-    turns = {h: i for i, h in enumerate(homes)}
-    return sorted(sequences, key=lambda j: turns[j.home]) + singles
 
 
 @cache
@@ -188,8 +136,6 @@ def run_jobs(ds: Dataset, jobs: list[Job], pool: Pool, on_job: Callable[[Job, Ho
     """Run the jobs over the pool, as many at a time as it has slots, in order; `on_job` gets each finished
     job's result, `on_progress` the episodes ended so far after each one. A job that raises, or whose worker or
     node dies, loses only its own episodes; the failed jobs' labels with why are returned."""
-    from iqa.evaluation.pools import JobLost, PoolLost
-
     queue = list(jobs)
     running: dict[object, Job] = {}
     approach: dict[str, ApproachCache] = {}
@@ -229,19 +175,18 @@ def run_jobs(ds: Dataset, jobs: list[Job], pool: Pool, on_job: Callable[[Job, Ho
     return failed
 
 
-def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: list[str], pool: Pool | int,
+def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: list[str], pool: Pool,
               on_progress: Callable[[int], None] | None = None,
               on_episodes: Callable[[list[Episode]], None] | None = None,
               on_maps: Callable[[list[TaskMap]], None] | None = None,
               earlier: Iterable[Episode] = (), skip: Collection[JobKey] = (),
               seconds_before: float = 0.0) -> BenchRun:
-    """Run every (split, home, configuration) job over the pool (an int: that many worker processes here). A job
+    """Run every (split, home, configuration) job over the pool (`iqa.evaluation.pools.LocalPool(n)`: n worker
+    processes here; the caller closes it). A job
     that raises (or whose worker dies) loses only its own episodes; `on_progress` hears the episodes ended in
     this run as they end, `on_episodes` gets all episodes so far after each job (to keep them on disk as they
     come), `on_maps` each job's task maps of its memory configuration. A resumed run skips the jobs in `skip`,
     whose episodes are in `earlier` (they took `seconds_before`)."""
-    from iqa.evaluation.pools import LocalPool
-
     splits = list(splits)
     jobs = [j for j in run_jobs_of(ds, splits, homes, configs) if j.key not in skip]
     t0 = time.perf_counter()
@@ -258,13 +203,7 @@ def run_bench(ds: Dataset, configs: list[Config], splits: Iterable[str], homes: 
         if on_episodes:
             on_episodes(in_order(episodes, splits, configs))
 
-    owned = isinstance(pool, int)
-    workers = LocalPool(pool) if isinstance(pool, int) else pool
-    try:
-        failed = run_jobs(ds, jobs, workers, finished, on_progress) if jobs else []
-    finally:
-        if owned:
-            workers.close()
+    failed = run_jobs(ds, jobs, pool, finished, on_progress) if jobs else []
     wall = time.perf_counter() - t0
     summaries = []
     for split in splits:

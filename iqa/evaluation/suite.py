@@ -19,7 +19,8 @@ from pathlib import Path
 from iqa.evaluation import memories
 from iqa.evaluation import resume as resumption
 from iqa.evaluation.dataset import SPLITS, Dataset, DatasetError, generate_dataset, load_dataset, save_dataset
-from iqa.evaluation.pools import LocalPool, Pool
+from iqa.evaluation.jobs import JobKey, Pool, remembers, run_jobs_of
+from iqa.evaluation.pools import LocalPool
 from iqa.evaluation.published import RESULTS_DIR, PublishError, git_commit, publish, results_path
 from iqa.evaluation.records import (
     EPISODES_FILE,
@@ -37,7 +38,7 @@ from iqa.evaluation.records import (
     with_detector,
 )
 from iqa.evaluation.report import write_episodes, write_outputs
-from iqa.evaluation.runner import JobKey, episode_job, remembers, run_bench, run_jobs_of, select_tasks
+from iqa.evaluation.runner import episode_job, run_bench, select_tasks
 
 SUITES = ("smoke", "default")
 Progress = Callable[[str, int, int], None]  # (what runs, episodes done, episodes in all): at the start and as they end

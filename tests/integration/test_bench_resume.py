@@ -88,7 +88,7 @@ def test_the_code_hash_covers_the_bench_s_modules() -> None:
 
     hashed = {p.relative_to(resume._ROOT).as_posix() for g in resume.CODE_GLOBS for p in resume._ROOT.glob(g)}
     modules = ("records", "runner", "report", "suite", "stack_settings", "localstack", "replay", "dataset", "truth",
-               "pools", "cluster")
+               "jobs", "pools", "cluster")
     assert {f"iqa/evaluation/{m}.py" for m in modules} <= hashed
     assert {"iqa/bench_commands.py", "services/perception/weights/detector.pt"} <= hashed
 

@@ -12,6 +12,8 @@ from iqa.bench_commands import bench
 from iqa.cli import app
 from iqa.evaluation import report, runner
 from iqa.evaluation.dataset import generate_dataset
+from iqa.evaluation.jobs import HomeJob
+from iqa.evaluation.pools import LocalPool
 from iqa.evaluation.records import (
     Config,
     Episode,
@@ -158,7 +160,7 @@ def _job_that_fails_in_one_home(ds, split, home, configs, approach, on_episode=N
         raise RuntimeError("the simulation of this home blew up")
     episode = Episode("λ=1 ES=off thesis", split, home, task, "existence", "yes", "yes", 5, 1.0, 10.0, False)
     on_episode(episode)
-    return runner.HomeJob([episode], {})
+    return HomeJob([episode], {})
 
 
 def test_a_job_that_fails_loses_only_its_home(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
@@ -172,7 +174,12 @@ def test_a_job_that_fails_loses_only_its_home(monkeypatch: pytest.MonkeyPatch, t
     heard: list[int] = []
     ds = generate_dataset(0, train_homes=1, test_homes=3, tasks_per_home=1)
     homes = [h.name for h in ds.homes if h.split == "test"]
-    run = runner.run_bench(ds, [Config(1.0, False)], ["static"], homes, 2, on_episodes=keep, on_progress=heard.append)
+    pool = LocalPool(2)
+    try:
+        run = runner.run_bench(ds, [Config(1.0, False)], ["static"], homes, pool, on_episodes=keep,
+                               on_progress=heard.append)
+    finally:
+        pool.close()
     assert homes[1] == "home_002" and [e.home for e in run.episodes] == [homes[0], homes[2]]
     assert len(run.failed_jobs) == 1
     assert run.failed_jobs[0].startswith("static home_002 task 0 λ=1 ES=off thesis: RuntimeError: the simulation")
@@ -233,7 +240,6 @@ def test_a_run_reads_no_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     assert cfg.detector_settings().score_threshold == 0.35
     mapping = cfg.mapping_settings()
     assert mapping.grid.margin == 0.5 and (mapping.memory.decay_lambda, mapping.memory.mode) == (0.5, "thesis")
-    from iqa.evaluation.dataset import generate_dataset
 
     plan = plan_of(generate_dataset(0, train_homes=1, test_homes=1, tasks_per_home=1), [cfg], ["static"], ["h"])
     assert "environment" not in plan
