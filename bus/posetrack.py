@@ -70,6 +70,11 @@ class PoseTracker:
         newest = self.tf.newest_stamp("odom")
         return newest is not None and newest >= t - EPS
 
+    def newest_odom(self) -> float:
+        """The stamp of the newest odometry kept (-inf before any)."""
+        with self._lock:
+            return self._poses[-1][0] if self._poses else -np.inf
+
     def wait_until(self, t: float, timeout: float) -> bool:
         """Block until odometry and map->odom stamped at t or later have arrived (False on timeout)."""
         with self._arrived:

@@ -130,6 +130,7 @@ class Publisher:
         self._token = bus.graph_token("MP", topic.name, topic.type, topic.qos)
         qos = topic.qos
         drop = qos.drops_under_congestion and not lossless
+        self.blocks = not drop  # under congestion its samples wait rather than drop
         congestion = zenoh.CongestionControl.DROP if drop else zenoh.CongestionControl.BLOCK
         if qos.durability is registry.Durability.TRANSIENT_LOCAL:
             self._pub: Any = zenoh.ext.declare_advanced_publisher(

@@ -79,7 +79,10 @@ class MappingNode:
         self.last_publish: dict[str, float] = {}
         published = (TopicName.ODOM, TopicName.TF, TopicName.MAP_OCCUPANCY, TopicName.MAP_SEMANTIC,
                      TopicName.MAP_MEMORIAL)
-        self.pubs = {t: bus.publisher(t) for t in published}
+        # map->odom on tf blocks rather than drops: perception and the planner pair each stamp with it, and a
+        # lockstep barrier waits for that stamp (a router queue full of blocking camera images to perception
+        # would otherwise drop it, and the episode would stall with no frame integrated)
+        self.pubs = {t: bus.publisher(t, lossless=t == TopicName.TF) for t in published}
         bus.subscribe(TopicName.TF_STATIC, self._on_tf_static)
         for topic in registry.LASER_TOPICS:
             bus.subscribe(topic, self._on_scan)

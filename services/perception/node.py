@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from typing import Any
 
 import numpy as np
@@ -22,6 +23,8 @@ from world.robot import BASE_LINK, CAMERA_OPTICAL_FRAME
 
 log = logging.getLogger(__name__)
 
+STALL_REPORT_S = 10.0  # a frame pending this long (wall time) is logged with what it waits for
+
 IMAGE_TOPICS = {"color": TopicName.CAMERA_COLOR, "depth": TopicName.CAMERA_DEPTH,
                 "labels": TopicName.CAMERA_LABELS}
 
@@ -36,6 +39,8 @@ class PerceptionNode:
         self.gate = StampGate(settings.bus.max_stamp_lead_s)
         self.poses = PoseTracker(gate=self.gate)
         self.frames: dict[float, dict[str, Any]] = {}
+        self.arrived: dict[float, float] = {}  # each pending frame's first part's arrival (monotonic s)
+        self.reported: set[float] = set()
         self.camera_k: np.ndarray | None = None
         self.published = 0
         self.refused = Refusals(log)
@@ -58,13 +63,17 @@ class PerceptionNode:
         if k is None:
             self.refused.add("camera_info: intrinsics not finite or positive")
             return
-        self.camera_k = k
+        with self.lock:
+            first, self.camera_k = self.camera_k is None, k
+            if first:  # the frames that came before it
+                self._drain()
 
     def _on_clock(self, sample: ReceivedSample) -> None:
         t = to_seconds(sample.msg.clock)
         if self.gate.on_clock(t):  # a reset: frames stamped after the new time are the old run's
             with self.lock:
                 drop_stamped_after(self.frames, t)
+                drop_stamped_after(self.arrived, t)
 
     def _on_odom(self, sample: ReceivedSample) -> None:
         self.poses.on_odom(sample.msg)
@@ -78,11 +87,42 @@ class PerceptionNode:
             return
         with self.lock:
             self.frames.setdefault(t, {})[part] = sample.msg
+            self.arrived.setdefault(t, time.monotonic())
             while len(self.frames) > self.settings.pending_frames:
                 old = min(self.frames)
-                del self.frames[old]
-                log.warning("camera frame %.3f dropped: no odometry for it", old)
+                log.warning("camera frame %.3f dropped: %s", old, self._wait_reason(old))
+                self._forget(old)
             self._drain()
+
+    def _forget(self, t: float) -> None:
+        del self.frames[t]
+        self.arrived.pop(t, None)
+        self.reported.discard(t)
+
+    def _wait_reason(self, t: float) -> str:
+        """What the frame stamped t still waits for (call with the lock held)."""
+        if self.camera_k is None:
+            return "no camera_info yet"
+        missing = sorted(set(self.detector.images) - set(self.frames[t]))
+        if missing:
+            return f"its {', '.join(missing)} image never came"
+        if self.poses.pose_at(t) is None:
+            return (f"no pose at its stamp (odometry until {self.poses.newest_odom():.3f}, "
+                    f"map->odom until {self.poses.tf.newest_stamp('odom') or -1:.3f})")
+        if self.poses.tf.lookup(BASE_LINK, CAMERA_OPTICAL_FRAME, at=t) is None:
+            return "no arm transforms at its stamp"
+        return "an older frame"
+
+    def report_stalled(self, after: float) -> None:
+        """Log, once per frame, each frame pending for more than `after` s and what it waits for."""
+        now = time.monotonic()
+        with self.lock:
+            self.reported &= set(self.frames)  # a reset dropped some without _forget
+            for t in sorted(self.frames):
+                if t not in self.reported and now - self.arrived.get(t, now) > after:
+                    self.reported.add(t)
+                    log.warning("camera frame %.3f waits for %.0f s: %s", t, now - self.arrived[t],
+                                self._wait_reason(t))
 
     def _drain(self) -> None:
         if self.camera_k is None:
@@ -95,7 +135,7 @@ class PerceptionNode:
             T_base_cam = self.poses.tf.lookup(BASE_LINK, CAMERA_OPTICAL_FRAME, at=t)  # the arm at t
             if T_map_base is None or T_base_cam is None:
                 return  # frames wait in stamp order
-            del self.frames[t]
+            self._forget(t)
             self._detect(t, parts, T_map_base @ T_base_cam)
 
     def _detect(self, t: float, parts: dict[str, Any], T_map_optical: np.ndarray) -> None:
@@ -115,6 +155,12 @@ def setup(settings: PerceptionSettings):
 
     def run(bus: Bus, stop: threading.Event) -> None:
         node = PerceptionNode(bus, settings)
+
+        def watch() -> None:
+            while not stop.wait(STALL_REPORT_S):
+                node.report_stalled(STALL_REPORT_S)
+
+        threading.Thread(target=watch, name="perception-stalls", daemon=True).start()
         publish_state(bus, "ready", f"detector {node.detector.name}")
 
     return run

@@ -33,3 +33,20 @@ def test_a_frame_from_the_future_and_bad_intrinsics_are_refused_and_counted(bus_
         assert sum(node.refused.values()) == 2
         node._on_info(sample(camera_info(10.0, CameraSpec())))
         assert node.camera_k is not None and node.camera_k[0, 0] > 0
+
+
+def test_a_frame_that_waits_too_long_is_logged_once_with_what_it_waits_for(bus_settings, caplog) -> None:
+    with Bus(bus_settings, "perception-test") as bus:
+        node = PerceptionNode(bus, PerceptionSettings(bus=bus_settings, detector="oracle"), OracleDetector())
+        node.gate.on_clock(1.0)
+        depth = np.ones((4, 4), dtype=np.float32)
+        node._on_image(sample(image_msg(0.8, CAMERA_OPTICAL_FRAME, depth, "32FC1")), "depth")
+        node.report_stalled(after=0.0)
+        assert "camera frame 0.800 waits" in caplog.text and "no camera_info yet" in caplog.text
+        node._on_info(sample(camera_info(0.8, CameraSpec())))  # its labels never come
+        caplog.clear()
+        node.report_stalled(after=0.0)
+        assert caplog.text == ""  # once per frame
+        node._on_image(sample(image_msg(1.0, CAMERA_OPTICAL_FRAME, depth, "32FC1")), "depth")
+        node.report_stalled(after=0.0)
+        assert "camera frame 1.000 waits" in caplog.text and "labels image never came" in caplog.text
