@@ -105,8 +105,8 @@ def test_the_plan_knows_the_contents_of_other_weights(tmp_path: Path) -> None:
     assert weights_versions(configs) != first and weights_versions([Config(1.0, False)]) == {}
 
 
-SLICE = ("bench", "--suite", "smoke", "--only", "baseline", "--tasks-per-home", "1", "--splits", "reordered")
-# the oracle floor's four tasks (two per smoke home): whole simulated episodes, each a job of its own, cheap
+# the oracle floor's tasks (one or two per smoke home): whole simulated episodes, each a job of its own, cheap
+SLICE = ("bench", "--suite", "smoke", "--only", "oracle", "--tasks-per-home", "1", "--splits", "reordered")
 FLOOR = ("bench", "--suite", "smoke", "--only", "oracle", "--tasks-per-home", "2", "--splits", "reordered")
 
 

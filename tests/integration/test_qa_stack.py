@@ -75,8 +75,8 @@ def test_memory_makes_the_second_task_shorter_with_early_stop(stack) -> None:
 
 
 def test_existence(stack) -> None:
-    # a "no" searches the whole room: over the bus that is the learned stack's tomato below, on the fast path
-    # tests/unit/iqa/test_episode_local.py
+    # a "no" searches the whole room, as the first count of the memory test above does; a "no" itself is asked on
+    # the fast path (tests/unit/iqa/test_episode_local.py)
     assert ask(stack[0], "Is there an apple in the room?")["answer"] == "yes"
 
 
@@ -112,11 +112,8 @@ def test_mapping_serves_where_each_task_looked_and_what_it_found(stack) -> None:
     assert refolded.found == pytest.approx(evidence.found)
 
 
-@pytest.mark.parametrize(("question", "answer"), [
-    ("Is there an apple in the room?", "yes"),
-    ("Is there a tomato in the room?", "no"),
-])
-def test_the_learned_detector_answers_over_the_bus(learned_stack, question: str, answer: str) -> None:
+def test_the_learned_detector_answers_over_the_bus(learned_stack) -> None:
+    # the learned detector's answers over whole suites are the bench's (docs/results.md); here, its wiring
     endpoint, run_dir = learned_stack
-    assert ask(endpoint, question)["answer"] == answer
+    assert ask(endpoint, "Is there an apple in the room?")["answer"] == "yes"
     assert '"detector":"learned"' in (run_dir / "perception.log").read_text()

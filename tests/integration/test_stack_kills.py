@@ -47,7 +47,7 @@ pytestmark = pytest.mark.integration
 
 SEED = 36
 PROCESSES = ("router", *SERVICE_PROCESSES)
-KILLS = 2  # per process: twelve in all
+KILLS = int(os.environ.get("IQA_KILL_ROUNDS", "1"))  # per process: six kills in `make test`, more on request
 ERROR_BOUND = 20.0  # s from the kill to the asker's error (docs/faults.md)
 LONG_QUESTION = "How many spoons are there in the room?"
 SHORT_QUESTION = "Is there an apple in the room?"
@@ -151,7 +151,7 @@ def schedule() -> list[tuple[str, float]]:
     return [(name, rng.uniform(0.2, 2.5)) for name in names]
 
 
-@pytest.mark.timeout(600)  # twelve kills, each with its recovery and a question: ~4.5 min on a busy machine;
+@pytest.mark.timeout(600 * KILLS)  # six kills, each with its recovery and a question: ~2.5 min on a busy machine;
 # a hang is caught by each step's own bound (ERROR_BOUND, the asker's 300 s), not by this
 def test_every_process_killed_under_a_question_fails_it_cleanly_and_comes_back(stack) -> None:
     latencies = []

@@ -30,6 +30,16 @@ def ask(stack: LocalStack, text: str, settings: PlannerCoreSettings | None = Non
     return runner.run(parse_question(text), text, "test")
 
 
+PLAIN: dict[str, object] = {}
+
+
+def ask_plainly(stack: LocalStack, text: str):
+    """The memoryless episode of a question, run once per module (the same arrangement gives the same episode)."""
+    if text not in PLAIN:
+        PLAIN[text] = ask(stack, text)
+    return PLAIN[text]
+
+
 @pytest.mark.parametrize(("question", "answer"), [
     ("Is there an apple in the room?", "yes"),
     ("Is there a tomato in the room?", "no"),
@@ -39,15 +49,11 @@ def ask(stack: LocalStack, text: str, settings: PlannerCoreSettings | None = Non
 ])
 def test_questions_in_a_fixed_arrangement(stack, question: str, answer: str) -> None:
     result = ask(stack, question)
+    PLAIN.setdefault(question, result)
     assert result.answer == answer, result.primitives
     assert 0 < result.steps <= 1000 and result.sim_time > 0
-    if result.type == "contains":
-        assert "open(microwave)" in result.primitives
-
-
-def test_the_arm_opens_the_microwave_door_in_dart(stack) -> None:
-    ask(stack, "Is there a mug in the microwave?")
-    assert stack.sim.sim.door_angles()["microwave"] > 0.5
+    if result.type == "contains":  # the arm opened the door in DART
+        assert "open(microwave)" in result.primitives and stack.sim.sim.door_angles()["microwave"] > 0.5
 
 
 def test_memory_shortens_the_second_task_and_early_stop_fires(stack) -> None:
@@ -64,7 +70,7 @@ def test_memory_shortens_the_second_task_and_early_stop_fires(stack) -> None:
 
 
 def test_closer_looks_bring_the_camera_to_each_surface_for_a_small_class_and_cost_steps(stack) -> None:
-    plain = ask(stack, "How many spoons are there in the room?")
+    plain = ask_plainly(stack, "How many spoons are there in the room?")
     closer = ask(stack, "How many spoons are there in the room?",
                  PlannerCoreSettings(use_memory=False, look_closer=True))
     looks = [p for p in closer.primitives if p.startswith("look(")]
