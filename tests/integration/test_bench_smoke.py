@@ -1,6 +1,6 @@
-"""A smoke run of `iqa bench` on one home's two reordered tasks (one job; the other core runs other tests): the
-baseline, one λ with early stop, the oracle floor, and the baseline and λ=0.5 with early stop again through the
-learned detector; then one task replayed from the memory it started with."""
+"""A smoke run of `iqa bench` on one home's first reordered task: the baseline, one λ with early stop, the oracle
+floor, and the baseline and λ=0.5 with early stop again through the learned detector; then the task replayed from
+the memory it started with (a later task's replay from a fuller memory: tests/unit/iqa/test_bench_memories.py)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ pytestmark = pytest.mark.integration
 def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     out = tmp_path / "bench"
     run = iqa("bench", "--suite", "smoke", "--perception", "both", "--homes", "home_001", "--splits", "reordered",
-               "--out", str(out), "--workers", "2", timeout=1800)
+               "--tasks-per-home", "1", "--out", str(out), "--workers", "2", timeout=1800)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     results = json.loads((out / "results.json").read_text())
     configs = {(c["split"], c["config"]) for c in results["configurations"]}
@@ -27,7 +27,7 @@ def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     cameras = {(c["perception"], c["camera"]) for c in results["configurations"]}
     assert cameras == {("oracle", "160x120 at 5 Hz"), ("learned", "320x240 at 2.5 Hz")}
     for c in results["configurations"]:
-        assert c["episodes"] == 2 and 0.0 <= c["accuracy"] <= 1.0 and c["mean_steps"] >= 1
+        assert c["episodes"] == 1 and 0.0 <= c["accuracy"] <= 1.0 and c["mean_steps"] >= 1
         assert set(c["accuracy_by_type"]) == {"existence", "counting", "contains"}
     oracle = next(c for c in results["configurations"] if c["config"] == "oracle floor")
     baseline = next(c for c in results["configurations"] if c["config"] == "λ=1 ES=off thesis")
@@ -42,12 +42,11 @@ def test_bench_smoke_writes_results_tables_and_plots(tmp_path) -> None:
     assert any(p.read_bytes()[:4] == b"\x89PNG" for p in out.glob("memorial_reordered_lambda0.5-ESon-thesis_*.png"))
     # a task run again from the memory it started with (the run's dataset and memorial store)
     episodes = json.loads((out / "episodes.json").read_text())
-    first = next(e for e in episodes if e["config"] == "λ=0.5 ES=on thesis" and e["split"] == "reordered"
-                 and e["index"] == 1)
-    again = iqa("replay", str(out), "--split", "reordered", "--home", first["home"], "--task", "1",
+    first = next(e for e in episodes if e["config"] == "λ=0.5 ES=on thesis" and e["split"] == "reordered")
+    again = iqa("replay", str(out), "--split", "reordered", "--home", first["home"], "--task", str(first["index"]),
                 "--config", "λ=0.5 ES=on thesis", timeout=900)
     assert again.returncode == 0, again.stdout[-2000:] + again.stderr[-2000:]
     replayed = json.loads(again.stdout.strip().splitlines()[-1])
     assert (replayed["config"], replayed["home"], replayed["index"], replayed["truth"]) == \
-        (first["config"], first["home"], 1, first["truth"])
+        (first["config"], first["home"], first["index"], first["truth"])
     assert replayed["steps"] >= 1 and "episode " in again.stderr  # the planner's log

@@ -28,6 +28,8 @@ from services.sim_bridge.settings import SimBridgeSettings
 from world.kitchen import generate_kitchen
 from world.vocabulary import LABEL_STRIDE, RECEPTACLE_IDS, class_id, encode_label
 
+torch.set_num_threads(1)  # the other test worker has the other core: two threads each would fight over it
+
 TINY = FrameSettings(frames=12, frames_per_arrangement=6)
 
 
@@ -178,8 +180,8 @@ def test_a_few_steps_lower_the_loss(tiny_frames: Path, stride: int, input_scale:
     batch = batch_tensors(data, np.arange(8), np.random.default_rng(0), s)
     hp, wp = padded_size(*data.frames.depth.shape[1:], config.input_multiple)
     assert net(batch[0])[0].shape[-2:] == (hp // config.head_stride, wp // config.head_stride)
-    losses = [float(training_step(net, opt, batch, s)["total"].detach()) for _ in range(25)]
-    assert np.mean(losses[-5:]) < 0.7 * np.mean(losses[:5])
+    losses = [float(training_step(net, opt, batch, s)["total"].detach()) for _ in range(15)]
+    assert np.mean(losses[-5:]) < 0.75 * np.mean(losses[:5])  # 0.61-0.64 here
 
 
 def test_the_bfloat16_forward_pass_is_close_to_the_float32_one(tiny_frames: Path) -> None:

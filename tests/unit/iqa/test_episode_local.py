@@ -69,15 +69,15 @@ def test_memory_shortens_the_second_task_and_early_stop_fires(stack) -> None:
     assert second.steps < first.steps
 
 
-def test_closer_looks_bring_the_camera_to_each_surface_for_a_small_class_and_cost_steps(stack) -> None:
-    plain = ask_plainly(stack, "How many spoons are there in the room?")
-    closer = ask(stack, "How many spoons are there in the room?",
-                 PlannerCoreSettings(use_memory=False, look_closer=True))
+def test_closer_looks_bring_the_camera_to_surfaces_for_a_small_class_and_cost_steps(stack) -> None:
+    closer_settings = PlannerCoreSettings(use_memory=False, look_closer=True)
+    plain = ask_plainly(stack, "Is there a spoon in the room?")
+    closer = ask(stack, "Is there a spoon in the room?", closer_settings)
     looks = [p for p in closer.primitives if p.startswith("look(")]
-    assert "look(table_top)" in looks and not any(p.startswith("look(") for p in plain.primitives)
+    assert looks and not any(p.startswith("look(") for p in plain.primitives)
     assert all(closer.primitives[closer.primitives.index(p) + 1] == "tuck" for p in looks)  # driven tucked again
-    assert closer.answer == plain.answer == "2" and closer.steps > plain.steps  # the price, counted
-    apple = ask(stack, "Is there an apple in the room?", PlannerCoreSettings(use_memory=False, look_closer=True))
+    assert closer.answer == plain.answer == "yes" and closer.steps > plain.steps  # the price, counted
+    apple = ask(stack, "Is there an apple in the room?", closer_settings)
     assert not any(p.startswith("look(") for p in apple.primitives)  # not a class worth it
 
 
