@@ -23,7 +23,7 @@ from bus import security
 from bus.credentials import CredentialsError
 from bus.settings import BusSettings
 from schemas import graph, registry
-from schemas.keys import Attachment, entity_key, qualify
+from schemas.keys import Attachment, check_node_name, entity_key, qualify
 from schemas.types import decode, encode
 
 log = logging.getLogger(__name__)
@@ -252,7 +252,7 @@ class Bus:
 
     def __init__(self, settings: BusSettings, process: str) -> None:
         self.settings = settings
-        self.process = process
+        self.process = check_node_name(process)  # it names the process's node in the ROS 2 graph
         self.session = open_session(settings)
         self._announces = settings.role is registry.Role.ROBOT
         self._entity_ids = itertools.count()

@@ -7,55 +7,22 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import typer
 
-from bus.security import SecurityError, exposure_error, insecure_warning, local_endpoint
+from bus.security import SecurityError, exposure_error, insecure_warning
 from bus.settings import DEFAULT_ENDPOINT, BusSettings
 from iqa.bench_commands import bench, compare, replay, results_app
+from iqa.cliopts import EndpointOpt, RobotOpt, RoleOpt, RunDirOpt, SecureOpt, bus_settings, connect
 from iqa.detector_commands import eval_app, train_app
 from iqa.exits import fail
+from iqa.graph_commands import logs, nodes, restart, service_app, topics_app
 from iqa.secure_commands import secure_app
 from schemas.registry import Role, ServiceName
 
-if TYPE_CHECKING:
-    from bus.session import Bus
-
 app = typer.Typer(help="memorial-iqa: a home robot that answers questions, with a memory of the home.",
                   no_args_is_help=True, add_completion=False)
-
-EndpointOpt = Annotated[str, typer.Option("--endpoint", "--connect", help="router endpoint")]
-RunDirOpt = Annotated[Path | None, typer.Option(help="folder of the stack's config, socket and logs")]
-RobotOpt = Annotated[str, typer.Option(help="robot namespace")]
-SecureOpt = Annotated[Path | None, typer.Option("--secure", help="secure folder (`iqa secure init`): join over "
-                                               "mutual TLS with the role's certificate and password")]
-RoleOpt = Annotated[Role | None, typer.Option("--role", help="whose credentials to use from --secure (default: "
-                                              "viewer, the least; robot without --secure)")]
-
-
-def bus_settings(endpoint: str, robot: str = "robot0", secure: Path | None = None,
-                 role: Role | None = None) -> BusSettings:
-    """Bus settings of a client from the command line (the environment fills the rest); a wildcard listen
-    address is dialled on loopback."""
-    try:
-        dial = local_endpoint(endpoint)
-    except SecurityError as exc:
-        fail(str(exc), code=2)
-    if secure is None and role not in (None, Role.ROBOT):
-        fail(f"--role {role.value} needs --secure DIR (the folder with that role's credentials)", code=2)
-    return BusSettings(endpoint=dial, robot=robot, secure_dir=secure.resolve() if secure else None,
-                       role=role or (Role.VIEWER if secure else Role.ROBOT))
-
-
-def connect(settings: BusSettings, process: str) -> Bus:
-    """Open the bus, or exit with why not (bad credentials, no router, refused)."""
-    from bus.session import Bus, BusError
-
-    try:
-        return Bus(settings, process)
-    except BusError as exc:
-        fail(str(exc))
 
 
 @app.command()
@@ -103,7 +70,7 @@ def up(
     joiner = bus_settings(endpoint, robot, secure, Role.ROBOT if secure else None).model_copy(
         update={"connect_timeout_s": min(timeout, 600.0)})
     try:
-        joined = Bus(joiner, "iqa-up")
+        joined = Bus(joiner, "iqa_up")
     except BusError as exc:
         typer.echo(f"--- router log ---\n{launch.log_tail(run_dir, 'router')}", err=True)
         fail(f"{exc}; the stack was started, stop it with `iqa down` (logs in {run_dir})")
@@ -159,7 +126,7 @@ def status(
     sup = launch.Supervisor(run_dir or launch.default_run_dir(endpoint))
     if not remote and not sup.running():
         fail(f"no stack is running from {sup.run_dir} (for a stack on another machine, pass --remote)")
-    with connect(settings, "iqa-status") as bus:
+    with connect(settings, "iqa_status") as bus:
         alive = bus.alive_processes()
         states = latest_states(bus, services) if remote else {}
     if remote:
@@ -180,30 +147,6 @@ def status(
     for r in rows:
         token = {True: "token up", False: "NO TOKEN", None: ""}[r["token"]]
         typer.echo(f"{r['name']:<14}{r['state']:<10}{token:<10}{r['detail']}")
-
-
-@app.command()
-def topics(
-    endpoint: EndpointOpt = DEFAULT_ENDPOINT,
-    robot: RobotOpt = "robot0",
-    secure: SecureOpt = None,
-    role: RoleOpt = None,
-    as_json: Annotated[bool, typer.Option("--json")] = False,
-) -> None:
-    """Live topics and services with their types (from the ROS 2 graph tokens)."""
-    from schemas.graph import ros_type_name
-
-    with connect(bus_settings(endpoint, robot, secure, role), "iqa-topics") as bus:
-        entries = bus.graph()
-    kinds = {"MP": "topic", "SS": "service"}
-    rows = sorted({(kinds[e.kind], e.name, ros_type_name(e.dds_type)) for e in entries if e.kind in kinds})
-    if as_json:
-        typer.echo(json.dumps([{"kind": k, "name": n, "type": t} for k, n, t in rows], indent=2))
-        return
-    if not rows:
-        fail(f"nothing is published on {endpoint} (is the stack up?)")
-    for kind, name, type_name in rows:
-        typer.echo(f"{kind:<8}{name:<44}{type_name}")
 
 
 @app.command()
@@ -236,7 +179,7 @@ def echo(
         typer.echo(json.dumps(message_summary(sample.msg), default=str))
         got.release()
 
-    with connect(settings, "iqa-echo") as bus:
+    with connect(settings, "iqa_echo") as bus:
         bus.subscribe(topic, on_sample)
         while count == 0 or seen[0] < count:
             if not got.acquire(timeout=timeout):
@@ -263,7 +206,7 @@ def record(
     file.parent.mkdir(parents=True, exist_ok=True)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    with connect(bus_settings(endpoint, robot, secure, role), "iqa-record") as bus:
+    with connect(bus_settings(endpoint, robot, secure, role), "iqa_record") as bus:
         counts = run_record(bus, file, duration, stop)
     if not counts:
         fail(f"nothing arrived on {endpoint} in {duration:.0f} s (is the stack up?); {file} is empty")
@@ -304,7 +247,7 @@ def ask(
     from schemas import registry
     from schemas.types import new
 
-    with connect(bus_settings(endpoint, robot, secure, role), "iqa-ask") as bus:
+    with connect(bus_settings(endpoint, robot, secure, role), "iqa_ask") as bus:
         try:
             request = new(f"{registry.ASK_QUESTION}_Request", question=question, task_id="")
             r = bus.call(ServiceName.ASK, request, timeout)
@@ -324,6 +267,11 @@ def ask(
 
 maps_app = typer.Typer(help="Maps: watch updates from the bus, picture the memorial map.", no_args_is_help=True)
 app.add_typer(maps_app, name="maps")
+app.add_typer(topics_app, name="topics")
+app.add_typer(service_app, name="service")
+app.command()(nodes)
+app.command()(logs)
+app.command()(restart)
 app.add_typer(train_app, name="train")
 app.add_typer(eval_app, name="eval")
 app.add_typer(results_app, name="results")
@@ -346,7 +294,7 @@ def maps_watch(
     """Print occupancy, semantic and memorial map updates (size, age, classes seen) as they arrive."""
     from iqa.mapwatch import watch
 
-    with connect(bus_settings(endpoint, robot, secure, role), "iqa-maps-watch") as bus:
+    with connect(bus_settings(endpoint, robot, secure, role), "iqa_maps_watch") as bus:
         got = watch(bus, lambda u: typer.echo(u.line()), count, timeout, png)
     if not got:
         fail(f"no map arrived from {endpoint} within {timeout:.0f} s (is mapping up?)")

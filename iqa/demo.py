@@ -63,7 +63,7 @@ def run_demo(settings: BusSettings, out_dir: Path, run_dir: Path, arrangements: 
     sup = launch.Supervisor(run_dir)
     rows: list[DemoRow] = []
     try:
-        with Bus(settings, "iqa-demo") as bus:
+        with Bus(settings, "iqa_demo") as bus:
             watch = TokenWatch(bus, stack.services)
             missing = watch.wait_all(90)
             watch.close()

@@ -74,6 +74,7 @@ class ParsedToken:
     node: str
     name: str
     dds_type: str
+    namespace: str = ""
 
 
 def parse_token(key: str) -> ParsedToken | None:
@@ -82,10 +83,10 @@ def parse_token(key: str) -> ParsedToken | None:
     if len(parts) < 9 or parts[0] != PREFIX or parts[5] not in ENTITY_KINDS:
         return None
     if parts[5] == "NN":
-        return ParsedToken("NN", parts[8], "", "")
+        return ParsedToken("NN", parts[8], "", "", demangle(parts[7]))
     if len(parts) < 12:
         return None
-    return ParsedToken(parts[5], parts[8], demangle(parts[9]), parts[10])
+    return ParsedToken(parts[5], parts[8], demangle(parts[9]), parts[10], demangle(parts[7]))
 
 
 def ros_type_name(dds_type: str) -> str:

@@ -9,6 +9,15 @@ from dataclasses import dataclass
 from schemas.types import type_hash
 
 _NAME_RE = re.compile(r"^/?[A-Za-z_~][A-Za-z0-9_/]*$")
+_NODE_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def check_node_name(name: str) -> str:
+    """A process's node name as ROS 2 accepts it (letters, digits, underscores; no leading digit); ValueError if not."""
+    if not _NODE_RE.match(name):
+        raise ValueError(f"invalid ROS node name {name!r}: letters, digits and underscores only, not starting with "
+                         f"a digit")
+    return name
 ATTACHMENT_SIZE = 33
 GID_SIZE = 16
 

@@ -115,3 +115,71 @@ def decode(payload: bytes | memoryview, type_name: str) -> Any:
 def type_hash(type_name: str) -> str:
     """RIHS01 hash of a message or service type, as rosidl computes it."""
     return typestore().hash_rihs01(type_name)
+
+
+_NUMPY_OF = {"bool": "bool", "byte": "uint8", "char": "uint8", "int8": "int8", "uint8": "uint8", "int16": "int16",
+             "uint16": "uint16", "int32": "int32", "uint32": "uint32", "int64": "int64", "uint64": "uint64",
+             "float32": "float32", "float64": "float64"}
+MAX_PLAIN_ITEMS = 100_000  # items of one sequence built from plain data
+
+
+def from_plain(type_name: str, data: Any, where: str = "") -> Any:
+    """A message of a registered type from plain data (parsed YAML or JSON): a field left out takes its zero value;
+    an unknown field, a wrong kind of value or an oversized sequence is a SchemaError naming the field."""
+    import numpy as np
+    from rosbags.interfaces import Nodetype
+
+    store = typestore()
+    if type_name not in store.fielddefs:
+        raise SchemaError(f"unknown type {type_name!r}")
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise SchemaError(f"{where or type_name}: expected a mapping of fields, got {type(data).__name__}")
+    fields = dict(store.fielddefs[type_name][1])
+    if unknown := sorted(set(data) - set(fields)):
+        raise SchemaError(f"{where or type_name}: unknown field {unknown[0]!r}; {type_name} has "
+                          f"{', '.join(fields) or 'no fields'}")
+
+    def value(desc: Any, raw: Any, path: str) -> Any:
+        kind, detail = desc
+        if kind is Nodetype.NAME:
+            return from_plain(detail, raw, path)
+        if kind is Nodetype.BASE:
+            base = detail[0]
+            if raw is None:
+                return "" if base == "string" else (False if base == "bool" else np.dtype(_NUMPY_OF[base]).type(0))
+            if base == "string":
+                if not isinstance(raw, str):
+                    raise SchemaError(f"{path}: expected a string, got {raw!r}")
+                return raw
+            if base == "bool":
+                if not isinstance(raw, bool):
+                    raise SchemaError(f"{path}: expected true or false, got {raw!r}")
+                return raw
+            if isinstance(raw, bool) or not isinstance(raw, int | float):
+                raise SchemaError(f"{path}: expected a number, got {raw!r}")
+            if base.startswith(("int", "uint", "byte", "char")) and not float(raw).is_integer():
+                raise SchemaError(f"{path}: expected an integer, got {raw!r}")
+            info = np.finfo if base.startswith("float") else np.iinfo
+            limits = info(_NUMPY_OF[base])
+            if not limits.min <= raw <= limits.max:
+                raise SchemaError(f"{path}: {raw!r} does not fit {base}")
+            return np.dtype(_NUMPY_OF[base]).type(raw)
+        sub, length = detail
+        items = [] if raw is None else raw
+        if not isinstance(items, list):
+            raise SchemaError(f"{path}: expected a list, got {type(raw).__name__}")
+        if kind is Nodetype.ARRAY and raw is not None and len(items) != length:
+            raise SchemaError(f"{path}: expected {length} items, got {len(items)}")
+        if len(items) > MAX_PLAIN_ITEMS or (kind is Nodetype.SEQUENCE and length and len(items) > length):
+            raise SchemaError(f"{path}: too many items ({len(items)})")
+        built = [value(sub, x, f"{path}[{i}]") for i, x in enumerate(items)]
+        if kind is Nodetype.ARRAY and raw is None:
+            built = [value(sub, None, f"{path}[{i}]") for i in range(length)]
+        if sub[0] is Nodetype.BASE and sub[1][0] != "string":
+            return np.array(built, dtype=_NUMPY_OF[sub[1][0]])
+        return built
+
+    return new(type_name, **{name: value(desc, data.get(name), f"{where or type_name}.{name}")
+                             for name, desc in fields.items()})

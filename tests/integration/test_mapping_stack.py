@@ -58,7 +58,7 @@ def dock() -> np.ndarray:
 
 def test_route_odometry_occupancy_detections_and_memory(stack) -> None:
     endpoint, _ = stack
-    with Bus(BusSettings(endpoint=endpoint), "test-mapping") as bus:
+    with Bus(BusSettings(endpoint=endpoint), "test_mapping") as bus:
         client = StackClient(bus)
         rec = Recorder(bus, ("odom", "sim/truth", "perception/detections", "tf"))
         arrangement = sample_arrangement(SCENE, 3)

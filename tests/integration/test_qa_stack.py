@@ -35,7 +35,7 @@ def stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
            "IQA_PLANNER_POLICY__EARLY_STOP_MIN_TASKS": "1",
            "IQA_PLANNER_POLICY__EARLY_STOP_COUNTING": "true"}
     with running_stack(free_endpoint(), tmp_path_factory.mktemp("qa"), env) as s:
-        with Bus(BusSettings(endpoint=s[0]), "test-reset") as bus:
+        with Bus(BusSettings(endpoint=s[0]), "test_reset") as bus:
             StackClient(bus).reset(arrangement=arrangement_to_dict(fixed_arrangement(SCENE)))
         yield s
 
@@ -51,7 +51,7 @@ def learned_stack(tmp_path_factory) -> Iterator[tuple[str, Path]]:
 
 
 def reset(endpoint: str) -> None:
-    with Bus(BusSettings(endpoint=endpoint), "test-reset") as bus:
+    with Bus(BusSettings(endpoint=endpoint), "test_reset") as bus:
         StackClient(bus).reset(arrangement=arrangement_to_dict(fixed_arrangement(SCENE)))
 
 
@@ -84,7 +84,7 @@ def test_containment_opens_the_microwave_with_the_arm(stack) -> None:
     result = ask(stack[0], "Is there a mug in the microwave?")
     assert result["answer"] == "yes" and result["type"] == "contains"
     got: queue.Queue = queue.Queue()
-    with Bus(BusSettings(endpoint=stack[0]), "test-truth") as bus:
+    with Bus(BusSettings(endpoint=stack[0]), "test_truth") as bus:
         bus.subscribe("sim/truth", got.put)
         bus.call("sim/step", __import__("schemas.types", fromlist=["new"]).new(
             "iqa_msgs/srv/StepSim_Request", duration=0.2), 30)
@@ -97,10 +97,10 @@ def test_mapping_serves_where_each_task_looked_and_what_it_found(stack) -> None:
     from services.mapping.messages import places_from_response
     from world.vocabulary import class_id
 
-    with Bus(BusSettings(endpoint=stack[0]), "test-places") as bus:
+    with Bus(BusSettings(endpoint=stack[0]), "test_places") as bus:
         before = places_from_response(StackClient(bus).get_places(0.5), 0.5)  # folded from the store
     ask(stack[0], "Is there a mug in the microwave?")
-    with Bus(BusSettings(endpoint=stack[0]), "test-places") as bus:
+    with Bus(BusSettings(endpoint=stack[0]), "test_places") as bus:
         client = StackClient(bus)
         evidence = places_from_response(client.get_places(0.5), 0.5)  # kept up to date by the task
         refolded = places_from_response(client.get_places(0.5 + 1e-12), 0.5)  # a decay not asked yet: folded anew

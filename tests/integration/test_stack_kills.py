@@ -100,7 +100,7 @@ def stack(tmp_path_factory) -> Iterator[Stack]:
            "IQA_PLANNER_POLICY__EARLY_STOP": "false"}  # the count searches the whole room, however full the memory
     endpoint = free_endpoint()
     with running_stack(endpoint, tmp / "stack", env) as (_, run_dir), Bus(BusSettings(endpoint=endpoint),
-                                                                             "test-kills") as bus:
+                                                                             "test_kills") as bus:
         busy = threading.Event()
 
         def on_status(sample) -> None:

@@ -71,10 +71,55 @@ def test_echo_prints_a_decoded_scan(stack) -> None:
     assert bad.returncode != 0 and "unknown topic" in bad.stderr
 
 
+def test_nodes_and_topic_info_show_the_graph_as_ros2_would(stack) -> None:
+    out = iqa("nodes", "--endpoint", stack[0], "--json")
+    assert out.returncode == 0, out.stderr
+    found = {n["name"]: n for n in json.loads(out.stdout)}
+    assert {f"/robot0/{s}" for s in load_stack().services} <= set(found)
+    assert "/robot0/iqa_nodes" not in found  # the asking client itself is left out
+    assert "/robot0/scan_front" in found["/robot0/sim_bridge"]["publishes"]
+    assert "/robot0/qa/ask" in found["/robot0/planner"]["serves"]
+    info = json.loads(iqa("topics", "info", "scan_front", "--endpoint", stack[0], "--json").stdout)
+    assert info["type"] == "sensor_msgs/msg/LaserScan" and info["publishers"] == ["/robot0/sim_bridge"]
+    assert "/robot0/mapping" in info["subscribers"] and info["qos"]["reliability"] == "best_effort"
+
+
+def test_topics_hz_gives_the_configured_laser_rate_by_stamp(stack) -> None:
+    from services.sim_bridge.settings import SimBridgeSettings
+
+    out = iqa("topics", "hz", "scan_front", "--endpoint", stack[0], "--window", "3", "--json")
+    assert out.returncode == 0, out.stderr
+    rate = json.loads(out.stdout)
+    assert rate["samples"] >= 3
+    assert rate["stamp_hz"] == pytest.approx(SimBridgeSettings().laser.rate_hz, rel=0.01)
+    assert rate["wall_hz"] > 0  # the wall rate is what this machine keeps up with: reported, not asserted
+
+
+def test_a_service_called_from_yaml_answers_and_a_bad_request_is_named(stack) -> None:
+    out = iqa("service", "call", "mapping/get_places", "{decay_lambda: 0.5}", "--endpoint", stack[0])
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["success"] is True
+    bad = iqa("service", "call", "map/get", "{knd: semantic}", "--endpoint", stack[0])
+    assert bad.returncode == 2 and "unknown field 'knd'" in bad.stderr
+    assert "unknown service" in iqa("service", "call", "no/such", "--endpoint", stack[0]).stderr
+
+
+def test_one_service_restarts_and_its_log_shows_it(stack) -> None:
+    endpoint, run_dir = stack
+    before = status(endpoint, run_dir)["planner"]["pid"]
+    out = iqa("restart", "planner", "--endpoint", endpoint, "--run-dir", str(run_dir))
+    assert out.returncode == 0, out.stderr
+    after = status(endpoint, run_dir)["planner"]
+    assert after["pid"] != before and after["state"] == "RUNNING" and after["token"]
+    log = iqa("logs", "planner", "--endpoint", endpoint, "--run-dir", str(run_dir), "-n", "3")
+    assert log.returncode == 0 and "planner is up" in log.stdout
+    assert "unknown process" in iqa("logs", "nobody", "--run-dir", str(run_dir)).stderr
+
+
 def test_killed_sim_bridge_comes_back(stack) -> None:
     endpoint, run_dir = stack
     before = status(endpoint, run_dir)["sim_bridge"]["pid"]
-    with Bus(BusSettings(endpoint=endpoint), "test-watch") as bus:
+    with Bus(BusSettings(endpoint=endpoint), "test_watch") as bus:
         watch = TokenWatch(bus, ["sim_bridge"])
         assert not watch.wait_all(30)
         os.kill(before, signal.SIGKILL)
@@ -91,7 +136,7 @@ def test_record_survives_garbage_and_rerun_verifies(stack, tmp_path) -> None:
     rrd = tmp_path / "run.rrd"
     proc = subprocess.Popen([*IQA, "record", str(rrd), "--endpoint", endpoint, "--duration", "4"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    with Bus(BusSettings(endpoint=endpoint), "test-garbage") as bus:
+    with Bus(BusSettings(endpoint=endpoint), "test_garbage") as bus:
         rng = np.random.default_rng(0)
         pubs = [bus.publisher(t) for t in ("scan_front", "camera/color/image_raw", "sim/truth", "tf")]
         for i in range(200):
@@ -149,7 +194,7 @@ def test_every_service_answers_hostile_requests_with_a_clear_error_and_then_serv
 
     requests = hostile_requests()
     assert set(requests) == set(registry.SERVICES)
-    with Bus(BusSettings(endpoint=stack[0]), "test-hostile") as bus:
+    with Bus(BusSettings(endpoint=stack[0]), "test_hostile") as bus:
         for name, request in requests.items():
             try:
                 reply = bus.call(name, request, timeout=5.0)  # no reply within 5 s fails the test

@@ -100,7 +100,7 @@ def listen(endpoint: str, creds: str) -> dict[str, int]:
             counts["total"] += 1
             counts["forged"] += sample.payload.to_bytes() == FORGED
 
-    with Bus(settings(endpoint, creds, "robot"), "trusted-listener") as bus:
+    with Bus(settings(endpoint, creds, "robot"), "trusted_listener") as bus:
         for name in FORGED_TOPICS:
             bus.session.declare_subscriber(topic_key(registry.topic(name), 0, "robot0"), hear)
         print("listening", flush=True)

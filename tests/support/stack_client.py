@@ -31,7 +31,7 @@ def main() -> None:
                 done.set()
         return cb
 
-    with Bus(BusSettings(endpoint=endpoint), "test-client") as bus:
+    with Bus(BusSettings(endpoint=endpoint), "test_client") as bus:
         for t in TOPICS:
             bus.subscribe(t, on(t))
         done.wait(timeout)

@@ -54,7 +54,7 @@ def secure(tmp_path_factory) -> Iterator[SecureBus]:
     init(creds, [])
     endpoint = free_endpoint().replace("tcp/", "tls/")
     router = open_router(BusSettings(endpoint=endpoint, secure_dir=creds))
-    robot = Bus(BusSettings(endpoint=endpoint, secure_dir=creds), "robot-test")
+    robot = Bus(BusSettings(endpoint=endpoint, secure_dir=creds), "robot_test")
     heard: list[bytes] = []
     lock = threading.Lock()
 
@@ -113,7 +113,7 @@ def test_operator_asks_but_cannot_reset_or_finish_a_task(secure) -> None:
 
 
 def test_the_robot_role_reaches_every_service(secure) -> None:
-    with Bus(secure.settings(Role.ROBOT), "robot-client") as robot:
+    with Bus(secure.settings(Role.ROBOT), "robot_client") as robot:
         assert raw_get(robot, service_key(registry.service("sim/reset"), 0, "robot0")) != []
 
 

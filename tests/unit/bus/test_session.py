@@ -181,3 +181,8 @@ def test_the_router_drops_under_congestion_only_towards_interfaces_beyond_the_st
         assert set(rule["interfaces"]) == names - {"lo"} and rule["flows"] == ["egress"]
         assert rule["overwrite"] == {"congestion_control": "drop"} and "put" in rule["messages"]
     assert remote_drop_rules(BusSettings(lossless_interfaces=tuple(names))) == []  # nothing beyond: no rule
+
+
+def test_a_process_name_that_is_no_ros_node_name_is_refused(bus_settings) -> None:
+    with pytest.raises(ValueError, match="invalid ROS node name 'iqa-status'"):
+        Bus(bus_settings, "iqa-status")

@@ -22,7 +22,7 @@ def test_a_plan_starts_from_the_joint_states_of_the_latest_clock_even_when_they_
                                                                                               tmp_path) -> None:
     settings = ManipulationSettings(bus=bus_settings, door_file=tmp_path / "doors.json", pose_timeout=30.0)
     zeros = np.zeros(len(ARM_JOINTS))
-    with Bus(bus_settings, "manipulation-test") as bus:
+    with Bus(bus_settings, "manipulation_test") as bus:
         node = ManipulationNode(bus, settings)
         node._on_joints(sample(joint_state(1.00, list(ARM_JOINTS), zeros, zeros)))
         node._on_clock(sample(clock(2.00)))  # the clock of the end of a motion came first

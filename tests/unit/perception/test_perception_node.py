@@ -19,7 +19,7 @@ def sample(msg) -> ReceivedSample:
 
 
 def test_a_frame_from_the_future_and_bad_intrinsics_are_refused_and_counted(bus_settings) -> None:
-    with Bus(bus_settings, "perception-test") as bus:
+    with Bus(bus_settings, "perception_test") as bus:
         node = PerceptionNode(bus, PerceptionSettings(bus=bus_settings, detector="oracle"), OracleDetector())
         node.gate.on_clock(10.0)
         depth = np.ones((4, 4), dtype=np.float32)
@@ -36,7 +36,7 @@ def test_a_frame_from_the_future_and_bad_intrinsics_are_refused_and_counted(bus_
 
 
 def test_a_frame_that_waits_too_long_is_logged_once_with_what_it_waits_for(bus_settings, caplog) -> None:
-    with Bus(bus_settings, "perception-test") as bus:
+    with Bus(bus_settings, "perception_test") as bus:
         node = PerceptionNode(bus, PerceptionSettings(bus=bus_settings, detector="oracle"), OracleDetector())
         node.gate.on_clock(1.0)
         depth = np.ones((4, 4), dtype=np.float32)

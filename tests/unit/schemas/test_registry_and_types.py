@@ -117,3 +117,19 @@ def test_bad_names_are_refused() -> None:
 def test_garbage_does_not_decode() -> None:
     with pytest.raises(Exception):  # noqa: B017 - any decode failure is fine, it must not pass
         decode(b"\x00\x01\x00\x00\xff", registry.LASER_SCAN)
+
+
+def test_a_request_from_plain_data_fills_zeros_and_names_what_is_wrong() -> None:
+    from schemas.types import SchemaError, encode, from_plain
+
+    req = from_plain("iqa_msgs/srv/FollowJointTrajectory_Request",
+                     {"trajectory": {"joint_names": ["a"], "points": [{"positions": [0.1, 0.2]}]}})
+    assert req.trajectory.points[0].positions.tolist() == [0.1, 0.2] and req.goal_tolerance == 0.0
+    assert encode(req, "iqa_msgs/srv/FollowJointTrajectory_Request")  # a message CDR serializes
+    wait = "iqa_msgs/srv/WaitIntegrated_Request"
+    for bad, why in [({"nope": 1}, "unknown field 'nope'"), ({"timeout": "x"}, "timeout: expected a number"),
+                     ({"stamp": {"sec": 1.5}}, "stamp.sec: expected an integer"),
+                     ({"stamp": {"sec": 2**40}}, "does not fit int32"), ({"stamp": 3}, "expected a mapping"),
+                     ([1], "expected a mapping")]:
+        with pytest.raises(SchemaError, match=why):
+            from_plain(wait, bad)
