@@ -308,10 +308,22 @@ def maps_show(
     lam: Annotated[float, typer.Option("--lambda", help="decay λ of eq. 3.2 (1 = no memory)")] = 0.5,
     decay: Annotated[str, typer.Option(help="uniform or observed")] = "uniform",
     out: Annotated[Path, typer.Option(help="PNG file to write")] = Path("runs/memorial.png"),
+    scene_file: Annotated[Path | None, typer.Option(
+        "--scene", help="the home's scene file (YAML), drawn under the maps (default: the default home's, for the "
+        "home 'default')")] = None,
+    last: Annotated[int, typer.Option(help="the last N tasks, one panel each")] = 6,
 ) -> None:
-    """Render a class's memorial map after each task as pseudocolor pictures."""
+    """Render a class's memorial map after each task as pseudocolor pictures over the home's layout."""
     from iqa.memoryviz import memorial_sequence_png
     from services.mapping.store import MemoryStoreError
+    from world.scene import DEFAULT_SCENE, SceneError, load_scene
+
+    if not 1 <= last <= 60:
+        fail(f"--last must be in 1..60, got {last}")
+    try:
+        scene = load_scene(scene_file or DEFAULT_SCENE) if scene_file or home == "default" else None
+    except SceneError as exc:
+        fail(f"--scene {scene_file}: {exc}")
 
     if not 0.0 < lam <= 1.0:
         fail(f"--lambda must be in (0, 1], got {lam}")
@@ -320,7 +332,7 @@ def maps_show(
     if not store.exists():
         fail(f"no memorial store at {store}")
     try:
-        path = memorial_sequence_png(store, home, cls, lam, out, decay)
+        path = memorial_sequence_png(store, home, cls, lam, out, decay, last, scene)
     except (KeyError, ValueError, MemoryStoreError) as exc:
         fail(str(exc.args[0] if exc.args else exc))
     typer.echo(f"wrote {path}")

@@ -91,7 +91,7 @@ def run_demo(settings: BusSettings, out_dir: Path, run_dir: Path, arrangements: 
         sup.shutdown()
     store = run_dir / "memory.sqlite"
     for cls in ("apple", "spoon", "mug"):
-        memorial_sequence_png(store, "default", cls, 0.5, out_dir / f"memorial_{cls}.png")
+        memorial_sequence_png(store, "default", cls, 0.5, out_dir / f"memorial_{cls}.png", last=9, scene=scene)
     (out_dir / "answers.json").write_text(json.dumps([r.__dict__ for r in rows], indent=2))
     return rows
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import numpy as np
 
 from services.mapping.store import MemoryStore
 from world.grid import GridSpec
+from world.scene import Scene
 
 MEMORY_DIR = "memory"
 
@@ -89,10 +91,11 @@ def most_asked(store: MemoryStore, home: str, lam: float, decay: str) -> str:
     return next((cls for cls in ranked if final[..., class_id(cls)].max() > 0.0), ranked[0])
 
 
-def pictures(out: Path, decay_of: dict[str, tuple[float, str]], last: int = 6) -> list[Path]:
+def pictures(out: Path, decay_of: dict[str, tuple[float, str]], last: int = 6,
+             scene_of: Callable[[str], Scene] | None = None) -> list[Path]:
     """For each store, the memorial map of the first home's most asked class (of those it remembers) after each
     of its last `last` tasks, as `memorial_<split>_<configuration>_<home>_<class>.png` (`decay_of`:
-    configuration -> (λ, decay))."""
+    configuration -> (λ, decay)), over the home's layout when `scene_of` gives its scene."""
     from iqa.memoryviz import memorial_sequence_png
 
     written = []
@@ -108,5 +111,6 @@ def pictures(out: Path, decay_of: dict[str, tuple[float, str]], last: int = 6) -
                 continue
             home, cls = homes[0], most_asked(store, homes[0], lam, decay)
         png = out / f"memorial_{split}_{config_slug}_{home}_{cls.replace(' ', '-')}.png"
-        written.append(memorial_sequence_png(path, home, cls, lam, png, decay, last))
+        scene = scene_of(home) if scene_of is not None else None
+        written.append(memorial_sequence_png(path, home, cls, lam, png, decay, last, scene))
     return written

@@ -18,7 +18,15 @@ from pathlib import Path
 
 from iqa.evaluation import memories
 from iqa.evaluation import resume as resumption
-from iqa.evaluation.dataset import SPLITS, Dataset, DatasetError, generate_dataset, load_dataset, save_dataset
+from iqa.evaluation.dataset import (
+    SPLITS,
+    Dataset,
+    DatasetError,
+    generate_dataset,
+    home_scene,
+    load_dataset,
+    save_dataset,
+)
 from iqa.evaluation.jobs import JobKey, Pool, remembers, run_jobs_of
 from iqa.evaluation.pools import LocalPool
 from iqa.evaluation.published import RESULTS_DIR, PublishError, git_commit, publish, results_path
@@ -322,7 +330,8 @@ def _run_on(pool: Pool, s: Suite, typed: str, progress: Progress | None, publish
             "suite": options.suite, "reproduce": options.command_line(), "commit": commit,
             "date_utc": time.strftime("%Y-%m-%d", time.gmtime())}
     write_outputs(out, run.summaries, episodes, meta)
-    memories.pictures(out, {c.name: (c.decay_lambda, c.decay_mode) for c in s.configs})
+    memories.pictures(out, {c.name: (c.decay_lambda, c.decay_mode) for c in s.configs},
+                      scene_of=lambda home: home_scene(s.ds.home(home)))
     published = None
     if publish_as is not None and not run.failed_jobs:
         try:
