@@ -6,7 +6,6 @@ talk to any of our streams. A payload that does not decode is logged and dropped
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import json
 import logging
@@ -125,9 +124,10 @@ class Publisher:
     def __init__(self, bus: Bus, topic: registry.Topic, lossless: bool = False) -> None:
         self.topic = topic
         self.key = bus.key(topic.name, topic.type)
-        self._gid = bus.new_gid(self.key)
+        entity = bus.graph_entity("MP", topic.name, topic.type, topic.qos)
+        self.gid = graph.entity_gid(entity.token())  # as rmw_zenoh derives it: ROS 2 tools see the same GID
         self._seq = itertools.count(1)
-        self._token = bus.graph_token("MP", topic.name, topic.type, topic.qos)
+        self._token = bus.announce(entity)
         qos = topic.qos
         drop = qos.drops_under_congestion and not lossless
         self.blocks = not drop  # under congestion its samples wait rather than drop
@@ -149,7 +149,7 @@ class Publisher:
 
     def publish_raw(self, payload: bytes) -> None:
         """Send an already serialized payload (also used by tests to send garbage)."""
-        att = Attachment(next(self._seq), time.time_ns(), self._gid).encode()
+        att = Attachment(next(self._seq), time.time_ns(), self.gid).encode()
         self._pub.put(payload, attachment=att)
 
     def close(self) -> None:
@@ -206,6 +206,26 @@ class Subscriber:
         self._sub.undeclare()
 
 
+class ServiceClient:
+    """Calls one registry service: its client graph token (SC), its GID and its requests' sequence numbers."""
+
+    def __init__(self, bus: Bus, service: registry.Service) -> None:
+        self.service = service
+        self.key = bus.key(service.name, service.type)
+        entity = bus.graph_entity("SC", service.name, service.type, None)
+        self.gid = graph.entity_gid(entity.token())
+        self._seq = itertools.count(1)
+        self._token = bus.announce(entity)
+
+    def attachment(self) -> bytes:
+        """The next request's attachment: its sequence number, the time and this client's GID."""
+        return Attachment(next(self._seq), time.time_ns(), self.gid).encode()
+
+    def close(self) -> None:
+        """Undeclare the client's graph token."""
+        self._token.undeclare()
+
+
 class ServiceServer:
     """Serves one registry service: requests are handled one at a time in a worker thread."""
 
@@ -258,6 +278,8 @@ class Bus:
         self._entity_ids = itertools.count()
         self._closables: list[Any] = []
         self._publishers: dict[tuple[str, bool], Publisher] = {}
+        self._clients: dict[str, ServiceClient] = {}
+        self._clients_lock = threading.Lock()
         self._token: Any = None
         self._node_token = self.graph_token("NN")
 
@@ -265,32 +287,36 @@ class Bus:
         """rmw_zenoh key of a name under this robot's namespace."""
         return entity_key(self.settings.domain, qualify(name, self.settings.robot), type_name)
 
-    def new_gid(self, key: str) -> bytes:
-        """A 16-byte GID unique to one entity of this session."""
-        seed = f"{self.session.info.zid()}/{next(self._entity_ids)}/{key}".encode()
-        return hashlib.sha256(seed).digest()[:16]
-
-    def graph_token(
+    def graph_entity(
         self, kind: str, name: str = "", type_name: str = "", qos: registry.QoS | None = None
-    ) -> Any:
-        """Declare an rmw_zenoh graph liveliness token for this node or one of its entities (the stack's
-        processes only: a remote role watches the graph without joining it)."""
-        if not self._announces:
-            return _Unannounced()
-        entity = graph.GraphEntity(
+    ) -> graph.GraphEntity:
+        """This process's node (NN) or one of its entities in the ROS 2 graph, with the next entity id."""
+        return graph.GraphEntity(
             self.settings.domain, str(self.session.info.zid()), 0, next(self._entity_ids) if kind != "NN" else 0,
             kind, "/" + self.settings.robot, self.process,
             qualify(name, self.settings.robot) if name else "", type_name, qos,
         )
+
+    def announce(self, entity: graph.GraphEntity) -> Any:
+        """Declare an entity's rmw_zenoh graph liveliness token (the stack's processes only: a remote role watches
+        the graph without joining it)."""
+        if not self._announces:
+            return _Unannounced()
         return self.session.liveliness().declare_token(entity.token())
+
+    def graph_token(
+        self, kind: str, name: str = "", type_name: str = "", qos: registry.QoS | None = None
+    ) -> Any:
+        """Declare the graph token of a new entity of this process."""
+        return self.announce(self.graph_entity(kind, name, type_name, qos))
 
     def graph(self, timeout: float = 2.0) -> list[graph.ParsedToken]:
         """Every graph entity currently alive in this domain."""
-        found = []
+        found: dict[str, graph.ParsedToken] = {}  # by key: a session's own tokens answer locally and via the router
         for reply in self.session.liveliness().get(f"{graph.PREFIX}/{self.settings.domain}/**", timeout=timeout):
-            if reply.ok is not None and (parsed := graph.parse_token(str(reply.ok.key_expr))) is not None:
-                found.append(parsed)
-        return found
+            if reply.ok is not None and (parsed := graph.parse_token(key := str(reply.ok.key_expr))) is not None:
+                found[key] = parsed
+        return list(found.values())
 
     def publisher(self, topic: str, lossless: bool = False) -> Publisher:
         """The publisher of a registry topic, declared on first use; `lossless` blocks instead of dropping under
@@ -327,11 +353,12 @@ class Bus:
         spec = registry.service(service)
         if self.settings.role not in spec.callers:
             raise BusError(f"the {self.settings.role.value} role may not call {spec.name} (the router would drop it)")
-        key = self.key(spec.name, spec.type)
+        with self._clients_lock:
+            if (client := self._clients.get(spec.name)) is None:
+                client = self._clients[spec.name] = self._keep(ServiceClient(self, spec))
         payload = encode(request, f"{spec.type}_Request")
-        att = Attachment(0, time.time_ns(), self.new_gid(key)).encode()
         replies = self.session.get(
-            key, payload=payload, attachment=att, timeout=timeout,
+            client.key, payload=payload, attachment=client.attachment(), timeout=timeout,
             consolidation=zenoh.ConsolidationMode.NONE, target=zenoh.QueryTarget.ALL_COMPLETE,
         )
         for reply in replies:

@@ -8,7 +8,10 @@ and an empty enclave or namespace is `%`.
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
+
+import xxhash
 
 from schemas.keys import dds_type_name
 from schemas.registry import Durability, QoS, Reliability
@@ -87,6 +90,13 @@ def parse_token(key: str) -> ParsedToken | None:
     if len(parts) < 12:
         return None
     return ParsedToken(parts[5], parts[8], demangle(parts[9]), parts[10], demangle(parts[7]))
+
+
+def entity_gid(token_key: str) -> bytes:
+    """An entity's 16-byte GID as rmw_zenoh derives it: the XXH3 128-bit hash of its liveliness key expression,
+    its low 64 bits then its high 64 bits, each little-endian (rmw_zenoh_cpp's liveliness_utils.cpp)."""
+    h = xxhash.xxh3_128_intdigest(token_key.encode())
+    return struct.pack("<QQ", h & 0xFFFF_FFFF_FFFF_FFFF, h >> 64)
 
 
 def ros_type_name(dds_type: str) -> str:

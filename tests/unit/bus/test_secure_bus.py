@@ -67,7 +67,7 @@ def secure(tmp_path_factory) -> Iterator[SecureBus]:
     for name in ("qa/ask", "sim/reset", "mapping/finish_task"):
         robot.serve(name, reached)
     header = new("std_msgs/msg/Header", stamp=new("builtin_interfaces/msg/Time", sec=1, nanosec=0), frame_id="")
-    robot.publisher("status").publish(new(registry.SERVICE_STATE, header=header, service="robot-test",
+    robot.publisher("status").publish(new(registry.SERVICE_STATE, header=header, service="robot_test",
                                           state="ready", detail="up before anyone watched"))
     robot.declare_alive()
     try:
@@ -93,7 +93,7 @@ def test_viewer_gets_latched_status_late_and_sees_the_stack_alive(secure) -> Non
         while not got and time.monotonic() < deadline:
             time.sleep(0.05)
         assert got == ["up before anyone watched"]
-        assert "robot-test" in viewer.alive_processes()
+        assert "robot_test" in viewer.alive_processes()
 
 
 @pytest.mark.parametrize("service", ["qa/ask", "sim/reset", "mapping/finish_task"])

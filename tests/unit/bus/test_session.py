@@ -186,3 +186,33 @@ def test_the_router_drops_under_congestion_only_towards_interfaces_beyond_the_st
 def test_a_process_name_that_is_no_ros_node_name_is_refused(bus_settings) -> None:
     with pytest.raises(ValueError, match="invalid ROS node name 'iqa-status'"):
         Bus(bus_settings, "iqa-status")
+
+
+def test_gids_are_derived_from_the_liveliness_key_as_rmw_zenoh_derives_them() -> None:
+    from schemas.graph import entity_gid
+
+    # XXH3-128 of the empty string is 0x99aa06d3014798d8_6001c324468d497f: low 64 bits first, each little-endian
+    assert entity_gid("") == bytes.fromhex("7f498d4624c30160" "d8984701d306aa99")
+    assert entity_gid("@ros2_lv/0/a/0/1/MP/%/%/n/x") != entity_gid("@ros2_lv/0/a/0/2/MP/%/%/n/x")
+
+
+def test_a_sample_carries_its_publisher_s_gid_and_a_call_announces_one_client(bus_settings) -> None:
+    from bus.rosmsg import time_msg
+    from schemas.graph import entity_gid
+    from schemas.types import from_plain
+
+    got: queue.Queue = queue.Queue()
+    with Bus(bus_settings, "pub") as a, Bus(bus_settings, "sub") as b:
+        b.subscribe("scan_front", got.put)
+        pub = a.publisher("scan_front")
+        keys = [str(r.ok.key_expr) for r in a.session.liveliness().get("@ros2_lv/**", timeout=2.0)
+                if r.ok is not None and "/MP/" in str(r.ok.key_expr) and "/pub/" in str(r.ok.key_expr)]
+        assert {entity_gid(k) for k in keys} == {pub.gid}
+        assert eventually(lambda: (pub.publish(from_plain(registry.LASER_SCAN, {})), not got.empty())[1])
+        assert got.get().attachment.source_gid == pub.gid
+        a.serve("sim/step", lambda req: new(f"{registry.STEP_SIM}_Response", success=True, message="",
+                                                    end_time=time_msg(0.0)))
+        for _ in range(2):
+            b.call("sim/step", new(f"{registry.STEP_SIM}_Request", duration=0.1))
+        clients = [e for e in b.graph() if e.kind == "SC" and e.node == "sub"]
+        assert [c.name for c in clients] == ["/robot0/sim/step"]  # one client, however many calls
