@@ -195,8 +195,10 @@ def record(
     secure: SecureOpt = None,
     role: RoleOpt = None,
     duration: Annotated[float, typer.Option(help="seconds to record (wall time)")] = 10.0,
+    labels: Annotated[bool, typer.Option("--labels", help="the camera's instance labels too (raw, large)")] = False,
 ) -> None:
-    """Record the robot model, scans, camera, poses and scene into a rerun file."""
+    """Record what the robot senses and thinks into a rerun file: camera, scans, poses, maps, detections, tracks,
+    the planner's state."""
     import signal
 
     from iqa.record import record as run_record
@@ -207,7 +209,7 @@ def record(
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     with connect(bus_settings(endpoint, robot, secure, role), "iqa_record") as bus:
-        counts = run_record(bus, file, duration, stop)
+        counts = run_record(bus, file, duration, stop, labels)
     if not counts:
         fail(f"nothing arrived on {endpoint} in {duration:.0f} s (is the stack up?); {file} is empty")
     summary = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))

@@ -59,6 +59,8 @@ class PlannerNode:
             stored = None  # unknown until mapping answers: it may die after its commit
             self.executor.finish({"task_id": task_id, "question": req.question, "answer": result.answer,
                                   "found": self._found(result.looked)})
+            publish_state(self.bus, "answered", f"task {task_id}: {req.question} -> {result.answer} in "
+                          f"{result.steps} steps" + (", early stop" if result.early_stop else ""))
         except BusError as exc:
             raise QuestionFailed(self._failure(exc, task_id, stored)) from None
         finally:

@@ -17,9 +17,10 @@ import pytest
 from bus.client import StackClient
 from bus.session import Bus
 from bus.settings import BusSettings
+from iqa.record import Recorder
 from support.endpoints import free_endpoint
 from support.episodes import fixed_arrangement, local_episode
-from support.stack import iqa, running_stack
+from support.stack import iqa, rrd_contents, running_stack
 from world.arrangement import arrangement_to_dict
 from world.scene import DEFAULT_SCENE, load_scene
 
@@ -63,15 +64,26 @@ def ask(endpoint: str, question: str) -> dict:
     return json.loads(out.stdout)
 
 
-def test_memory_makes_the_second_task_shorter_with_early_stop(stack) -> None:
-    first = ask(stack[0], "How many spoons are there in the room?")
-    # The fast path (the same cores in one process) gives the same episode as the distributed stack.
-    local = local_episode("How many spoons are there in the room?")
-    assert (local.answer, local.steps, local.visited) == (first["answer"], first["steps"], first["visited"])
-    second = ask(stack[0], "How many spoons are there in the room?")
+def test_memory_makes_the_second_task_shorter_with_early_stop(stack, tmp_path) -> None:
+    rrd = tmp_path / "two_tasks.rrd"
+    with Bus(BusSettings(endpoint=stack[0]), "test_recorder") as bus:
+        recorder = Recorder(bus, rrd)  # what the robot thought over both tasks, checked below
+        first = ask(stack[0], "How many spoons are there in the room?")
+        # The fast path (the same cores in one process) gives the same episode as the distributed stack.
+        local = local_episode("How many spoons are there in the room?")
+        assert (local.answer, local.steps, local.visited) == (first["answer"], first["steps"], first["visited"])
+        second = ask(stack[0], "How many spoons are there in the room?")
+        recorder.close()
     assert first["answer"] == second["answer"] == "2"
     assert not first["early_stop"] and second["early_stop"]
     assert second["steps"] < first["steps"]
+    entities, timelines = rrd_contents(rrd)
+    assert {"/world/maps/occupancy", "/world/maps/semantic/spoon", "/world/maps/memorial/spoon",
+            "/world/maps/memorial_of_the_asked_class", "/world/tracks", "/world/camera/image/detections",
+            "/world/camera/image/color", "/world/camera/image/depth", "/world/estimate",
+            "/plots/localisation_error_m", "/planner/planner", "/tasks/task_001", "/tasks/task_002"} <= entities
+    assert "/tasks/task_003" not in entities and "/world/camera/image/labels" not in entities  # labels: on request
+    assert {"sim_time", "task", "session_time"} <= set(timelines) and timelines["task"] > 100
 
 
 def test_existence(stack) -> None:

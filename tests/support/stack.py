@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -39,3 +40,23 @@ def status(endpoint: str, run_dir: Path) -> dict[str, dict]:
     if out.returncode != 0:
         raise RuntimeError(out.stderr)
     return {row["name"]: row for row in json.loads(out.stdout)}
+
+
+RERUN = Path(sys.executable).parent / "rerun"
+
+
+def rrd_contents(path: Path) -> tuple[set[str], dict[str, int]]:
+    """A recording's entity paths and its timelines with their chunk counts (`rerun rrd stats`)."""
+    out = subprocess.run([str(RERUN), "rrd", "stats", str(path)], capture_output=True, text=True, timeout=300,
+                         check=True).stdout
+    entities, timelines, section = set(), {}, ""
+    for line in out.splitlines():
+        if line.startswith("Num chunks per "):
+            section = line.removeprefix("Num chunks per ").strip()
+        elif ": " in line and section in ("entity", "index"):
+            name, count = line.rsplit(": ", 1)
+            if section == "entity":
+                entities.add(name.strip())
+            else:
+                timelines[name.strip()] = int(re.sub(r"\D", "", count))  # digits grouped by thin spaces
+    return entities, timelines
