@@ -29,6 +29,7 @@ JPEG_QUALITY = 80
 SCAN_PERIOD_S = 0.5  # s of sim time between two scans drawn of one laser
 SCAN_RAY_STEP = 2  # every n-th ray of a scan drawn
 TF_PERIOD_S = 0.1  # s of sim time between two transforms logged of one frame (the arm's come at 50 Hz)
+MAP_PERIOD_S = 1.0  # s of sim time between two live maps drawn of one kind (occupancy, semantic)
 MAP_TOPICS = (TopicName.MAP_OCCUPANCY, TopicName.MAP_SEMANTIC, TopicName.MAP_MEMORIAL)
 
 
@@ -80,6 +81,7 @@ class Recorder:
         self.estimate: np.ndarray | None = None  # T_map_base as the robot's odometry and map fix have it
         self.last_scan: dict[str, float] = {}  # per laser, the stamp of the last scan drawn
         self.last_tf: dict[str, float] = {}  # per child frame, the stamp of the last transform logged
+        self.last_map: dict[str, float] = {}  # per map kind, the stamp of the last one drawn
         self.last_objects: tuple = ()
         self.last_angles: dict[str, float] = {}
         self.rec.send_blueprint(blueprint())
@@ -208,6 +210,11 @@ class Recorder:
         """Maps on the floor: occupancy, the live map's classes and tracks, the memorial map's classes."""
         from services.mapping.messages import grid_spec, semantic_layers
 
+        stream = getattr(msg, "kind", "") or "occupancy"
+        t = to_seconds(msg.header.stamp)
+        if stream != "memorial" and abs(t - self.last_map.get(stream, -np.inf)) < MAP_PERIOD_S:
+            return  # the live maps come with every frame and scan; a picture a second of sim time shows them
+        self.last_map[stream] = t
         if not hasattr(msg, "class_names"):  # an occupancy grid
             spec = grid_spec(msg.info)
             self.rec.log("world/maps/occupancy", mindviews.grid_map(mindviews.occupancy_gray(msg.data, spec), spec,
