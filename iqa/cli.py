@@ -14,7 +14,17 @@ import typer
 from bus.security import SecurityError, exposure_error, insecure_warning
 from bus.settings import DEFAULT_ENDPOINT, BusSettings
 from iqa.bench_commands import bench, compare, replay, results_app
-from iqa.cliopts import EndpointOpt, RobotOpt, RoleOpt, RunDirOpt, SecureOpt, bus_settings, connect
+from iqa.cliopts import (
+    EndpointOpt,
+    RobotOpt,
+    RoleOpt,
+    RunDirOpt,
+    SecureOpt,
+    TopicArg,
+    bus_settings,
+    connect,
+    readable_topic,
+)
 from iqa.detector_commands import eval_app, train_app
 from iqa.exits import fail
 from iqa.graph_commands import logs, nodes, restart, service_app, topics_app
@@ -151,7 +161,7 @@ def status(
 
 @app.command()
 def echo(
-    topic: Annotated[str, typer.Argument(help="topic name under the robot namespace, e.g. scan_front")],
+    topic: TopicArg,
     endpoint: EndpointOpt = DEFAULT_ENDPOINT,
     robot: RobotOpt = "robot0",
     secure: SecureOpt = None,
@@ -161,16 +171,9 @@ def echo(
 ) -> None:
     """Print decoded messages of a topic."""
     from iqa.msgfmt import message_summary
-    from schemas import registry
 
-    try:
-        spec = registry.topic(topic)
-    except KeyError as exc:
-        fail(str(exc.args[0]))
     settings = bus_settings(endpoint, robot, secure, role)
-    if settings.role not in spec.readers:
-        fail(f"the {settings.role.value} role may not read {spec.name}; its readers: "
-             f"{', '.join(sorted(r.value for r in spec.readers))}", code=2)
+    readable_topic(topic, settings)
     got = threading.Semaphore(0)
     seen = [0]
 

@@ -10,6 +10,7 @@ import typer
 from bus.security import SecurityError, local_endpoint
 from bus.settings import BusSettings
 from iqa.exits import fail
+from schemas import registry
 from schemas.registry import Role
 
 if TYPE_CHECKING:
@@ -20,6 +21,7 @@ RunDirOpt = Annotated[Path | None, typer.Option(help="folder of the stack's conf
 RobotOpt = Annotated[str, typer.Option(help="robot namespace")]
 SecureOpt = Annotated[Path | None, typer.Option("--secure", help="secure folder (`iqa secure init`): join over "
                                                "mutual TLS with the role's certificate and password")]
+TopicArg = Annotated[str, typer.Argument(help="topic name under the robot namespace, e.g. scan_front")]
 RoleOpt = Annotated[Role | None, typer.Option("--role", help="whose credentials to use from --secure (default: "
                                               "viewer, the least; robot without --secure)")]
 
@@ -46,3 +48,20 @@ def connect(settings: BusSettings, process: str) -> Bus:
         return Bus(settings, process)
     except BusError as exc:
         fail(str(exc))
+
+
+def known_topic(name: str) -> registry.Topic:
+    """The registry topic of that name, or exit naming the known ones."""
+    try:
+        return registry.topic(name)
+    except KeyError as exc:
+        fail(str(exc.args[0]))
+
+
+def readable_topic(name: str, settings: BusSettings) -> registry.Topic:
+    """The registry topic of that name if the settings' role may read it, or exit saying who may."""
+    spec = known_topic(name)
+    if settings.role not in spec.readers:
+        fail(f"the {settings.role.value} role may not read {spec.name}; its readers: "
+             f"{', '.join(sorted(r.value for r in spec.readers))}", code=2)
+    return spec

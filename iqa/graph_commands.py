@@ -11,7 +11,18 @@ from typing import Annotated, Any
 import typer
 
 from bus.settings import DEFAULT_ENDPOINT
-from iqa.cliopts import EndpointOpt, RobotOpt, RoleOpt, RunDirOpt, SecureOpt, bus_settings, connect
+from iqa.cliopts import (
+    EndpointOpt,
+    RobotOpt,
+    RoleOpt,
+    RunDirOpt,
+    SecureOpt,
+    TopicArg,
+    bus_settings,
+    connect,
+    known_topic,
+    readable_topic,
+)
 from iqa.exits import fail
 
 topics_app = typer.Typer(help="Live topics and services; `hz` and `info` of one topic.", invoke_without_command=True)
@@ -47,12 +58,6 @@ def topics(
         typer.echo(f"{kind:<8}{name:<44}{type_name}")
 
 
-def _readable(topic: str, role_value: str, readers: frozenset) -> None:
-    if role_value not in {r.value for r in readers}:
-        fail(f"the {role_value} role may not read {topic}; its readers: "
-             f"{', '.join(sorted(r.value for r in readers))}", code=2)
-
-
 def _stamp_of(msg: Any) -> float | None:
     """The sample's own time: its header stamp, or a clock's time; None without either."""
     from bus.rosmsg import to_seconds
@@ -63,7 +68,7 @@ def _stamp_of(msg: Any) -> float | None:
 
 @topics_app.command("hz")
 def topics_hz(
-    topic: Annotated[str, typer.Argument(help="topic name under the robot namespace, e.g. scan_front")],
+    topic: TopicArg,
     endpoint: EndpointOpt = DEFAULT_ENDPOINT,
     robot: RobotOpt = "robot0",
     secure: SecureOpt = None,
@@ -73,16 +78,11 @@ def topics_hz(
 ) -> None:
     """A topic's rate, by the samples' stamps (simulated time) and by their arrival here (wall time)."""
     from iqa.introspect import rate_of
-    from schemas import registry
 
     if not 0 < window <= 3600:
         fail(f"--window must be in (0, 3600] s, got {window}", code=2)
-    try:
-        spec = registry.topic(topic)
-    except KeyError as exc:
-        fail(str(exc.args[0]))
     settings = bus_settings(endpoint, robot, secure, role)
-    _readable(spec.name, settings.role.value, spec.readers)
+    spec = readable_topic(topic, settings)
     arrivals: list[float] = []
     stamps: list[float | None] = []
     lock = threading.Lock()
@@ -111,7 +111,7 @@ def topics_hz(
 
 @topics_app.command("info")
 def topics_info(
-    topic: Annotated[str, typer.Argument(help="topic name under the robot namespace, e.g. scan_front")],
+    topic: TopicArg,
     endpoint: EndpointOpt = DEFAULT_ENDPOINT,
     robot: RobotOpt = "robot0",
     secure: SecureOpt = None,
@@ -120,13 +120,9 @@ def topics_info(
 ) -> None:
     """A topic's type, QoS and roles (from the registry) and its live publishers and subscribers (graph tokens)."""
     from iqa.introspect import topic_endpoints
-    from schemas import registry
     from schemas.keys import qualify
 
-    try:
-        spec = registry.topic(topic)
-    except KeyError as exc:
-        fail(str(exc.args[0]))
+    spec = known_topic(topic)
     with connect(bus_settings(endpoint, robot, secure, role), "iqa_topics_info") as bus:
         tokens = bus.graph()
     name = qualify(spec.name, robot)
